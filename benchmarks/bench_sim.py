@@ -6,8 +6,9 @@ effector on [1, 4) s of every 8 s), in MuJoCo with a 1 ms physics step.  Printed
 table and written to ``benchmarks/results/bench_sim.json``, for MuJoCo's RK4 (the default of
 `simulate`) and semi-implicit Euler:
 
-* **bare MuJoCo** — ``mj_step`` in a Python loop with a constant control, no controller: the
-  ceiling for any Python controller loop;
+* **bare MuJoCo** — ``mj_step`` in a Python loop with a constant control, no controller, on the
+  robot's model (the simulation steps the same model with one massless body added at the
+  end effector, which carries the disturbance): the ceiling for any Python controller loop;
 * **controller only** — calls per second of ``OpSpaceImpedance.torque`` (Pinocchio kinematics,
   Jacobians and gravity of the controller's own model);
 * **simulate loop** — `impedance_synth.sim.simulate` with the controller in the loop at 1 kHz

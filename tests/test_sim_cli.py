@@ -9,6 +9,8 @@ import yaml
 from typer.testing import CliRunner
 
 from impedance_synth.cli import app
+from impedance_synth.spec.build import build_problem
+from impedance_synth.spec.schema import load_spec
 
 ROOT = Path(__file__).resolve().parent.parent
 PROBLEMS = ROOT / "impedance_synth" / "problems"
@@ -54,9 +56,16 @@ def test_simulate_spec_writes_the_contract_files(tmp_path):
     np.testing.assert_array_equal(f[on_x], np.tile([1.0, 0, 0, 0, 0, 0], (on_x.sum(), 1)))
     np.testing.assert_array_equal(f[on_y], np.tile([0, 1.0, 0, 0, 0, 0], (on_y.sum(), 1)))
     assert np.all(f[t < 1.0] == 0) and np.all(f[t >= 7.0] == 0)
-    # recomputable: the supplied energy is Σ τ_extᵀ Δq of the arrays
-    S = np.sum(np.einsum("ij,ij->i", z["tau_ext"][:-1], np.diff(z["q"], axis=0)))
+    # recomputable from the arrays: a world force held constant over [t_k, t_k+1) supplies f_k·(p_k+1 − p_k),
+    # p the frame's position, here from Pinocchio's forward kinematics (MuJoCo applied the force)
+    spec, base = load_spec(TWO_LINK)
+    robot = build_problem(spec, base).robot
+    p = np.array([robot.frame_position(qk, "ee") for qk in z["q"]])
+    S = np.sum(np.einsum("ij,ij->i", f[:-1, :3], np.diff(p, axis=0)))
     assert S == pytest.approx(doc["metrics"]["energy"]["supplied_J"], rel=1e-9)
+    # and τ_ext = J(q)ᵀ f at each sample, so Σ τ_extᵀΔq is the same energy to first order in the step
+    S_rect = np.sum(np.einsum("ij,ij->i", z["tau_ext"][:-1], np.diff(z["q"], axis=0)))
+    assert S_rect == pytest.approx(S, rel=1e-3)
     g = doc["metrics"]["l2_gain"]
     assert g["measured"] <= g["hinf_norm"] <= g["gamma"] == 10.0
     assert "L2 gain" in r.output and "energy balance" in r.output

@@ -78,6 +78,19 @@ def test_task_kinematics_equals_the_task_map(iiwa_problem):
             z, J = kin.evaluate(q)
             np.testing.assert_allclose(z, h.value(q), atol=1e-14)
             np.testing.assert_allclose(J, h.jacobian(q), atol=1e-14)
+        Q = rng.uniform(-2, 2, (6, 7))
+        Z, JJ = kin.evaluate_many(Q)
+        np.testing.assert_allclose(Z, [h.value(q) for q in Q], atol=1e-14)
+        np.testing.assert_allclose(JJ, [h.jacobian(q) for q in Q], atol=1e-14)
+        # with the centre-of-mass rows in Φ (the controller's evaluator) nothing changes, and
+        # those rows are Pinocchio's J_com
+        kin_g = TaskKinematics(h, with_com=True)
+        Z_g, J_g = kin_g.evaluate_many(Q)
+        np.testing.assert_allclose(Z_g, Z, atol=1e-15)
+        np.testing.assert_allclose(J_g, JJ, atol=1e-15)
+        _, Phi = kin_g.raw(Q[0])
+        np.testing.assert_allclose(Phi[kin_g.com_rows], pin.jacobianCenterOfMass(
+            iiwa_problem.robot.model, iiwa_problem.robot.model.createData(), Q[0]), atol=1e-14)
 
 
 def test_opspace_torque_is_larby_2_3(iiwa_problem):

@@ -96,6 +96,37 @@ def test_sites_sit_at_the_frames(built):
         np.testing.assert_allclose(d.site_xmat[sid].reshape(3, 3), oMf.rotation, atol=1e-12)
 
 
+def test_a_port_applies_a_world_wrench_at_its_frame_and_changes_no_dynamics(built):
+    """xfrc_applied on the massless port = the joint torques J(q)ᵀ[f; τ] of Pinocchio's frame Jacobian."""
+    import mujoco
+
+    robot, sm = built
+    frame = robot.model.frames[-1].name  # the tip frame
+    sp = sm.with_ports([frame])
+    assert sp is sm.with_ports([frame]) and sp.with_ports([frame]) is sp  # built once
+    assert sp.model.nbody == sm.model.nbody + 1 and sp.model.body_mass[sp.port_body(frame)] == 0.0
+    rng = np.random.default_rng(11)
+    for _ in range(5):
+        q, qd = rng.uniform(-2, 2, robot.n), rng.uniform(-1, 1, robot.n)
+        np.testing.assert_array_equal(sp.mass_matrix(q), sm.mass_matrix(q))
+        np.testing.assert_array_equal(sp.bias_forces(q, qd), sm.bias_forces(q, qd))
+        w = rng.normal(size=6)
+        d = sp.make_data()
+        sp.set_state(d, q, qd)
+        d.xfrc_applied[sp.port_body(frame)] = w
+        mujoco.mj_forward(sp.model, d)
+        tau = robot.frame_jacobian(q, frame).T @ w  # LOCAL_WORLD_ALIGNED: [linear; angular] in world axes
+        M_ref = pin.crba(robot.model, robot.model.createData(), q)
+        M_ref = np.triu(M_ref) + np.triu(M_ref, 1).T
+        qdd_ref = np.linalg.solve(M_ref, tau - pin.rnea(robot.model, robot.model.createData(), q, qd, 0 * qd))
+        qdd = np.array(d.qacc[sp.dof_adr])
+        np.testing.assert_allclose(qdd, qdd_ref, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(qdd_ref).max()))
+    with pytest.raises(UnknownFrameError, match="no disturbance port"):
+        sm.port_body(frame)
+    with pytest.raises(UnknownFrameError, match="nowhere"):
+        sm.with_ports(["nowhere"])
+
+
 def test_point_mass_floor_is_reported_and_tiny():
     sm = build_model(planar_2link())
     assert 0 < sm.inertia_added <= MIN_INERTIA

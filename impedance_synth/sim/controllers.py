@@ -63,17 +63,42 @@ class TaskKinematics:
 
     A `TaskMap` evaluates each component separately (one forward-kinematics pass
     per call); at a 1 kHz control rate that cost dominates.  This evaluator runs
-    ``computeJointJacobians`` once per state and reads every component from it.
-    It gives the same numbers as ``h.value(q)`` and ``h.jacobian(q)``.
+    ``computeJointJacobians`` once per state, reads each distinct frame once,
+    and forms z and J with two products by constant selection matrices:
+
+        ρ(q) = [p_1; …; p_F; q],            z = S_z ρ(q),
+        Φ(q) = [J_1; …; J_F; (J_com); I],    J = S_J Φ(q),
+
+    with p_f the world position of frame f and J_f its LOCAL_WORLD_ALIGNED
+    Jacobian (6 × n), and J_com the centre-of-mass Jacobian when ``with_com``
+    (rows that no coordinate selects; a controller uses them for gravity).
+    A `FramePosition` selects axes of p_f and of the linear rows of J_f, a
+    `FrameHeight` projects them on the direction against gravity, a
+    `JointCoordinates` component selects entries of q and rows of I.  It gives
+    the same numbers as ``h.value(q)`` and ``h.jacobian(q)``.
+
+    ρ and Φ are filled in place in buffers allocated once (`raw`): in the
+    simulation loop, allocating a dozen small arrays per tick costs more than
+    the arithmetic.
 
     Parameters
     ----------
     h : TaskMap
         A `FramePosition`, `FrameHeight`, `JointCoordinates` or a `Stack` of
-        them; any other map falls back to its own ``value`` and ``jacobian``.
+        them; any other map falls back to its own ``value`` and ``jacobian``
+        (``raw`` is then unavailable).
+    with_com : bool
+        Put J_com (3 × n) in Φ, after the frame Jacobians.
+
+    Attributes
+    ----------
+    S_z : ndarray, shape (dim, 3F + n)
+    S_J : ndarray, shape (dim, R), R = 6F (+ 3) + n
+    com_rows : slice
+        Rows of J_com in Φ (empty without ``with_com``).
     """
 
-    def __init__(self, h: TaskMap):
+    def __init__(self, h: TaskMap, *, with_com: bool = False):
         self.h = h
         self.robot = h.robot
         self.model = h.robot.model
@@ -81,53 +106,117 @@ class TaskKinematics:
         n = self.model.nv
         self.dim = h.dim
         comps = h.components if isinstance(h, Stack) else [h]
-        self._generic = not all(isinstance(c, (FramePosition, FrameHeight, JointCoordinates)) for c in comps)
-        # (frame id, rows, axis rows of the frame Jacobian or None, S (k, 3) for a general direction)
-        self._frames: list[tuple[int, slice, np.ndarray | None, np.ndarray]] = []
-        self._J0 = np.zeros((self.dim, n))  # constant rows (joint coordinates)
-        q_rows, q_idx = [], []
+        self.generic = not all(isinstance(c, (FramePosition, FrameHeight, JointCoordinates)) for c in comps)
+        self.with_com = bool(with_com)
+        fids: list[int] = []
+        for c in comps:
+            if isinstance(c, (FramePosition, FrameHeight)):
+                fid = self.model.getFrameId(c.frame)
+                if fid not in fids:
+                    fids.append(fid)
+        F = len(fids)
+        self.frame_ids = tuple(fids)
+        n_com = 3 if self.with_com else 0
+        self.com_rows = slice(6 * F, 6 * F + n_com)
+        R = 6 * F + n_com + n
+        S_z = np.zeros((self.dim, 3 * F + n))
+        S_J = np.zeros((self.dim, R))
         row = 0
         for c in comps:
             if isinstance(c, FramePosition):
-                axes = [AXES[a] for a in c.axes]
-                sel = slice(axes[0], axes[-1] + 1) if axes == list(range(axes[0], axes[-1] + 1)) else np.array(axes)
-                self._frames.append((self.model.getFrameId(c.frame), slice(row, row + c.dim), sel, None))
+                f = fids.index(self.model.getFrameId(c.frame))
+                for i, a in enumerate(c.axes):
+                    S_z[row + i, 3 * f + AXES[a]] = 1.0
+                    S_J[row + i, 6 * f + AXES[a]] = 1.0
             elif isinstance(c, FrameHeight):
+                f = fids.index(self.model.getFrameId(c.frame))
                 g = np.array(self.model.gravity.linear, dtype=float)
                 up = -g / np.linalg.norm(g)
-                i = int(np.argmax(np.abs(up)))
-                sel = slice(i, i + 1) if up[i] == 1.0 else None
-                self._frames.append((self.model.getFrameId(c.frame), slice(row, row + 1), sel, up[None, :]))
+                S_z[row, 3 * f:3 * f + 3] = up
+                S_J[row, 6 * f:6 * f + 3] = up
             elif isinstance(c, JointCoordinates):
                 for i, j in enumerate(c.joints):
                     jj = self.robot.joint_index(j)
-                    q_rows.append(row + i)
-                    q_idx.append(jj)
-                    self._J0[row + i, jj] = 1.0
+                    S_z[row + i, 3 * F + jj] = 1.0
+                    S_J[row + i, 6 * F + n_com + jj] = 1.0
             row += c.dim
-        self._q_rows = np.array(q_rows, dtype=int)
-        self._q_idx = np.array(q_idx, dtype=int)
-        self._has_joints = bool(q_rows)
+        self.S_z, self.S_J = S_z, S_J
+        # Buffers.  work = [ρ (3F + n); spare (R); 1]: `OpSpaceImpedance` writes Φq̇ into the spare
+        # part and applies its law to the whole vector.
+        self.work = np.zeros(3 * F + n + R + 1)
+        self.work[-1] = 1.0
+        self.rho = self.work[:3 * F + n]
+        self.spare = self.work[3 * F + n:3 * F + n + R]
+        self.Phi = np.zeros((R, n))
+        self.Phi[R - n:] = np.eye(n)
+        # Views of data.oMf[f].translation: the frame Jacobian call updates them in place.
+        p = [self.data.oMf[f].translation for f in fids]
+        self._slots = [(fid, slice(6 * i, 6 * i + 6), p[i], slice(3 * i, 3 * i + 3)) for i, fid in enumerate(fids)]
+        self._q_slot = slice(3 * F, 3 * F + n)
+
+    def raw(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(ρ(q), Φ(q)), shapes (3F + n,) and (R, n): views of the evaluator's buffers, valid until the next call."""
+        model, data, Phi, rho = self.model, self.data, self.Phi, self.rho
+        pin.computeJointJacobians(model, data, q)
+        for fid, rows, p, cols in self._slots:
+            Phi[rows] = pin.getFrameJacobian(model, data, fid, _LWA)  # also updates p, a view of data.oMf[fid]
+            rho[cols] = p
+        if self.with_com:
+            Phi[self.com_rows] = pin.jacobianCenterOfMass(model, data, False)  # from the joint Jacobians above
+        rho[self._q_slot] = q
+        return rho, Phi
 
     def evaluate(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(h(q), J(q)) with shapes (dim,) and (dim, n)."""
-        if self._generic:
+        if self.generic:
             return self.h.value(q), self.h.jacobian(q)
+        rho, Phi = self.raw(q)
+        return self.S_z @ rho, self.S_J @ Phi
+
+    def evaluate_many(self, Q: np.ndarray, *, jacobian: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
+        """h and J at every row of Q, shapes (T, dim) and (T, dim, n) (None without ``jacobian``).
+
+        One Pinocchio pass per row as in `evaluate` (forward kinematics only
+        without ``jacobian``); the products with S_z and S_J are done once on the
+        stacked arrays.
+        """
+        Q = np.asarray(Q, dtype=float)
+        T = Q.shape[0]
+        if self.generic:
+            Z = np.array([self.h.value(q) for q in Q]).reshape(T, self.dim)
+            return Z, (np.array([self.h.jacobian(q) for q in Q]).reshape(T, self.dim, -1) if jacobian else None)
+        rho_all = np.empty((T, self.rho.size))
+        if jacobian:
+            Phi_all = np.empty((T,) + self.Phi.shape)
+            for i in range(T):
+                rho_all[i], Phi_all[i] = self.raw(Q[i])
+            return rho_all @ self.S_z.T, self.S_J @ Phi_all
         model, data = self.model, self.data
-        pin.computeJointJacobians(model, data, q)
-        z = np.empty(self.dim)
-        J = self._J0.copy()
-        for fid, rows, sel, S in self._frames:
-            Jf = pin.getFrameJacobian(model, data, fid, _LWA)  # also updates data.oMf[fid]
-            if sel is not None:
-                z[rows] = data.oMf[fid].translation[sel]
-                J[rows] = Jf[sel]
-            else:
-                z[rows] = S @ data.oMf[fid].translation
-                J[rows] = S @ Jf[:3]
-        if self._has_joints:
-            z[self._q_rows] = q[self._q_idx]
-        return z, J
+        for i in range(T):
+            pin.forwardKinematics(model, data, Q[i])
+            for fid, _, p, cols in self._slots:
+                pin.updateFramePlacement(model, data, fid)
+                rho_all[i, cols] = p
+        rho_all[:, self._q_slot] = Q
+        return rho_all @ self.S_z.T, None
+
+
+def _affine_law(kin: TaskKinematics, G: np.ndarray) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+    """(q, q̇) ↦ Φ(q)ᵀ G [ρ(q); Φ(q) q̇; 1] with ρ, Φ from `TaskKinematics.raw`, in its buffers.
+
+    The control-rate path of `OpSpaceImpedance`; G has shape (R, 3F + n + R + 1).
+    The returned τ is a new array.
+    """
+    raw, work, spare, dot = kin.raw, kin.work, kin.spare, np.dot
+    x = np.empty(G.shape[0])
+
+    def law(q, qd):
+        _, Phi = raw(q)
+        dot(Phi, qd, out=spare)
+        dot(G, work, out=x)
+        return x @ Phi
+
+    return law
 
 
 # --------------------------------------------------------------------------------------------
@@ -244,23 +333,33 @@ class OpSpaceImpedance(Controller):
         self.K = _gain_matrix("k", k, N)
         self.B = _gain_matrix("b", b, N)
         self.r = as_vector("r", r, N)
+        for a in (self.K, self.B, self.r):
+            a.flags.writeable = False  # the law below is precomputed from them
         self.gravity_compensation = bool(gravity_compensation)
-        self._kin = TaskKinematics(h_c)
+        self._kin = kin = TaskKinematics(h_c, with_com=self.gravity_compensation)
         self._gdata = robot.model.createData()
         self._diag = bool(np.all(self.K == np.diag(np.diag(self.K))) and np.all(self.B == np.diag(np.diag(self.B))))
-        self._k, self._b = np.diag(self.K).copy(), np.diag(self.B).copy()
+        if not kin.generic:
+            # With z = S_z ρ and J = S_J Φ (see TaskKinematics), (2)-(3) is one affine map of
+            # w = [ρ; Φ q̇; 1] followed by Φᵀ:  τ = Φᵀ (S_Jᵀ K (r − S_z ρ) − S_Jᵀ B S_J Φ q̇ + c_g),
+            # the gravity torque g(q) = ∂U/∂q = −m J_comᵀ g₀ entering through the J_com rows of Φ
+            # (c_g = −m g₀ there, zero elsewhere).  Two small matrix products per tick instead of
+            # a dozen: the law is evaluated at the control rate.
+            S_z, S_J = kin.S_z, kin.S_J
+            c = S_J.T @ self.K @ self.r
+            if self.gravity_compensation:
+                c[kin.com_rows] = -pin.computeTotalMass(robot.model) * np.array(robot.model.gravity.linear)
+            self._law = _affine_law(kin, np.hstack([-S_J.T @ self.K @ S_z, -S_J.T @ self.B @ S_J, c[:, None]]))
 
     def torque(self, t, q, qd):
-        z, J = self._kin.evaluate(q)
-        zd = J @ qd
-        if self._diag:
-            F = self._k * (self.r - z) - self._b * zd
-        else:
-            F = self.K @ (self.r - z) - self.B @ zd
-        tau = J.T @ F
-        if self.gravity_compensation:
-            tau += pin.computeGeneralizedGravity(self.robot.model, self._gdata, q)
-        return tau
+        kin = self._kin
+        if kin.generic:
+            z, J = kin.evaluate(q)
+            tau = J.T @ (self.K @ (self.r - z) - self.B @ (J @ qd))
+            if self.gravity_compensation:
+                tau += pin.computeGeneralizedGravity(self.robot.model, self._gdata, q)
+            return tau
+        return self._law(q, qd)
 
     def storage(self, q, qd):
         """H_d of eq. (1): ½ q̇ᵀM(q)q̇ + ½ (h_c(q) − r)ᵀK(h_c(q) − r), J."""
@@ -278,13 +377,12 @@ class OpSpaceImpedance(Controller):
     def energy_series(self, Q, QD):
         """H_d (1) and ż_cᵀBż_c at every sample, from one kinematics pass per sample."""
         model, data = self.robot.model, self._gdata
-        H, P = np.empty(len(Q)), np.empty(len(Q))
-        for i, (q, qd) in enumerate(zip(Q, QD)):
-            z, J = self._kin.evaluate(q)
-            e, zd = z - self.r, J @ qd
-            H[i] = pin.computeKineticEnergy(model, data, q, qd) + 0.5 * e @ self.K @ e
-            P[i] = zd @ self.B @ zd
-        return H, P
+        Q, QD = np.asarray(Q, dtype=float), np.asarray(QD, dtype=float)
+        Z, J = self._kin.evaluate_many(Q)
+        E, ZD = Z - self.r, np.einsum("tij,tj->ti", J, QD)
+        kinetic = np.array([pin.computeKineticEnergy(model, data, q, qd) for q, qd in zip(Q, QD)])
+        H = kinetic + 0.5 * np.einsum("ti,ij,tj->t", E, self.K, E)
+        return H, np.einsum("ti,ij,tj->t", ZD, self.B, ZD)
 
     def linear_feedback(self, q_star):
         return self.h_c, np.hstack([self.K, self.B])

@@ -12,9 +12,11 @@ step) — and a way to apply it to the arm:
 * `FrameWrench` — a force (3,) or a wrench [force; torque] (6,), world axes,
   at a frame's origin.
 
-The simulation applies a disturbance through MuJoCo's own kinematics (site
-Jacobians), not through the controller's Pinocchio model, and holds it over each
-physics step; a switching time falls on the first physics step at or after it.
+The simulation applies a disturbance through MuJoCo's own kinematics, not
+through the controller's Pinocchio model: a force or torque at a frame stays
+constant in world axes between switching times while the arm moves under it
+(`impedance_synth.sim.applied`); a switching time falls on the first physics
+step at or after it.
 
 `larby_fig4` and `larby_fig6` are the disturbances of Larby & Forni, Figs 4 and 6.
 """
@@ -121,15 +123,19 @@ class Disturbance:
         """Frames at which the disturbance applies a force or torque."""
         return [c.target for c in self.channels if c.kind == "frame"]
 
-    def wrench_at(self, F: np.ndarray, frame: str) -> np.ndarray:
-        """World wrench [force; torque], shape (6,), that F_d applies at ``frame``."""
-        w = np.zeros(6)
+    def wrench_matrix(self, frame: str) -> np.ndarray:
+        """W, shape (6, m): the world wrench [force; torque] that F_d applies at ``frame`` is W F_d."""
+        W = np.zeros((6, self.dim))
         for c in self.channels:
             if c.kind == "frame" and c.target == frame:
-                w[:3] += c.force @ F
+                W[:3] += c.force
                 if c.torque is not None:
-                    w[3:] += c.torque @ F
-        return w
+                    W[3:] += c.torque
+        return W
+
+    def wrench_at(self, F: np.ndarray, frame: str) -> np.ndarray:
+        """World wrench [force; torque], shape (6,), that F_d applies at ``frame``."""
+        return self.wrench_matrix(frame) @ np.asarray(F, dtype=float)
 
     def describe(self) -> dict:
         return {

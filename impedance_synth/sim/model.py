@@ -19,7 +19,11 @@ Two ways to build it, which must give the same dynamics:
 Nothing is added that the `Robot` does not have: no joint damping, armature,
 friction, joint limits, contacts or actuator limits, unless asked for
 (``joint_damping``, ``armature``).  Every frame of the `Robot` gets a MuJoCo
-site of the same name, fixed to the body of its parent joint.
+site of the same name, fixed to the body of its parent joint.  A disturbance
+acting at a frame is applied through a *port* (``ports``,
+`SimModel.with_ports`): a body without mass, inertia or joint welded at the
+frame, named ``PORT_PREFIX + frame``, whose ``xfrc_applied`` acts at the frame.
+It changes neither M(q) nor the bias forces.
 
 MuJoCo needs a positive mass and positive principal moments of inertia for
 every moving body; the point masses of `planar_2link` have zero rotational
@@ -43,7 +47,7 @@ from .._validate import as_vector
 from ..exceptions import SpecError, UnknownFrameError
 from ..robots.robot import Robot
 
-__all__ = ["SimModel", "build_model", "mjcf_from_robot", "MIN_INERTIA", "MIN_MASS", "INTEGRATORS"]
+__all__ = ["SimModel", "build_model", "mjcf_from_robot", "MIN_INERTIA", "MIN_MASS", "INTEGRATORS", "PORT_PREFIX"]
 
 #: Floor on each principal moment of inertia of a moving body, kg·m² (MuJoCo rejects zero).
 MIN_INERTIA = 1e-12
@@ -56,6 +60,9 @@ INTEGRATORS = {
     "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
     "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
 }
+
+#: Name prefix of the massless port bodies at which disturbances act.
+PORT_PREFIX = "port:"
 
 _AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
 
@@ -110,6 +117,16 @@ def _frame_sites(robot: Robot) -> dict[int, list[tuple[str, pin.SE3]]]:
     return out
 
 
+def _port_frames(robot: Robot, ports) -> set[str]:
+    """The frames asked for as ports, checked against the robot's frames."""
+    ports = set(ports)
+    names = {f.name for f in robot.model.frames}
+    for p in sorted(ports):
+        if p not in names or p == "universe":
+            raise UnknownFrameError(f"unknown frame {p!r} in robot {robot.name!r} for a disturbance port")
+    return ports
+
+
 def _check_options(timestep: float, integrator: str) -> None:
     if not (isinstance(timestep, (int, float)) and math.isfinite(timestep) and timestep > 0):
         raise SpecError(f"simulation.physics_dt must be a positive number of seconds, got {timestep!r}")
@@ -124,6 +141,7 @@ def mjcf_from_robot(
     integrator: str = "RK4",
     joint_damping=None,
     armature=None,
+    ports=(),
 ) -> tuple[str, float]:
     """MJCF text of the robot, generated from its Pinocchio model.
 
@@ -136,6 +154,8 @@ def mjcf_from_robot(
     joint_damping, armature : array_like, shape (n,), optional
         Viscous joint damping (N·m·s/rad) and rotor inertia (kg·m²) per joint;
         default none (zero), as in the Pinocchio model.
+    ports : iterable of str
+        Frames that get a massless port body (see the module notes).
 
     Returns
     -------
@@ -150,6 +170,7 @@ def mjcf_from_robot(
     arm = np.zeros(n) if armature is None else as_vector("armature", armature, n)
     g = np.array(model.gravity.linear, dtype=float)
     sites = _frame_sites(robot)
+    ports = _port_frames(robot, ports)
     children: dict[int, list[int]] = {}
     for j in range(1, model.njoints):
         children.setdefault(int(model.parents[j]), []).append(j)
@@ -165,7 +186,11 @@ def mjcf_from_robot(
 
     def add_sites(parent_el, jid):
         for name, M in sites.get(jid, []):
-            ET.SubElement(parent_el, "site", name=name, pos=_fmt(M.translation), quat=_fmt(_quat_wxyz(M.rotation)))
+            pos, quat = _fmt(M.translation), _fmt(_quat_wxyz(M.rotation))
+            ET.SubElement(parent_el, "site", name=name, pos=pos, quat=quat)
+            if name in ports:
+                port = ET.SubElement(parent_el, "body", name=PORT_PREFIX + name, pos=pos, quat=quat)
+                ET.SubElement(port, "inertial", pos="0 0 0", mass="0", diaginertia="0 0 0")
 
     def add_body(parent_el, jid):
         nonlocal added
@@ -253,7 +278,7 @@ def _urdf_path(robot: Robot) -> Path | None:
     return p if p is not None and p.suffix == ".urdf" and p.is_file() else None
 
 
-def _spec_from_urdf(robot: Robot, path: Path, timestep, integrator, damping, arm) -> "mujoco.MjSpec":
+def _spec_from_urdf(robot: Robot, path: Path, timestep, integrator, damping, arm, ports=()) -> "mujoco.MjSpec":
     spec = mujoco.MjSpec.from_string(_stripped_urdf(robot, path))
     spec.option.timestep = float(timestep)
     spec.option.integrator = INTEGRATORS[integrator]
@@ -276,10 +301,16 @@ def _spec_from_urdf(robot: Robot, path: Path, timestep, integrator, damping, arm
     for body in spec.bodies:
         for j in body.joints:
             child_of[j.name] = body
+    ports = _port_frames(robot, ports)
     for jid, items in _frame_sites(robot).items():
         body = spec.worldbody if jid == 0 else child_of[model.names[jid]]
         for name, M in items:
-            body.add_site(name=name, pos=np.array(M.translation), quat=_quat_wxyz(M.rotation))
+            pos, quat = np.array(M.translation), _quat_wxyz(M.rotation)
+            body.add_site(name=name, pos=pos, quat=quat)
+            if name in ports:
+                port = body.add_body(name=PORT_PREFIX + name, pos=pos, quat=quat)
+                port.explicitinertial = True
+                port.mass, port.ipos, port.iquat, port.inertia = 0.0, np.zeros(3), np.array([1.0, 0, 0, 0]), np.zeros(3)
     return spec
 
 
@@ -300,10 +331,12 @@ class SimModel:
         MuJoCo qpos and dof address of each joint, in the order of the robot's q.
     site_ids : dict
         Frame name → MuJoCo site id (every frame of the robot).
-    body_of_site : dict
-        Frame name → MuJoCo body id that carries the site.
     inertia_added : float
         Largest change made by the floors `MIN_INERTIA`, `MIN_MASS`.
+    port_ids : dict
+        Frame name → MuJoCo body id of its port (only the frames built with one).
+    options : dict
+        The options of `build_model` it was built with (to derive `with_ports`).
     """
 
     robot: Robot
@@ -314,6 +347,9 @@ class SimModel:
     dof_adr: np.ndarray
     site_ids: dict[str, int] = field(default_factory=dict)
     inertia_added: float = 0.0
+    port_ids: dict[str, int] = field(default_factory=dict)
+    options: dict = field(default_factory=dict)
+    _derived: dict = field(default_factory=dict, repr=False, compare=False)
 
     @property
     def n(self) -> int:
@@ -340,6 +376,28 @@ class SimModel:
                 + ", ".join(self.site_ids)
             )
         return self.site_ids[frame]
+
+    def port_body(self, frame: str) -> int:
+        """MuJoCo body id of the port at ``frame`` (`with_ports`)."""
+        self.site_id(frame)
+        if frame not in self.port_ids:
+            raise UnknownFrameError(f"frame {frame!r} has no disturbance port in this model; use with_ports")
+        return self.port_ids[frame]
+
+    def with_ports(self, frames) -> "SimModel":
+        """This model with a port at each of ``frames`` (built once, then reused).
+
+        The ports are massless bodies (module notes), so the dynamics are those
+        of this model; timestep and integrator are this model's current ones.
+        """
+        want = frozenset(frames)
+        if want <= set(self.port_ids):
+            return self
+        key = (want | frozenset(self.port_ids), self.timestep, self.integrator)
+        if key not in self._derived:
+            opts = {**self.options, "timestep": self.timestep, "integrator": self.integrator}
+            self._derived[key] = build_model(self.robot, ports=sorted(key[0]), **opts)
+        return self._derived[key]
 
     def set_state(self, data, q, qd=None) -> None:
         """Write q (rad) and q̇ (rad/s), in the robot's joint order, into ``data``."""
@@ -381,6 +439,7 @@ def build_model(
     integrator: str = "RK4",
     joint_damping=None,
     armature=None,
+    ports=(),
 ) -> SimModel:
     """Build the MuJoCo model of ``robot``.
 
@@ -397,6 +456,9 @@ def build_model(
         smooth, contact-free dynamics simulated here.
     joint_damping, armature : array_like, shape (n,), optional
         Only if asked: viscous joint damping (N·m·s/rad) and armature (kg·m²).
+    ports : iterable of str
+        Frames that get a massless port body for disturbances (module notes);
+        `simulate` adds the ones it needs through `SimModel.with_ports`.
 
     Returns
     -------
@@ -416,13 +478,13 @@ def build_model(
     added = 0.0
     try:
         if path is not None:
-            spec = _spec_from_urdf(robot, path, timestep, integrator, damping, arm)
+            spec = _spec_from_urdf(robot, path, timestep, integrator, damping, arm, ports)
             mjm = spec.compile()
             xml = spec.to_xml()
             used = "urdf"
         else:
             xml, added = mjcf_from_robot(robot, timestep=timestep, integrator=integrator,
-                                         joint_damping=damping, armature=arm)
+                                         joint_damping=damping, armature=arm, ports=ports)
             mjm = mujoco.MjModel.from_xml_string(xml)
             used = "pinocchio"
     except ValueError as e:  # MuJoCo's compiler errors
@@ -437,5 +499,12 @@ def build_model(
     if mjm.nv != n:
         raise SpecError(f"MuJoCo model of {robot.name!r} has {mjm.nv} degrees of freedom, the robot {n}")
     sites = {mujoco.mj_id2name(mjm, mujoco.mjtObj.mjOBJ_SITE, i): i for i in range(mjm.nsite)}
+    port_ids = {}
+    for frame in sorted(set(ports)):
+        port_ids[frame] = mujoco.mj_name2id(mjm, mujoco.mjtObj.mjOBJ_BODY, PORT_PREFIX + frame)
+        if port_ids[frame] < 0:
+            raise SpecError(f"MuJoCo model of {robot.name!r} has no port body for frame {frame!r}")
+    options = {"source": used, "joint_damping": damping, "armature": arm}
     return SimModel(robot=robot, model=mjm, source=used, xml=xml, qpos_adr=np.array(qpos_adr),
-                    dof_adr=np.array(dof_adr), site_ids=sites, inertia_added=added)
+                    dof_adr=np.array(dof_adr), site_ids=sites, inertia_added=added, port_ids=port_ids,
+                    options=options)

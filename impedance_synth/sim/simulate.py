@@ -1,14 +1,17 @@
 """Run a controller on the MuJoCo arm under a disturbance, and check the guarantees on the trajectory.
 
 `simulate` steps MuJoCo at the physics step and calls the controller at the
-control rate (its torque held in between); the disturbance is applied at every
-physics step through MuJoCo's kinematics.  The returned `SimResult` holds the
-trajectories and two checks of the design's claims (Larby & Forni, Theorem 1):
+control rate (its torque held in between); the disturbance is a force constant
+in world axes between its switching times, which MuJoCo applies at its frame
+through its own kinematics (`impedance_synth.sim.applied`).  The returned
+`SimResult` holds the trajectories and two checks of the design's claims
+(Larby & Forni, Theorem 1):
 
 * **energy balance** (passivity): H_d(t) − H_d(0) ≤ ∫₀ᵗ F_dᵀ ż_d dτ for all t,
   H_d the controller's storage (1), within `ENERGY_RTOL` of the energy scale of
-  the run (plus `ENERGY_ATOL`).  The supplied energy is accumulated at every
-  physics step as τ_extᵀ Δq, exact for a generalized force held over the step.
+  the run (plus `ENERGY_ATOL`).  The supplied energy is f·Δp per interval for a
+  force f at a frame whose position moves by Δp, and τ·Δq for a joint torque:
+  exact for forces held constant (`AppliedDisturbance.work`).
 * **L2 gain**: ‖y‖₂ / ‖F_d‖₂ with y = [W1 (z_d − z_d*); W2 ż_d] (eqs (5), (7b))
   over the run, next to the bound γ, the linear H∞ norm of the plant (7) at q*
   under the same gains, and the gain of the linear closed loop driven by the
@@ -31,6 +34,7 @@ from ..exceptions import SpecError
 from ..opspace.linearize import linearize, weight_matrix
 from ..opspace.maps import TaskMap
 from ..robots.robot import Robot
+from .applied import AppliedDisturbance
 from .controllers import Controller, TaskKinematics
 from .disturbances import Disturbance
 from .model import SimModel, build_model
@@ -256,18 +260,6 @@ def _steps(control_rate: float, physics_dt: float) -> int:
     return n_sub
 
 
-def _prepare_channels(sm: SimModel, dist: Disturbance | None):
-    if dist is None:
-        return [], []
-    frames, joints = [], []
-    for c in dist.channels:
-        if c.kind == "frame":
-            frames.append((sm.site_id(c.target), c.force, c.torque))
-        else:
-            joints.append((int(sm.dof_adr[c.target]), c.force))
-    return frames, joints
-
-
 def simulate(
     robot: Robot | SimModel,
     controller: Controller,
@@ -342,37 +334,34 @@ def simulate(
     qd0 = np.zeros(n) if qd0 is None else as_vector("qd0", qd0, n)
     K = int(round(duration / control_dt))
 
-    m_, d_ = sm.model, sm.make_data()
-    sm.set_state(d_, q0, qd0)
+    applied = AppliedDisturbance(sm, disturbance)
+    sm_run = applied.sm  # with a port body at each frame the disturbance acts on
+    m_, d_ = sm_run.model, sm_run.make_data()
+    sm_run.set_state(d_, q0, qd0)
     mujoco.mj_forward(m_, d_)
     act = np.array([mujoco.mj_name2id(m_, mujoco.mjtObj.mjOBJ_ACTUATOR, j) for j in robot.joint_names])
-    qa, da = sm.qpos_adr, sm.dof_adr
+    qa, da = sm_run.qpos_adr, sm_run.dof_adr
     identity = bool(np.all(qa == np.arange(n)) and np.all(da == np.arange(n)) and np.all(act == np.arange(n)))
-    frames, joints = _prepare_channels(sm, disturbance)
     if disturbance is not None:
         ev, vals = disturbance.schedule()
-        m_dim = disturbance.dim
     else:
-        ev, vals, m_dim = np.array([0.0]), np.zeros((1, 0)), 0
+        ev, vals = np.array([0.0]), np.zeros((1, 0))
+    # physics step at which each switching time takes effect: the first at or after it
+    ev_step = np.array([math.ceil((e - 1e-12) / physics_dt) for e in ev], dtype=np.int64)
+    ev_step[0] = 0
     f_frame = disturbance.frames()[0] if disturbance is not None and disturbance.frames() else None
 
     T = K + 1
     t_log = np.arange(T) * control_dt
-    q_log, qd_log = np.empty((T, n)), np.empty((T, n))
-    tau_log, text_log = np.empty((T, n)), np.zeros((T, n))
-    F_log = np.zeros((T, m_dim))
-    S_log = np.zeros(T)
-    jacp, jacr = np.zeros((3, m_.nv)), np.zeros((3, m_.nv))
-    qfrc = np.zeros(m_.nv)
-    S = 0.0
-    ev_i = 0
+    q_log, qd_log, tau_log = np.empty((T, n)), np.empty((T, n)), np.empty((T, n))
+    splits: list[tuple[int, int, np.ndarray, np.ndarray, int]] = []  # switches inside a control period
     n_ev = ev.size
-    F = vals[0]
-    active = bool(np.any(F != 0))
-    wf = [(sid, A @ F, None if B is None else B @ F) for sid, A, B in frames]
-    tq = np.zeros(m_.nv)
-    for dof, row in joints:
-        tq[dof] += row @ F
+    ev_i = 0
+    applied.apply(d_, vals[0])
+    never = np.iinfo(np.int64).max
+    next_step = int(ev_step[1]) if n_ev > 1 else never
+    qsel, dsel, asel = (slice(None),) * 3 if identity else (qa, da, act)
+    torque, mj_step = controller.torque, mujoco.mj_step
     # MuJoCo's warnings (a diverging acceleration or control) are collected instead of being
     # printed and written to a log file in the working folder; any warning ends the run.
     warnings: list[str] = []
@@ -382,58 +371,31 @@ def simulate(
     controller.reset()
     t_wall = time.perf_counter()
     k_end = K
+    step = 0
     try:
-        qpos, qvel, ctrl, qfrc_applied = d_.qpos, d_.qvel, d_.ctrl, d_.qfrc_applied
+        qpos, qvel, ctrl = d_.qpos, d_.qvel, d_.ctrl
         for k in range(T):
-            t = k * control_dt
-            if identity:
-                q, qd = qpos.copy(), qvel.copy()
-            else:
-                q, qd = qpos[qa], qvel[da]
-            tau = np.asarray(controller.torque(t, q, qd), dtype=float)
-            q_log[k], qd_log[k], tau_log[k] = q, qd, tau
-            S_log[k] = S
+            q, qd = q_log[k], qd_log[k]
+            q[:] = qpos[qsel]
+            qd[:] = qvel[dsel]
+            tau = torque(k * control_dt, q, qd)
+            tau_log[k] = tau
             if k == K:
                 break
-            if identity:
-                ctrl[:] = tau
+            ctrl[asel] = tau
+            if next_step >= step + n_sub:  # no switching time in this control period
+                mj_step(m_, d_, n_sub)
             else:
-                ctrl[act] = tau
-            for s in range(n_sub):
-                ts = t + s * physics_dt
-                while ev_i + 1 < n_ev and ts >= ev[ev_i + 1] - 1e-12:
-                    ev_i += 1
-                    F = vals[ev_i]
-                    was_active, active = active, bool(np.any(F != 0))
-                    if was_active and not active:
-                        qfrc[:] = 0.0
-                        qfrc_applied[:] = 0.0
-                    # world force and torque at each frame, joint torques: constant until the next event
-                    wf = [(sid, A @ F, None if B is None else B @ F) for sid, A, B in frames]
-                    tq = np.zeros(m_.nv)
-                    for dof, row in joints:
-                        tq[dof] += row @ F
-                if active:
-                    mujoco.mj_kinematics(m_, d_)
-                    mujoco.mj_comPos(m_, d_)
-                    qfrc[:] = tq
-                    for sid, f, tor in wf:
-                        mujoco.mj_jacSite(m_, d_, jacp, jacr, sid)
-                        qfrc += f @ jacp
-                        if tor is not None:
-                            qfrc += tor @ jacr
-                    qfrc_applied[:] = qfrc
-                    if s == 0:
-                        F_log[k] = F
-                        text_log[k] = qfrc[da]
-                    if n_sub > 1:
-                        qpos_before = qpos.copy()
-                        mujoco.mj_step(m_, d_)
-                        S += qfrc.dot(qpos - qpos_before)
-                    else:
-                        mujoco.mj_step(m_, d_)
-                else:
-                    mujoco.mj_step(m_, d_)
+                for s in range(n_sub):
+                    if step + s == next_step:
+                        while ev_i + 1 < n_ev and ev_step[ev_i + 1] <= step + s:
+                            ev_i += 1
+                        next_step = int(ev_step[ev_i + 1]) if ev_i + 1 < n_ev else never
+                        applied.apply(d_, vals[ev_i])
+                        if s:
+                            splits.append((k, s, qpos[qa].copy(), qvel[da].copy(), ev_i))
+                    mj_step(m_, d_)
+            step += n_sub
             if warnings:
                 diverged = True
                 k_end = k + 1
@@ -444,21 +406,26 @@ def simulate(
     if diverged:
         T = k_end
         t_log, q_log, qd_log, tau_log = t_log[:T], q_log[:T], qd_log[:T], tau_log[:T]
-        text_log, F_log, S_log = text_log[:T], F_log[:T], S_log[:T]
-    # Work of torques held over [t_k, t_k+1): exactly τ_kᵀ(q_k+1 − q_k).  With one physics step
-    # per tick the disturbance's generalized force is held too (else it was summed per step).
+        splits = [sp for sp in splits if sp[0] < T - 1]
+    # F_d held over [t_k, t_k+1): its value at the first physics step of the period
+    F_log = vals[np.searchsorted(ev_step, np.arange(T) * n_sub, side="right") - 1]
+    # Work of the control torques held over [t_k, t_k+1): exactly τ_kᵀ(q_k+1 − q_k).
     dq_log = np.diff(q_log, axis=0)
     W_log = np.zeros(T)
     W_log[1:] = np.cumsum(np.einsum("ij,ij->i", tau_log[:-1], dq_log))
-    if n_sub == 1:
-        S_log = np.zeros(T)
-        S_log[1:] = np.cumsum(np.einsum("ij,ij->i", text_log[:-1], dq_log))
-    if T > 0:
-        # the last sample's held values are those of the next (unsimulated) interval
-        F_log[T - 1] = disturbance.value(t_log[T - 1]) if disturbance is not None else F_log[T - 1]
-    f_ext = np.zeros((T, 6))
-    if f_frame is not None:
-        f_ext = np.array([disturbance.wrench_at(F_log[k], f_frame) for k in range(T)])
+    # Work of the disturbance, piece by piece between the control ticks and any switch inside a period.
+    tick_at = np.arange(T) + np.searchsorted([sp[0] for sp in splits], np.arange(T), side="left")
+    P = T + len(splits)
+    ts, Qs, QDs, Fs = np.empty(P), np.empty((P, n)), np.empty((P, n)), np.empty((P, vals.shape[1]))
+    ts[tick_at], Qs[tick_at], QDs[tick_at], Fs[tick_at] = t_log, q_log, qd_log, F_log
+    for i, (k, s, qs, qds, e) in enumerate(splits):
+        j = tick_at[k] + 1 + sum(1 for sp in splits[:i] if sp[0] == k)
+        ts[j], Qs[j], QDs[j], Fs[j] = k * control_dt + s * physics_dt, qs, qds, vals[e]
+    W_ext, tau_ext_all = applied.work(ts, Qs, QDs, Fs)
+    S_all = np.concatenate([[0.0], np.cumsum(W_ext)])
+    S_log = S_all[tick_at]
+    text_log = tau_ext_all[tick_at]
+    f_ext = F_log @ disturbance.wrench_matrix(f_frame).T if f_frame is not None else np.zeros((T, 6))
 
     settings = {
         "robot": robot.name, "robot_source": robot.source, "model_source": sm.source,
@@ -469,6 +436,7 @@ def simulate(
         "energy_rtol": ENERGY_RTOL, "energy_atol_J": ENERGY_ATOL, "gain_rtol": GAIN_RTOL,
         "settling_band": SETTLING_BAND, "mujoco_version": mujoco.__version__,
         "inertia_floor_added": sm.inertia_added, "mujoco_warnings": warnings,
+        "disturbance_ports": sorted(sm_run.port_ids),
     }
     if q_ref is None and hasattr(controller, "q_star"):
         q_ref = controller.q_star
@@ -622,19 +590,14 @@ def _analyse(res: SimResult, controller: Controller, perf: Performance | None, d
         h_c = lin[0]
     if h_c is not None:
         res.c_labels = list(h_c.labels)
-        kin_c = TaskKinematics(h_c)
-        res.z_c = np.array([kin_c.evaluate(qk)[0] for qk in q])
+        res.z_c = TaskKinematics(h_c).evaluate_many(q, jacobian=False)[0]
         r = getattr(controller, "r", None)
         res.z_c_ref = np.asarray(r, dtype=float) if r is not None else h_c.value(q_lin)
     if perf is not None:
         h_d = perf.h_d
         res.d_labels = list(h_d.labels)
-        kin_d = TaskKinematics(h_d)
-        res.z_d = np.empty((T, h_d.dim))
-        zdd = np.empty((T, h_d.dim))
-        for k in range(T):
-            z, J = kin_d.evaluate(q[k])
-            res.z_d[k], zdd[k] = z, J @ qd[k]
+        res.z_d, J_d = TaskKinematics(h_d).evaluate_many(q)
+        zdd = np.einsum("tij,tj->ti", J_d, qd)
         res.z_d_ref = h_d.value(perf.q_star)
         res.y = np.hstack([(res.z_d - res.z_d_ref) @ perf.W1.T, zdd @ perf.W2.T])
     # storage and energy balance
