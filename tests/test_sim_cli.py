@@ -149,6 +149,34 @@ def test_simulate_a_damping_spec_from_zero(tmp_path):
     assert all(c["holds"] for c in doc["checks"] if c["required"])
 
 
+def test_simulate_a_task_space_damping_design_of_a_redundant_arm(tmp_path):
+    """Coleman et al. Remark 2 on the Panda (hand position, 3 of 7 joints): a 5 N push along x deflects
+    the hand by f / k_x (Hooke's law in the task space, the redundancy left to itself)."""
+    spec = tmp_path / "panda_task.yaml"
+    spec.write_text("""name: panda_task
+method: damping
+robot: panda
+q_star: [0, "-pi/4", 0, "-3*pi/4", 0, "pi/2", "pi/4"]
+space: task
+task: [{type: frame_position, frame: panda_hand_tcp}]
+K: [3000, 5000, 12000]
+xi: 1.0
+simulation:
+  name: push
+  duration: 2.0
+  disturbance: [{frame: panda_hand_tcp, force: [5, 0, 0], start: 0.2, end: 1.2}]
+""")
+    r = runner.invoke(app, ["simulate", str(spec), "-o", str(tmp_path), "--no-plots"])
+    assert r.exit_code == 0, r.output
+    doc = json.loads((tmp_path / "panda_task.push.sim.json").read_text())
+    assert doc["settings"]["controller"]["type"] == "opspace"
+    assert doc["metrics"]["coordinates"]["which"] == "z_c"
+    peak = doc["metrics"]["coordinates"]["peak"]
+    assert peak[0] == pytest.approx(5.0 / 3000.0, rel=1e-3)  # critically damped: no overshoot
+    assert max(peak[1:]) < 0.1 * peak[0]
+    assert all(c["holds"] for c in doc["checks"] if c["required"])
+
+
 def test_simulate_missing_file_exits_2(tmp_path):
     r = runner.invoke(app, ["simulate", str(tmp_path / "nope.yaml")])
     assert r.exit_code == 2 and "nope.yaml" in r.output

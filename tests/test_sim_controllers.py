@@ -14,7 +14,13 @@ import pinocchio as pin
 import pytest
 import scipy.signal
 
-from impedance_synth.design.damping import coleman_c11_potential, design_damping
+from impedance_synth.design.damping import (
+    LogCoshPotential,
+    QuadraticPotential,
+    coleman_c11_potential,
+    design_damping,
+    operational_space_inertia,
+)
 from impedance_synth.design.mapping import cartesian_to_joint
 from impedance_synth.exceptions import DimensionError, SpecError
 from impedance_synth.opspace import FramePosition, JointCoordinates, Stack, linearize
@@ -29,6 +35,7 @@ from impedance_synth.sim import (
     Pulse,
     TaskForce,
     TaskKinematics,
+    TaskPotential,
     circle_reference,
     larby_fig4,
     larby_fig6,
@@ -112,6 +119,101 @@ def test_opspace_torque_is_larby_2_3(iiwa_problem):
         H_ref = 0.5 * qd @ robot.mass_matrix(q) @ qd + 0.5 * e @ (k * e)
         assert c.storage(q, qd) == pytest.approx(H_ref, rel=1e-12)
         assert c.dissipation(q, qd) == pytest.approx((Jc @ qd) @ (b * (Jc @ qd)), rel=1e-12)
+
+
+def test_task_potential_torque_is_coleman_2_in_task_coordinates(two_link):
+    """τ = g − Jᵀ(∂V_d/∂x + D_x J q̇) (Coleman et al. (2), Remark 2), written out for a ln cosh V_d."""
+    robot, h = two_link
+    q_star = np.array([0.3, 1.2])
+    x_star = h.value(q_star)
+    alpha, beta = np.array([4.0, 9.0]), 10.0
+    D = np.array([[20.0, 3.0], [3.0, 30.0]])
+    c = TaskPotential(robot, h, LogCoshPotential(alpha, beta, x_star), D, q_star)
+    rng = np.random.default_rng(4)
+    for _ in range(5):
+        q, qd = q_star + rng.uniform(-0.3, 0.3, 2), rng.uniform(-1, 1, 2)
+        J, xt = h.jacobian(q), h.value(q) - x_star
+        tau_ref = robot.gravity(q) - J.T @ (alpha * beta * np.tanh(beta * xt) + D @ (J @ qd))
+        np.testing.assert_allclose(c.torque(0.0, q, qd), tau_ref, atol=1e-12)
+        H_ref = 0.5 * qd @ robot.mass_matrix(q) @ qd + np.sum(alpha * np.log(np.cosh(beta * xt)))
+        assert c.storage(q, qd) == pytest.approx(H_ref, rel=1e-12)
+        assert c.dissipation(q, qd) == pytest.approx((J @ qd) @ D @ (J @ qd), rel=1e-12)
+    # a quadratic V_d with a constant D is Larby & Forni's (2)-(3) with full K and B
+    K = np.array([[400.0, 50.0], [50.0, 900.0]])
+    quad = TaskPotential(robot, h, QuadraticPotential(K, x_star), D, q_star)
+    op = OpSpaceImpedance(robot, h, K, D, x_star)
+    q, qd = q_star + 0.1, np.array([0.5, -0.2])
+    np.testing.assert_allclose(quad.torque(0.0, q, qd), op.torque(0.0, q, qd), atol=1e-12)
+    with pytest.raises(ValueError, match="D_x"):
+        TaskPotential(robot, h, QuadraticPotential(K, x_star), -D, q_star)
+
+
+def test_task_space_damping_design_has_its_modes_on_the_arm(tmp_path):
+    """A task-space design (Coleman et al. Remark 2) on the 2-link arm: from a small offset the simulated
+    end effector follows the linear task loop Λ(q*) x̃̈ + D_x x̃̇ + K_x x̃ = 0 of the design."""
+    from scipy.linalg import expm
+
+    from impedance_synth.sim import run_file
+
+    spec = tmp_path / "task.yaml"
+    spec.write_text("""name: task
+method: damping
+robot: planar_2link
+q_star: [0.3, 1.2]
+space: task
+task: [{type: frame_position, frame: ee, axes: [x, y]}]
+K: [[400, 50], [50, 900]]
+xi: [0.4, 1.7]
+simulation: {name: offset, duration: 2.0, control_rate: 4000, q0: [0.3005, 1.1995]}
+""")
+    res = run_file(spec)
+    assert res.passed and res.settings["controller"]["type"] == "opspace"
+    robot = planar_2link()
+    h = Stack([FramePosition(robot, "ee", ["x", "y"])])
+    q_star = np.array([0.3, 1.2])
+    Lam = operational_space_inertia(robot.mass_matrix(q_star), h.jacobian(q_star))
+    K = np.array([[400.0, 50.0], [50.0, 900.0]])
+    D = design_damping(Lam, K, [0.4, 1.7]).D
+    np.testing.assert_allclose(res.settings["controller"]["b"], D, rtol=1e-9)
+    A = np.block([[np.zeros((2, 2)), np.eye(2)], [-np.linalg.solve(Lam, K), -np.linalg.solve(Lam, D)]])
+    x0 = np.concatenate([res.z_c[0] - h.value(q_star), np.zeros(2)])
+    X = np.array([(expm(A * t) @ x0)[:2] for t in res.t[::200]])
+    dev = res.z_c[::200] - h.value(q_star)
+    # the nonlinear arm, sampled at 4 kHz, against the design's linear task loop (8.5e-4 measured);
+    # the naive D = 2ξ√K would be off by tens of per cent
+    assert np.abs(dev - X).max() < 5e-3 * np.abs(X).max()
+
+
+def test_online_task_damping_keeps_the_ratios_at_every_pose(tmp_path):
+    """simulation.online for a task-space design: D_x(q) from Λ(q) gives ζ = ξ at every pose."""
+    from impedance_synth.sim.spec import _damping_parts, load_design, parse_simulation
+
+    spec = tmp_path / "task.yaml"
+    spec.write_text("""name: task
+method: damping
+robot: planar_2link
+q_star: [0.3, 1.2]
+space: task
+task: [{type: frame_position, frame: ee, axes: [x, y]}]
+K: [[400, 50], [50, 900]]
+xi: [0.4, 1.7]
+""")
+    design = load_design(spec)
+    robot, c, _ = _damping_parts(design, parse_simulation({"online": True}))
+    assert isinstance(c, TaskPotential) and c.online
+    K = np.array([[400.0, 50.0], [50.0, 900.0]])
+    h = c.h_c
+    for q in (np.array([0.3, 1.2]), np.array([0.1, 1.6]), np.array([-0.4, 0.9])):
+        J = h.jacobian(q)
+        Lam = np.linalg.inv(J @ np.linalg.solve(robot.mass_matrix(q), J.T))
+        lam = np.linalg.eigvals(np.block([[np.zeros((2, 2)), np.eye(2)],
+                                          [-np.linalg.solve(Lam, K), -np.linalg.solve(Lam, c.damping_matrix(q))]]))
+        # ζ = 0.4: a complex pair with −Re λ / |λ| = 0.4; ξ = 1.7: two real roots ω(−ξ ± √(ξ² − 1)),
+        # whose sum is −2ξω and product ω²
+        pair = [z for z in lam if z.imag > 1e-9]
+        real = np.array([z.real for z in lam if abs(z.imag) <= 1e-9])
+        assert len(pair) == 1 and -pair[0].real / abs(pair[0]) == pytest.approx(0.4, rel=1e-9)
+        assert -real.sum() / (2 * np.sqrt(real.prod())) == pytest.approx(1.7, rel=1e-9)
 
 
 def test_opspace_rejects_bad_gains(two_link):

@@ -1,7 +1,8 @@
 """Disturbance-response simulation in MuJoCo, and time-domain checks of the designs.
 
 * `build_model` — a MuJoCo model of a `Robot` (same kinematics, masses, inertias).
-* Controllers — Larby & Forni (2)–(3), Coleman et al. (2) and (8), Saldarriaga et al. (18)–(19).
+* Controllers — Larby & Forni (2)–(3), Coleman et al. (2) and (8) in joint or task coordinates,
+  Saldarriaga et al. (18)–(19).
 * Disturbances — step and pulse forces, wrenches or task-space forces F_d.
 * `simulate` — runs them and returns a `SimResult` with the energy-balance and L2-gain checks.
 
@@ -20,7 +21,8 @@ _WHERE = {
     "build_model": "model", "mjcf_from_robot": "model", "SimModel": "model",
     "Controller": "controllers", "OpSpaceImpedance": "controllers", "JointPD": "controllers",
     "JointPotential": "controllers", "JointImpedanceTracking": "controllers",
-    "JointTrajectory": "controllers", "circle_reference": "controllers", "TaskKinematics": "controllers",
+    "JointTrajectory": "controllers", "TaskPotential": "controllers", "circle_reference": "controllers",
+    "TaskKinematics": "controllers", "AppliedDisturbance": "applied",
     "Disturbance": "disturbances", "TaskForce": "disturbances", "FrameWrench": "disturbances",
     "Pulse": "disturbances", "larby_fig4": "disturbances", "larby_fig6": "disturbances",
     "simulate": "simulate", "SimResult": "simulate", "Performance": "simulate", "segment_metrics": "simulate",

@@ -334,15 +334,12 @@ def _damping_parts(design: Design, sim: SimulationSpec):
     if design.doc is None:
         design.doc = solve(spec, design.base_dir).to_dict()  # solved once, reused by further scenarios
     doc = design.doc
-    if doc.get("space", "joint") != "joint":
-        # K and D of a task-space design act on task coordinates through J(q); the joint PD
-        # controller here would read them as joint matrices.
-        raise SpecError(f"{spec.name}: space: {doc.get('space')!r} designs cannot be simulated yet "
-                        "(the simulation runs joint-space damping designs)")
     K = np.asarray(doc["K"], dtype=float)
     D = np.asarray(doc["D"], dtype=float)
     q_star = _vector("q_star", doc["q_star"], n)
     xi = np.asarray(doc.get("xi", 1.0), dtype=float)
+    if doc.get("space", "joint") == "task":
+        return robot, _task_space_controller(spec, design, robot, q_star, K, D, xi, sim), q_star
     Dq = D
     if sim.online:
         if doc.get("approach") == "naive":
@@ -357,6 +354,38 @@ def _damping_parts(design: Design, sim: SimulationSpec):
     else:
         ctrl = JointPD(robot, q_star, K, Dq)
     return robot, ctrl, q_star
+
+
+def _task_space_controller(spec, design: Design, robot, q_star, K, D, xi, sim):
+    """The controller of a task-space damping design (Coleman et al. Remark 2).
+
+    K and D of the design are task matrices: they act on x = h(q) through J(q).
+    A quadratic V_d with a constant D is the operation-space law (2)–(3) of
+    Larby & Forni; a potential, or D recomputed online from Λ(q), is the law (2)
+    in task coordinates (`TaskPotential`).
+    """
+    from ..design.damping import QuadraticPotential, design_damping, operational_space_inertia
+    from ..opspace import build_map
+    from ..spec.damping import _potential
+    from .controllers import OpSpaceImpedance, TaskPotential
+
+    task = build_map(robot, [c.model_dump() for c in spec.task])
+    x_star = task.value(q_star)
+    m = task.dim
+    Dx = D
+    if sim.online:
+        approach = design.doc.get("approach")
+        if approach == "proposed":
+            def Dx(q):  # noqa: E306 - D_x(q) from Λ(q) = (J M⁻¹ Jᵀ)⁻¹ at the current pose
+                return design_damping(operational_space_inertia(robot.mass_matrix(q), task.jacobian(q)), K, xi).D
+        elif approach != "naive":  # the naive D does not depend on the pose
+            raise SpecError("simulation.online: only the proposed and naive designs can be recomputed online")
+    if spec.potential is not None:
+        names = list(task.labels)
+        return TaskPotential(robot, task, _potential(spec, m, x_star, robot, names), Dx, q_star)
+    if callable(Dx):
+        return TaskPotential(robot, task, QuadraticPotential(K, x_star), Dx, q_star)
+    return OpSpaceImpedance(robot, task, K, Dx, x_star)
 
 
 def run_design(design: Design, scenario: dict | None = None, *, solver: str | None = None, name: str | None = None):
