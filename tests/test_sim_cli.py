@@ -177,6 +177,70 @@ simulation:
     assert all(c["holds"] for c in doc["checks"] if c["required"])
 
 
+SALDARRIAGA = """name: saldarriaga_panda
+method: modal
+robot: panda
+q: [0, "-pi/4", 0, "-3*pi/4", 0, "pi/2", "pi/4"]
+frame: panda_hand_tcp
+K_C: [3000, 5000, 12000, 100, 150, 100]
+C_C: [20, 30, 40, 12, 22, 0.75]
+"""
+
+
+def test_simulate_a_joint_based_cartesian_impedance_under_a_push(tmp_path):
+    """Saldarriaga et al.'s K_C, C_C on the Panda (method: modal with a robot): a constant 5 N push along x
+    ends at the Cartesian deflection f / K_C(x) of Hooke's law."""
+    spec = tmp_path / "sal.yaml"
+    spec.write_text(SALDARRIAGA + """simulation:
+  name: push
+  duration: 4.0
+  disturbance: [{frame: panda_hand_tcp, force: [5, 0, 0], start: 0.5}]
+""")
+    r = runner.invoke(app, ["simulate", str(spec), "-o", str(tmp_path), "--no-plots"])
+    assert r.exit_code == 0, r.output
+    doc = json.loads((tmp_path / "saldarriaga_panda.push.sim.json").read_text())
+    assert doc["settings"]["controller"]["type"] == "joint_impedance" and doc["settings"]["controller"]["with_KB"]
+    m = doc["metrics"]["coordinates"]
+    assert m["which"] == "z_c" and not m["tracking"]
+    assert m["final_deviation"][0] == pytest.approx(5.0 / 3000.0, rel=3e-3)  # 7.7e-4 measured
+    assert max(abs(x) for x in m["final_deviation"][1:]) < 0.01 * 5.0 / 3000.0
+
+
+def test_compare_circle_tracking_with_and_without_K_B(tmp_path):
+    """Saldarriaga §5: the hand tracks a 0.1 m circle in the xy plane with the complete (K_B) and the
+    classical mapping; both stay within millimetres of the circle."""
+    spec = tmp_path / "sal.yaml"
+    spec.write_text(SALDARRIAGA + "simulation: {name: circle, duration: 5.0, reference: {type: circle}}\n")
+    r = runner.invoke(app, ["compare", str(spec), "--variants", "complete,classical", "-o", str(tmp_path),
+                            "--no-plots"])
+    assert r.exit_code == 0, r.output
+    runs = json.loads((tmp_path / "compare.json").read_text())["runs"]
+    assert [x["name"] for x in runs] == ["saldarriaga_panda.complete.circle", "saldarriaga_panda.classical.circle"]
+    assert [x["settings"]["controller"]["with_KB"] for x in runs] == [True, False]
+    for x in runs:
+        m = x["metrics"]["coordinates"]
+        assert m["tracking"] and m["overshoot"] == [None] * 3
+        assert max(m["rms"]) < 5e-3 and max(m["peak"]) < 1e-2
+    z = np.load(tmp_path / "saldarriaga_panda.complete.circle.sim.npz")
+    ref = z["z_c_ref"]  # the moving reference: on the circle of radius 0.1 m about p0 − 0.1 e_x
+    centre = ref[0] - np.array([0.1, 0.0, 0.0])
+    np.testing.assert_allclose(np.linalg.norm(ref[:, :2] - centre[:2], axis=1), 0.1, atol=1e-4)
+    assert np.ptp(ref[:, 0]) > 0.15  # it goes round
+
+
+def test_a_scenario_field_of_another_method_is_refused(tmp_path):
+    spec = tmp_path / "sal.yaml"
+    spec.write_text(SALDARRIAGA + "simulation: {duration: 1.0, damping: naive}\n")
+    r = runner.invoke(app, ["simulate", str(spec), "-o", str(tmp_path)])
+    assert r.exit_code == 2 and "simulation.damping applies to method: hinf" in r.output
+    r = runner.invoke(app, ["simulate", str(TWO_LINK), "-o", str(tmp_path), "--duration", "0.1"],
+                      env={"COLUMNS": "200"})
+    assert r.exit_code == 0, r.output
+    scen = _scenario(tmp_path, reference={"type": "circle"})
+    r = runner.invoke(app, ["simulate", str(TWO_LINK), "-s", str(scen), "-o", str(tmp_path)])
+    assert r.exit_code == 2 and "simulation.reference applies to method: modal" in r.output
+
+
 def test_simulate_missing_file_exits_2(tmp_path):
     r = runner.invoke(app, ["simulate", str(tmp_path / "nope.yaml")])
     assert r.exit_code == 2 and "nope.yaml" in r.output

@@ -24,6 +24,10 @@ def _fmt(x, digits: int = 4) -> str:
     return f"{x:.{digits}g}"
 
 
+def _pct(x) -> str:
+    return "—" if x is None else _fmt(100 * x, 3)
+
+
 def _overrides(duration, control_rate, physics_dt, integrator, damping, xi, online) -> dict:
     out = {"duration": duration, "control_rate": control_rate, "physics_dt": physics_dt,
            "integrator": integrator, "damping": damping, "xi": xi}
@@ -53,11 +57,11 @@ def print_sim(res, console) -> None:
     m = res.metrics.get("coordinates", {})
     if m:
         t2 = Table(title=f"response ({m['which']} − reference)")
-        for col in ("coordinate", "peak", "overshoot %", "settling s", "final"):
+        for col in ("coordinate", "peak", "rms", "overshoot %", "settling s", "final"):
             t2.add_column(col, justify="right" if col != "coordinate" else "left")
         for i, lab in enumerate(m["labels"]):
-            t2.add_row(lab, _fmt(m["peak"][i]), _fmt(100 * m["overshoot"][i], 3), _fmt(m["settling_time"][i], 3),
-                       _fmt(m["final_deviation"][i]))
+            t2.add_row(lab, _fmt(m["peak"][i]), _fmt(m["rms"][i]), _pct(m["overshoot"][i]),
+                       _fmt(m["settling_time"][i], 3), _fmt(m["final_deviation"][i]))
         console.print(t2)
     g = res.metrics.get("l2_gain")
     if g:
@@ -71,13 +75,13 @@ def _compare_table(results, console) -> None:
     from rich.table import Table
 
     t = Table(title="comparison on one disturbance")
-    for col in ("design", "coordinate", "peak", "overshoot %", "settling s"):
+    for col in ("design", "coordinate", "peak", "rms", "overshoot %", "settling s"):
         t.add_column(col, justify="left" if col in ("design", "coordinate") else "right")
     for r in results:
         m = r.metrics["coordinates"]
         for i, lab in enumerate(m["labels"]):
-            t.add_row(r.name if i == 0 else "", lab, _fmt(m["peak"][i]), _fmt(100 * m["overshoot"][i], 3),
-                      _fmt(m["settling_time"][i], 3))
+            t.add_row(r.name if i == 0 else "", lab, _fmt(m["peak"][i]), _fmt(m["rms"][i]),
+                      _pct(m["overshoot"][i]), _fmt(m["settling_time"][i], 3))
     console.print(t)
     t2 = Table()
     for col in ("design", "L2 gain", "linear H∞", "γ", "peak torque N·m", "energy balance", "passed"):
@@ -89,6 +93,11 @@ def _compare_table(results, console) -> None:
                    _fmt(r.metrics["peak_torque"]["max"]), "—" if e is None else ("ok" if e.holds else "FAIL"),
                    "yes" if r.passed else "[red]no[/]")
     console.print(t2)
+
+
+#: The variants of ``compare`` per method, and the scenario field each sets.
+_VARIANTS = {"hinf": ("naive", "prescribed"), "modal": ("complete", "classical")}
+_VARIANT_FIELD = {"hinf": "damping", "modal": "mapping"}
 
 
 def register(app: typer.Typer) -> None:
@@ -135,8 +144,9 @@ def register(app: typer.Typer) -> None:
         sources: list[Path] = typer.Argument(..., help="specs or results to run on the same scenario"),
         out: Path = typer.Option(Path("results"), "-o", "--out", help="folder for the runs and compare.* files"),
         scenario: Optional[Path] = typer.Option(None, "--scenario", "-s", help="scenario YAML used for every design"),
-        variants: str = typer.Option("design", help="comma-separated damping variants of hinf designs: "
-                                                     "design, naive, prescribed"),
+        variants: str = typer.Option("design", help="comma-separated variants: design; for hinf designs naive, "
+                                                     "prescribed (damping); for modal designs complete, "
+                                                     "classical (mapping)"),
         xi: Optional[float] = typer.Option(None, help="damping ratio of the naive/prescribed variants"),
         duration: Optional[float] = typer.Option(None, help="simulated time, s"),
         control_rate: Optional[float] = typer.Option(None, help="control rate, Hz"),
@@ -150,18 +160,21 @@ def register(app: typer.Typer) -> None:
         def call():
             from .spec import load_design, run_design
 
-            bad = [v for v in wanted if v not in ("design", "naive", "prescribed")]
+            known = {v for vs in _VARIANTS.values() for v in vs} | {"design"}
+            bad = [v for v in wanted if v not in known]
             if bad or not wanted:
                 from ..exceptions import SpecError
 
-                raise SpecError(f"--variants: expected design, naive or prescribed, got {', '.join(bad) or 'nothing'}")
+                raise SpecError(f"--variants: expected {', '.join(sorted(known))}, got {', '.join(bad) or 'nothing'}")
             layer = {**_scenario(scenario), **_overrides(duration, control_rate, None, None, None, xi, False)}
             runs = []
             for src in sources:
                 d = load_design(src)
-                for v in (wanted if d.method == "hinf" else ["design"]):
+                field, own = _VARIANT_FIELD.get(d.method), _VARIANTS.get(d.method, ())
+                mine = [v for v in wanted if v == "design" or v in own] or ["design"]
+                for v in mine:
                     name = d.name if v == "design" else f"{d.name}.{v}"
-                    runs.append(run_design(d, {**layer, "damping": v}, name=name))
+                    runs.append(run_design(d, {**layer, field: v} if field else layer, name=name))
             return runs
 
         results = guarded(call)

@@ -835,6 +835,14 @@ class JointImpedanceTracking(Controller):
         self.with_KB = bool(with_KB)
         self.coriolis_compensation = bool(coriolis_compensation)
         self._data = robot.model.createData()
+        #: The frame's position, for the tracking error of the simulation's metrics.
+        self.h_c = FramePosition(robot, frame)
+
+    def task_reference(self, t: np.ndarray) -> np.ndarray:
+        """The frame position of the reference, h(q_d(t)), shape (T, 3), m: what the frame should track."""
+        kin = TaskKinematics(self.h_c)
+        return kin.evaluate_many(np.array([self.reference(float(tk))[0] for tk in np.atleast_1d(t)]),
+                                 jacobian=False)[0]
 
     def gains(self, q, qd) -> tuple[np.ndarray, np.ndarray]:
         """(K_q, C_q) at the state (q, q̇), eqs (18)–(19), by `design.mapping.cartesian_to_joint`."""

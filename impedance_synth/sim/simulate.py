@@ -111,6 +111,9 @@ class SimResult:
         The disturbance in its own coordinates.
     z_c, z_d : ndarray or None
         Operation-space and performance coordinates along the run.
+    z_c_ref, z_d_ref : ndarray or None
+        Their references: shape (N,), or (K+1, N) for a controller tracking a
+        moving reference (``task_reference``).
     y : ndarray or None, shape (K+1, p)
         Weighted output [W1 (z_d − z_d*); W2 ż_d].
     H_d : ndarray or None, shape (K+1,)
@@ -592,7 +595,12 @@ def _analyse(res: SimResult, controller: Controller, perf: Performance | None, d
         res.c_labels = list(h_c.labels)
         res.z_c = TaskKinematics(h_c).evaluate_many(q, jacobian=False)[0]
         r = getattr(controller, "r", None)
-        res.z_c_ref = np.asarray(r, dtype=float) if r is not None else h_c.value(q_lin)
+        moving = getattr(controller, "task_reference", None)
+        if moving is not None:  # a tracking controller: the reference may move, shape (T, N)
+            zr = moving(t)
+            res.z_c_ref = zr[0] if zr.size and np.all(zr == zr[0]) else zr
+        else:
+            res.z_c_ref = np.asarray(r, dtype=float) if r is not None else h_c.value(q_lin)
     if perf is not None:
         h_d = perf.h_d
         res.d_labels = list(h_d.labels)
@@ -663,7 +671,12 @@ def _analyse(res: SimResult, controller: Controller, perf: Performance | None, d
     which = "z_d" if res.z_d is not None else ("z_c" if res.z_c is not None else "q")
     dev, labels = res.deviation(which)
     sm = segment_metrics(t, dev, res.events)
-    metrics["coordinates"] = {"which": which, "labels": labels, **sm,
+    tracking = which == "z_c" and res.z_c_ref is not None and np.ndim(res.z_c_ref) == 2
+    if tracking:  # overshoot and settling are step-response measures: not defined against a moving reference
+        sm["overshoot"] = [None] * dev.shape[1]
+        sm["settling_time"] = [None] * dev.shape[1]
+    metrics["coordinates"] = {"which": which, "labels": labels, "tracking": tracking, **sm,
+                              "rms": np.sqrt(np.mean(dev**2, axis=0)).tolist() if T else [],
                               "final_deviation": dev[-1].tolist() if T else []}
     metrics["peak_torque"] = {"per_joint": np.max(np.abs(res.tau), axis=0).tolist() if T else [],
                               "max": float(np.max(np.abs(res.tau))) if T else 0.0}

@@ -19,11 +19,18 @@ such as ``problems/scenarios/larby_fig4.yaml``)::
     xi: 1.0                     # damping ratio of the naive and prescribed damping
     gains: {k: [...], b: [...]} # hinf: simulate these gains instead of the design's
     online: false               # damping: recompute D(q) = design at the current pose every tick
+    reference:                  # modal: what the frame tracks; default {type: hold} (stay at q)
+      {type: circle, radius: 0.1, period: 4.333, plane: xy, ramp: 0.5}   # Saldarriaga §5
+    mapping: design             # modal: design (the spec's) | complete (with K_B) | classical
 
 Which controller runs follows the design: ``method: hinf`` → the operation-space
 controller (2)–(3) with the design's k, b and r = h_c(q*); ``method: damping`` →
 the joint PD (8) (or the potential law (2) for a ``potential:``) with the
-design's D.  A result file (JSON) carries its spec, so the same applies.
+design's D, or for ``space: task`` the law in task coordinates;
+``method: modal`` (with a robot, q and frame) → the joint-based Cartesian
+impedance of Saldarriaga et al. (5), (18)–(19) with the spec's K_C and C_C,
+the joint gains re-mapped at every tick (K_G neglected, as in their §5).  A
+result file (JSON) carries its spec, so the same applies.
 """
 
 from __future__ import annotations
@@ -100,6 +107,21 @@ class GainsSpec(_Strict):
         return _num(v, info.field_name)
 
 
+class ReferenceSpec(_Strict):
+    """What the frame of a joint-based impedance (``method: modal``) tracks."""
+
+    type: Literal["hold", "circle"] = "hold"
+    radius: float = Field(default=0.1, gt=0)  # m
+    period: float = Field(default=13.0 / 3.0, gt=0)  # s per turn
+    plane: Literal["xy", "yz", "xz"] = "xy"
+    ramp: float = Field(default=0.5, ge=0)  # s of ease-in
+
+    @field_validator("radius", "period", "ramp", mode="before")
+    @classmethod
+    def _numbers(cls, v, info):
+        return _num(v, info.field_name)
+
+
 class SimulationSpec(_Strict):
     """A disturbance-response scenario (see the module notes)."""
 
@@ -118,6 +140,8 @@ class SimulationSpec(_Strict):
     xi: float = Field(default=1.0, gt=0)
     gains: GainsSpec | None = None
     online: bool = False
+    reference: ReferenceSpec | None = None
+    mapping: Literal["design", "complete", "classical"] = "design"
 
     @field_validator("q0", "qd0", mode="before")
     @classmethod
@@ -210,8 +234,12 @@ def load_design(path: str | Path) -> Design:
         from ..spec.damping import load_spec
 
         spec, base = load_spec(path)
+    elif method == "modal":
+        from ..spec.modal import load_spec
+
+        spec, base = load_spec(path)
     else:
-        raise SpecError(f"{path.name}: method {method!r} cannot be simulated (hinf, damping)")
+        raise SpecError(f"{path.name}: method {method!r} cannot be simulated (hinf, damping, modal)")
     return Design(method, spec, None, base, spec.name, str(path))
 
 
@@ -224,7 +252,23 @@ def _parse_method_spec(method: str, data: dict, source: str):
         from ..spec.damping import parse_spec
 
         return parse_spec(data, source=source)
-    raise SpecError(f"{source}: method {method!r} cannot be simulated (hinf, damping)")
+    if method == "modal":
+        from ..spec.modal import parse_spec
+
+        return parse_spec(data, source=source)
+    raise SpecError(f"{source}: method {method!r} cannot be simulated (hinf, damping, modal)")
+
+
+#: Scenario fields that only one method reads, with their defaults.
+_METHOD_FIELDS = {"damping": ("hinf", "design"), "gains": ("hinf", None), "pose": ("hinf", 1),
+                  "online": ("damping", False), "reference": ("modal", None), "mapping": ("modal", "design")}
+
+
+def _check_fields_apply(sim: SimulationSpec, method: str) -> None:
+    """A scenario field set for another method is an error naming it (it would be silently ignored)."""
+    for f, (owner, default) in _METHOD_FIELDS.items():
+        if owner != method and getattr(sim, f) != default:
+            raise SpecError(f"simulation.{f} applies to method: {owner} designs, not to method: {method}")
 
 
 def _pose_index(sim: SimulationSpec, spec) -> int:
@@ -388,6 +432,35 @@ def _task_space_controller(spec, design: Design, robot, q_star, K, D, xi, sim):
     return OpSpaceImpedance(robot, task, K, Dx, x_star)
 
 
+def _modal_parts(design: Design, sim: SimulationSpec):
+    """Robot, controller and q of a joint-based Cartesian impedance (Saldarriaga et al.) under a scenario."""
+    from ..spec.build import build_robot
+    from ..spec.modal import matrix_of
+    from .controllers import JointImpedanceTracking, JointTrajectory, circle_reference
+
+    spec = design.spec
+    if spec.robot is None:
+        raise SpecError(f"{spec.name}: a modal spec with explicit M and J has no robot to simulate; "
+                        "give robot, q and frame")
+    robot = build_robot(spec.robot, design.base_dir)
+    n = robot.n
+    q = _vector("q", spec.q, n)
+    K_C, C_C = matrix_of("K_C", spec.K_C, 6), matrix_of("C_C", spec.C_C, 6)
+    ref = sim.reference or ReferenceSpec()
+    if ref.type == "circle":
+        try:
+            reference = circle_reference(robot, spec.frame, q, radius=ref.radius, period=ref.period,
+                                         duration=sim.duration, dt=1.0 / sim.control_rate, plane=ref.plane,
+                                         ramp=ref.ramp)
+        except ValueError as e:
+            raise SpecError(f"simulation.reference: {e}") from None
+    else:
+        reference = JointTrajectory(np.array([0.0]), q[None, :], np.zeros((1, n)))  # held: q_d = q at all t
+    mapping = spec.mapping if sim.mapping == "design" else sim.mapping
+    ctrl = JointImpedanceTracking(robot, spec.frame, K_C, C_C, reference, with_KB=mapping == "complete")
+    return robot, ctrl, q
+
+
 def run_design(design: Design, scenario: dict | None = None, *, solver: str | None = None, name: str | None = None):
     """Simulate a `Design` under a scenario (the spec's ``simulation:`` overridden by ``scenario``).
 
@@ -399,11 +472,14 @@ def run_design(design: Design, scenario: dict | None = None, *, solver: str | No
 
     own = getattr(design.spec, "simulation", None)
     sim = parse_simulation(merge_scenarios(own, scenario), source="simulation")
+    _check_fields_apply(sim, design.method)
     perf, h_d = None, None
     if design.method == "hinf":
         robot, ctrl, perf, q_star, h_d = _hinf_parts(design, sim, solver)
     elif design.method == "damping":
         robot, ctrl, q_star = _damping_parts(design, sim)
+    elif design.method == "modal":
+        robot, ctrl, q_star = _modal_parts(design, sim)
     else:  # pragma: no cover - load_design refuses other methods
         raise SpecError(f"method {design.method!r} cannot be simulated")
     n = robot.n
@@ -416,7 +492,8 @@ def run_design(design: Design, scenario: dict | None = None, *, solver: str | No
                    physics_dt=sim.physics_dt, integrator=sim.integrator, model_source=sim.model_source,
                    performance=perf, name=run_name, q_ref=q_star)
     res.settings["design"] = {"method": design.method, "name": design.name, "source": design.source,
-                              "damping": sim.damping, "xi": sim.xi, "online": sim.online}
+                              "damping": sim.damping, "xi": sim.xi, "online": sim.online,
+                              "mapping": sim.mapping}
     res.settings["scenario"] = sim.model_dump(mode="json")
     return res
 
