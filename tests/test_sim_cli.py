@@ -228,6 +228,18 @@ def test_compare_circle_tracking_with_and_without_K_B(tmp_path):
     assert np.ptp(ref[:, 0]) > 0.15  # it goes round
 
 
+def test_the_saldarriaga_circle_problem_solves_and_runs(tmp_path):
+    r = runner.invoke(app, ["solve", str(PROBLEMS / "saldarriaga_panda_circle.yaml"), "-o", str(tmp_path)])
+    assert r.exit_code == 0, r.output
+    doc = json.loads((tmp_path / "saldarriaga_panda_circle.json").read_text())
+    assert doc["method"] == "modal" and doc["n_zero_modes"] == 1  # 7 joints, 6 Cartesian coordinates
+    r = runner.invoke(app, ["simulate", str(PROBLEMS / "saldarriaga_panda_circle.yaml"), "--duration", "1",
+                            "-o", str(tmp_path), "--no-plots"])
+    assert r.exit_code == 0, r.output
+    sim = json.loads((tmp_path / "saldarriaga_panda_circle.circle.sim.json").read_text())
+    assert sim["metrics"]["coordinates"]["tracking"] and sim["passed"]
+
+
 def test_a_scenario_field_of_another_method_is_refused(tmp_path):
     spec = tmp_path / "sal.yaml"
     spec.write_text(SALDARRIAGA + "simulation: {duration: 1.0, damping: naive}\n")
