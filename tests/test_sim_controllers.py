@@ -121,6 +121,23 @@ def test_opspace_torque_is_larby_2_3(iiwa_problem):
         assert c.dissipation(q, qd) == pytest.approx((Jc @ qd) @ (b * (Jc @ qd)), rel=1e-12)
 
 
+def test_controllers_survive_pickling(iiwa_problem):
+    """A pickled controller (e.g. sent to a Dask worker) computes the same torques: its evaluator's
+    buffers, which view Pinocchio's data, are rebuilt rather than copied."""
+    import pickle
+
+    p = iiwa_problem
+    c = OpSpaceImpedance(p.robot, p.h_c, PAPER_K_0P1[:1] * 7, [5.0] * 7, p.h_c.value(p.plants[0].q))
+    rng = np.random.default_rng(9)
+    c.torque(0.0, rng.uniform(-1, 1, 7), rng.uniform(-1, 1, 7))  # buffers hold some state
+    c2 = pickle.loads(pickle.dumps(c))
+    kin2 = pickle.loads(pickle.dumps(TaskKinematics(p.h_d)))
+    for _ in range(3):
+        q, qd = rng.uniform(-1, 1, 7), rng.uniform(-1, 1, 7)
+        np.testing.assert_array_equal(c2.torque(0.0, q, qd), c.torque(0.0, q, qd))
+        np.testing.assert_allclose(kin2.evaluate(q)[0], p.h_d.value(q), atol=1e-14)
+
+
 def test_task_potential_torque_is_coleman_2_in_task_coordinates(two_link):
     """τ = g − Jᵀ(∂V_d/∂x + D_x J q̇) (Coleman et al. (2), Remark 2), written out for a ln cosh V_d."""
     robot, h = two_link

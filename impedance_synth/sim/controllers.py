@@ -155,6 +155,10 @@ class TaskKinematics:
         self._slots = [(fid, slice(6 * i, 6 * i + 6), p[i], slice(3 * i, 3 * i + 3)) for i, fid in enumerate(fids)]
         self._q_slot = slice(3 * F, 3 * F + n)
 
+    def __reduce__(self):
+        # The buffers hold views of the Pinocchio data: a copy is built anew, not copied.
+        return (_task_kinematics, (self.h, self.with_com))
+
     def raw(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(ρ(q), Φ(q)), shapes (3F + n,) and (R, n): views of the evaluator's buffers, valid until the next call."""
         model, data, Phi, rho = self.model, self.data, self.Phi, self.rho
@@ -202,22 +206,8 @@ class TaskKinematics:
         return rho_all @ self.S_z.T, None
 
 
-def _affine_law(kin: TaskKinematics, G: np.ndarray) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
-    """(q, q̇) ↦ Φ(q)ᵀ G [ρ(q); Φ(q) q̇; 1] with ρ, Φ from `TaskKinematics.raw`, in its buffers.
-
-    The control-rate path of `OpSpaceImpedance`; G has shape (R, 3F + n + R + 1).
-    The returned τ is a new array.
-    """
-    raw, work, spare, dot = kin.raw, kin.work, kin.spare, np.dot
-    x = np.empty(G.shape[0])
-
-    def law(q, qd):
-        _, Phi = raw(q)
-        dot(Phi, qd, out=spare)
-        dot(G, work, out=x)
-        return x @ Phi
-
-    return law
+def _task_kinematics(h: TaskMap, with_com: bool) -> TaskKinematics:
+    return TaskKinematics(h, with_com=with_com)
 
 
 # --------------------------------------------------------------------------------------------
@@ -350,7 +340,8 @@ class OpSpaceImpedance(Controller):
             c = S_J.T @ self.K @ self.r
             if self.gravity_compensation:
                 c[kin.com_rows] = -pin.computeTotalMass(robot.model) * np.array(robot.model.gravity.linear)
-            self._law = _affine_law(kin, np.hstack([-S_J.T @ self.K @ S_z, -S_J.T @ self.B @ S_J, c[:, None]]))
+            self._G = np.hstack([-S_J.T @ self.K @ S_z, -S_J.T @ self.B @ S_J, c[:, None]])
+            self._x = np.empty(self._G.shape[0])
 
     def torque(self, t, q, qd):
         kin = self._kin
@@ -360,7 +351,12 @@ class OpSpaceImpedance(Controller):
             if self.gravity_compensation:
                 tau += pin.computeGeneralizedGravity(self.robot.model, self._gdata, q)
             return tau
-        return self._law(q, qd)
+        # τ = Φᵀ G [ρ; Φq̇; 1], in the evaluator's buffers (kin.work = [ρ; spare; 1])
+        _, Phi = kin.raw(q)
+        np.dot(Phi, qd, out=kin.spare)
+        x = self._x
+        np.dot(self._G, kin.work, out=x)
+        return x @ Phi
 
     def storage(self, q, qd):
         """H_d of eq. (1): ½ q̇ᵀM(q)q̇ + ½ (h_c(q) − r)ᵀK(h_c(q) − r), J."""
