@@ -67,11 +67,12 @@ from typing import Any, Literal
 
 import numpy as np
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import Field, ValidationError, field_validator, model_validator
 
 from .exceptions import InfeasibleError, SingularPoseError, SolverFailedError, SpecError
 from .parallel import LazyClient, RecordLog, run_tasks, stable_key
 from .spec.expr import ExpressionError, evaluate
+from .spec.schema import StrictModel
 
 __all__ = [
     "SweepSpec", "SweepPoint", "SweepResult", "load_sweep", "split_sweep", "sweep_points",
@@ -180,10 +181,6 @@ def set_path(doc: dict, path: str, value: Any) -> None:
 # --------------------------------------------------------------------------------------------
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid")
-
-
 def _number(v):
     try:
         return evaluate(v)
@@ -191,7 +188,7 @@ def _number(v):
         raise ValueError(str(e)) from None
 
 
-class _Linspace(_Strict):
+class _Linspace(StrictModel):
     start: float
     stop: float
     num: int = Field(ge=1, le=1_000_000)
@@ -202,7 +199,7 @@ class _Linspace(_Strict):
         return _number(v)
 
 
-class _Logspace(_Strict):
+class _Logspace(StrictModel):
     start: float = Field(gt=0)
     stop: float = Field(gt=0)
     num: int = Field(ge=1, le=1_000_000)
@@ -213,7 +210,7 @@ class _Logspace(_Strict):
         return _number(v)
 
 
-class RangeSpec(_Strict):
+class RangeSpec(StrictModel):
     """Values of one swept parameter: exactly one of ``values``, ``linspace``, ``logspace``."""
 
     values: list[Any] | None = Field(default=None, min_length=1)
@@ -253,7 +250,7 @@ class RangeSpec(_Strict):
         return [float(x) for x in np.geomspace(r.start, r.stop, r.num)]
 
 
-class SweepSpec(_Strict):
+class SweepSpec(StrictModel):
     """The ``sweep:`` section of a spec (see the module notes)."""
 
     name: str | None = Field(default=None, pattern=_NAME.pattern)
@@ -284,7 +281,7 @@ class SweepSpec(_Strict):
         return lens[0] if self.mode == "zip" else math.prod(lens)
 
 
-class _SweepDoc(_Strict):
+class _SweepDoc(StrictModel):
     sweep: SweepSpec
 
 

@@ -10,6 +10,7 @@ import pytest
 import scipy.linalg
 import yaml
 from scipy.optimize import linear_sum_assignment
+from damping_reference import TASK_2LINK, first_order
 from typer.testing import CliRunner
 
 from impedance_synth.cli import app
@@ -167,16 +168,6 @@ def test_modal_spec_with_a_robot_wrench_and_velocity():
 
 
 # --------------------------------------------------------------------------- task space (Remark 2)
-TASK_2LINK = {"name": "two_link_task", "method": "damping", "robot": "planar_2link", "q_star": [0.3, 1.2],
-              "space": "task", "task": [{"type": "frame_position", "frame": "ee", "axes": ["x", "y"]}],
-              "K": [[400, 50], [50, 900]], "xi": [0.4, 1.7]}
-
-
-def first_order(M, K, D):
-    n = M.shape[0]
-    return np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(M, K), -np.linalg.solve(M, D)]])
-
-
 def decoupled_roots(M, K, xi):
     """Roots ω_i(-ξ_i ± √(ξ_i² - 1)) with ω_i² the generalised eigenvalues of (K, M) (scipy), highest first."""
     w = np.sqrt(scipy.linalg.eigh(K, M, eigvals_only=True)[::-1])

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from damping_reference import TASK_2LINK
 from typer.testing import CliRunner
 
 from impedance_synth.cli import app
@@ -22,9 +23,6 @@ runner = CliRunner()
 
 TWO_DOF = {"name": "two_dof", "method": "damping", "M": [[2.0, 0.3], [0.3, 1.0]], "K": [[50, 5], [5, 20]],
            "xi": [0.3, 1.4]}
-TASK = {"name": "two_link_task", "method": "damping", "robot": "planar_2link", "q_star": [0.3, 1.2],
-        "space": "task", "task": [{"type": "frame_position", "frame": "ee", "axes": ["x", "y"]}],
-        "K": [[400, 50], [50, 900]], "xi": [0.4, 1.7]}
 
 
 def run(*args):
@@ -207,7 +205,7 @@ def test_result_against_its_spec(c1_doc):
 def test_explicit_and_task_space_results_verify():
     doc = as_json(spec_damping.solve(TWO_DOF))
     assert spec_damping.verify(doc).passed
-    doc = as_json(spec_damping.solve(TASK))
+    doc = as_json(spec_damping.solve(TASK_2LINK))
     report = spec_damping.verify(doc)
     assert report.passed, [str(c) for c in report.claims]
     assert claim(report, "joint-space loop has the task modes").holds

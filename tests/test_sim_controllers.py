@@ -13,6 +13,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 import scipy.signal
+import yaml
+from damping_reference import TASK_2LINK, first_order
 
 from impedance_synth.design.damping import (
     LogCoshPotential,
@@ -173,16 +175,8 @@ def test_task_space_damping_design_has_its_modes_on_the_arm(tmp_path):
     from impedance_synth.sim import run_file
 
     spec = tmp_path / "task.yaml"
-    spec.write_text("""name: task
-method: damping
-robot: planar_2link
-q_star: [0.3, 1.2]
-space: task
-task: [{type: frame_position, frame: ee, axes: [x, y]}]
-K: [[400, 50], [50, 900]]
-xi: [0.4, 1.7]
-simulation: {name: offset, duration: 2.0, control_rate: 4000, q0: [0.3005, 1.1995]}
-""")
+    spec.write_text(yaml.safe_dump({**TASK_2LINK, "simulation": {"name": "offset", "duration": 2.0,
+                                                                 "control_rate": 4000, "q0": [0.3005, 1.1995]}}))
     res = run_file(spec)
     assert res.passed and res.settings["controller"]["type"] == "opspace"
     robot = planar_2link()
@@ -192,7 +186,7 @@ simulation: {name: offset, duration: 2.0, control_rate: 4000, q0: [0.3005, 1.199
     K = np.array([[400.0, 50.0], [50.0, 900.0]])
     D = design_damping(Lam, K, [0.4, 1.7]).D
     np.testing.assert_allclose(res.settings["controller"]["b"], D, rtol=1e-9)
-    A = np.block([[np.zeros((2, 2)), np.eye(2)], [-np.linalg.solve(Lam, K), -np.linalg.solve(Lam, D)]])
+    A = first_order(Lam, K, D)
     x0 = np.concatenate([res.z_c[0] - h.value(q_star), np.zeros(2)])
     X = np.array([(expm(A * t) @ x0)[:2] for t in res.t[::200]])
     dev = res.z_c[::200] - h.value(q_star)
@@ -206,15 +200,7 @@ def test_online_task_damping_keeps_the_ratios_at_every_pose(tmp_path):
     from impedance_synth.sim.spec import _damping_parts, load_design, parse_simulation
 
     spec = tmp_path / "task.yaml"
-    spec.write_text("""name: task
-method: damping
-robot: planar_2link
-q_star: [0.3, 1.2]
-space: task
-task: [{type: frame_position, frame: ee, axes: [x, y]}]
-K: [[400, 50], [50, 900]]
-xi: [0.4, 1.7]
-""")
+    spec.write_text(yaml.safe_dump(TASK_2LINK))
     design = load_design(spec)
     robot, c, _ = _damping_parts(design, parse_simulation({"online": True}))
     assert isinstance(c, TaskPotential) and c.online
@@ -223,8 +209,7 @@ xi: [0.4, 1.7]
     for q in (np.array([0.3, 1.2]), np.array([0.1, 1.6]), np.array([-0.4, 0.9])):
         J = h.jacobian(q)
         Lam = np.linalg.inv(J @ np.linalg.solve(robot.mass_matrix(q), J.T))
-        lam = np.linalg.eigvals(np.block([[np.zeros((2, 2)), np.eye(2)],
-                                          [-np.linalg.solve(Lam, K), -np.linalg.solve(Lam, c.damping_matrix(q))]]))
+        lam = np.linalg.eigvals(first_order(Lam, K, c.damping_matrix(q)))
         # ζ = 0.4: a complex pair with −Re λ / |λ| = 0.4; ξ = 1.7: two real roots ω(−ξ ± √(ξ² − 1)),
         # whose sum is −2ξω and product ω²
         pair = [z for z in lam if z.imag > 1e-9]

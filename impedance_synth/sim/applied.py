@@ -128,10 +128,12 @@ class AppliedDisturbance:
         for i in idx:
             d_.qpos[qa] = Q[i]
             mujoco.mj_kinematics(m_, d_)
-            mujoco.mj_comPos(m_, d_)
+            jacobians = bool(on[i]) or self.has_torque  # τ_ext where a force acts, ω for a torque's work
+            if jacobians:
+                mujoco.mj_comPos(m_, d_)  # the site Jacobians need it
             for c, (_, sid, _, _) in enumerate(self.frames):
                 pos[c, i] = d_.site_xpos[sid]
-                if not on[i] and not self.has_torque:
+                if not jacobians:
                     continue
                 mujoco.mj_jacSite(m_, d_, jacp, jacr, sid)
                 Jp, Jr = jacp[:, da], jacr[:, da]

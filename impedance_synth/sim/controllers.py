@@ -267,12 +267,25 @@ class Controller(ABC):
         """
         return None
 
+    def task_reference(self, t: np.ndarray) -> np.ndarray | None:
+        """The reference of ``h_c`` at the times t, shape (T, N), for a controller that tracks a
+        moving one; None (the default) for a fixed reference."""
+        return None
+
     def reset(self) -> None:
         """Forget any internal state before a new run."""
 
     def describe(self) -> dict:
         """Settings for the simulation summary (JSON-ready)."""
         return {"type": type(self).__name__}
+
+
+def _online_damping(D_of: Callable, q, size: int, name: str) -> np.ndarray:
+    """D_of(q), checked to be (size, size): the damping of an online controller at pose q."""
+    D = np.asarray(D_of(q), dtype=float)
+    if D.shape != (size, size):
+        raise DimensionError(f"Incompatible dimensions of {name}: expected ({size}, {size}), got {D.shape}")
+    return D
 
 
 def _gain_matrix(name: str, v, N: int) -> np.ndarray:
@@ -457,12 +470,7 @@ class JointPotential(Controller):
 
     def damping_matrix(self, q) -> np.ndarray:
         """D at pose q: the constant matrix, or D(q) for the online variant, shape (n, n)."""
-        if not self.online:
-            return self.D
-        D = np.asarray(self._D_of(q), dtype=float)
-        if D.shape != (self.n, self.n):
-            raise DimensionError(f"Incompatible dimensions of D(q): expected ({self.n}, {self.n}), got {D.shape}")
-        return D
+        return self.D if not self.online else _online_damping(self._D_of, q, self.n, "D(q)")
 
     def torque(self, t, q, qd):
         tau = -np.asarray(self.grad_V_d(q - self.q_star), dtype=float) - self.damping_matrix(q) @ qd
@@ -590,13 +598,7 @@ class TaskPotential(Controller):
 
     def damping_matrix(self, q) -> np.ndarray:
         """D_x at pose q, shape (m, m)."""
-        if not self.online:
-            return self.D
-        D = np.asarray(self._D_of(q), dtype=float)
-        m = self.h_c.dim
-        if D.shape != (m, m):
-            raise DimensionError(f"Incompatible dimensions of D_x(q): expected ({m}, {m}), got {D.shape}")
-        return D
+        return self.D if not self.online else _online_damping(self._D_of, q, self.h_c.dim, "D_x(q)")
 
     def torque(self, t, q, qd):
         x, J = self._kin.evaluate(q)

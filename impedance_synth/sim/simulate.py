@@ -595,9 +595,8 @@ def _analyse(res: SimResult, controller: Controller, perf: Performance | None, d
         res.c_labels = list(h_c.labels)
         res.z_c = TaskKinematics(h_c).evaluate_many(q, jacobian=False)[0]
         r = getattr(controller, "r", None)
-        moving = getattr(controller, "task_reference", None)
-        if moving is not None:  # a tracking controller: the reference may move, shape (T, N)
-            zr = moving(t)
+        zr = controller.task_reference(t)
+        if zr is not None:  # a tracking controller: the reference may move, shape (T, N)
             res.z_c_ref = zr[0] if zr.size and np.all(zr == zr[0]) else zr
         else:
             res.z_c_ref = np.asarray(r, dtype=float) if r is not None else h_c.value(q_lin)

@@ -40,32 +40,17 @@ from pathlib import Path
 from typing import Any, Literal, Union
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import Field, ValidationError, field_validator, model_validator
 
 from ..exceptions import SpecError
-from ..spec.expr import ExpressionError, evaluate
-from ..spec.schema import spec_error_from_validation
+from ..spec.expr import numbers
+from ..spec.schema import Num, StrictModel, spec_error_from_validation
 
 __all__ = ["SimulationSpec", "parse_simulation", "load_scenario", "merge_scenarios", "load_design",
            "Design", "run_design", "run_file"]
 
-Num = Union[float, str]
 
-
-def _num(v, what: str):
-    if isinstance(v, list):
-        return [_num(x, what) for x in v]
-    try:
-        return evaluate(v)
-    except ExpressionError as e:
-        raise ValueError(f"{what}: {e}") from None
-
-
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid")
-
-
-class PulseSpec(_Strict):
+class PulseSpec(StrictModel):
     """One pulse of the disturbance: F_d ``value`` (or a frame wrench) on [start, end)."""
 
     value: list[Num] | None = None
@@ -78,7 +63,7 @@ class PulseSpec(_Strict):
     @field_validator("value", "force", "torque", "start", "end", mode="before")
     @classmethod
     def _numbers(cls, v, info):
-        return None if v is None else _num(v, info.field_name)
+        return None if v is None else numbers(v, info.field_name)
 
     @model_validator(mode="after")
     def _one_kind(self) -> "PulseSpec":
@@ -95,7 +80,7 @@ class PulseSpec(_Strict):
         return self
 
 
-class GainsSpec(_Strict):
+class GainsSpec(StrictModel):
     """Operation-space gains to simulate instead of the design's (N/m, N·s/m or per-coordinate units)."""
 
     k: list[Num]
@@ -104,10 +89,10 @@ class GainsSpec(_Strict):
     @field_validator("k", "b", mode="before")
     @classmethod
     def _numbers(cls, v, info):
-        return _num(v, info.field_name)
+        return numbers(v, info.field_name)
 
 
-class ReferenceSpec(_Strict):
+class ReferenceSpec(StrictModel):
     """What the frame of a joint-based impedance (``method: modal``) tracks."""
 
     type: Literal["hold", "circle"] = "hold"
@@ -119,10 +104,10 @@ class ReferenceSpec(_Strict):
     @field_validator("radius", "period", "ramp", mode="before")
     @classmethod
     def _numbers(cls, v, info):
-        return _num(v, info.field_name)
+        return numbers(v, info.field_name)
 
 
-class SimulationSpec(_Strict):
+class SimulationSpec(StrictModel):
     """A disturbance-response scenario (see the module notes)."""
 
     name: str | None = Field(default=None, pattern=r"^[A-Za-z0-9_.\-]+$")
@@ -146,7 +131,7 @@ class SimulationSpec(_Strict):
     @field_validator("q0", "qd0", mode="before")
     @classmethod
     def _numbers(cls, v, info):
-        return None if v is None else _num(v, info.field_name)
+        return None if v is None else numbers(v, info.field_name)
 
     @model_validator(mode="after")
     def _consistent(self) -> "SimulationSpec":

@@ -79,8 +79,6 @@ from typing import Annotated, Any, Literal, Union
 
 import numpy as np
 from pydantic import (
-    BaseModel,
-    ConfigDict,
     Field,
     field_validator,
     model_validator,
@@ -104,8 +102,8 @@ from ..design.mapping import cartesian_to_joint
 from ..design.modal import ModalAnalysis, modal_analysis
 from ..exceptions import DimensionError, SingularPoseError, SpecError, UnknownFrameError
 from ..results import _plain
-from .expr import ExpressionError, evaluate
-from .schema import Component, RobotSpec, read_yaml, validate_spec
+from .expr import numbers
+from .schema import Component, Num, RobotSpec, StrictModel, read_yaml, validate_spec
 
 __all__ = ["DampingSpec", "DampingResult", "Claim", "VerifyReport", "parse_spec", "load_spec", "build_model",
            "solve", "solve_file", "verify", "print_result", "numbers", "matrix_of", "ZETA_TOL", "LINEARISATION_RTOL",
@@ -124,16 +122,6 @@ FD_RANK_RTOL = 1e-7
 
 
 # --------------------------------------------------------------------------- numbers
-def numbers(v: Any, what: str = "value"):
-    """Evaluate a number, an expression string, or nested lists of them (to floats)."""
-    if isinstance(v, list):
-        return [numbers(x, what) for x in v]
-    try:
-        return evaluate(v)
-    except ExpressionError as e:
-        raise ValueError(f"{what}: {e}") from None
-
-
 def matrix_of(field_name: str, value, n: int, *, mention_scalar: bool = False) -> np.ndarray:
     """A spec matrix: a full n×n list of lists, a diagonal (list of n), or one number (× I).
 
@@ -153,15 +141,10 @@ def matrix_of(field_name: str, value, n: int, *, mention_scalar: bool = False) -
     return a
 
 
-Num = Union[float, str]
 MatrixIn = Union[float, str, list[Num], list[list[Num]]]
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid")
-
-
-class QuadraticTerm(_Strict):
+class QuadraticTerm(StrictModel):
     """½ q̃ᵀ K q̃ (Coleman et al. eq. 7)."""
 
     type: Literal["quadratic"]
@@ -173,7 +156,7 @@ class QuadraticTerm(_Strict):
         return numbers(v, "K")
 
 
-class LogCoshTerm(_Strict):
+class LogCoshTerm(StrictModel):
     """Σ α_i ln cosh(β q̃_i) (the saturating spring of case C11)."""
 
     type: Literal["log_cosh"]
@@ -186,7 +169,7 @@ class LogCoshTerm(_Strict):
         return numbers(v, info.field_name)
 
 
-class PowerTerm(_Strict):
+class PowerTerm(StrictModel):
     """c q̃_j^p on one joint (the ¼ q̃_2⁴ of case C11)."""
 
     type: Literal["power"]
@@ -203,13 +186,13 @@ class PowerTerm(_Strict):
 Term = Annotated[Union[QuadraticTerm, LogCoshTerm, PowerTerm], Field(discriminator="type")]
 
 
-class PotentialSpec(_Strict):
+class PotentialSpec(StrictModel):
     """V_d as a sum of terms in q̃ = q - q*."""
 
     terms: list[Term] = Field(min_length=1)
 
 
-class DampingSpec(_Strict):
+class DampingSpec(StrictModel):
     """A damping-ratio design task (``method: damping``)."""
 
     name: str = Field(min_length=1, pattern=r"^[A-Za-z0-9_.\-]+$")

@@ -12,7 +12,7 @@ import ast
 import math
 import operator
 
-__all__ = ["evaluate", "ExpressionError"]
+__all__ = ["evaluate", "numbers", "ExpressionError"]
 
 _CONSTANTS = {"pi": math.pi, "tau": math.tau, "e": math.e}
 _FUNCTIONS = {"deg": math.radians, "sqrt": math.sqrt, "sin": math.sin, "cos": math.cos}
@@ -81,3 +81,17 @@ def evaluate(value) -> float:
     if not math.isfinite(out):
         raise ExpressionError(f"{value!r} is not a finite number")
     return out
+
+
+def numbers(value, what: str = "value"):
+    """`evaluate` applied to a number, an expression string, or nested lists of them.
+
+    For the validators of the spec schemas: an `ExpressionError` becomes a
+    ``ValueError`` whose message starts with ``what`` (the field's name).
+    """
+    if isinstance(value, list):
+        return [numbers(x, what) for x in value]
+    try:
+        return evaluate(value)
+    except ExpressionError as e:
+        raise ValueError(f"{what}: {e}") from None

@@ -41,8 +41,6 @@ from typing import Annotated, Any, Literal, Union
 
 import numpy as np
 from pydantic import (
-    BaseModel,
-    ConfigDict,
     Discriminator,
     Field,
     Tag,
@@ -71,9 +69,9 @@ from ..exceptions import DimensionError, SpecError, UnknownFrameError
 from ..results import _plain
 from ..robots.flexible import FlexibleJointRobot, point_mass
 from ..robots.robot import Robot
-from .expr import ExpressionError, evaluate
 from .damping import matrix_of
-from .schema import RobotSpec, read_yaml, spec_error_from_validation, validate_spec
+from .expr import ExpressionError, evaluate, numbers
+from .schema import RobotSpec, StrictModel, read_yaml, spec_error_from_validation, validate_spec
 
 __all__ = ["FlexibleSpec", "FlexibleResult", "parse_spec", "load_spec", "build", "solve", "solve_file", "verify",
            "print_result", "ROUND_TRIP_RTOL", "STATE_MATRIX_RTOL"]
@@ -85,24 +83,10 @@ STATE_MATRIX_RTOL = 1e-9
 
 
 # --------------------------------------------------------------------------- schema
-def _numbers(v: Any, what: str):
-    if isinstance(v, list):
-        return [_numbers(x, what) for x in v]
-    try:
-        return evaluate(v)
-    except ExpressionError as e:
-        raise ValueError(f"{what}: {e}") from None
-
-
-Num = Union[float, str]
 MatrixIn = Union[float, list[float], list[list[float]]]
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid")
-
-
-class PointMassLink(_Strict):
+class PointMassLink(StrictModel):
     """A single prismatic joint moving a mass horizontally (the constant M of §IV-A)."""
 
     name: Literal["point_mass"]
@@ -111,7 +95,7 @@ class PointMassLink(_Strict):
     @field_validator("mass", mode="before")
     @classmethod
     def _mass(cls, v):
-        m = _numbers(v, "mass")
+        m = numbers(v, "mass")
         if not (isinstance(m, float) and m > 0):
             raise ValueError(f"mass must be a positive number (kg), got {v!r}")
         return m
@@ -129,7 +113,7 @@ LinkSpec = Annotated[
 ]
 
 
-class FlexibleRobotSpec(_Strict):
+class FlexibleRobotSpec(StrictModel):
     """The link side and the joints: motor inertia J, stiffness K, damping D (SI)."""
 
     link: LinkSpec
@@ -145,10 +129,10 @@ class FlexibleRobotSpec(_Strict):
     @field_validator("J", "K", "D", mode="before")
     @classmethod
     def _num(cls, v, info):
-        return _numbers(v, info.field_name)
+        return numbers(v, info.field_name)
 
 
-class DesignSpec(_Strict):
+class DesignSpec(StrictModel):
     """Either the gains (K_F, K_G) of law (11) or the shaped (J_e, K_e) of Proposition 1."""
 
     K_F: MatrixIn | None = None
@@ -161,7 +145,7 @@ class DesignSpec(_Strict):
     @field_validator("K_F", "K_G", "J_e", "K_e", "J_e_over_J", "K_e_over_K", mode="before")
     @classmethod
     def _num(cls, v, info):
-        return None if v is None else _numbers(v, info.field_name)
+        return None if v is None else numbers(v, info.field_name)
 
     @model_validator(mode="after")
     def _one_kind(self) -> DesignSpec:
@@ -185,7 +169,7 @@ class DesignSpec(_Strict):
         return "gains" if self.K_F is not None else "shaped"
 
 
-class OuterLoopSpec(_Strict):
+class OuterLoopSpec(StrictModel):
     """The outer loop (44): ``τ_u = −K_φ(φ − φ_d) − D_φ φ̇ + ḡ(φ)``."""
 
     K_phi: MatrixIn = 0.0
@@ -195,10 +179,10 @@ class OuterLoopSpec(_Strict):
     @field_validator("K_phi", "D_phi", mode="before")
     @classmethod
     def _num(cls, v, info):
-        return _numbers(v, info.field_name)
+        return numbers(v, info.field_name)
 
 
-class TargetSpec(_Strict):
+class TargetSpec(StrictModel):
     """Target dynamics ``M_d q̈ + D_d q̇ + K_d q = τ_e`` (3)–(4), or (45) when M_d is left out."""
 
     M_d: MatrixIn | None = None
@@ -208,10 +192,10 @@ class TargetSpec(_Strict):
     @field_validator("M_d", "D_d", "K_d", mode="before")
     @classmethod
     def _num(cls, v, info):
-        return None if v is None else _numbers(v, info.field_name)
+        return None if v is None else numbers(v, info.field_name)
 
 
-class AnalysisSpec(_Strict):
+class AnalysisSpec(StrictModel):
     """Options of the positive-realness test."""
 
     kyp: bool = True
@@ -219,7 +203,7 @@ class AnalysisSpec(_Strict):
     n_omega: int = Field(default=400, ge=50, le=20000)
 
 
-class FlexibleSpec(_Strict):
+class FlexibleSpec(StrictModel):
     """A flexible-joint design task (``method: flexible``)."""
 
     name: str = Field(min_length=1, pattern=r"^[A-Za-z0-9_.\-]+$")
@@ -243,7 +227,7 @@ class FlexibleSpec(_Strict):
             return None
         if not isinstance(v, list):
             raise ValueError("pose must be a list of joint values (rad or m)")
-        return _numbers(v, "pose")
+        return numbers(v, "pose")
 
 
 def _spec_error(e: ValidationError, source: str) -> SpecError:

@@ -54,8 +54,6 @@ from typing import Any, Literal, Union
 
 import numpy as np
 from pydantic import (
-    BaseModel,
-    ConfigDict,
     Field,
     field_validator,
     model_validator,
@@ -80,15 +78,15 @@ from ..design.modal import (
 from ..exceptions import DimensionError, SpecError, UnknownFrameError
 from ..results import _plain
 from .damping import (
-    Num,
+    MatrixIn,
     VerifyReport,
     doc_array,
     matrix_of,
     no_options,
-    numbers,
     rel_diff,
 )
-from .schema import RobotSpec, read_yaml, validate_spec
+from .expr import numbers
+from .schema import Num, RobotSpec, StrictModel, read_yaml, validate_spec
 
 __all__ = ["ModalSpec", "ModalResult", "AXIS_NAMES", "parse_spec", "load_spec", "solve", "solve_file", "verify",
            "print_result"]
@@ -100,14 +98,8 @@ EIG_RTOL = 1e-6
 #: Tolerance of the mapping round trip, relative to the largest entry.
 ROUND_TRIP_RTOL = 1e-9
 
-MatrixIn = Union[float, str, list[Num], list[list[Num]]]
 
-
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid")
-
-
-class RangeSpec(_Strict):
+class RangeSpec(StrictModel):
     """``num`` values from ``start`` to ``stop`` (both included)."""
 
     start: Num
@@ -120,7 +112,7 @@ class RangeSpec(_Strict):
         return numbers(v, info.field_name)
 
 
-class StudySpec(_Strict):
+class StudySpec(StrictModel):
     """A parameter study of elements of C_C or K_C (Saldarriaga et al. Fig. 7)."""
 
     matrix: Literal["C_C", "K_C"] = "C_C"
@@ -142,7 +134,7 @@ class StudySpec(_Strict):
         return np.asarray(self.values, dtype=float)
 
 
-class ModalSpec(_Strict):
+class ModalSpec(StrictModel):
     """A joint-based impedance task for modal analysis (``method: modal``)."""
 
     name: str = Field(min_length=1, pattern=r"^[A-Za-z0-9_.\-]+$")

@@ -31,17 +31,20 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from ..exceptions import SpecError
 from .expr import ExpressionError, evaluate
 
-__all__ = ["HinfSpec", "RobotSpec", "load_spec", "parse_spec", "spec_error_from_validation", "validate_spec",
+__all__ = ["HinfSpec", "RobotSpec", "StrictModel", "Num", "load_spec", "parse_spec", "spec_error_from_validation", "validate_spec",
            "read_yaml"]
 
-Number = Union[float, str]
+#: A number or an expression string (`impedance_synth.spec.expr.evaluate`).
+Num = Union[float, str]
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=False)
+class StrictModel(BaseModel):
+    """Base of every spec schema: unknown fields are errors."""
+
+    model_config = ConfigDict(extra="forbid")
 
 
-class PointFrame(_Strict):
+class PointFrame(StrictModel):
     """An extra frame fixed on a link: ``name`` at ``xyz`` (m) in frame ``parent``."""
 
     name: str
@@ -49,7 +52,7 @@ class PointFrame(_Strict):
     xyz: list[float] = Field(min_length=3, max_length=3)
 
 
-class RobotSpec(_Strict):
+class RobotSpec(StrictModel):
     """Which robot: ``planar_2link``, ``panda``, ``iiwa14`` or ``urdf``.
 
     ``planar_2link`` takes ``l1, l2`` (m), ``m1, m2`` (kg), ``mass_distribution``
@@ -92,18 +95,18 @@ class RobotSpec(_Strict):
         return self
 
 
-class FramePositionSpec(_Strict):
+class FramePositionSpec(StrictModel):
     type: Literal["frame_position"]
     frame: str
     axes: list[Literal["x", "y", "z"]] = Field(default_factory=lambda: ["x", "y", "z"], min_length=1, max_length=3)
 
 
-class FrameHeightSpec(_Strict):
+class FrameHeightSpec(StrictModel):
     type: Literal["frame_height"]
     frame: str
 
 
-class JointsSpec(_Strict):
+class JointsSpec(StrictModel):
     type: Literal["joints"]
     joints: list[Union[int, str]] = Field(min_length=1)
 
@@ -111,7 +114,7 @@ class JointsSpec(_Strict):
 Component = Annotated[Union[FramePositionSpec, FrameHeightSpec, JointsSpec], Field(discriminator="type")]
 
 
-class DisturbanceSpec(_Strict):
+class DisturbanceSpec(StrictModel):
     """Where F_d acts (z_d = h_d(q)) and the weights W1, W2 of eq. (5)."""
 
     at: Union[Literal["same"], list[Component]] = "same"
@@ -119,7 +122,7 @@ class DisturbanceSpec(_Strict):
     W2: Union[float, list[float], list[list[float]]]
 
 
-class GainLimitsSpec(_Strict):
+class GainLimitsSpec(StrictModel):
     """Bounds on the gains in physical units (N/m, N·s/m, or N·m/rad, N·m·s/rad per coordinate)."""
 
     k_max: Union[float, list[float], None] = None
@@ -137,7 +140,7 @@ class GainLimitsSpec(_Strict):
         return v
 
 
-class SynthesisSpec(_Strict):
+class SynthesisSpec(StrictModel):
     """Options of the LMI synthesis (Larby & Forni, LMI 1 and LMI 2)."""
 
     structure: Literal["diagonal", "full"] = "diagonal"
@@ -148,7 +151,7 @@ class SynthesisSpec(_Strict):
     max_jacobian_condition: float = Field(default=1e8, gt=1)
 
 
-class HinfSpec(_Strict):
+class HinfSpec(StrictModel):
     """A complete H∞ impedance-synthesis task (``method: hinf``)."""
 
     name: str = Field(min_length=1, pattern=r"^[A-Za-z0-9_.\-]+$")
