@@ -15,15 +15,13 @@ from impedance_synth.design.mapping import (
 )
 from impedance_synth.exceptions import DimensionError
 from impedance_synth.robots import panda
+from saldarriaga_reference import C_C, J_PAPER, K_C
 
 FRAME = "panda_hand_tcp"
 FD_STEP = 1e-6          # rad; central differences are accurate to ~h² ≈ 1e-12 here
 FD_ATOL = 1e-8          # of J̇ and ∂J/∂q (entries of order 1)
 ROUND_TRIP_RTOL = 1e-10
 
-#: Saldarriaga et al. §5 and §5.2.
-K_C = np.diag([3000.0, 5000, 12000, 100, 150, 100])
-C_C = np.diag([20.0, 30, 40, 12, 22, 0.75])
 Q0 = np.array([0, -np.pi / 4, 0, -3 * np.pi / 4, 0, np.pi / 2, np.pi / 4])
 
 
@@ -129,14 +127,7 @@ def test_classical_terms_and_the_null_space(robot):
 
 def test_panda_model_reproduces_the_appendix_jacobian(robot):
     """At q0 of §5 our Panda's TCP Jacobian is within 0.003 of the Appendix J(q0) (measured robot)."""
-    J_paper = np.array([
-        [-0.0002, 0.1525, -0.0001, 0.1293, 0, 0.2106, 0],
-        [0.3066, 0, 0.3247, 0.0001, 0.2104, -0.0001, 0],
-        [0, -0.3066, -0.0002, 0.4717, 0.0001, 0.0875, 0],
-        [0, 0.0001, -0.7070, 0, 1, 0, -0.0025],
-        [0, 1, 0.0001, -1, 0, -1, 0.0007],
-        [1, 0, 0.7072, 0.0001, -0.003, -0.0007, -1]])
-    assert np.max(np.abs(robot.frame_jacobian(Q0, FRAME) - J_paper)) < 0.0035
+    assert np.max(np.abs(robot.frame_jacobian(Q0, FRAME) - J_PAPER)) < 0.0035
 
 
 def test_generalized_inverse_cases():

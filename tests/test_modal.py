@@ -14,25 +14,8 @@ from impedance_synth.design.modal import (
     study_modes,
 )
 from impedance_synth.exceptions import DimensionError
+from saldarriaga_reference import C_C, J_PAPER, K_C, M_PAPER
 
-# Saldarriaga et al., Appendix: M(q0) (kg·m²) and J(q0) of the Panda at q0 of §5.
-M_PAPER = np.array([
-    [0.5031, -0.006, 0.4756, -0.0024, 0.0527, -0.0005, -0.0028],
-    [-0.006, 1.5460, -0.0225, -0.6848, -0.0078, -0.0335, -0.0009],
-    [0.4756, -0.0225, 0.9674, -0.0146, 0.0615, 0.0007, -0.0034],
-    [-0.0024, -0.6848, -0.0146, 0.9442, 0.0208, 0.1187, 0.0012],
-    [0.0527, -0.0078, 0.0615, 0.0208, 0.0229, -0.0015, 0.0021],
-    [-0.0005, -0.0335, 0.0007, 0.1187, -0.0015, 0.0444, 0.0013],
-    [-0.0028, -0.0009, -0.0034, 0.0012, 0.0021, 0.0013, 0.003]])
-J_PAPER = np.array([
-    [-0.0002, 0.1525, -0.0001, 0.1293, 0, 0.2106, 0],
-    [0.3066, 0, 0.3247, 0.0001, 0.2104, -0.0001, 0],
-    [0, -0.3066, -0.0002, 0.4717, 0.0001, 0.0875, 0],
-    [0, 0.0001, -0.7070, 0, 1, 0, -0.0025],
-    [0, 1, 0.0001, -1, 0, -1, 0.0007],
-    [1, 0, 0.7072, 0.0001, -0.003, -0.0007, -1]])
-K_C = np.diag([3000.0, 5000, 12000, 100, 150, 100])      # §5
-C_C = np.diag([20.0, 30, 40, 12, 22, 0.75])               # §5.2
 
 #: §5.2 (diagonal C_C) and §6 (C_C(3,5) = 55): the underdamped pairs (ζ, ω_n in rad/s) as printed,
 #: with the number of decimals printed; the other two non-zero modes are printed "1+" (overdamped).
