@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .exceptions import DimensionError
+from .exceptions import DimensionError, InputError
 
 __all__ = ["as_matrix", "as_vector", "check_spd", "check_finite"]
 
@@ -16,7 +16,7 @@ __all__ = ["as_matrix", "as_vector", "check_spd", "check_finite"]
 def check_finite(name: str, a: np.ndarray) -> np.ndarray:
     """Raise ``ValueError`` naming ``name`` if ``a`` holds NaN or inf."""
     if not np.all(np.isfinite(a)):
-        raise ValueError(f"{name} must hold finite numbers, got {np.asarray(a).tolist()}")
+        raise InputError(f"{name} must hold finite numbers, got {np.asarray(a).tolist()}")
     return a
 
 
@@ -25,7 +25,7 @@ def as_vector(name: str, v, size: int | None = None) -> np.ndarray:
     try:
         a = np.asarray(v, dtype=float)
     except (TypeError, ValueError) as e:
-        raise ValueError(f"{name} must be a vector of numbers, got {v!r}") from e
+        raise InputError(f"{name} must be a vector of numbers, got {v!r}") from e
     if a.ndim == 0:
         a = a.reshape(1)
     if a.ndim != 1:
@@ -40,7 +40,7 @@ def as_matrix(name: str, m, shape: tuple[int | None, int | None] | None = None) 
     try:
         a = np.asarray(m, dtype=float)
     except (TypeError, ValueError) as e:
-        raise ValueError(f"{name} must be a matrix of numbers, got {m!r}") from e
+        raise InputError(f"{name} must be a matrix of numbers, got {m!r}") from e
     if a.ndim != 2:
         raise DimensionError(f"Incompatible dimensions of {name}: expected a matrix, got shape {a.shape}")
     if shape is not None:
@@ -61,9 +61,9 @@ def check_spd(name: str, m, *, size: int | None = None, rtol: float = 1e-9) -> n
         raise DimensionError(f"{name} must be square, got shape {a.shape}")
     scale = max(1.0, float(np.max(np.abs(a))))
     if np.max(np.abs(a - a.T)) > rtol * scale:
-        raise ValueError(f"{name} must be symmetric (max |{name} - {name}^T| = {np.max(np.abs(a - a.T)):.3g})")
+        raise InputError(f"{name} must be symmetric (max |{name} - {name}^T| = {np.max(np.abs(a - a.T)):.3g})")
     a = 0.5 * (a + a.T)
     lam = np.linalg.eigvalsh(a)
     if lam[0] <= 0.0:
-        raise ValueError(f"{name} must be positive definite, smallest eigenvalue is {lam[0]:.6g}")
+        raise InputError(f"{name} must be positive definite, smallest eigenvalue is {lam[0]:.6g}")
     return a

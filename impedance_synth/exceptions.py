@@ -14,6 +14,9 @@ __all__ = [
     "InfeasibleError",
     "SolverFailedError",
     "UnknownFrameError",
+    "InputError",
+    "InputTypeError",
+    "SimulationError",
 ]
 
 
@@ -23,6 +26,18 @@ class ImpedanceSynthError(Exception):
 
 class SpecError(ImpedanceSynthError, ValueError):
     """A task specification (YAML or dict) is malformed; the message names the field."""
+
+
+class InputError(ImpedanceSynthError, ValueError):
+    """A value given to a function is invalid (not finite, not definite, out of range); the message names it."""
+
+
+class InputTypeError(ImpedanceSynthError, TypeError):
+    """An argument has the wrong type; the message names it and the type expected."""
+
+
+class SimulationError(ImpedanceSynthError, RuntimeError):
+    """A simulation or a fixed-point iteration inside it stopped without a usable answer."""
 
 
 class DimensionError(ImpedanceSynthError, ValueError):

@@ -23,6 +23,7 @@ from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+from .exceptions import InputError
 
 __all__ = [
     "dask_client", "dask_client_check", "LazyClient", "run_tasks", "TaskFailure", "RunSummary",
@@ -89,7 +90,7 @@ def dask_client(
             try:
                 client = Client(scheduler, timeout="10s")
             except OSError as e:
-                raise ValueError(f"scheduler: cannot connect to {scheduler!r}: {e}") from None
+                raise InputError(f"scheduler: cannot connect to {scheduler!r}: {e}") from None
         else:
             with warnings.catch_warnings():  # "port 8787 in use" when another cluster runs here
                 warnings.filterwarnings("ignore", message=r"Port \d+ is already in use", category=UserWarning)
@@ -120,7 +121,7 @@ class LazyClient:
     def __init__(self, client=None, scheduler: str | None = None, workers: int | None = None, *,
                  processes: bool = True):
         if client is not None and (scheduler is not None or workers is not None):
-            raise ValueError("give a client, or scheduler/workers, not both")
+            raise InputError("give a client, or scheduler/workers, not both")
         self._client = client
         self._args = (scheduler, workers, processes)
         self._cm = None
@@ -147,11 +148,11 @@ class LazyClient:
 def dask_client_check(scheduler: str | None, workers: int | None) -> None:
     """Validate the arguments of `dask_client` without starting anything."""
     if scheduler is not None and workers is not None:
-        raise ValueError("workers: the number of workers is set by the cluster at --scheduler, not here")
+        raise InputError("workers: the number of workers is set by the cluster at --scheduler, not here")
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
-        raise ValueError(f"workers must be a positive integer, got {workers!r}")
+        raise InputError(f"workers must be a positive integer, got {workers!r}")
     if scheduler is not None and (not isinstance(scheduler, str) or not scheduler.strip()):
-        raise ValueError(f"scheduler must be an address such as tcp://host:8786, got {scheduler!r}")
+        raise InputError(f"scheduler must be an address such as tcp://host:8786, got {scheduler!r}")
 
 
 @dataclass
@@ -219,7 +220,7 @@ def run_tasks(
         return summary
     keys = [k for k, _ in jobs]
     if len(set(keys)) != len(keys):
-        raise ValueError("run_tasks: job keys must be unique")
+        raise InputError("run_tasks: job keys must be unique")
     token = uuid.uuid4().hex[:8]  # a run's task keys never meet those of an earlier run
     futures = []
     index = {}
@@ -273,7 +274,7 @@ def _progress(progress: bool | str, description: str, total: int):
 def iter_chunks(items: Iterable, size: int) -> Iterator[list]:
     """Consecutive lists of at most ``size`` items."""
     if size < 1:
-        raise ValueError(f"chunk size must be positive, got {size}")
+        raise InputError(f"chunk size must be positive, got {size}")
     chunk = []
     for x in items:
         chunk.append(x)

@@ -6,6 +6,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+from .exceptions import InputError
 
 __all__ = ["plot_result", "plot_response", "plot_energy", "plot_torque", "plot_compare", "save_figures"]
 
@@ -104,7 +105,7 @@ def plot_result(res, kind: str = "response", **kwargs):
         return plot_energy(res, **kwargs)
     if kind == "torque":
         return plot_torque(res, **kwargs)
-    raise ValueError(f"kind must be 'response', 'energy' or 'torque', got {kind!r}")
+    raise InputError(f"kind must be 'response', 'energy' or 'torque', got {kind!r}")
 
 
 def plot_compare(results: Sequence, labels: Sequence[str] | None = None, *, which: str = "z_d", title: str | None = None):

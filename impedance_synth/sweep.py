@@ -69,7 +69,7 @@ import numpy as np
 import yaml
 from pydantic import Field, ValidationError, field_validator, model_validator
 
-from .exceptions import InfeasibleError, SingularPoseError, SolverFailedError, SpecError
+from .exceptions import InfeasibleError, InputError, SingularPoseError, SolverFailedError, SpecError
 from .parallel import LazyClient, RecordLog, run_tasks, stable_key
 from .spec.expr import ExpressionError, evaluate
 from .spec.schema import StrictModel
@@ -102,19 +102,19 @@ def parse_path(path: str) -> list[str | int]:
         Bad syntax, or an index below 1 (indices are numbered from 1).
     """
     if not isinstance(path, str) or not path.strip():
-        raise ValueError(f"a parameter path must be a non-empty string, got {path!r}")
+        raise InputError(f"a parameter path must be a non-empty string, got {path!r}")
     out: list[str | int] = []
     for part in path.strip().split("."):
         m = _TOKEN.fullmatch(part.strip())
         if not m:
-            raise ValueError(
+            raise InputError(
                 f"{path!r}: {part!r} is not a field name optionally followed by [i] (e.g. disturbance.W1[2])"
             )
         out.append(m.group(1))
         for idx in _INDEX.findall(m.group(2)):
             i = int(idx)
             if i < 1:
-                raise ValueError(f"{path!r}: list entries are numbered from 1, got [{i}]")
+                raise InputError(f"{path!r}: list entries are numbered from 1, got [{i}]")
             out.append(i - 1)
     return out
 
@@ -185,7 +185,7 @@ def _number(v):
     try:
         return evaluate(v)
     except ExpressionError as e:
-        raise ValueError(str(e)) from None
+        raise InputError(str(e)) from None
 
 
 class _Linspace(StrictModel):
@@ -223,7 +223,7 @@ class RangeSpec(StrictModel):
         if isinstance(v, list):
             return {"values": v}
         if not isinstance(v, dict):
-            raise ValueError("expected {values: [...]}, {linspace: {start, stop, num}}, "
+            raise InputError("expected {values: [...]}, {linspace: {start, stop, num}}, "
                              "{logspace: {start, stop, num}} or a list of values")
         return v
 
@@ -231,7 +231,7 @@ class RangeSpec(StrictModel):
     def _one(self) -> "RangeSpec":
         given = [f for f in ("values", "linspace", "logspace") if getattr(self, f) is not None]
         if len(given) != 1:
-            raise ValueError("give exactly one of values, linspace, logspace"
+            raise InputError("give exactly one of values, linspace, logspace"
                              + (f" (got {', '.join(given)})" if given else ""))
         return self
 
@@ -261,7 +261,7 @@ class SweepSpec(StrictModel):
     @classmethod
     def _paths(cls, v):
         if not isinstance(v, dict):
-            raise ValueError("expected a mapping of parameter paths to ranges, e.g. {gamma: {values: [1, 10]}}")
+            raise InputError("expected a mapping of parameter paths to ranges, e.g. {gamma: {values: [1, 10]}}")
         for path in v:
             parse_path(path)
         return v
@@ -271,7 +271,7 @@ class SweepSpec(StrictModel):
         if self.mode == "zip":
             sizes = {p: len(r.points()) for p, r in self.parameters.items()}
             if len(set(sizes.values())) > 1:
-                raise ValueError("mode zip needs ranges of equal length; got "
+                raise InputError("mode zip needs ranges of equal length; got "
                                  + ", ".join(f"{p}: {n}" for p, n in sizes.items()))
         return self
 

@@ -43,7 +43,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from .._validate import as_matrix
-from ..exceptions import DimensionError
+from ..exceptions import DimensionError, InputError, InputTypeError
 from .claims import Claim
 
 __all__ = [
@@ -97,7 +97,7 @@ def _as_statespace(sys) -> control.StateSpace:
         C = as_matrix("C", sys[2], (None, A.shape[0]))
         D = np.zeros((C.shape[0], B.shape[1])) if len(sys) == 3 else as_matrix("D", sys[3], (C.shape[0], B.shape[1]))
         return control.ss(A, B, C, D)
-    raise TypeError(f"expected a StateSpace, TransferFunction, model with A, B, C, or (A, B, C[, D]); got {type(sys).__name__}")
+    raise InputTypeError(f"expected a StateSpace, TransferFunction, model with A, B, C, or (A, B, C[, D]); got {type(sys).__name__}")
 
 
 def admittance(model) -> control.StateSpace:
@@ -148,7 +148,7 @@ def admittance_1dof(M: float, J_e: float, K_e: float, D_e: float, K_phi: float =
     """
     vals = [float(v) for v in (M, J_e, K_e, D_e, K_phi, D_phi)]
     if not all(math.isfinite(v) for v in vals):
-        raise ValueError(f"M, J_e, K_e, D_e, K_phi, D_phi must be finite numbers, got {vals}")
+        raise InputError(f"M, J_e, K_e, D_e, K_phi, D_phi must be finite numbers, got {vals}")
     M, J_e, K_e, D_e, K_phi, D_phi = vals
     if K_phi == 0.0 and D_phi == 0.0:
         num = [J_e, D_e, K_e]
@@ -191,7 +191,7 @@ def desired_admittance(M_d, D_d, K_d):
     if np.ndim(M_d) == 0 and np.ndim(D_d) == 0 and np.ndim(K_d) == 0:
         M_d, D_d, K_d = float(M_d), float(D_d), float(K_d)
         if not (M_d > 0 and D_d >= 0 and K_d >= 0):
-            raise ValueError(f"desired admittance needs M_d > 0, D_d ≥ 0, K_d ≥ 0; got {M_d}, {D_d}, {K_d}")
+            raise InputError(f"desired admittance needs M_d > 0, D_d ≥ 0, K_d ≥ 0; got {M_d}, {D_d}, {K_d}")
         return control.tf([1.0, 0.0], [M_d, D_d, K_d])
     from ..design.flexible import (  # local: keep the import graph shallow
         as_square,
@@ -872,7 +872,7 @@ def passivity_region(M: float, J: float) -> PassivityRegion:
     """The one-DoF passivity region (see `PassivityRegion`), for M, J > 0 (kg)."""
     M, J = float(M), float(J)
     if not (M > 0 and J > 0 and math.isfinite(M) and math.isfinite(J)):
-        raise ValueError(f"M and J must be positive finite numbers, got M = {M}, J = {J}")
+        raise InputError(f"M and J must be positive finite numbers, got M = {M}, J = {J}")
     return PassivityRegion(M, J)
 
 

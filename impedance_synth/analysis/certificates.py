@@ -25,7 +25,7 @@ import numpy as np
 from .._validate import as_matrix
 from ..design.hinf_lmi import HinfDesign, lmi_gamma, lmi_matrix
 from ..design.plant import LinearPlant
-from ..exceptions import DimensionError
+from ..exceptions import DimensionError, InputError, InputTypeError
 from .claims import Claim, _all_hold
 
 __all__ = [
@@ -389,7 +389,7 @@ def hinf_norm_hamiltonian(A, B, C, D=0, tol: float = 1e-8, max_iter: int = 200) 
     m, p = B.shape[1], C.shape[0]
     D = np.zeros((p, m)) if D is None or (np.isscalar(D) and D == 0) else as_matrix("D", D, (p, m))
     if not (math.isfinite(tol) and 0.0 < tol < 1.0):
-        raise ValueError(f"tol must be in (0, 1), got {tol!r}")
+        raise InputError(f"tol must be in (0, 1), got {tol!r}")
     poles = np.linalg.eigvals(A)
     if np.any(poles.real >= 0.0):
         return math.inf
@@ -476,12 +476,12 @@ def check_lmi_certificate(
     """
     plants = list(plants)
     if not plants:
-        raise ValueError("plants must hold at least one LinearPlant, got an empty sequence")
+        raise InputError("plants must hold at least one LinearPlant, got an empty sequence")
     if structure not in ("diagonal", "full"):
-        raise ValueError(f"structure must be 'diagonal' or 'full', got {structure!r}")
+        raise InputError(f"structure must be 'diagonal' or 'full', got {structure!r}")
     g = float(gamma)
     if not (math.isfinite(g) and g > 0.0):
-        raise ValueError(f"gamma must be a positive finite number, got {gamma!r}")
+        raise InputError(f"gamma must be a positive finite number, got {gamma!r}")
     n = plants[0].n
     Q = as_matrix("Q", Q, (2 * n, 2 * n))
     L = as_matrix("L", L, (n, 2 * n))
@@ -572,7 +572,7 @@ def _port(plant: LinearPlant) -> tuple[np.ndarray, np.ndarray]:
     B2u, B2l = plant.B2[:n], plant.B2[n:]
     tiny = 1e-12 * max(1.0, float(np.max(np.abs(plant.B1))), float(np.max(np.abs(plant.B2))))
     if np.max(np.abs(B1u)) > tiny or np.max(np.abs(B2u)) > tiny:
-        raise ValueError(
+        raise InputError(
             "is_positive_real needs the mechanical structure of eq. (7): the upper N rows of B1 and B2 "
             f"must be zero (plant {plant.label!r})"
         )
@@ -727,10 +727,10 @@ def _check_plants(plants) -> list[LinearPlant]:
         plants = [plants]
     plants = list(plants)
     if not plants:
-        raise ValueError("plants must hold at least one LinearPlant, got an empty sequence")
+        raise InputError("plants must hold at least one LinearPlant, got an empty sequence")
     for i, P in enumerate(plants):
         if not isinstance(P, LinearPlant):
-            raise TypeError(f"plants[{i}] must be a LinearPlant, got {type(P).__name__}")
+            raise InputTypeError(f"plants[{i}] must be a LinearPlant, got {type(P).__name__}")
         if (P.n, P.n_inputs, P.n_outputs) != (plants[0].n, plants[0].n_inputs, plants[0].n_outputs):
             raise DimensionError(
                 f"Incompatible dimensions of plants[{i}]: expected (N, m, p) = "
@@ -743,7 +743,7 @@ def _gain_vector(name: str, v, n: int) -> np.ndarray:
     try:
         a = np.asarray(v, dtype=float)
     except (TypeError, ValueError) as e:
-        raise ValueError(f"{name} must be a vector of numbers, got {v!r}") from e
+        raise InputError(f"{name} must be a vector of numbers, got {v!r}") from e
     if a.ndim == 0:
         a = np.full(n, float(a))
     if a.shape != (n,):
@@ -826,7 +826,7 @@ def verify_gains(
     if gamma is not None:
         gamma = float(gamma)
         if not (math.isfinite(gamma) and gamma > 0):
-            raise ValueError(f"gamma must be a positive finite number, got {gamma!r}")
+            raise InputError(f"gamma must be a positive finite number, got {gamma!r}")
     claims = []
     for name, v in (("k", k), ("b", b)):
         claims.append(Claim(f"{name} finite and > 0", bool(np.all(np.isfinite(v)) and np.all(v > 0)),
@@ -862,7 +862,7 @@ def verify_design(
     """
     plants = _check_plants(plants)
     if not isinstance(design, HinfDesign):
-        raise TypeError(f"design must be a HinfDesign, got {type(design).__name__}")
+        raise InputTypeError(f"design must be a HinfDesign, got {type(design).__name__}")
     cert = check_lmi_certificate(plants, design.gamma, design.Q, design.L, design.structure, margin=0.0)
     K = np.asarray(design.K, dtype=float)
     kscale = float(np.max(np.abs(cert.K))) if np.all(np.isfinite(cert.K)) else math.nan

@@ -40,7 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validate import as_matrix, as_vector, check_spd
-from ..exceptions import DimensionError
+from ..exceptions import DimensionError, InputError
 
 __all__ = [
     "DampingDesign",
@@ -122,7 +122,7 @@ def _xi(xi, n: int) -> np.ndarray:
     if x.size != n:
         raise DimensionError(f"Incompatible dimensions of xi: expected one value or ({n},), got ({x.size},)")
     if np.any(x <= 0):
-        raise ValueError(f"xi must be positive (a damping ratio per mode), got {x.tolist()}")
+        raise InputError(f"xi must be positive (a damping ratio per mode), got {x.tolist()}")
     return x
 
 
@@ -303,7 +303,7 @@ def inertia_shaped_stiffness(M, sigma_K) -> np.ndarray:
     if s.size != n:
         raise DimensionError(f"Incompatible dimensions of sigma_K: expected ({n},), got ({s.size},)")
     if np.any(s <= 0):
-        raise ValueError(f"sigma_K must be positive, got {s.tolist()}")
+        raise InputError(f"sigma_K must be positive, got {s.tolist()}")
     phi_inv = np.linalg.inv(phi)
     K = phi_inv @ np.diag(s) @ phi_inv.T
     return 0.5 * (K + K.T)
@@ -352,7 +352,7 @@ def operational_space_inertia(M, J, *, rtol: float = 1e-10) -> np.ndarray:
         raise DimensionError(f"Incompatible dimensions of J: expected at most {n} rows for {n} joints, got {J.shape}")
     s = np.linalg.svd(J, compute_uv=False)
     if s[-1] <= rtol * s[0]:
-        raise ValueError(f"J must have full row rank {m}; its singular values are "
+        raise InputError(f"J must have full row rank {m}; its singular values are "
                          + ", ".join(f"{v:.3g}" for v in s))
     L = np.linalg.inv(J @ np.linalg.solve(M, J.T))
     return 0.5 * (L + L.T)
@@ -442,7 +442,7 @@ class Potential:
 def _q_star(q_star, n: int | None) -> np.ndarray:
     if q_star is None:
         if n is None:
-            raise ValueError("q_star is needed when the size n cannot be inferred")
+            raise InputError("q_star is needed when the size n cannot be inferred")
         return np.zeros(n)
     return as_vector("q_star", q_star, n)
 
@@ -491,9 +491,9 @@ class LogCoshPotential(Potential):
     def __init__(self, alpha, beta: float = 10.0, q_star=None):
         self.alpha = as_vector("alpha", alpha)
         if np.any(self.alpha < 0):
-            raise ValueError(f"alpha must be non-negative, got {self.alpha.tolist()}")
+            raise InputError(f"alpha must be non-negative, got {self.alpha.tolist()}")
         if not (np.isfinite(beta) and beta > 0):
-            raise ValueError(f"beta must be a positive number, got {beta!r}")
+            raise InputError(f"beta must be a positive number, got {beta!r}")
         self.beta = float(beta)
         self.n = self.alpha.size
         self.q_star = _q_star(q_star, self.n)
@@ -530,13 +530,13 @@ class PowerPotential(Potential):
 
     def __init__(self, n: int, joint: int, coefficient: float, exponent: int = 4, q_star=None):
         if not (isinstance(n, (int, np.integer)) and n >= 1):
-            raise ValueError(f"n must be a positive integer, got {n!r}")
+            raise InputError(f"n must be a positive integer, got {n!r}")
         if not (isinstance(joint, (int, np.integer)) and 0 <= joint < n):
-            raise ValueError(f"joint must be an index 0..{n - 1}, got {joint!r}")
+            raise InputError(f"joint must be an index 0..{n - 1}, got {joint!r}")
         if not (isinstance(exponent, (int, np.integer)) and exponent >= 2 and exponent % 2 == 0):
-            raise ValueError(f"exponent must be an even integer ≥ 2, got {exponent!r}")
+            raise InputError(f"exponent must be an even integer ≥ 2, got {exponent!r}")
         if not (np.isfinite(coefficient) and coefficient > 0):
-            raise ValueError(f"coefficient must be positive, got {coefficient!r}")
+            raise InputError(f"coefficient must be positive, got {coefficient!r}")
         self.n, self.joint, self.c, self.p = int(n), int(joint), float(coefficient), int(exponent)
         self.q_star = _q_star(q_star, self.n)
 
@@ -560,7 +560,7 @@ class SumPotential(Potential):
     def __init__(self, terms: Sequence[Potential]):
         terms = list(terms)
         if not terms:
-            raise ValueError("a sum of potentials needs at least one term")
+            raise InputError("a sum of potentials needs at least one term")
         flat: list[Potential] = []
         for t in terms:
             flat += t.terms if isinstance(t, SumPotential) else [t]
@@ -571,7 +571,7 @@ class SumPotential(Potential):
             if t.n != self.n:
                 raise DimensionError(f"potential terms have different sizes: {self.n} and {t.n}")
             if not np.allclose(t.q_star, self.q_star, rtol=0, atol=1e-12):
-                raise ValueError("potential terms must share q_star")
+                raise InputError("potential terms must share q_star")
 
     def _value(self, qt):
         return sum(t._value(qt) for t in self.terms)
@@ -628,11 +628,11 @@ def complex_step_hessian(gradient: Callable, q, *, h: float = 1e-30, name: str =
         try:
             g = np.asarray(gradient(x))
         except TypeError as e:
-            raise ValueError(f"{name} must accept complex input for the complex-step Hessian: {e}") from e
+            raise InputError(f"{name} must accept complex input for the complex-step Hessian: {e}") from e
         if g.shape != (n,):
             raise DimensionError(f"Incompatible dimensions of {name}(q): expected ({n},), got {g.shape}")
         if not np.iscomplexobj(g):
-            raise ValueError(
+            raise InputError(
                 f"{name} returned real numbers for a complex q: it cannot be differentiated by the "
                 "complex step; give its Hessian explicitly"
             )
@@ -640,7 +640,7 @@ def complex_step_hessian(gradient: Callable, q, *, h: float = 1e-30, name: str =
     scale = max(1.0, float(np.max(np.abs(H))))
     asym = float(np.max(np.abs(H - H.T)))
     if asym > 1e-8 * scale:
-        raise ValueError(f"the Jacobian of {name} is not symmetric (max |H - Hᵀ| = {asym:.3g}): "
+        raise InputError(f"the Jacobian of {name} is not symmetric (max |H - Hᵀ| = {asym:.3g}): "
                          "it is not the gradient of a potential")
     return 0.5 * (H + H.T)
 
@@ -692,7 +692,7 @@ def design_from_potential(M, potential: Potential, xi, *, approach: str = "propo
     """
     g = np.asarray(potential.gradient(potential.q_star), dtype=complex)
     if np.max(np.abs(g)) > gradient_tol:
-        raise ValueError(f"the gradient of V_d at q* must vanish (Assumption 1), got {np.real(g).tolist()}")
+        raise InputError(f"the gradient of V_d at q* must vanish (Assumption 1), got {np.real(g).tolist()}")
     Kh = potential.hessian()
     name = "Hessian of V_d at q*"
     if approach == "proposed":
@@ -700,4 +700,4 @@ def design_from_potential(M, potential: Potential, xi, *, approach: str = "propo
     if approach == "naive":
         check_spd(name, Kh)
         return naive_design(M, Kh, xi)
-    raise ValueError(f"approach must be 'proposed' or 'naive' for a potential, got {approach!r}")
+    raise InputError(f"approach must be 'proposed' or 'naive' for a potential, got {approach!r}")

@@ -52,7 +52,7 @@ import numpy as np
 
 from .._validate import as_matrix, check_spd
 from ..analysis.claims import Claim
-from ..exceptions import DimensionError
+from ..exceptions import DimensionError, InputError
 
 __all__ = [
     "FlexibleDesign",
@@ -103,7 +103,7 @@ def as_square(name: str, value, n: int | None = None) -> np.ndarray:
     try:
         a = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as e:
-        raise ValueError(f"{name} must be a number, a vector or a matrix of numbers, got {value!r}") from e
+        raise InputError(f"{name} must be a number, a vector or a matrix of numbers, got {value!r}") from e
     if a.ndim == 0:
         a = float(a) * np.eye(1 if n is None else n)
     elif a.ndim == 1:
@@ -130,11 +130,11 @@ def check_psd(name: str, value, n: int | None = None) -> np.ndarray:
     a = as_square(name, value, n)
     asym = _asymmetry(a)
     if asym > SYM_RTOL:
-        raise ValueError(f"{name} must be symmetric (max |{name} − {name}ᵀ| / max |{name}| = {asym:.3g})")
+        raise InputError(f"{name} must be symmetric (max |{name} − {name}ᵀ| / max |{name}| = {asym:.3g})")
     a = 0.5 * (a + a.T)
     lam = np.linalg.eigvalsh(a)
     if lam[0] < -PSD_RTOL * max(1.0, float(np.max(np.abs(lam)))):
-        raise ValueError(f"{name} must be positive semidefinite, smallest eigenvalue is {lam[0]:.6g}")
+        raise InputError(f"{name} must be positive semidefinite, smallest eigenvalue is {lam[0]:.6g}")
     return a
 
 
@@ -318,13 +318,13 @@ def gains_from_shaped(M, J, K, D, J_e, K_e, *, check: bool = True) -> FlexibleDe
     if check:
         asym = _asymmetry(D_e)
         if asym > SYM_RTOL:
-            raise ValueError(
+            raise InputError(
                 f"D_e = D K⁻¹ K_e must be symmetric (Donaire et al., Proposition 1): max |D_e − D_eᵀ| / max |D_e| = "
                 f"{asym:.3g}; choose K_e with D K⁻¹ K_e symmetric, e.g. K_e = c·K, or D, K and K_e diagonal"
             )
         lo = _eig_range(D_e)[0]
         if lo < -PSD_RTOL * max(1.0, float(np.max(np.abs(D_e)))):
-            raise ValueError(f"D_e = D K⁻¹ K_e must be positive semidefinite (Proposition 1), smallest eigenvalue {lo:.6g}")
+            raise InputError(f"D_e = D K⁻¹ K_e must be positive semidefinite (Proposition 1), smallest eigenvalue {lo:.6g}")
     I = np.eye(n)
     JKinv = J @ np.linalg.inv(K)
     K_F = -JKinv @ (K_e - K) @ np.linalg.inv(M)                 # (13)
@@ -370,7 +370,7 @@ def shaped_from_gains(M, J, K, D, K_F, K_G) -> FlexibleDesign:
     I = np.eye(n)
     K_H = K_F + K_G + I
     if np.linalg.cond(K_H) > 1e12:
-        raise ValueError(
+        raise InputError(
             f"K_F + K_G + I is singular (condition number {np.linalg.cond(K_H):.3g}): J_e of eq. (25) does not "
             "exist; for one joint this is the boundary K_F + K_G = −1 of the passivity region"
         )

@@ -27,7 +27,7 @@ import cvxpy as cp
 import numpy as np
 
 from .._validate import as_matrix
-from ..exceptions import DimensionError, InfeasibleError, SolverFailedError
+from ..exceptions import DimensionError, InfeasibleError, InputError, InputTypeError, SolverFailedError
 from .plant import LinearPlant
 
 __all__ = [
@@ -102,11 +102,11 @@ def _limit_value(name: str, value, *, allow_zero: bool):
             f"Incompatible dimensions of {name}: expected a scalar or a vector, got shape {arr.shape}"
         )
     if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must hold finite numbers, got {arr.tolist()}")
+        raise InputError(f"{name} must hold finite numbers, got {arr.tolist()}")
     if allow_zero and np.any(arr < 0):
-        raise ValueError(f"{name} must be >= 0, got {arr.tolist()}")
+        raise InputError(f"{name} must be >= 0, got {arr.tolist()}")
     if not allow_zero and np.any(arr <= 0):
-        raise ValueError(f"{name} must be > 0, got {arr.tolist()}")
+        raise InputError(f"{name} must be > 0, got {arr.tolist()}")
     return float(arr) if arr.ndim == 0 else tuple(float(v) for v in arr)
 
 
@@ -147,10 +147,10 @@ class GainLimits:
         if self.norm_max is not None:
             nm = _limit_value("norm_max", self.norm_max, allow_zero=False)
             if not isinstance(nm, float):
-                raise ValueError(f"norm_max must be one number, got {self.norm_max!r}")
+                raise InputError(f"norm_max must be one number, got {self.norm_max!r}")
             object.__setattr__(self, "norm_max", nm)
         if (self.k_max is None) != (self.b_max is None):
-            raise ValueError(
+            raise InputError(
                 "GainLimits: k_max and b_max must be given together "
                 f"(got k_max={self.k_max!r}, b_max={self.b_max!r}); the linear condition of LMI 2 "
                 "bounds stiffness and damping of a coordinate at once"
@@ -194,7 +194,7 @@ class _Bounds:
         if limits is None:
             return cls(None, None, np.zeros(n), np.zeros(n), None)
         if not isinstance(limits, GainLimits):
-            raise TypeError(f"limits must be a GainLimits or None, got {type(limits).__name__}")
+            raise InputTypeError(f"limits must be a GainLimits or None, got {type(limits).__name__}")
         k_min = limits.vector("k_min", n)
         b_min = limits.vector("b_min", n)
         out = cls(
@@ -209,7 +209,7 @@ class _Bounds:
                 bad = np.flatnonzero(lo > hi)
                 if bad.size:
                     j = int(bad[0])
-                    raise ValueError(
+                    raise InputError(
                         f"GainLimits: {what}_min[{j + 1}] = {lo[j]:g} exceeds {what}_max[{j + 1}] = {hi[j]:g}"
                     )
         return out
@@ -344,10 +344,10 @@ def _check_QL(plant: LinearPlant, Q, L) -> tuple[np.ndarray, np.ndarray]:
 
 def _check_gamma_value(gamma) -> float:
     if isinstance(gamma, bool) or not isinstance(gamma, (int, float, np.integer, np.floating)):
-        raise TypeError(f"gamma must be a number, got {gamma!r}")
+        raise InputTypeError(f"gamma must be a number, got {gamma!r}")
     g = float(gamma)
     if not math.isfinite(g) or g <= 0.0:
-        raise ValueError(f"gamma must be a positive finite number, got {g!r}")
+        raise InputError(f"gamma must be a positive finite number, got {g!r}")
     return g
 
 
@@ -428,12 +428,12 @@ def _check_plants(plants) -> list[LinearPlant]:
     try:
         plants = list(plants)
     except TypeError as e:
-        raise TypeError(f"plants must be a sequence of LinearPlant, got {type(plants).__name__}") from e
+        raise InputTypeError(f"plants must be a sequence of LinearPlant, got {type(plants).__name__}") from e
     if not plants:
-        raise ValueError("plants must hold at least one LinearPlant, got an empty sequence")
+        raise InputError("plants must hold at least one LinearPlant, got an empty sequence")
     for i, P in enumerate(plants):
         if not isinstance(P, LinearPlant):
-            raise TypeError(f"plants[{i}] must be a LinearPlant, got {type(P).__name__}")
+            raise InputTypeError(f"plants[{i}] must be a LinearPlant, got {type(P).__name__}")
     ref = plants[0]
     dims0 = (ref.n, ref.n_inputs, ref.n_outputs)
     for i, P in enumerate(plants[1:], start=1):
@@ -452,46 +452,46 @@ def _resolve_solver(solver) -> str:
     elif isinstance(solver, str):
         name = solver.upper()
     else:
-        raise TypeError(f"solver must be a string, one of {SOLVERS}, got {solver!r}")
+        raise InputTypeError(f"solver must be a string, one of {SOLVERS}, got {solver!r}")
     if name not in SOLVERS:
-        raise ValueError(f"Unknown solver {solver!r}: expected one of {SOLVERS} (case-insensitive)")
+        raise InputError(f"Unknown solver {solver!r}: expected one of {SOLVERS} (case-insensitive)")
     installed = cp.installed_solvers()
     if name not in installed:
-        raise ValueError(f"solver {name!r} is not installed; cvxpy.installed_solvers() = {installed}")
+        raise InputError(f"solver {name!r} is not installed; cvxpy.installed_solvers() = {installed}")
     return name
 
 
 def _resolve_problem(gamma, objective, structure, bounds: _Bounds) -> tuple[float | None, str]:
     if structure not in _STRUCTURES:
-        raise ValueError(f"structure must be one of {_STRUCTURES}, got {structure!r}")
+        raise InputError(f"structure must be one of {_STRUCTURES}, got {structure!r}")
     if isinstance(gamma, str):
         if gamma.lower() != "minimize":
-            raise ValueError(f"gamma must be a positive number or 'minimize', got {gamma!r}")
+            raise InputError(f"gamma must be a positive number or 'minimize', got {gamma!r}")
         if objective not in (None, "min_gamma"):
-            raise ValueError(f"gamma='minimize' goes with objective 'min_gamma', got objective={objective!r}")
+            raise InputError(f"gamma='minimize' goes with objective 'min_gamma', got objective={objective!r}")
         g, obj = None, "min_gamma"
     else:
         g = _check_gamma_value(gamma)
         obj = "feasibility" if objective is None else objective
         if obj not in _OBJECTIVES:
-            raise ValueError(f"objective must be one of {_OBJECTIVES}, got {objective!r}")
+            raise InputError(f"objective must be one of {_OBJECTIVES}, got {objective!r}")
         if obj == "min_gamma":
-            raise ValueError(f"objective 'min_gamma' needs gamma='minimize', got gamma={gamma!r}")
+            raise InputError(f"objective 'min_gamma' needs gamma='minimize', got gamma={gamma!r}")
     if structure == "full":
         if bounds.k_max is not None or bounds.has_lower:
-            raise ValueError(
+            raise InputError(
                 "gain limits k_max, b_max, k_min, b_min apply to structure 'diagonal'; "
                 "for structure 'full' bound the gains with GainLimits(norm_max=...)"
             )
         if obj == "compliant":
-            raise ValueError("objective 'compliant' needs structure 'diagonal' (it bounds k and b per coordinate)")
+            raise InputError("objective 'compliant' needs structure 'diagonal' (it bounds k and b per coordinate)")
     if obj == "min_gamma":
         bounded = bounds.norm_max is not None or (structure == "diagonal" and bounds.k_max is not None)
         if not bounded:
             need = "GainLimits(k_max=..., b_max=...) or GainLimits(norm_max=...)" if structure == "diagonal" else (
                 "GainLimits(norm_max=...)"
             )
-            raise ValueError(
+            raise InputError(
                 "gamma='minimize' needs gain limits: without gain_limits the infimum of γ is 0, reached only "
                 f"with infinite gains; pass limits={need}"
             )
@@ -850,9 +850,9 @@ def synthesize(
     g_req, obj = _resolve_problem(gamma, objective, structure, bounds)
     margin = float(margin)
     if not math.isfinite(margin) or margin < 0.0:
-        raise ValueError(f"margin must be a finite number >= 0, got {margin!r}")
+        raise InputError(f"margin must be a finite number >= 0, got {margin!r}")
     if g_req is not None and margin >= g_req:
-        raise ValueError(f"margin = {margin:g} must be below gamma = {g_req:g} (M̄ has a −γI block)")
+        raise InputError(f"margin = {margin:g} must be below gamma = {g_req:g} (M̄ has a −γI block)")
     name = _resolve_solver(solver)
     options = dict(solver_options or {})
     options.setdefault("verbose", False)

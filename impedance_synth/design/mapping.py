@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validate import as_matrix, as_vector, check_spd
-from ..exceptions import DimensionError
+from ..exceptions import DimensionError, InputError
 
 __all__ = [
     "JointImpedance",
@@ -117,7 +117,7 @@ def geometric_stiffness(dJ_dq, f) -> np.ndarray:
     if dJ.ndim != 3 or dJ.shape[0] != dJ.shape[2]:
         raise DimensionError(f"Incompatible dimensions of dJ_dq: expected (n, m, n), got {dJ.shape}")
     if not np.all(np.isfinite(dJ)):
-        raise ValueError("dJ_dq must hold finite numbers")
+        raise InputError("dJ_dq must hold finite numbers")
     f = as_vector("f", f, dJ.shape[1])
     return np.stack([dJ[i].T @ f for i in range(dJ.shape[0])], axis=1)
 
@@ -179,7 +179,7 @@ def generalized_inverse(J, W=None, *, rtol: float = 1e-10) -> np.ndarray:
     m, n = J.shape
     s = np.linalg.svd(J, compute_uv=False)
     if s.size == 0 or s[-1] <= rtol * s[0]:
-        raise ValueError(
+        raise InputError(
             f"J must have full rank {min(m, n)} for a generalised inverse; singular values "
             + ", ".join(f"{v:.3g}" for v in s)
         )

@@ -44,7 +44,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from .._validate import as_matrix, as_vector, check_spd
-from ..exceptions import DimensionError
+from ..exceptions import DimensionError, InputError
 from .mapping import cartesian_to_joint
 
 __all__ = [
@@ -648,7 +648,7 @@ def cartesian_element_study(M, J, K_C, C_C, elements: Sequence[tuple[int, int]],
         ``positive_definite`` refers to the varied Cartesian matrix.
     """
     if matrix not in ("C_C", "K_C"):
-        raise ValueError(f"matrix must be 'C_C' or 'K_C', got {matrix!r}")
+        raise InputError(f"matrix must be 'C_C' or 'K_C', got {matrix!r}")
     M = check_spd("M", M)
     n = M.shape[0]
     J = as_matrix("J", J, (None, n))

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..exceptions import DimensionError, SingularPoseError
+from ..exceptions import DimensionError, InputError, SingularPoseError
 from .linearize import DEFAULT_MAX_CONDITION, OpSpacePlant, weight_matrix
 from .maps import TaskMap
 
@@ -125,14 +125,14 @@ def _poses_array(poses, n: int) -> np.ndarray:
     try:
         Qs = np.asarray(poses, dtype=float)
     except (TypeError, ValueError) as e:
-        raise ValueError(f"poses must be an array of joint vectors, got {poses!r}") from e
+        raise InputError(f"poses must be an array of joint vectors, got {poses!r}") from e
     if Qs.ndim == 1 and Qs.shape[0] == n:
         Qs = Qs[None, :]
     if Qs.ndim != 2 or Qs.shape[1] != n:
         raise DimensionError(f"Incompatible dimensions of poses: expected (P, {n}), got {Qs.shape}")
     if not np.all(np.isfinite(Qs)):
         bad = int(np.argmax(~np.all(np.isfinite(Qs), axis=1)))
-        raise ValueError(f"poses must hold finite numbers; pose {bad + 1} is {Qs[bad].tolist()}")
+        raise InputError(f"poses must hold finite numbers; pose {bad + 1} is {Qs[bad].tolist()}")
     return Qs
 
 

@@ -21,7 +21,7 @@ import pinocchio as pin
 
 from .._validate import as_vector, check_spd
 from ..design.flexible import as_square, check_psd
-from ..exceptions import SpecError
+from ..exceptions import InputTypeError, SpecError
 from .robot import Robot
 
 __all__ = ["FlexibleJointRobot", "point_mass"]
@@ -85,7 +85,7 @@ class FlexibleJointRobot:
 
     def __post_init__(self) -> None:
         if not isinstance(self.link, Robot):
-            raise TypeError(f"link must be a Robot, got {type(self.link).__name__}")
+            raise InputTypeError(f"link must be a Robot, got {type(self.link).__name__}")
         n = self.link.n
         self.J = check_spd("J", as_square("J", self.J, n))
         self.K = check_spd("K", as_square("K", self.K, n))

@@ -35,7 +35,7 @@ import numpy as np
 import pinocchio as pin
 
 from .._validate import as_matrix, as_vector, check_spd
-from ..exceptions import DimensionError, SpecError
+from ..exceptions import DimensionError, InputError, SpecError
 from ..opspace.maps import AXES, FrameHeight, FramePosition, JointCoordinates, Stack, TaskMap
 from ..robots.robot import Robot
 
@@ -670,7 +670,7 @@ class JointTrajectory:
     def __post_init__(self):
         self.t = as_vector("trajectory.t", self.t)
         if np.any(np.diff(self.t) <= 0):
-            raise ValueError("trajectory.t must be strictly increasing")
+            raise InputError("trajectory.t must be strictly increasing")
         T = self.t.size
         self.q = as_matrix("trajectory.q", self.q, (T, None))
         self.qd = as_matrix("trajectory.qd", self.qd, (T, self.q.shape[1]))

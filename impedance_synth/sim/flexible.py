@@ -41,6 +41,7 @@ from .._validate import as_vector, check_spd
 from ..design.flexible import as_square, closed_loop_storage
 from ..robots.flexible import FlexibleJointRobot
 from ..robots.robot import Robot
+from ..exceptions import InputError, SimulationError
 
 __all__ = [
     "StepTorque",
@@ -83,9 +84,9 @@ class StepTorque:
 
     def __post_init__(self) -> None:
         if not 0 <= int(self.joint) < int(self.n):
-            raise ValueError(f"StepTorque.joint must be in 0..{self.n - 1} (0-based), got {self.joint}")
+            raise InputError(f"StepTorque.joint must be in 0..{self.n - 1} (0-based), got {self.joint}")
         if not (math.isfinite(self.value) and math.isfinite(self.t_on)):
-            raise ValueError(f"StepTorque.value and t_on must be finite, got {self.value}, {self.t_on}")
+            raise InputError(f"StepTorque.value and t_on must be finite, got {self.value}, {self.t_on}")
 
     @property
     def breaks(self) -> tuple[float, ...]:
@@ -150,7 +151,7 @@ def _gbar(arm: FlexibleJointRobot, K_e_inv: np.ndarray, phi: np.ndarray, qbar: n
         qbar = new
         if step <= bound:
             return arm._g(qbar), qbar
-    raise RuntimeError("gravity compensation: the iteration q̄ ← φ − K_e⁻¹ g(q̄) did not converge "
+    raise SimulationError("gravity compensation: the iteration q̄ ← φ − K_e⁻¹ g(q̄) did not converge "
                        "(K_e too soft against gravity)")
 
 
@@ -195,7 +196,7 @@ class FlexibleController:
         self.D_e = self.arm.D @ np.linalg.solve(self.arm.K, self.K_e)
         scale = max(float(np.max(np.abs(self.D_e))), 1e-300)
         if np.max(np.abs(self.D_e - self.D_e.T)) > 1e-9 * scale and np.max(np.abs(self.D_e)) > 0:
-            raise ValueError("D_e = D K⁻¹ K_e must be symmetric (Donaire et al., Proposition 2)")
+            raise InputError("D_e = D K⁻¹ K_e must be symmetric (Donaire et al., Proposition 2)")
         JKi = self.arm.J @ np.linalg.inv(self.arm.K)
         self._JKi_dK = JKi @ (self.K_e - self.arm.K)                # J K⁻¹ (K_e − K)
         self.K_H = JKi @ self.K_e @ np.linalg.inv(self.J_e)         # (15)
@@ -343,7 +344,7 @@ def _integrate(rhs, x0, t_final, breaks, t_eval, method, rtol, atol, max_step):
         sol = solve_ivp(rhs, (a, b), x, method=method, rtol=rtol, atol=atol, max_step=max_step,
                         t_eval=np.unique(np.concatenate([te, [b]])))
         if not sol.success:
-            raise RuntimeError(f"simulation failed at t = {sol.t[-1] if sol.t.size else a:.4g} s: {sol.message}")
+            raise SimulationError(f"simulation failed at t = {sol.t[-1] if sol.t.size else a:.4g} s: {sol.message}")
         x = sol.y[:, -1]
         keep = np.isin(sol.t, te)
         ts.append(sol.t[keep])
@@ -389,9 +390,9 @@ def simulate(arm: FlexibleJointRobot, controller: FlexibleController | None, t_f
     n = arm.n
     t_final = float(t_final)
     if not (math.isfinite(t_final) and t_final > 0):
-        raise ValueError(f"t_final must be a positive number of seconds, got {t_final!r}")
+        raise InputError(f"t_final must be a positive number of seconds, got {t_final!r}")
     if controller is None and motor_torque is None:
-        raise ValueError("simulate needs a controller or a motor_torque function")
+        raise InputError("simulate needs a controller or a motor_torque function")
     fe, breaks = _tau_e_fn(tau_e, n)
     if controller is not None:
         qa, tha = controller.initial_state()

@@ -100,7 +100,7 @@ from ..design.damping import (
 )
 from ..design.mapping import cartesian_to_joint
 from ..design.modal import ModalAnalysis, modal_analysis
-from ..exceptions import DimensionError, SingularPoseError, SpecError, UnknownFrameError
+from ..exceptions import DimensionError, InputError, SingularPoseError, SpecError, UnknownFrameError
 from ..results import _plain
 from .expr import numbers
 from .schema import Component, Num, RobotSpec, StrictModel, read_yaml, validate_spec
@@ -226,34 +226,34 @@ class DampingSpec(StrictModel):
         x = numbers(v, "xi")
         vals = x if isinstance(x, list) else [x]
         if not vals:
-            raise ValueError("expected one damping ratio or one per mode")
+            raise InputError("expected one damping ratio or one per mode")
         if any(not (val > 0) for val in vals):
-            raise ValueError(f"damping ratios must be positive, got {x}")
+            raise InputError(f"damping ratios must be positive, got {x}")
         return x
 
     @model_validator(mode="after")
     def _consistent(self) -> DampingSpec:
         if (self.robot is None) == (self.M is None):
-            raise ValueError("give either robot (with q_star) or an explicit inertia M, not both or neither")
+            raise InputError("give either robot (with q_star) or an explicit inertia M, not both or neither")
         if self.robot is not None and self.q_star is None:
-            raise ValueError("q_star: missing field (the pose at which M(q*) is evaluated, rad)")
+            raise InputError("q_star: missing field (the pose at which M(q*) is evaluated, rad)")
         given = [f for f in ("K", "potential", "sigma_K") if getattr(self, f) is not None]
         if len(given) != 1:
-            raise ValueError("give exactly one of K, potential or sigma_K"
+            raise InputError("give exactly one of K, potential or sigma_K"
                              + (f" (got {', '.join(given)})" if given else ""))
         if (self.approach == "inertia_shaped") != (self.sigma_K is not None):
-            raise ValueError("approach: inertia_shaped goes with sigma_K (K = φ⁻¹ Σ_K φ⁻ᵀ), and sigma_K "
+            raise InputError("approach: inertia_shaped goes with sigma_K (K = φ⁻¹ Σ_K φ⁻ᵀ), and sigma_K "
                              "with approach: inertia_shaped")
         if self.space == "joint":
             given = [f for f in ("task", "J") if getattr(self, f) is not None]
             if given:
-                raise ValueError(f"{' and '.join(given)} apply only to space: task")
+                raise InputError(f"{' and '.join(given)} apply only to space: task")
         elif self.robot is not None:
             if self.task is None or self.J is not None:
-                raise ValueError("space: task with a robot needs task (the task coordinates, e.g. "
+                raise InputError("space: task with a robot needs task (the task coordinates, e.g. "
                                  "[{type: frame_position, frame: ..., axes: [x, y, z]}]) and no J")
         elif self.J is None or self.task is not None:
-            raise ValueError("space: task with an explicit M needs J (the task Jacobian at q*, m×n) and no task")
+            raise InputError("space: task with an explicit M needs J (the task Jacobian at q*, m×n) and no task")
         return self
 
 

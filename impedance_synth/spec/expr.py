@@ -11,6 +11,7 @@ from __future__ import annotations
 import ast
 import math
 import operator
+from ..exceptions import InputError
 
 __all__ = ["evaluate", "numbers", "ExpressionError"]
 
@@ -94,4 +95,4 @@ def numbers(value, what: str = "value"):
     try:
         return evaluate(value)
     except ExpressionError as e:
-        raise ValueError(f"{what}: {e}") from None
+        raise InputError(f"{what}: {e}") from None

@@ -65,7 +65,7 @@ from ..design.flexible import (
     gains_from_shaped,
     shaped_from_gains,
 )
-from ..exceptions import DimensionError, SpecError, UnknownFrameError
+from ..exceptions import DimensionError, InputError, SpecError, UnknownFrameError
 from ..results import _plain
 from ..robots.flexible import FlexibleJointRobot, point_mass
 from ..robots.robot import Robot
@@ -97,7 +97,7 @@ class PointMassLink(StrictModel):
     def _mass(cls, v):
         m = numbers(v, "mass")
         if not (isinstance(m, float) and m > 0):
-            raise ValueError(f"mass must be a positive number (kg), got {v!r}")
+            raise InputError(f"mass must be a positive number (kg), got {v!r}")
         return m
 
 
@@ -152,16 +152,16 @@ class DesignSpec(StrictModel):
         gains = self.K_F is not None or self.K_G is not None
         shaped = [f for f in ("J_e", "K_e", "J_e_over_J", "K_e_over_K") if getattr(self, f) is not None]
         if gains and shaped:
-            raise ValueError(f"give either the gains K_F, K_G or the shaped matrices, not both (got K_F/K_G and "
+            raise InputError(f"give either the gains K_F, K_G or the shaped matrices, not both (got K_F/K_G and "
                              f"{', '.join(shaped)})")
         if gains:
             if self.K_F is None:
-                raise ValueError("K_F: missing field (K_G without K_F)")
+                raise InputError("K_F: missing field (K_G without K_F)")
             return self
         if (self.J_e is None) == (self.J_e_over_J is None):
-            raise ValueError("give exactly one of J_e and J_e_over_J (or the gains K_F, K_G)")
+            raise InputError("give exactly one of J_e and J_e_over_J (or the gains K_F, K_G)")
         if (self.K_e is None) == (self.K_e_over_K is None):
-            raise ValueError("give exactly one of K_e and K_e_over_K (or the gains K_F, K_G)")
+            raise InputError("give exactly one of K_e and K_e_over_K (or the gains K_F, K_G)")
         return self
 
     @property
@@ -226,7 +226,7 @@ class FlexibleSpec(StrictModel):
         if v is None:
             return None
         if not isinstance(v, list):
-            raise ValueError("pose must be a list of joint values (rad or m)")
+            raise InputError("pose must be a list of joint values (rad or m)")
         return numbers(v, "pose")
 
 

@@ -75,7 +75,7 @@ from ..design.modal import (
     cartesian_element_study,
     modal_analysis,
 )
-from ..exceptions import DimensionError, SpecError, UnknownFrameError
+from ..exceptions import DimensionError, InputError, SpecError, UnknownFrameError
 from ..results import _plain
 from .damping import (
     MatrixIn,
@@ -124,7 +124,7 @@ class StudySpec(StrictModel):
     def _values(cls, v):
         if isinstance(v, list):
             if not v:
-                raise ValueError("expected at least one value")
+                raise InputError("expected at least one value")
             return numbers(v, "values")
         return v
 
@@ -166,25 +166,25 @@ class ModalSpec(StrictModel):
     def _consistent(self) -> ModalSpec:
         explicit = self.M is not None or self.J is not None
         if self.robot is not None and explicit:
-            raise ValueError("give either robot (with q and frame) or explicit M and J, not both")
+            raise InputError("give either robot (with q and frame) or explicit M and J, not both")
         if self.robot is None:
             if self.M is None or self.J is None:
-                raise ValueError("give robot (with q and frame), or both M and J")
+                raise InputError("give robot (with q and frame), or both M and J")
             if self.wrench is not None:
-                raise ValueError("wrench: K_G needs ∂J/∂q, i.e. a robot; with explicit matrices give K_G instead")
+                raise InputError("wrench: K_G needs ∂J/∂q, i.e. a robot; with explicit matrices give K_G instead")
             if self.qd is not None:
-                raise ValueError("qd: K_B needs J̇(q, q̇), i.e. a robot; with explicit matrices give J_dot instead")
+                raise InputError("qd: K_B needs J̇(q, q̇), i.e. a robot; with explicit matrices give J_dot instead")
         else:
             missing = [f for f in ("q", "frame") if getattr(self, f) is None]
             if missing:
-                raise ValueError(f"robot needs {' and '.join(missing)} (the pose, rad, and the frame of the impedance)")
+                raise InputError(f"robot needs {' and '.join(missing)} (the pose, rad, and the frame of the impedance)")
             for f in ("J_dot", "K_G"):
                 if getattr(self, f) is not None:
-                    raise ValueError(f"{f}: computed from the robot; give wrench or qd instead")
+                    raise InputError(f"{f}: computed from the robot; give wrench or qd instead")
         if self.mapping == "classical":
             given = [f for f in ("wrench", "qd", "J_dot", "K_G") if getattr(self, f) is not None]
             if given:
-                raise ValueError(f"mapping: classical is JᵀK_C J only; remove {', '.join(given)} or use complete")
+                raise InputError(f"mapping: classical is JᵀK_C J only; remove {', '.join(given)} or use complete")
         return self
 
 

@@ -28,7 +28,7 @@ from typing import Annotated, Any, Literal, Union
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from ..exceptions import SpecError
+from ..exceptions import InputError, SpecError
 from .expr import ExpressionError, evaluate
 
 __all__ = ["HinfSpec", "RobotSpec", "StrictModel", "Num", "load_spec", "parse_spec", "spec_error_from_validation", "validate_spec",
@@ -87,11 +87,11 @@ class RobotSpec(StrictModel):
         if self.name != "planar_2link":
             given = [f for f in planar if getattr(self, f) is not None]
             if given:
-                raise ValueError(f"{', '.join(given)} apply only to planar_2link, not to {self.name}")
+                raise InputError(f"{', '.join(given)} apply only to planar_2link, not to {self.name}")
         if self.name == "urdf" and not self.urdf:
-            raise ValueError("robot 'urdf' needs the field urdf: PATH")
+            raise InputError("robot 'urdf' needs the field urdf: PATH")
         if self.name != "urdf" and (self.urdf or self.locked_joints):
-            raise ValueError(f"urdf and locked_joints apply only to robot 'urdf', not to {self.name}")
+            raise InputError(f"urdf and locked_joints apply only to robot 'urdf', not to {self.name}")
         return self
 
 
@@ -136,7 +136,7 @@ class GainLimitsSpec(StrictModel):
     def _positive(cls, v):
         vals = v if isinstance(v, list) else [v] if v is not None else []
         if any(not (x >= 0) for x in vals):
-            raise ValueError("gain limits must be non-negative numbers")
+            raise InputError("gain limits must be non-negative numbers")
         return v
 
 
@@ -171,15 +171,15 @@ class HinfSpec(StrictModel):
     @classmethod
     def _evaluate_poses(cls, v):
         if not isinstance(v, list):
-            raise ValueError("poses must be a list of joint vectors")
+            raise InputError("poses must be a list of joint vectors")
         out = []
         for i, q in enumerate(v):
             if not isinstance(q, list):
-                raise ValueError(f"pose {i + 1} must be a list of joint values, got {q!r}")
+                raise InputError(f"pose {i + 1} must be a list of joint values, got {q!r}")
             try:
                 out.append([evaluate(x) for x in q])
             except ExpressionError as e:
-                raise ValueError(f"pose {i + 1}: {e}") from None
+                raise InputError(f"pose {i + 1}: {e}") from None
         return out
 
     @field_validator("gamma", mode="before")
@@ -190,19 +190,19 @@ class HinfSpec(StrictModel):
         try:
             g = evaluate(v)
         except ExpressionError as e:
-            raise ValueError(f"gamma must be a positive number or 'minimize': {e}") from None
+            raise InputError(f"gamma must be a positive number or 'minimize': {e}") from None
         if g <= 0:
-            raise ValueError(f"gamma must be positive, got {g}")
+            raise InputError(f"gamma must be positive, got {g}")
         return g
 
     @model_validator(mode="after")
     def _consistent(self) -> "HinfSpec":
         if self.pose_labels is not None and len(self.pose_labels) != len(self.poses):
-            raise ValueError(f"pose_labels: has {len(self.pose_labels)} entries for {len(self.poses)} poses")
+            raise InputError(f"pose_labels: has {len(self.pose_labels)} entries for {len(self.poses)} poses")
         if self.gamma == "minimize" and self.synthesis.objective == "compliant":
-            raise ValueError("synthesis.objective: 'compliant' needs a numeric gamma, not 'minimize'")
+            raise InputError("synthesis.objective: 'compliant' needs a numeric gamma, not 'minimize'")
         if self.gamma == "minimize" and self.synthesis.gain_limits is None:
-            raise ValueError(
+            raise InputError(
                 "gamma: minimize needs synthesis.gain_limits (without limits on the gains the infimum "
                 "of gamma is 0, approached with infinite stiffness and damping)"
             )

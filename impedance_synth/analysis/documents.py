@@ -1,0 +1,221 @@
+"""Compare a stored result document with the one recomputed from its spec.
+
+Every number a result file stores is a claim: ``verify`` recomputes the document from the
+stored ``spec`` (and, where a solver chose them, from the stored gains and certificate) and
+rejects the file when a stored value differs from the recomputed one.  This module does the
+comparison, field by field, for JSON-like trees (dicts, lists, numbers, strings, booleans,
+None), and names every field that differs.
+
+Rules (:func:`compare_documents`)
+---------------------------------
+* Dicts must have the same keys: a stored key that the recomputation does not produce is
+  "not recomputed" (a file with extra fields is rejected, so nothing unchecked can hide in
+  it), a missing one is "missing".  Lists must have the same length.
+* Booleans, None and strings without numbers must be equal.
+* Numbers agree when ``|s − r| ≤ rtol·max(|s|, |r|) + atol``; the default ``rtol`` is
+  :data:`RTOL` and ``atol`` 0, and a caller gives other tolerances per field (by path
+  prefix, the longest matching prefix wins), e.g. for quantities whose round-off is set by a
+  larger matrix.
+* Numbers inside strings (the claims' details, such as ``"worst 0.0931 at pose 2"``) are
+  compared as numbers: the text between them must be equal, and each number must agree
+  within the precision it is printed with (one unit of its last digit, for either of the
+  two), plus ``rtol`` and an absolute floor of :data:`TEXT_ATOL_REL` times the largest
+  number in the same string (a noise-level value beside a γ of 10 is not read to 17
+  digits).  Integers printed as such (pose numbers) thus have to be equal.
+
+Paths name list entries from 1, as the spec's error messages do: ``poses[2].hinf_norm`` is
+the second pose's norm.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+from typing import Any
+
+__all__ = ["Mismatch", "compare_documents", "RTOL", "TEXT_ATOL_REL", "mismatch_text"]
+
+#: Default relative tolerance of a stored number against its recomputation.  Recomputation
+#: repeats the same floating-point operations, so agreement is usually exact; 1e-6 leaves room
+#: for another BLAS or thread count, and is far below any edit a person makes.
+RTOL = 1e-6
+
+#: Absolute floor for numbers inside a string, relative to the largest number in that string.
+TEXT_ATOL_REL = 1e-9
+
+_NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|[-+]?inf|nan")
+
+
+@dataclass(frozen=True)
+class Mismatch:
+    """A stored field that differs from its recomputation.
+
+    Attributes
+    ----------
+    path : str
+        Where, e.g. ``gains.k[2]`` (list entries numbered from 1).
+    stored, recomputed : object
+        The two values (``recomputed`` is ``None`` for a field that is not recomputed).
+    reason : str
+        ``"differs"``, ``"missing"``, ``"not recomputed"`` or ``"length"``.
+    """
+
+    path: str
+    stored: Any
+    recomputed: Any
+    reason: str = "differs"
+
+    def __str__(self) -> str:
+        if self.reason == "missing":
+            return f"{self.path}: missing (recomputed {_short(self.recomputed)})"
+        if self.reason == "not recomputed":
+            return f"{self.path}: a field that verify does not produce (stored {_short(self.stored)})"
+        if self.reason == "length":
+            return f"{self.path}: {len(self.stored)} entries stored, {len(self.recomputed)} recomputed"
+        return f"{self.path}: stored {_short(self.stored)}, recomputed {_short(self.recomputed)}"
+
+
+def _short(v: Any, limit: int = 80) -> str:
+    s = repr(v)
+    return s if len(s) <= limit else s[: limit - 1] + "…"
+
+
+def _norm_path(path: str) -> str:
+    """``poses[2].q[1]`` → ``poses[].q[]`` (the form tolerances and skips are given in)."""
+    return re.sub(r"\[\d+\]", "[]", path)
+
+
+def _tolerance(path: str, rtol: float, atol: float, tolerances: dict[str, tuple[float, float]]):
+    norm = _norm_path(path)
+    best = None
+    for prefix in tolerances:
+        if norm == prefix or norm.startswith(prefix + ".") or norm.startswith(prefix + "["):
+            if best is None or len(prefix) > len(best):
+                best = prefix
+    return (rtol, atol) if best is None else tolerances[best]
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _numbers_close(s: float, r: float, rtol: float, atol: float) -> bool:
+    s, r = float(s), float(r)
+    if math.isnan(s) or math.isnan(r):
+        return math.isnan(s) and math.isnan(r)
+    if math.isinf(s) or math.isinf(r):
+        return s == r
+    return abs(s - r) <= rtol * max(abs(s), abs(r)) + atol
+
+
+def _last_digit(token: str) -> float:
+    """One unit of the last printed digit of a number token (0 for inf and nan)."""
+    t = token.lstrip("+-")
+    if t in ("inf", "nan"):
+        return 0.0
+    mant, _, exp = t.lower().partition("e")
+    e = int(exp) if exp else 0
+    decimals = len(mant.split(".")[1]) if "." in mant else 0
+    return 10.0 ** (e - decimals)
+
+
+def _text_close(s: str, r: str, rtol: float) -> bool:
+    ts, tr = _NUMBER.split(s), _NUMBER.split(r)
+    ns, nr = _NUMBER.findall(s), _NUMBER.findall(r)
+    if ts != tr or len(ns) != len(nr):
+        return False
+    vals = [abs(float(x)) for x in ns + nr if math.isfinite(float(x))]
+    floor = TEXT_ATOL_REL * (max(vals) if vals else 0.0)
+    for a, b in zip(ns, nr):
+        fa, fb = float(a), float(b)
+        if not _numbers_close(fa, fb, rtol, _last_digit(a) + _last_digit(b) + floor):
+            return False
+    return True
+
+
+def compare_documents(
+    stored: Any,
+    recomputed: Any,
+    *,
+    path: str = "",
+    rtol: float = RTOL,
+    atol: float = 0.0,
+    tolerances: dict[str, tuple[float, float]] | None = None,
+    skip: frozenset[str] | set[str] = frozenset(),
+) -> list[Mismatch]:
+    """Every field where ``stored`` differs from ``recomputed`` (empty list: they agree).
+
+    Parameters
+    ----------
+    stored : dict, list, number, str, bool or None
+        The document (or part of it) read from the file.
+    recomputed : same
+        What verify computed from the spec (same layout).
+    path : str
+        Name of the root, prefixed to every path reported.
+    rtol, atol : float
+        Default tolerance of numbers (see the module notes).
+    tolerances : dict of str to (rtol, atol), optional
+        Tolerances by path prefix in the normalised form ``poses[].hinf_norm`` (list indices
+        written ``[]``).
+    skip : set of str
+        Normalised paths not compared (provenance that cannot be recomputed, such as timings;
+        each caller lists them and documents why).
+
+    Returns
+    -------
+    list of Mismatch
+    """
+    tolerances = tolerances or {}
+    out: list[Mismatch] = []
+    _compare(stored, recomputed, path, rtol, atol, tolerances, frozenset(skip), out)
+    return out
+
+
+def _child(path: str, key) -> str:
+    if isinstance(key, int):
+        return f"{path}[{key + 1}]"
+    return f"{path}.{key}" if path else str(key)
+
+
+def _compare(s, r, path, rtol, atol, tolerances, skip, out) -> None:
+    if _norm_path(path) in skip:
+        return
+    if isinstance(s, dict) and isinstance(r, dict):
+        for key in s:
+            if key not in r:
+                if _norm_path(_child(path, key)) not in skip:
+                    out.append(Mismatch(_child(path, key), s[key], None, "not recomputed"))
+            else:
+                _compare(s[key], r[key], _child(path, key), rtol, atol, tolerances, skip, out)
+        for key in r:
+            if key not in s and _norm_path(_child(path, key)) not in skip:
+                out.append(Mismatch(_child(path, key), None, r[key], "missing"))
+        return
+    if isinstance(s, list) and isinstance(r, list):
+        if len(s) != len(r):
+            out.append(Mismatch(path, s, r, "length"))
+            return
+        for i, (a, b) in enumerate(zip(s, r)):
+            _compare(a, b, _child(path, i), rtol, atol, tolerances, skip, out)
+        return
+    rt, at = _tolerance(path, rtol, atol, tolerances)
+    if _is_number(s) and _is_number(r):
+        if not _numbers_close(s, r, rt, at):
+            out.append(Mismatch(path, s, r))
+        return
+    if isinstance(s, str) and isinstance(r, str):
+        if s != r and not _text_close(s, r, rt):
+            out.append(Mismatch(path, s, r))
+        return
+    if type(s) is not type(r) or s != r:
+        out.append(Mismatch(path, s, r))
+
+
+def mismatch_text(mismatches: list[Mismatch], limit: int = 5) -> str:
+    """The first ``limit`` mismatches as one line each, and how many more there are."""
+    lines = [str(m) for m in mismatches[:limit]]
+    if len(mismatches) > limit:
+        lines.append(f"… and {len(mismatches) - limit} more field(s)")
+    return "; ".join(lines)
