@@ -14,6 +14,21 @@ of a region of the workspace and checks at every one, independently of the LMI:
   pair; 1 for a real pole, as python-control's ``damp``), optionally against a
   minimum.
 
+**A controller sampled at a fixed rate.**  When the result's spec has
+``synthesis.control_rate`` (Hz), the controller holds ``F_c = −K x_k`` over each period
+``h = 1 / control_rate`` (zero-order hold, the disturbance held too, as in
+`impedance_synth.analysis.sampled`), and every pose also gets, as required checks:
+
+* **stability at that rate** — the spectral radius ρ of the sampled closed loop
+  ``Φ − Γ1 K`` below 1;
+* **the sampled ℓ2 gain** — the discrete H∞ norm of ``(Φ − Γ1 K, Γ2, C, 0)`` from the
+  held F_d to the sampled y (SLICOT ``ab13dd``, ``dico='D'``), against γ.
+
+γ then bounds the sampled loop: a pose passes on its sampled ℓ2 gain, and the
+continuous-time H∞ norm is kept in the records as information only (continuous-time
+stability and passivity stay required, as in ``verify``).  Without a rate the checks are
+those of a continuous-time controller only, and the report says so.
+
 Poses whose J_c has a condition number above the spec's
 ``synthesis.max_jacobian_condition`` cannot be linearised (Λ = J_c⁻ᵀ M J_c⁻¹ does not
 exist): they are reported with status ``singular`` and count as failures — no
@@ -25,7 +40,16 @@ batched algorithms, and a call costs microseconds); everything after that is num
 on stacks of poses: the linearisation (`impedance_synth.opspace.batch`), the closed
 loops A − B1 K, their eigenvalues (stability, damping ratios) and condition numbers.
 The H∞ norm is one ``ab13dd`` call per stable pose (SLICOT has no batched form);
-calling it directly rather than through ``control.norm`` halves its cost.  The
+calling it directly rather than through ``control.norm`` halves its cost.  With a
+control rate the zero-order hold is batched too: the plant (7) has the same
+``A = [[0, I], [0, 0]]`` at every pose, so one matrix exponential
+``expm([[A, I], [0, 0]] h) = [[Φ, Ψ], [0, I]]`` gives ``Φ`` and ``Ψ = ∫₀ʰ e^{As} ds``, and
+``Γ1 = Ψ B1``, ``Γ2 = Ψ B2`` are stacked products; the eigenvalues of the stacked
+``Φ − Γ1 K`` give ρ, and the discrete norm is one ``ab13dd`` call per pose stable at the
+rate.  This agrees with `impedance_synth.analysis.sampled` (python-control's
+``sample_system`` and ``norm``) to 1e-9 relative (tests/test_certify_sampled.py) at a
+fraction of its cost: for the 6-DoF UR5 about 1.5 ms per pose (0.06 ms for the ZOH and
+eigenvalues, the rest in ``ab13dd``) against 17–28 ms per pose through that module.  The
 poses are cut into chunks that run as Dask tasks (`impedance_synth.parallel`).
 
 **Regions** (the text after ``--region``, or a YAML file with the same content):
@@ -56,14 +80,18 @@ Poses are drawn uniformly at random (``seed``), or on a regular grid (``grid``:
 the design is solved again through its method, and the whole sample is
 certified again, until every pose passes or ``max_rounds`` designs were tried.  Each
 design is checked against its own γ bound (for ``gamma: minimize`` the new minimum)
-unless ``gamma`` is given.
+unless ``gamma`` is given.  With a control rate the designs are sampled-data ones
+(`impedance_synth.design.hinf_lmi.synthesize` with ``sample_time = 1 / control_rate``,
+verified by `impedance_synth.analysis.certificates.verify_design` at that rate), and the
+failing poses are ranked by sampled ℓ2 gain / γ, then by spectral radius.
 
 **Files** in ``DIR`` (``<name>`` is the result's name): ``<name>.certify.jsonl``, one
 line per finished chunk of poses, keyed by a hash of the design, the chunk's poses
 and the options (a stopped run resumes and skips them); ``<name>.certify.csv``, one
-row per pose; ``<name>.certify.json``, the report (worst pose, counts, failures,
-near-singular poses, rounds); ``<name>.certify.png``, a map of a joint-space region when two
-coordinates vary; ``<name>.round<r>.json``, the design of each re-synthesis round.
+row per pose (with a control rate also ``spectral_radius``, ``discrete_norm`` and
+``sampled_stable``); ``<name>.certify.json``, the report (worst pose, counts, failures,
+near-singular poses, rounds, control rate, the pose of largest spectral radius);
+``<name>.certify.png``, a map of a joint-space region when two coordinates vary; ``<name>.round<r>.json``, the design of each re-synthesis round.
 """
 
 from __future__ import annotations
@@ -83,7 +111,8 @@ from .parallel import LazyClient, RecordLog, iter_chunks, run_tasks, stable_key
 
 __all__ = [
     "Region", "parse_region", "sample_region", "solve_ik", "certify_poses", "certify_chunk", "certify",
-    "CertifyReport", "plot_region_map", "NEAR_SINGULAR_CONDITION", "DEFAULT_CHUNK", "IK_TOL",
+    "zoh_batch", "sampled_checks", "CertifyReport", "plot_region_map", "NEAR_SINGULAR_CONDITION",
+    "DEFAULT_CHUNK", "IK_TOL",
 ]
 
 #: Condition number of J_c above which a pose is listed as near-singular (it is still checked).
@@ -389,8 +418,110 @@ def _hinf_norm_direct(A: np.ndarray, B: np.ndarray, C: np.ndarray, poles: np.nda
                         np.array(B, order="F"), np.array(C, order="F"), np.zeros((p, m), order="F"), tol)[0])
 
 
+def zoh_batch(batch, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Zero-order-hold discretisation of every plant of a `PlantBatch` at sample time ``h``.
+
+    The plant (7) has one ``A`` for every pose, so one matrix exponential (Van Loan)
+    ``expm([[A, I], [0, 0]] h) = [[Φ, Ψ], [0, I]]`` gives ``Φ = e^{Ah}`` and
+    ``Ψ = ∫₀ʰ e^{As} ds``, and the input matrices of the held F_c and F_d are ``Ψ B1``
+    and ``Ψ B2``: the same matrices as ``control.sample_system(..., 'zoh')`` of each plant.
+
+    Parameters
+    ----------
+    batch : impedance_synth.opspace.batch.PlantBatch
+        Linearisations (7) at P poses.
+    h : float
+        Sample time, s.
+
+    Returns
+    -------
+    Phi : ndarray, shape (2N, 2N)
+    G1 : ndarray, shape (P, 2N, N)
+    G2 : ndarray, shape (P, 2N, m)
+        NaN at singular poses, as ``batch.B1`` and ``batch.B2``.
+    """
+    import scipy.linalg
+
+    h = _sample_time(h)
+    A = np.asarray(batch.A, dtype=float)
+    n2 = A.shape[0]
+    aug = np.zeros((2 * n2, 2 * n2))
+    aug[:n2, :n2] = A
+    aug[:n2, n2:] = np.eye(n2)
+    E = scipy.linalg.expm(aug * h)
+    Phi, Psi = E[:n2, :n2], E[:n2, n2:]
+    return Phi, Psi @ batch.B1, Psi @ batch.B2
+
+
+def _sample_time(h) -> float:
+    if isinstance(h, bool) or not isinstance(h, (int, float, np.floating)) or not (math.isfinite(h) and h > 0):
+        raise SpecError(f"sample_time: must be a positive number of seconds (1 / synthesis.control_rate), got {h!r}")
+    return float(h)
+
+
+def _discrete_norm_direct(Phi_cl: np.ndarray, G2: np.ndarray, C: np.ndarray, poles: np.ndarray,
+                          tol: float = 1e-10) -> float:
+    """ℓ2 gain of ``(Φ_cl, G2, C, 0)`` with time step h: SLICOT ab13dd (``dico='D'``), with
+    python-control's rules (as `impedance_synth.analysis.sampled.discrete_hinf_norm`).
+
+    Infinite when a pole is on or outside the unit circle, or within ``np.isclose`` of it
+    (``control.norm``'s test); otherwise ab13dd with the arguments ``control.linfnorm``
+    passes for a discrete-time system.  The norm does not depend on h.
+    """
+    from slycot import ab13dd
+
+    mod = np.abs(poles)
+    if np.any(mod >= 1.0) or np.any(np.isclose(mod, 1.0)):
+        return math.inf
+    n, m, p = Phi_cl.shape[0], G2.shape[1], C.shape[0]
+    return float(ab13dd("D", "I", "S", "Z", n, m, p, np.array(Phi_cl, order="F"), np.eye(n, order="F"),
+                        np.array(G2, order="F"), np.array(C, order="F"), np.zeros((p, m), order="F"), tol)[0])
+
+
+def sampled_checks(batch, K, h: float) -> dict[str, np.ndarray]:
+    """Stability and ℓ2 gain of the sampled closed loop at every pose of a `PlantBatch`.
+
+    The batched counterpart of `impedance_synth.analysis.sampled.spectral_radius` and
+    `~impedance_synth.analysis.sampled.discrete_hinf_norm` (which it matches to 1e-9
+    relative): the ZOH matrices from `zoh_batch`, the eigenvalues of the stacked
+    ``Φ − Γ1 K`` in one numpy call, then one ``ab13dd`` call per pose stable at the rate.
+
+    Parameters
+    ----------
+    batch : impedance_synth.opspace.batch.PlantBatch
+        Linearisations (7) at P poses.
+    K : array_like, shape (N, 2N)
+        State feedback ``F_c,k = −K x_k`` held over each period (``[diag(k) diag(b)]``).
+    h : float
+        Sample time, s (1 / control rate in Hz).
+
+    Returns
+    -------
+    dict of ndarray, each of length P
+        ``spectral_radius`` (max |λ| of ``Φ − Γ1 K``; NaN at singular poses),
+        ``discrete_norm`` (ℓ2 gain F_d,k → y_k, dimensionless as the H∞ norm; inf when
+        not stable at the rate, NaN at singular poses), ``sampled_stable`` (ρ < 1).
+    """
+    h = _sample_time(h)
+    K = np.asarray(K, dtype=float)
+    P = len(batch)
+    ok = ~np.asarray(batch.singular, dtype=bool)
+    rho = np.full(P, np.nan)
+    dnorm = np.full(P, np.nan)
+    if np.any(ok):
+        Phi, G1, G2 = zoh_batch(batch, h)
+        Acl = Phi[None, :, :] - G1[ok] @ K
+        lam = np.linalg.eigvals(Acl)
+        rho[ok] = np.max(np.abs(lam), axis=1)
+        for j, i in enumerate(np.flatnonzero(ok)):
+            dnorm[i] = _discrete_norm_direct(Acl[j], G2[i], batch.C[i], lam[j])
+    with np.errstate(invalid="ignore"):
+        stable = ok & (rho < 1.0)
+    return {"spectral_radius": rho, "discrete_norm": dnorm, "sampled_stable": stable}
+
+
 def certify_poses(batch, k, b, gamma: float, *, near_singular: float = NEAR_SINGULAR_CONDITION,
-                  min_damping_ratio: float | None = None) -> dict[str, np.ndarray]:
+                  min_damping_ratio: float | None = None, sample_time: float | None = None) -> dict[str, np.ndarray]:
     """Check the spring–damper gains at every pose of a `PlantBatch` (vectorised).
 
     Parameters
@@ -405,14 +536,26 @@ def certify_poses(batch, k, b, gamma: float, *, near_singular: float = NEAR_SING
         Condition number of J_c above which a pose is flagged.
     min_damping_ratio : float, optional
         Smallest acceptable ζ of a closed-loop pole.
+    sample_time : float, optional
+        Sample time h = 1 / control rate, s, of a controller holding F_c over each period
+        (zero-order hold).  Given, a pose passes only if the sampled loop is stable
+        (spectral radius < 1) and its ℓ2 gain is at most γ (`sampled_checks`); γ then
+        bounds the sampled loop and the continuous-time H∞ norm is information only.
 
     Returns
     -------
     dict of ndarray, each of length P
-        ``hinf_norm`` (inf if unstable, NaN if singular; both are null in the files), ``ratio`` (= hinf_norm / γ),
-        ``stable``, ``max_real_pole`` (1/s), ``min_damping_ratio``, ``damping_ratios``
-        (P, 2N, NaN-padded: one per complex pair), ``passive`` (k, b > 0: Theorem 1),
-        ``singular``, ``near_singular``, ``cond_Jc``, ``passed``.
+        ``hinf_norm`` (continuous time; inf if unstable, NaN if singular; both are null in the files),
+        ``ratio`` (the checked norm / γ: ``discrete_norm / γ`` with a sample time, ``hinf_norm / γ``
+        without), ``stable`` (continuous time), ``max_real_pole`` (1/s), ``min_damping_ratio``,
+        ``damping_ratios`` (P, 2N, NaN-padded: one per complex pair), ``passive`` (k, b > 0:
+        Theorem 1), ``singular``, ``near_singular``, ``cond_Jc``, ``passed``; with a sample time
+        also ``spectral_radius``, ``discrete_norm`` and ``sampled_stable`` (see `sampled_checks`).
+
+    Raises
+    ------
+    SpecError
+        Gains of the wrong length, or a sample time that is not a positive number.
     """
     N = batch.n
     k = np.asarray(k, dtype=float).reshape(-1)
@@ -438,16 +581,25 @@ def certify_poses(batch, k, b, gamma: float, *, near_singular: float = NEAR_SING
     Acl = batch.closed_loop_A(K)
     for i in np.flatnonzero(ok):
         norms[i] = _hinf_norm_direct(Acl[i], batch.B2[i], batch.C[i], poles[i])
-    ratio = norms / float(gamma)
-    passed = ok & stable & (norms <= gamma) & passive
+    sampled = None
+    if sample_time is not None:
+        sampled = sampled_checks(batch, K, sample_time)
+        ratio = sampled["discrete_norm"] / float(gamma)
+        passed = ok & stable & sampled["sampled_stable"] & (sampled["discrete_norm"] <= gamma) & passive
+    else:
+        ratio = norms / float(gamma)
+        passed = ok & stable & (norms <= gamma) & passive
     if min_damping_ratio is not None:
         passed &= min_zeta >= min_damping_ratio
-    return {
+    out = {
         "hinf_norm": norms, "ratio": ratio, "stable": stable, "max_real_pole": max_re,
         "min_damping_ratio": min_zeta, "damping_ratios": zeta, "passive": np.full(P, passive),
         "singular": batch.singular.copy(), "near_singular": ~(batch.cond_Jc <= near_singular),
         "cond_Jc": batch.cond_Jc.copy(), "passed": passed,
     }
+    if sampled is not None:
+        out.update(sampled)
+    return out
 
 
 _local = threading.local()
@@ -473,7 +625,15 @@ def certify_chunk(task: dict) -> list[dict]:
 
     ``task`` holds ``spec``, ``spec_dir``, ``k``, ``b``, ``gamma``, ``kind`` ("joints" or
     "ee"), ``points`` (joint vectors or target positions), ``start`` (index of the first
-    pose, 0-based), ``q_ref``, ``frame``, ``near_singular``, ``min_damping_ratio``, ``seed``.
+    pose, 0-based), ``q_ref``, ``frame``, ``near_singular``, ``min_damping_ratio``, ``seed``,
+    and, for a controller sampled at a fixed rate, ``sample_time`` (s).
+
+    A record has ``index`` (1-based), ``q`` (rad), ``status`` (``pass`` | ``fail`` |
+    ``singular`` | ``ik_failed``), ``reason``, and at a linearised pose ``z_c``,
+    ``hinf_norm`` (continuous time), ``ratio`` (the checked norm / γ), ``stable``,
+    ``passive``, ``max_real_pole`` (1/s), ``min_damping_ratio``, ``damping_ratios``,
+    ``cond_Jc``, ``near_singular``; with a sample time also ``spectral_radius``,
+    ``discrete_norm`` and ``sampled_stable``.  ``target`` and ``ik_error`` (m) for ee regions.
     """
     from .opspace.batch import linearize_batch
 
@@ -499,14 +659,20 @@ def certify_chunk(task: dict) -> list[dict]:
     if idx.size:
         batch = linearize_batch(problem.h_c, problem.h_d, qs[idx], spec.disturbance.W1, spec.disturbance.W2,
                                 max_condition=spec.synthesis.max_jacobian_condition)
+        h = task.get("sample_time")
         res = certify_poses(batch, task["k"], task["b"], task["gamma"], near_singular=task["near_singular"],
-                            min_damping_ratio=task["min_damping_ratio"])
+                            min_damping_ratio=task["min_damping_ratio"], sample_time=h)
+        floats = ("hinf_norm", "ratio", "max_real_pole", "min_damping_ratio", "cond_Jc")
+        bools = ("stable", "passive", "near_singular")
+        if h is not None:
+            floats += ("spectral_radius", "discrete_norm")
+            bools += ("sampled_stable",)
         for j, i in enumerate(idx):
             r = recs[i]
             r["z_c"] = batch.z_c[j].tolist()
-            for f in ("hinf_norm", "ratio", "max_real_pole", "min_damping_ratio", "cond_Jc"):
+            for f in floats:
                 r[f] = float(res[f][j])
-            for f in ("stable", "passive", "near_singular"):
+            for f in bools:
                 r[f] = bool(res[f][j])
             z = res["damping_ratios"][j]
             r["damping_ratios"] = z[np.isfinite(z)].tolist()
@@ -525,8 +691,19 @@ def certify_chunk(task: dict) -> list[dict]:
                 elif math.isinf(r["hinf_norm"]):
                     why.append(f"a closed-loop pole within {_AXIS_ATOL:g} 1/s of the imaginary axis "
                                f"(max Re λ = {r['max_real_pole']:.3g} 1/s): H∞ norm taken as infinite")
-                elif not r["hinf_norm"] <= task["gamma"]:
+                elif h is None and not r["hinf_norm"] <= task["gamma"]:
                     why.append(f"H∞ norm {r['hinf_norm']:.6g} > γ = {task['gamma']:.6g}")
+                if h is not None:
+                    rate = 1.0 / h
+                    if not r["sampled_stable"]:
+                        why.append(f"sampled loop unstable at {rate:g} Hz (zero-order hold): spectral radius "
+                                   f"{r['spectral_radius']:.6g} ≥ 1")
+                    elif math.isinf(r["discrete_norm"]):
+                        why.append(f"a sampled pole on the unit circle to within np.isclose (spectral radius "
+                                   f"{r['spectral_radius']:.9g}) at {rate:g} Hz: ℓ2 gain taken as infinite")
+                    elif not r["discrete_norm"] <= task["gamma"]:
+                        why.append(f"sampled ℓ2 gain {r['discrete_norm']:.6g} > γ = {task['gamma']:.6g} "
+                                   f"at {rate:g} Hz")
                 md = task["min_damping_ratio"]
                 if md is not None and not r["min_damping_ratio"] >= md:
                     why.append(f"damping ratio {r['min_damping_ratio']:.3g} < {md:g}")
@@ -551,14 +728,25 @@ class CertifyReport:
     name : str
     passed : bool
         Every sampled pose passes (with the final design).
+    gamma : float
+        The bound checked: on the sampled loop's ℓ2 gain with a control rate, on the
+        continuous-time H∞ norm without.
     records : list of dict
-        One per pose, with ``status`` ``pass`` | ``fail`` | ``singular`` | ``ik_failed``.
+        One per pose, with ``status`` ``pass`` | ``fail`` | ``singular`` | ``ik_failed``
+        (fields: see `certify_chunk`).
     worst : dict or None
-        The linearised pose with the largest H∞ norm / γ (unstable first).
+        The linearised pose with the largest checked norm / γ (unstable first; with a
+        control rate ties are broken by the spectral radius).
+    worst_sampled : dict or None
+        With a control rate, the linearised pose with the largest spectral radius of the
+        sampled loop; None without.
     rounds : list of dict
         One per design certified: its gains, γ, failures and the poses added after it.
     design : dict
         The final design's result document.
+    control_rate : float or None
+        Rate of the digital controller, Hz (the spec's ``synthesis.control_rate``); None
+        for a continuous-time controller, which is all the certificate then covers.
     """
 
     name: str
@@ -574,6 +762,22 @@ class CertifyReport:
     files: dict = field(default_factory=dict)
     lost: list = field(default_factory=list)
     stopped_reason: str = ""
+    control_rate: float | None = None
+
+    @property
+    def sample_time(self) -> float | None:
+        """``1 / control_rate``, s, or None."""
+        return None if self.control_rate is None else 1.0 / self.control_rate
+
+    @property
+    def time_base(self) -> str:
+        """What the certificate covers, in words (also a line of `summary`)."""
+        if self.control_rate is None:
+            return ("continuous-time controller only: the result's spec has no synthesis.control_rate, so "
+                    "nothing is certified for a controller sampled at a fixed rate (set synthesis.control_rate, Hz)")
+        return (f"controller sampled at {self.control_rate:g} Hz (zero-order hold, h = {self.sample_time:.6g} s): "
+                f"spectral radius < 1 and sampled ℓ2 gain ≤ γ required at every pose; the continuous-time "
+                f"H∞ norm is information only")
 
     @property
     def counts(self) -> dict[str, int]:
@@ -592,14 +796,21 @@ class CertifyReport:
         lin = [r for r in self.records if r["status"] in ("pass", "fail")]
         if not lin:
             return None
-        return max(lin, key=lambda r: (math.inf if r.get("ratio") is None else r["ratio"]))
+        return max(lin, key=_severity)
+
+    @property
+    def worst_sampled(self) -> dict | None:
+        if self.control_rate is None:
+            return None
+        lin = [r for r in self.records if r["status"] in ("pass", "fail") and r.get("spectral_radius") is not None]
+        return max(lin, key=lambda r: r["spectral_radius"]) if lin else None
 
     @property
     def failing(self) -> list[dict]:
         """Records that do not pass, worst first (singular and unreached poses last)."""
         order = {"fail": 0, "singular": 1, "ik_failed": 2}
         bad = [r for r in self.records if r["status"] != "pass"]
-        return sorted(bad, key=lambda r: (order[r["status"]], -(r.get("ratio") or 0.0)))
+        return sorted(bad, key=lambda r: (order[r["status"]], tuple(-v for v in _severity(r))))
 
     def to_dict(self, max_listed: int = 20) -> dict:
         d = self.design
@@ -607,7 +818,9 @@ class CertifyReport:
             "name": self.name, "passed": self.passed, "region": self.region.to_dict(),
             "n_requested": self.n_requested, "n_poses": len(self.records), "seed": self.seed, "grid": self.grid,
             "gamma": self.gamma, "gains": {"k": (d.get("gains") or {}).get("k"), "b": (d.get("gains") or {}).get("b")},
+            "control_rate": self.control_rate, "sample_time": self.sample_time, "time_base": self.time_base,
             "labels": d.get("labels"), "counts": self.counts, "worst": self.worst,
+            "worst_spectral_radius": self.worst_sampled,
             "failing": self.failing[:max_listed],
             "near_singular": [r for r in self.records if r.get("near_singular")][:max_listed],
             "rounds": self.rounds, "stopped_reason": self.stopped_reason,
@@ -621,16 +834,37 @@ class CertifyReport:
         lines = [f"{self.name}: {len(self.records)} poses of region {self.region.text!r}: "
                  f"{c['pass']} pass, {c['fail']} fail, {c['singular']} singular, {c['ik_failed']} unreached, "
                  f"{c['near_singular']} near-singular — {'CERTIFIED' if self.passed else 'NOT certified'}"]
-        if w is not None:
+        lines.append(f"certificate for a {self.time_base}")
+        if w is not None and self.control_rate is None:
             lines.append(f"worst pose {w['index']}: q = {np.round(w['q'], 4).tolist()}, H∞ norm "
                          f"{_num(w['hinf_norm'], 6)} vs γ = {self.gamma:.6g} (ratio {_num(w['ratio'])}), "
                          f"min ζ = {_num(w['min_damping_ratio'])}, cond J_c = {_num(w['cond_Jc'])}")
+        elif w is not None:
+            rate = f"{self.control_rate:g} Hz"
+            lines.append(f"worst pose {w['index']}: q = {np.round(w['q'], 4).tolist()}, sampled ℓ2 gain "
+                         f"{_num(w.get('discrete_norm'), 6)} vs γ = {self.gamma:.6g} at {rate} "
+                         f"(ratio {_num(w['ratio'])}), spectral radius {_num(w.get('spectral_radius'), 6)}, "
+                         f"continuous-time H∞ norm {_num(w['hinf_norm'], 6)} (information), "
+                         f"min ζ = {_num(w['min_damping_ratio'])}, cond J_c = {_num(w['cond_Jc'])}")
+            ws = self.worst_sampled
+            if ws is not None:
+                rho = ws["spectral_radius"]
+                lines.append(f"largest spectral radius at {rate}: {rho:.6g} at pose {ws['index']}, "
+                             f"q = {np.round(ws['q'], 4).tolist()} — "
+                             + ("stable at this rate" if rho < 1.0 else "UNSTABLE at this rate (must be < 1)"))
         if len(self.rounds) > 1:
             lines.append(f"{len(self.rounds)} designs certified (cutting planes); "
                          f"{sum(len(r['added']) for r in self.rounds)} poses added")
         if self.stopped_reason:
             lines.append(self.stopped_reason)
         return "\n".join(lines)
+
+
+def _severity(r: dict) -> tuple[float, float]:
+    """How badly a record misses: (checked norm / γ, spectral radius); None (infinite) first."""
+    ratio = r.get("ratio")
+    rho = r.get("spectral_radius")
+    return (math.inf if ratio is None else float(ratio), -math.inf if rho is None else float(rho))
 
 
 def _gains(doc: dict, N: int) -> tuple[list[float], list[float]]:
@@ -662,11 +896,27 @@ def _read(result) -> tuple[dict, str]:
     return doc, str(doc.get("name") or Path(result).stem)
 
 
-def _resolve(method: str, spec: dict, base: str | None) -> dict:
+def _resolve(method: str, spec: dict, base: str | None, sample_time: float | None = None) -> dict:
+    """Solve a spec again through its method (the registry's ``solve``).
+
+    With a sample time (the spec's ``synthesis.control_rate``) the H∞ method solves the
+    sampled-data LMI 2 (`impedance_synth.spec.run.solve` calls ``synthesize(...,
+    sample_time=1 / control_rate)``) and verifies it at that rate; the document must say
+    so (its ``control_rate``), otherwise `SolverFailedError` (a continuous-time re-design
+    would be certified against the wrong loop).
+    """
     from .spec.methods import method_module
     from .sweep import _call_solve
 
-    return _call_solve(method_module(method), spec, base).to_dict()
+    doc = _call_solve(method_module(method), spec, base).to_dict()
+    if sample_time is not None:
+        rate = doc.get("control_rate")
+        if rate is None or not math.isclose(1.0 / float(rate), sample_time, rel_tol=1e-12):
+            got = "a continuous-time controller" if rate is None else f"{float(rate):g} Hz"
+            raise SolverFailedError(
+                f"control_rate: the re-solved design is for {got}, not for the spec's {1.0 / sample_time:g} Hz "
+                f"(the {method!r} method must solve the sampled-data LMI)")
+    return doc
 
 
 def certify(
@@ -710,7 +960,9 @@ def certify(
     grid : bool
         A regular grid instead of random poses.
     gamma : float, optional
-        Bound to check the H∞ norms against (default: the result's ``gamma``).
+        Bound to check against (default: the result's ``gamma``): the sampled loop's ℓ2
+        gain when the spec has ``synthesis.control_rate``, the continuous-time H∞ norm
+        F_d → y otherwise.
     near_singular : float
         Condition number of J_c from which a pose is listed as near-singular.
     min_damping_ratio : float, optional
@@ -718,7 +970,8 @@ def certify(
     chunk : int
         Poses per task (and per line of the record).
     resynthesize : bool
-        Cutting-plane loop: add the worst failing poses to the spec and solve again.
+        Cutting-plane loop: add the worst failing poses to the spec and solve again (with a
+        control rate, as a sampled-data design: ``sample_time = 1 / control_rate``).
     max_rounds : int
         Most designs certified in the loop (the first included).
     add_per_round : int
@@ -732,6 +985,11 @@ def certify(
     Returns
     -------
     CertifyReport
+        With ``control_rate`` set (Hz) when the result's spec has
+        ``synthesis.control_rate``: every pose then also passes only if the sampled loop
+        (zero-order hold at h = 1 / control_rate, s) has spectral radius < 1 and ℓ2 gain
+        ≤ γ.  Without a rate the report says that it covers a continuous-time controller
+        only (`CertifyReport.time_base`).
 
     Raises
     ------
@@ -772,6 +1030,14 @@ def certify(
     out_dir = Path(out_dir)
     options = {"near_singular": float(near_singular), "min_damping_ratio": min_damping_ratio, "kind": reg.kind,
                "frame": reg.frame, "q_ref": q_ref.tolist(), "seed": int(seed)}
+    rate = spec_model.synthesis.control_rate
+    h = None
+    if rate is not None:
+        rate = float(rate)
+        if not (math.isfinite(rate) and rate > 0):
+            raise SpecError(f"synthesis.control_rate: must be a positive number of Hz, got {rate!r}")
+        h = 1.0 / rate
+        options["sample_time"] = h  # only with a rate, so that records of continuous-time runs keep their keys
 
     rounds: list[dict] = []
     lost: list = []
@@ -806,7 +1072,7 @@ def certify(
                 if r == max_rounds:
                     stopped = f"stopped after {max_rounds} designs with {len(bad)} failing poses"
                     break
-                bad.sort(key=lambda x: -(x.get("ratio") if x.get("ratio") is not None else math.inf))
+                bad.sort(key=_severity, reverse=True)
                 have = {tuple(np.round(q, 12)) for q in spec_dict["poses"]}
                 add = [x for x in bad if tuple(np.round(x["q"], 12)) not in have][:add_per_round]
                 if not add:
@@ -819,23 +1085,23 @@ def certify(
                         f"cut{r}.{j + 1}" for j in range(len(add))]
                 info["added"] = [x["q"] for x in add]
                 path = out_dir / f"{name}.round{r + 1}.json"
-                design = _reuse_round(path, spec_dict)
-                if design is None:
+                new = _reuse_round(path, spec_dict, h)
+                if new is None:
                     try:
-                        design = _resolve(method, spec_dict, base)
+                        new = _resolve(method, spec_dict, base, h)
                     except (InfeasibleError, SolverFailedError, SingularPoseError) as e:
                         stopped = f"re-synthesis with {len(spec_dict['poses'])} poses failed: {e}"
                         info["added"] = []
-                        break
-                    write_json(path, design)
-        # keep the design that the records belong to
+                        break  # the report keeps the design that the records belong to
+                    write_json(path, new)
+                design = new
     rep = CertifyReport(name=name, region=reg, gamma=g, records=records, rounds=rounds, design=design, seed=seed,
-                        grid=grid, n_requested=int(n), lost=lost, stopped_reason=stopped)
+                        grid=grid, n_requested=int(n), lost=lost, stopped_reason=stopped, control_rate=rate)
     rep.timing = {"total_s": time.perf_counter() - t0, "check_s": t_check,
                   "per_pose_ms": 1e3 * t_check / max(1, len(records) * len(rounds))}
     files = {"record": str(out_dir / f"{name}.certify.jsonl")}
     if records:
-        files["table"] = str(_write_csv(out_dir / f"{name}.certify.csv", records, reg))
+        files["table"] = str(_write_csv(out_dir / f"{name}.certify.csv", records, reg, sampled=h is not None))
         if plot and len(reg.varying) == 2 and reg.kind == "joints":
             files["map"] = str(plot_region_map(rep, path=out_dir / f"{name}.certify.png"))
     files["report"] = str(out_dir / f"{name}.certify.json")
@@ -846,8 +1112,9 @@ def certify(
     return rep
 
 
-def _reuse_round(path: Path, spec_dict: dict) -> dict | None:
-    """The design of a round written by an earlier run, if it was solved for the same spec."""
+def _reuse_round(path: Path, spec_dict: dict, sample_time: float | None = None) -> dict | None:
+    """The design of a round written by an earlier run, if it was solved for the same spec
+    (and, with a sample time, for that controller rate)."""
     from .results import read_json
 
     if not path.is_file():
@@ -862,6 +1129,9 @@ def _reuse_round(path: Path, spec_dict: dict) -> dict | None:
         same = parse_spec(spec_dict).model_dump(mode="json") == doc.get("spec")
     except SpecError:
         return None
+    if same and sample_time is not None:
+        rate = doc.get("control_rate")
+        same = rate is not None and math.isclose(1.0 / float(rate), sample_time, rel_tol=1e-12)
     return doc if same else None
 
 
@@ -897,7 +1167,8 @@ def _certify_design(client, log: RecordLog, design: dict, k, b, gamma, points, o
     return records, (summary.lost if summary else [])
 
 
-def _write_csv(path: Path, records: list[dict], region: Region) -> Path:
+def _write_csv(path: Path, records: list[dict], region: Region, sampled: bool = False) -> Path:
+    """One row per pose; with ``sampled`` also ``spectral_radius``, ``discrete_norm``, ``sampled_stable``."""
     from .sweep import write_table
 
     rows = []
@@ -911,14 +1182,21 @@ def _write_csv(path: Path, records: list[dict], region: Region) -> Path:
                 row[f"target_{a}"] = v
             row["ik_error"] = r.get("ik_error")
         for f in ("hinf_norm", "ratio", "stable", "passive", "min_damping_ratio", "max_real_pole", "cond_Jc",
-                  "near_singular", "reason"):
+                  "near_singular"):
             row[f] = r.get(f)
+        if sampled:
+            for f in ("spectral_radius", "discrete_norm", "sampled_stable"):
+                row[f] = r.get(f)
+        row["reason"] = r.get("reason")
         rows.append(row)
     return write_table(path, rows)
 
 
 def plot_region_map(report: CertifyReport, *, x: int | None = None, y: int | None = None, ax=None, path=None):
-    """Map of a joint-space region: H∞ norm / γ at every pose, failures marked.
+    """Map of a joint-space region: checked norm / γ at every pose, failures marked.
+
+    The checked norm is the sampled ℓ2 gain with a control rate (a pose unstable at the
+    rate has none and is marked as failing), the continuous-time H∞ norm without.
 
     Parameters
     ----------
@@ -950,7 +1228,8 @@ def plot_region_map(report: CertifyReport, *, x: int | None = None, y: int | Non
         span = max(float(np.max(np.abs(lr))), 1e-3)
         sc = ax.scatter(qx[finite], qy[finite], c=lr, s=14, cmap="RdYlGn_r",
                         norm=TwoSlopeNorm(vcenter=0.0, vmin=-span, vmax=span))
-        ax.figure.colorbar(sc, ax=ax, label="log₁₀(H∞ norm / γ)   (> 0 fails)")
+        what = "H∞ norm" if report.control_rate is None else f"sampled ℓ2 gain at {report.control_rate:g} Hz"
+        ax.figure.colorbar(sc, ax=ax, label=f"log₁₀({what} / γ)   (> 0 fails)")
     for st, mk, col, lab in (("fail", "x", "red", "fails"), ("singular", "s", "black", "singular J_c")):
         m = status == st
         if np.any(m):

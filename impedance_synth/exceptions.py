@@ -74,10 +74,13 @@ class SingularPoseError(ImpedanceSynthError, ValueError):
 class InfeasibleError(ImpedanceSynthError, RuntimeError):
     """The LMI problem has no solution (solver status infeasible or not solved)."""
 
-    def __init__(self, message: str, *, status: str = "infeasible", solver: str | None = None):
+    def __init__(self, message: str, *, status: str = "infeasible", solver: str | None = None,
+                 diagnosis: dict | None = None):
         super().__init__(message)
         self.status = status
         self.solver = solver
+        #: What binds, when known: ``best_gamma``, ``worst_poses``, ``active_limits``, ``limits_alone``.
+        self.diagnosis = diagnosis
 
 
 class SolverFailedError(ImpedanceSynthError, RuntimeError):

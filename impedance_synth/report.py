@@ -1,8 +1,13 @@
-"""Terminal tables for results (rich).  Only the CLI and notebooks import this."""
+"""Terminal tables for results (rich).  Only the CLI and notebooks import this.
+
+Text from specs and results (names, labels, units, claims) is escaped: rich shows it
+literally instead of reading ``[...]`` in it as markup.  Poses are numbered from 1.
+"""
 
 from __future__ import annotations
 
 import numpy as np
+from rich.markup import escape
 from rich.table import Table
 
 __all__ = ["print_hinf_result", "print_claims"]
@@ -14,30 +19,42 @@ def _fmt(x, digits: int = 5) -> str:
 
 def print_hinf_result(result, console, *, title: str | None = None) -> None:
     """Gains per coordinate with units, the γ bound beside the true H∞ norm per pose, status, time."""
-    t = Table(title=title or f"{result.name}: H∞ impedance design ({result.structure}, {result.objective})")
+    t = Table(title=title or escape(f"{result.name}: H∞ impedance design ({result.structure}, {result.objective})"))
     t.add_column("coordinate")
     t.add_column("stiffness k", justify="right")
     t.add_column("damping b", justify="right")
     if result.k is not None:
         for i, lab in enumerate(result.labels):
-            t.add_row(lab, f"{result.k[i]:.5g} {result.units['k'][i]}", f"{result.b[i]:.5g} {result.units['b'][i]}")
+            t.add_row(escape(lab), escape(f"{result.k[i]:.5g} {result.units['k'][i]}"),
+                      escape(f"{result.b[i]:.5g} {result.units['b'][i]}"))
     else:
         t.add_row("(full K, LMI 1)", f"‖K‖₂ = {np.linalg.norm(np.asarray(result.K), 2):.5g}", "")
     console.print(t)
-    p = Table(title="L2 gain F_d → y: LMI bound and true H∞ norm per pose")
+    rate = getattr(result, "control_rate", None)
+    p = Table(title="L2 gain F_d → y: LMI bound and true H∞ norm per pose"
+              + (f" (controller at {rate:g} Hz, zero-order hold)" if rate else ""))
     p.add_column("pose")
     p.add_column("q* (rad)")
-    p.add_column("H∞ norm", justify="right")
+    p.add_column("H∞ norm" + (" (continuous)" if rate else ""), justify="right")
+    if rate:
+        p.add_column("sampled ℓ2 gain", justify="right")
+        p.add_column("spectral radius", justify="right")
     p.add_column("γ bound", justify="right")
     p.add_column("max eig M̄", justify="right")
     for i, pose in enumerate(result.poses):
-        p.add_row(pose.label or str(i + 1), "[" + ", ".join(f"{v:.4g}" for v in pose.q) + "]",
-                  _fmt(pose.hinf_norm), _fmt(result.gamma), _fmt(pose.lmi_max_eig, 3))
+        sampled = [_fmt(pose.discrete_hinf_norm), _fmt(pose.spectral_radius, 7)] if rate else []
+        p.add_row(escape(pose.label or str(i + 1)), escape("[" + ", ".join(f"{v:.4g}" for v in pose.q) + "]"),
+                  _fmt(pose.hinf_norm), *sampled, _fmt(result.gamma), _fmt(pose.lmi_max_eig, 3))
     console.print(p)
+    if not rate:
+        console.print("[yellow]warning:[/] no synthesis.control_rate: certified for a continuous-time controller "
+                      "only; a digital controller at a fixed rate can lose stability")
+    for w in getattr(result, "warnings", []) or []:
+        console.print(f"[yellow]warning:[/] {escape(w)}")
     verdict = "[green]every claim holds[/]" if result.passed else "[red]a claim fails[/]"
-    limits = ", ".join(result.active_limits) or "none"
+    limits = escape(", ".join(result.active_limits) or "none")
     console.print(
-        f"status [bold]{result.status}[/] ({result.solver}); γ bound {result.gamma:.6g}, "
+        f"status [bold]{escape(str(result.status))}[/] ({escape(str(result.solver))}); γ bound {result.gamma:.6g}, "
         f"worst H∞ norm {result.worst_hinf_norm:.6g}; active limits: {limits}; verification: {verdict}"
     )
     tm = result.timing
@@ -51,5 +68,9 @@ def print_claims(report, console, *, title: str) -> None:
     t.add_column("holds")
     t.add_column("detail")
     for c in report.claims:
-        t.add_row(c.name, "[green]yes[/]" if c.holds else "[red]NO[/]", c.detail)
+        if c.required:
+            holds = "[green]yes[/]" if c.holds else "[red]NO[/]"
+        else:  # reported for information: does not decide the verdict
+            holds = "info: yes" if c.holds else "[yellow]info: no[/]"
+        t.add_row(escape(c.name), holds, escape(c.detail))
     console.print(t)

@@ -52,6 +52,10 @@ class PoseResult:
     label: str = ""
     lmi_max_eig: float | None = None
     cond_Jc: float | None = None
+    #: With a control rate: spectral radius of the zero-order-hold closed loop (< 1: stable).
+    spectral_radius: float | None = None
+    #: With a control rate: ℓ2 gain of the sampled closed loop from F_d to y.
+    discrete_hinf_norm: float | None = None
 
 
 @dataclass
@@ -69,7 +73,11 @@ class HinfResult:
     gamma : float
         The L2-gain bound certified by the LMI (8).
     worst_hinf_norm : float
-        Largest true closed-loop H∞ norm F_d → y over the poses.
+        Largest true closed-loop H∞ norm F_d → y over the poses (continuous time).
+    control_rate : float or None
+        Rate (Hz) of the zero-order-hold controller that γ is certified for; None: continuous.
+    worst_discrete_hinf_norm : float or None
+        With a rate: the largest ℓ2 gain of the sampled loops, the number γ bounds.
     """
 
     name: str
@@ -96,6 +104,12 @@ class HinfResult:
     n_solves: int = 1
     verification: dict | None = None
     method: str = "hinf"
+    #: Rate of the digital controller the certificate is for, Hz; None: continuous time.
+    control_rate: float | None = None
+    #: Largest sampled ℓ2 gain over the poses (with a control rate).
+    worst_discrete_hinf_norm: float | None = None
+    #: Warnings about the spec (e.g. one scalar gain limit over coordinates of different units).
+    warnings: list[str] = field(default_factory=list)
 
     @property
     def passed(self) -> bool:
@@ -113,6 +127,8 @@ class HinfResult:
             "solver": self.solver,
             "poses": [asdict(p) for p in self.poses],
             "worst_hinf_norm": self.worst_hinf_norm,
+            "control_rate": self.control_rate,
+            "worst_discrete_hinf_norm": self.worst_discrete_hinf_norm,
             "timing": self.timing,
             "spec": self.spec,
             "spec_dir": self.spec_dir,
@@ -124,6 +140,7 @@ class HinfResult:
             "certificate": {"Q": self.Q, "L": self.L, "margin": self.margin},
             "active_limits": self.active_limits,
             "n_solves": self.n_solves,
+            "warnings": self.warnings,
             "verification": self.verification,
         }
         return _plain(d)

@@ -1,8 +1,8 @@
 """``impedance-synth sweep`` and ``impedance-synth certify``: thin layers over `sweep` and `certify`.
 
-Exit codes as for the other commands: 0 success; 1 work that could not be done or a
-certificate that does not hold; 2 a wrong spec, result, region or option (the message
-names it; nothing is written).
+Exit codes as for the other commands (see `impedance_synth.cli`): 0 success; 1 work that
+could not be done or a certificate that does not hold; 2 a wrong spec, result, region or
+option (the message names it; nothing is written); 3 a bug.
 """
 
 from __future__ import annotations
@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Optional
 
 import typer
+from rich.markup import escape
 
 __all__ = ["register"]
 
@@ -25,16 +26,20 @@ def _fmt(x, digits: int = 4) -> str:
     return str(x)
 
 
+def _cell(x, digits: int = 4) -> str:
+    """`_fmt` for a table cell: the text is shown literally, not read as rich markup."""
+    return escape(_fmt(x, digits))
+
+
 def _guard(call):
-    from .cli import fail, guarded
+    """Run ``call``; a record locked by another run exits 1 (the command runs inside `guarded`)."""
+    from .cli import fail
     from .parallel import RunLockedError
 
     try:
-        return guarded(call)
+        return call()
     except RunLockedError as e:
         fail(str(e), 1)
-    except OSError as e:
-        fail(f"cannot write: {e}", 1)
 
 
 def sweep(
@@ -63,10 +68,10 @@ def sweep(
                                    plots=plots))
     if not quiet:
         params = list(res.points[0].params) if res.points else []
-        t = Table(title=f"sweep {res.name}: {len(res.points)} points")
+        t = Table(title=f"sweep {escape(res.name)}: {len(res.points)} points")
         t.add_column("#", justify="right")
         for p in params:
-            t.add_column(p, justify="right")
+            t.add_column(escape(p), justify="right")
         t.add_column("status")
         t.add_column("γ bound", justify="right")
         t.add_column("worst H∞ norm", justify="right")
@@ -78,10 +83,11 @@ def sweep(
             ks = [v for c, v in r.items() if c.startswith("k[") and v is not None]
             bs = [v for c, v in r.items() if c.startswith("b[") and v is not None]
             ver = "—" if r["passed"] is None else ("[green]yes[/]" if r["passed"] else "[red]NO[/]")
-            st = r["status"] if r["status"] == "solved" else f"[red]{r['status']}[/]"
-            t.add_row(str(r["index"]), *[_fmt(r[p]) for p in params], st, _fmt(r.get("result.gamma")),
-                      _fmt(r.get("result.worst_hinf_norm")), _fmt(max(ks) if ks else None),
-                      _fmt(max(bs) if bs else None), ver)
+            st = escape(str(r["status"]))
+            st = st if r["status"] == "solved" else f"[red]{st}[/]"
+            t.add_row(str(r["index"]), *[_cell(r[p]) for p in params], st, _cell(r.get("result.gamma")),
+                      _cell(r.get("result.worst_hinf_norm")), _cell(max(ks) if ks else None),
+                      _cell(max(bs) if bs else None), ver)
         if len(rows) > _MAX_ROWS:
             t.add_row("…", *["" for _ in params], f"{len(rows) - _MAX_ROWS} more rows in the table", "", "", "", "",
                       "")
@@ -93,9 +99,9 @@ def sweep(
         console.print(f"  point {f['index']}: {f['status']}: {f['reason']}", highlight=False, markup=False,
                       soft_wrap=True)
     if res.table is not None:
-        console.print(f"wrote {res.table}")
+        console.print(f"wrote {escape(str(res.table))}")
     for p in res.plots:
-        console.print(f"wrote {p}")
+        console.print(f"wrote {escape(str(p))}")
     if not res.complete:
         missing = sum(r is None for r in res.records)
         reasons = "; ".join(f"{x.reason}" for x in res.lost[:3])
@@ -150,7 +156,7 @@ def certify(
         t.add_column("b")
         for r in rep.rounds:
             t.add_row(str(r["round"]), str(r["n_poses_in_spec"]), str(r["n_fail"]),
-                      ", ".join(_fmt(v) for v in r["k"]), ", ".join(_fmt(v) for v in r["b"]))
+                      escape(", ".join(_fmt(v) for v in r["k"])), escape(", ".join(_fmt(v) for v in r["b"])))
         console.print(t)
     bad = rep.failing
     if bad:
@@ -164,10 +170,11 @@ def certify(
         t.add_column("reason")
         for r in bad[:15]:
             lin = r["status"] == "fail"  # linearised: a null norm is an infinite one
-            t.add_row(str(r["index"]), r["status"], "[" + ", ".join(f"{v:.3g}" for v in r.get("q") or []) + "]",
-                      "∞" if lin and r.get("ratio") is None else _fmt(r.get("ratio")),
-                      _fmt(r.get("min_damping_ratio")), "∞" if r["status"] == "singular" and r.get("cond_Jc") is None
-                      else _fmt(r.get("cond_Jc")), r.get("reason", ""))
+            t.add_row(str(r["index"]), escape(r["status"]),
+                      escape("[" + ", ".join(f"{v:.3g}" for v in r.get("q") or []) + "]"),
+                      "∞" if lin and r.get("ratio") is None else _cell(r.get("ratio")),
+                      _cell(r.get("min_damping_ratio")), "∞" if r["status"] == "singular" and r.get("cond_Jc") is None
+                      else _cell(r.get("cond_Jc")), escape(str(r.get("reason", ""))))
         console.print(t)
     console.print(rep.summary(), highlight=False, markup=False, soft_wrap=True)
     if labels:
@@ -176,7 +183,7 @@ def certify(
             highlight=False, markup=False, soft_wrap=True)
     for key in ("table", "map", "report", "design"):
         if rep.files.get(key):
-            console.print(f"wrote {rep.files[key]}")
+            console.print(f"wrote {escape(str(rep.files[key]))}")
     if rep.lost:
         fail(f"{len(rep.lost)} chunk(s) of poses could not be run; run the same command again to retry them", 1)
     if not rep.passed:

@@ -245,7 +245,7 @@ def test_verify_gains_reports_bad_gains_as_claims(plants):
     assert not rep.passed
     assert not next(c for c in rep.claims if c.name == "k finite and > 0").holds
     rep = verify_gains(plants, [100.0, 100.0], [1.0, -1.0], 1.0, kyp=False)
-    failed = {c.name for c in rep.claims if not c.holds}
+    failed = {c.name for c in rep.claims if c.required and not c.holds}
     expected = {"b finite and > 0", "closed loop stable at every pose", "passive at F_d → ż_d at every pose"}
     assert expected <= failed
     rep = verify_gains(plants, [1.0, 1.0], [1.0, 1.0], 1e-3, kyp=False)  # soft gains, tight γ
@@ -280,7 +280,7 @@ def test_verify_design_catches_inconsistent_K(plants, design):
     bad = replace(design, K=design.K * 1.01)
     rep = verify_design(plants, bad, kyp=False)
     assert not rep.passed
-    assert {c.name for c in rep.claims if not c.holds} == {"design.K = L Q⁻¹"}
+    assert {c.name for c in rep.claims if c.required and not c.holds} == {"design.K = L Q⁻¹"}
 
 
 def test_reports_serialise_to_json(plants, design):

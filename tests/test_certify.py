@@ -284,6 +284,7 @@ def test_cli_certify(cluster, tmp_path, two_link_10):
                              "-o", str(out), "--scheduler", cluster.scheduler_address, "-q"])
     assert ok.exit_code == 0, ok.output
     assert "CERTIFIED" in ok.output and (out / "larby_two_link_gamma10.certify.json").exists()
+    assert "continuous-time controller only" in ok.output  # the spec has no synthesis.control_rate
     bad = runner.invoke(app, ["certify", str(res_path), "--region", "box:q1=-0.5..0.5,q2=-0.1..0.1", "--grid",
                               "-n", "25", "-o", str(out), "--scheduler", cluster.scheduler_address, "-q"])
     assert bad.exit_code == 1 and "singular" in bad.output and "worst pose" in bad.output

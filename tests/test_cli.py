@@ -63,8 +63,8 @@ def test_verify_fails_on_tampered_certificate(solved, tmp_path):
     bad = tmp_path / "tampered.json"
     bad.write_text(json.dumps(doc))
     res = run("verify", bad)
-    assert res.exit_code == 1
-    assert "NO" in res.output
+    assert res.exit_code == 2  # the stored gains and eigenvalues no longer follow from the certificate
+    assert "gains.k[1]" in res.output
 
 
 def test_verify_fails_when_gamma_below_true_norm(solved):

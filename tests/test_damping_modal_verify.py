@@ -1,6 +1,8 @@
 """``impedance-synth verify`` for ``method: damping`` and ``method: modal`` results: a solved result
-re-checks (exit 0), a tampered D, ζ, C_q, study or spec does not (exit 1), a malformed file is refused
-(exit 2).  Hand-written documents with closed-form modes check the verifier without the design code."""
+re-checks (exit 0); a tampered D, ζ, C_q, study or spec disagrees with its recomputation (exit 2, the
+field named), and the independent checks alone catch it as well (a failing claim); a malformed file is
+refused (exit 2).  Hand-written documents without a spec, with closed-form modes, check the verifier
+without the design code (a failing claim exits 1).  The tamper corpus is in test_tamper_damping_modal.py."""
 
 import copy
 import json
@@ -64,49 +66,52 @@ def test_cli_solve_then_verify_exits_0(tmp_path, problem):
     assert "every claim holds" in res.output
 
 
-def test_cli_tampered_damping_exits_1(tmp_path, c1_doc):
+def test_cli_tampered_damping_exits_2(tmp_path, c1_doc):
     doc = copy.deepcopy(c1_doc)
     doc["D"][1][1] *= 1.01                      # still symmetric positive definite, no longer the design
     res = run("verify", write(tmp_path, doc))
-    assert res.exit_code == 1, res.output
-    assert "a claim does not hold" in res.output
-    report = spec_damping.verify(doc)
+    assert res.exit_code == 2, res.output
+    assert "result disagrees with its spec: D[2][2]: stored" in res.output
+    assert "independent checks that fail as well: stored modes are the modes" in res.output
+    report = spec_damping.independent_checks(doc)          # the second opinion catches it by itself
     assert not claim(report, "stored modes are the modes").holds
     assert not claim(report, "damping ratios").holds
     assert claim(report, "D symmetric positive definite").holds
     assert claim(report, "M is M(q*) of the spec").holds and claim(report, "K is the spec's").holds
 
 
-def test_cli_tampered_zeta_exits_1(tmp_path, c1_doc):
+def test_cli_tampered_zeta_exits_2(tmp_path, c1_doc):
     doc = copy.deepcopy(c1_doc)
     doc["modes"][3]["zeta"] = 0.99
     res = run("verify", write(tmp_path, doc))
-    assert res.exit_code == 1, res.output
-    report = spec_damping.verify(doc)
+    assert res.exit_code == 2, res.output
+    assert "modes[4].zeta: stored 0.99, recomputed 0.99999" in res.output
+    report = spec_damping.independent_checks(doc)
     assert not claim(report, "stored modes are the modes").holds
     assert claim(report, "damping ratios").holds      # the matrices themselves still give ζ = ξ
 
 
-def test_cli_tampered_modal_results_exit_1(tmp_path, modal_doc):
+def test_cli_tampered_modal_results_exit_2(tmp_path, modal_doc):
     for change in ("zeta", "C_q", "study", "kind"):
         doc = copy.deepcopy(modal_doc)
         if change == "zeta":
             i = next(k for k, m in enumerate(doc["modes"]) if m["kind"] == "underdamped")
             doc["modes"][i]["zeta"] += 1e-4
-            failing = "ζ, ω_n and kind"
+            failing, field = "ζ, ω_n and kind", f"modes[{i + 1}].zeta"
         elif change == "C_q":
             doc["C_q"][2][2] *= 1.001
-            failing = "eigenvalues of A"
+            failing, field = "eigenvalues of A", "C_q[3][3]"
         elif change == "kind":
             i = next(k for k, m in enumerate(doc["modes"]) if m["kind"] == "overdamped")
             doc["modes"][i]["kind"] = "underdamped"
-            failing = "ζ, ω_n and kind"
+            failing, field = "ζ, ω_n and kind", f"modes[{i + 1}].kind"
         else:
             doc["study"]["zeta"][2][40] += 1e-3
-            failing = "study: modes"
+            failing, field = "study: modes", "study.zeta[3][41]"
         res = run("verify", write(tmp_path, doc, f"{change}.json"))
-        assert res.exit_code == 1, (change, res.output)
-        assert not claim(spec_modal.verify(doc), failing).holds, change
+        assert res.exit_code == 2, (change, res.output)
+        assert f"result disagrees with its spec: {field}: stored" in res.output, (change, res.output)
+        assert not claim(spec_modal.independent_checks(doc), failing).holds, change
 
 
 @pytest.mark.parametrize("edit, message", [
@@ -192,14 +197,19 @@ def test_d_not_positive_definite_fails():
 
 
 def test_result_against_its_spec(c1_doc):
-    """A stored spec with another pose (or stiffness) than the stored M (or K) fails its claim."""
+    """A stored spec with another pose (or stiffness) than the stored M (or K) is rejected (the fields
+    named), and fails its independent claim."""
     doc = copy.deepcopy(c1_doc)
     doc["spec"]["q_star"] = [0.3] * 7
-    report = spec_damping.verify(doc)
+    with pytest.raises(SpecError, match=r"result disagrees with its spec: M\[1\]\[1\]: stored .*M is M\(q\*\)"):
+        spec_damping.verify(doc)
+    report = spec_damping.independent_checks(doc)
     assert not claim(report, "M is M(q*) of the spec").holds and claim(report, "K is the spec's").holds
     doc = copy.deepcopy(c1_doc)
     doc["spec"]["K"] = [80, 40, 80, 40, 80, 80, 21]
-    assert not claim(spec_damping.verify(doc), "K is the spec's").holds
+    with pytest.raises(SpecError, match=r"result disagrees with its spec: .*K\[7\]\[7\]: stored 20\.0, recomputed 21\.0"):
+        spec_damping.verify(doc)
+    assert not claim(spec_damping.independent_checks(doc), "K is the spec's").holds
 
 
 def test_explicit_and_task_space_results_verify():
@@ -212,7 +222,9 @@ def test_explicit_and_task_space_results_verify():
     assert claim(report, "M is Λ(q*) of the spec").holds
     doc["task"]["D_q"][0][1] += 1.0
     doc["task"]["D_q"][1][0] += 1.0
-    report = spec_damping.verify(doc)
+    with pytest.raises(SpecError, match=r"task\.D_q\[1\]\[2\]: stored .*task\.D_q\[2\]\[1\]"):
+        spec_damping.verify(doc)
+    report = spec_damping.independent_checks(doc)
     assert not claim(report, "joint matrices").holds and not claim(report, "joint-space loop").holds
 
 
@@ -240,6 +252,8 @@ def test_hand_written_modal_result():
 def test_modal_study_positive_definiteness_rechecked(modal_doc):
     doc = copy.deepcopy(modal_doc)
     doc["study"]["positive_definite"] = [True] * len(doc["study"]["values"])   # past 2√(40·22) it is not
-    report = spec_modal.verify(doc)
+    with pytest.raises(SpecError, match=r"study\.positive_definite\[61\]: stored True, recomputed False"):
+        spec_modal.verify(doc)
+    report = spec_modal.independent_checks(doc)
     assert not claim(report, "study: stable and positive definite").holds
     assert claim(report, "study: modes at every value").holds

@@ -68,8 +68,9 @@ def test_cli_result_verifies_and_a_tampered_one_does_not(solved, tmp_path):
     bad = tmp_path / "bad.json"
     bad.write_text(json.dumps(doc))
     res = run("verify", bad)
-    assert res.exit_code == 1
-    assert "K_F matches the spec" in res.output
+    # a stored number that its spec does not give is a malformed file (exit 2), named with both values
+    assert res.exit_code == 2
+    assert "result disagrees with its spec: K_F[1][1]: stored 1.2, recomputed 0.9" in res.output
 
 
 def test_cases_reproduce_figs_4_to_6(solved):

@@ -46,6 +46,8 @@ def test_simulate_spec_writes_the_contract_files(tmp_path):
     doc = json.loads((out / f"{name}.sim.json").read_text())
     assert doc["passed"] is True and doc["f_ext_frame"] == "ee"
     assert doc["settings"]["control_rate_hz"] == 1000 and doc["settings"]["controller"]["type"] == "opspace"
+    assert doc["settings"]["control_rate_source"] == "scenario" and doc["settings"]["disturbance_source"] == "scenario"
+    assert "default disturbance" not in r.output and "control rate 1000 Hz (scenario" in r.output
     z = np.load(out / f"{name}.sim.npz")
     for key in ("t", "q", "qd", "tau", "f_ext"):
         assert key in z.files
@@ -146,6 +148,9 @@ def test_simulate_a_damping_spec_from_zero(tmp_path):
     final = doc["metrics"]["coordinates"]["final_deviation"]
     assert max(abs(x) for x in final) < 0.01
     assert doc["settings"]["controller"]["type"] == "joint_pd"
+    # the start at q0 = 0 is the experiment: no default disturbance on top of it
+    assert doc["settings"]["disturbance_source"] == "none" and doc["metrics"]["excitation"]["initial_state"]
+    assert doc["excited"] and "default disturbance" not in r.output
     assert all(c["holds"] for c in doc["checks"] if c["required"])
 
 
@@ -238,6 +243,7 @@ def test_the_saldarriaga_circle_problem_solves_and_runs(tmp_path):
     assert r.exit_code == 0, r.output
     sim = json.loads((tmp_path / "saldarriaga_panda_circle.circle.sim.json").read_text())
     assert sim["metrics"]["coordinates"]["tracking"] and sim["passed"]
+    assert sim["settings"]["disturbance_source"] == "none" and sim["excited"]  # tracking is the experiment
 
 
 def test_a_scenario_field_of_another_method_is_refused(tmp_path):
@@ -248,6 +254,7 @@ def test_a_scenario_field_of_another_method_is_refused(tmp_path):
     r = runner.invoke(app, ["simulate", str(TWO_LINK), "-o", str(tmp_path), "--duration", "0.1"],
                       env={"COLUMNS": "200"})
     assert r.exit_code == 0, r.output
+    assert "default disturbance" in r.output  # no scenario: not 0.1 s of nothing
     scen = _scenario(tmp_path, reference={"type": "circle"})
     r = runner.invoke(app, ["simulate", str(TWO_LINK), "-s", str(scen), "-o", str(tmp_path)])
     assert r.exit_code == 2 and "simulation.reference applies to method: modal" in r.output

@@ -27,6 +27,7 @@ from ..design.hinf_lmi import HinfDesign, lmi_gamma, lmi_matrix
 from ..design.plant import LinearPlant
 from ..exceptions import DimensionError, InputError, InputTypeError
 from .claims import Claim, _all_hold
+from .sampled import discrete_hinf_norm, sampled_lmi_matrix, spectral_radius
 
 __all__ = [
     "Claim",
@@ -208,6 +209,12 @@ class GainReport(_PerPoseNorms):
     K : ndarray, shape (N, 2N)
     passivity : list of PassivityCheck
         One per pose.
+    sample_time : float or None
+        Sample time h (s) of the zero-order-hold controller that was checked, if any.
+    spectral_radii : ndarray, shape (n_poses,), or None
+        Spectral radius of the sampled closed loop per pose (< 1: stable at that rate).
+    discrete_norms : ndarray, shape (n_poses,), or None
+        ℓ2 gain of the sampled closed loop per pose (inf if unstable at that rate).
     """
 
     passed: bool
@@ -218,6 +225,9 @@ class GainReport(_PerPoseNorms):
     labels: list[str]
     K: np.ndarray
     passivity: list[PassivityCheck] = field(default_factory=list)
+    sample_time: float | None = None
+    spectral_radii: np.ndarray | None = None
+    discrete_norms: np.ndarray | None = None
 
     def summary(self) -> str:
         g = "—" if self.gamma is None else f"{self.gamma:.6g}"
@@ -228,11 +238,15 @@ class GainReport(_PerPoseNorms):
 
     def to_dict(self) -> dict:
         """JSON-ready dict (lists and floats; inf marks an unstable pose)."""
-        return {
+        d = {
             "passed": self.passed, "claims": [c.to_dict() for c in self.claims], "gamma": self.gamma,
             "worst_norm": self.worst_norm, "hinf_norms": _jsonable(self.norms), "labels": list(self.labels),
             "K": _jsonable(self.K), "passivity": [c.to_dict() for c in self.passivity],
         }
+        if self.sample_time is not None:
+            d.update(sample_time=self.sample_time, spectral_radii=_jsonable(self.spectral_radii),
+                     discrete_norms=_jsonable(self.discrete_norms))
+        return d
 
 
 @dataclass
@@ -447,6 +461,7 @@ def check_lmi_certificate(
     L,
     structure: str = "diagonal",
     margin: float = 0.0,
+    sample_time: float | None = None,
 ) -> LmiCertificateCheck:
     """Re-check an LMI 1 / LMI 2 certificate ``(γ, Q, L)`` with numpy (Larby & Forni §IV).
 
@@ -467,6 +482,10 @@ def check_lmi_certificate(
         ``−EIG_RTOL·‖S M̄_i S‖₂`` (round-off).  Use
         0 to check the theorem's strict inequalities; a solver's own margin ε is met only to
         the solver's tolerance.
+    sample_time : float, optional
+        Sample time h (s) of a zero-order-hold controller: M̄ is then the sampled-data LMI
+        (:func:`impedance_synth.analysis.sampled.sampled_lmi_matrix`, assembled from
+        python-control's discretisation).
 
     Returns
     -------
@@ -498,7 +517,7 @@ def check_lmi_certificate(
     ok = True
     worst = 0
     for i, P in enumerate(plants):
-        M = lmi_matrix(P, g, Qs, L)
+        M = lmi_matrix(P, g, Qs, L) if sample_time is None else sampled_lmi_matrix(P, g, Qs, L, sample_time)
         M = 0.5 * (M + M.T)
         lam = np.linalg.eigvalsh(M)
         max_eig[i] = lam[-1]
@@ -511,10 +530,14 @@ def check_lmi_certificate(
             ok = False
         if max_eig[i] > max_eig[worst]:
             worst = i
-    lab = plants[worst].label or f"pose {worst}"
-    claims.append(Claim("M̄(P_i, γ, Q, L) ≺ 0 at every pose", ok,
-                        f"max λ_max = {max_eig[worst]:.6g} at {lab} (γ = {g:.6g}, margin {margin:g})"))
-    gamma_lmi = max(lmi_gamma(P, Qs, L) for P in plants)
+    lab = plants[worst].label or f"pose {worst + 1}"
+    name = "M̄(P_i, γ, Q, L) ≺ 0 at every pose" if sample_time is None else (
+        "sampled-data M̄_d(P_i, γ, Q, L) ≺ 0 at every pose")
+    claims.append(Claim(name, ok, f"max λ_max = {max_eig[worst]:.6g} at {lab} (γ = {g:.6g}, margin {margin:g})"))
+    if sample_time is None:
+        gamma_lmi = max(lmi_gamma(P, Qs, L) for P in plants)
+    else:
+        gamma_lmi = max(_sampled_gamma(P, Qs, L, sample_time) for P in plants)
 
     try:
         K = np.linalg.solve(Qs, L.T).T
@@ -554,6 +577,21 @@ def check_lmi_certificate(
         b=b,
         offdiag_rel=offdiag_rel,
     )
+
+
+def _sampled_gamma(plant: LinearPlant, Q: np.ndarray, L: np.ndarray, h: float) -> float:
+    """Smallest γ with ``−M_d(γ) ≺ 0``: ``M_d = [[W, G], [Gᵀ, γI]]`` is positive definite iff
+    ``W ≻ 0`` and ``γ > λ_max(Gᵀ W⁻¹ G)`` (Schur complement); inf when W is not definite."""
+    n2 = Q.shape[0]
+    M1 = -sampled_lmi_matrix(plant, 1.0, Q, L, h)
+    W = M1[: 2 * n2, : 2 * n2]
+    G = M1[: 2 * n2, 2 * n2:]
+    try:
+        U = np.linalg.cholesky(0.5 * (W + W.T))
+    except np.linalg.LinAlgError:
+        return math.inf
+    Y = np.linalg.solve(U, G)
+    return float(np.linalg.norm(Y, 2) ** 2)
 
 
 # --------------------------------------------------------------------------------------------
@@ -751,28 +789,57 @@ def _gain_vector(name: str, v, n: int) -> np.ndarray:
     return a
 
 
-def _check_norms(plants, K, gamma, *, passivity: bool, passivity_required: bool, kyp: bool) -> GainReport:
+def _pose_name(labels: list[str], i: int) -> str:
+    return labels[i] or f"pose {i + 1}"
+
+
+def _check_norms(plants, K, gamma, *, passivity: bool, passivity_required: bool, kyp: bool,
+                 sample_time: float | None = None) -> GainReport:
     claims: list[Claim] = []
     labels = [P.label for P in plants]
     finite = bool(np.all(np.isfinite(K)))
     norms = np.full(len(plants), math.nan)
     checks: list[PassivityCheck] = []
+    sampled = sample_time is not None
     if finite:
         norms = np.array([hinf_norm(P, K) for P in plants])
         rates = [float(np.max(np.linalg.eigvals(P.A - P.B1 @ K).real)) for P in plants]
         iw = int(np.argmax(rates))
         claims.append(Claim("closed loop stable at every pose", bool(np.all(np.isfinite(norms))),
-                            f"largest pole real part {rates[iw]:.6g} 1/s at {labels[iw] or iw}"))
+                            f"largest pole real part {rates[iw]:.6g} 1/s at {_pose_name(labels, iw)}"))
     worst = float(np.max(norms)) if finite else math.nan
     if gamma is not None:
         iw = int(np.nanargmax(norms)) if finite and not np.all(np.isnan(norms)) else 0
         holds = finite and bool(np.all(norms <= gamma))
-        claims.append(Claim("‖F_d → y‖∞ ≤ γ at every pose", holds,
-                            f"worst {worst:.6g} at {labels[iw] or iw} vs γ = {gamma:.6g} "
-                            f"(ratio {worst / gamma:.3g})"))
+        name = "‖F_d → y‖∞ ≤ γ at every pose" + (" (continuous time; γ bounds the sampled loop)" if sampled else "")
+        claims.append(Claim(name, holds,
+                            f"worst {worst:.6g} at {_pose_name(labels, iw)} vs γ = {gamma:.6g} "
+                            f"(ratio {worst / gamma:.3g})", required=not sampled))
+    radii = dnorms = None
+    if sampled:
+        rate = 1.0 / sample_time
+        if finite:
+            radii = np.array([spectral_radius(P, K, sample_time) for P in plants])
+            dnorms = np.array([discrete_hinf_norm(P, K, sample_time) for P in plants])
+        else:
+            radii = dnorms = np.full(len(plants), math.nan)
+        ir = int(np.nanargmax(radii)) if not np.all(np.isnan(radii)) else 0
+        claims.append(Claim(f"sampled loop stable at {rate:g} Hz at every pose (zero-order hold)",
+                            finite and bool(np.all(radii < 1.0)),
+                            f"largest spectral radius {radii[ir]:.9g} at {_pose_name(labels, ir)} (must be < 1)"))
+        if gamma is not None:
+            idn = int(np.nanargmax(dnorms)) if not np.all(np.isnan(dnorms)) else 0
+            dworst = float(np.max(dnorms)) if finite else math.nan
+            claims.append(Claim(f"sampled ‖F_d → y‖ ≤ γ at {rate:g} Hz at every pose", finite and bool(np.all(dnorms <= gamma)),
+                                f"worst ℓ2 gain {dworst:.6g} at {_pose_name(labels, idn)} vs γ = {gamma:.6g} "
+                                f"(ratio {dworst / gamma:.3g})"))
+    else:
+        claims.append(Claim("control rate", False,
+                            "none given: certified for a continuous-time controller only; a digital controller "
+                            "at a fixed rate can lose stability (set synthesis.control_rate, Hz)", required=False))
     if passivity and finite:
         checks = [is_positive_real(P, K, kyp=kyp) for P in plants]
-        bad = [labels[i] or str(i) for i, c in enumerate(checks) if not c.passive]
+        bad = [_pose_name(labels, i) for i, c in enumerate(checks) if not c.passive]
         fmin = min(c.freq_min_eig for c in checks)
         kyp_txt = "" if not kyp else (f", KYP {'found' if all(c.kyp for c in checks) else 'not found'} ("
                                        + ", ".join(sorted({c.kyp_status for c in checks})) + ")")
@@ -784,7 +851,8 @@ def _check_norms(plants, K, gamma, *, passivity: bool, passivity_required: bool,
                             + (f"; fails at {', '.join(bad)}" if bad else ""), required=passivity_required))
     return GainReport(
         passed=_all_hold(claims), claims=claims, norms=norms, worst_norm=worst, gamma=gamma,
-        labels=labels, K=K, passivity=checks,
+        labels=labels, K=K, passivity=checks, sample_time=sample_time, spectral_radii=radii,
+        discrete_norms=dnorms,
     )
 
 
@@ -795,6 +863,7 @@ def verify_gains(
     gamma: float | None = None,
     *,
     kyp: bool = True,
+    sample_time: float | None = None,
 ) -> GainReport:
     """Check spring–damper gains without an LMI certificate (Larby & Forni eq. (3), Thm 1).
 
@@ -811,6 +880,10 @@ def verify_gains(
     kyp : bool
         Run the KYP LMI of :func:`is_positive_real` at every pose (the frequency check always
         runs).
+    sample_time : float, optional
+        Sample time h (s) of a zero-order-hold controller: adds the sampled loop's stability
+        and ℓ2 gain at every pose as required claims (γ then bounds the sampled loop, and the
+        continuous-time norm is reported for information).
 
     Returns
     -------
@@ -832,7 +905,7 @@ def verify_gains(
         claims.append(Claim(f"{name} finite and > 0", bool(np.all(np.isfinite(v)) and np.all(v > 0)),
                             f"{name} = {np.array2string(v, precision=6)}"))
     K = np.hstack([np.diag(k), np.diag(b)])
-    rep = _check_norms(plants, K, gamma, passivity=True, passivity_required=True, kyp=kyp)
+    rep = _check_norms(plants, K, gamma, passivity=True, passivity_required=True, kyp=kyp, sample_time=sample_time)
     rep.claims = claims + rep.claims
     rep.passed = _all_hold(rep.claims)
     return rep
@@ -863,7 +936,9 @@ def verify_design(
     plants = _check_plants(plants)
     if not isinstance(design, HinfDesign):
         raise InputTypeError(f"design must be a HinfDesign, got {type(design).__name__}")
-    cert = check_lmi_certificate(plants, design.gamma, design.Q, design.L, design.structure, margin=0.0)
+    h = design.sample_time
+    cert = check_lmi_certificate(plants, design.gamma, design.Q, design.L, design.structure, margin=0.0,
+                                 sample_time=h)
     K = np.asarray(design.K, dtype=float)
     kscale = float(np.max(np.abs(cert.K))) if np.all(np.isfinite(cert.K)) else math.nan
     dev = float(np.max(np.abs(K - cert.K))) if K.shape == cert.K.shape else math.inf
@@ -871,13 +946,15 @@ def verify_design(
     claims = list(cert.claims)
     claims.append(Claim("design.K = L Q⁻¹", consistent, f"max deviation {dev:.3g} (largest gain {kscale:.6g})"))
     diag = design.structure == "diagonal"
-    gains = _check_norms(plants, cert.K, design.gamma, passivity=True, passivity_required=diag, kyp=kyp)
+    gains = _check_norms(plants, cert.K, design.gamma, passivity=True, passivity_required=diag, kyp=kyp,
+                         sample_time=h)
     claims += gains.claims
-    worst = gains.worst_norm
-    claims.append(Claim("true worst-case norm ≤ smallest certified γ (Q, L)",
+    worst = gains.worst_norm if h is None else float(np.max(gains.discrete_norms))
+    claims.append(Claim("true worst-case norm ≤ smallest certified γ (Q, L)" if h is None else
+                        "true worst-case sampled ℓ2 gain ≤ smallest certified γ (Q, L)",
                         bool(worst <= cert.gamma_lmi * (1 + NORM_VS_LMI_RTOL)),
                         f"{worst:.6g} vs {cert.gamma_lmi:.6g}"))
     return DesignReport(
         passed=_all_hold(claims), claims=claims, gamma=design.gamma, gamma_lmi=cert.gamma_lmi,
-        worst_norm=worst, norms=gains.norms, certificate=cert, gains=gains,
+        worst_norm=gains.worst_norm, norms=gains.norms, certificate=cert, gains=gains,
     )

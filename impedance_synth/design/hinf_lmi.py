@@ -29,6 +29,7 @@ import numpy as np
 from .._validate import as_matrix
 from ..exceptions import DimensionError, InfeasibleError, InputError, InputTypeError, SolverFailedError
 from .plant import LinearPlant
+from .sampled import zoh
 
 __all__ = [
     "DEFAULT_SOLVER",
@@ -39,6 +40,7 @@ __all__ = [
     "synthesize",
     "lmi_matrix",
     "lmi_gamma",
+    "certificate_design",
 ]
 
 #: Solvers that :func:`synthesize` accepts (MOSEK only when installed and licensed).
@@ -279,6 +281,9 @@ class HinfDesign:
         ``b_j ≤ s b_ref_j``; ``None`` otherwise.
     limits : GainLimits or None
         The limits that were imposed.
+    sample_time : float or None
+        Sample time h (s) of the zero-order-hold controller the certificate is for; None for
+        a continuous-time controller.
     """
 
     structure: str
@@ -303,6 +308,7 @@ class HinfDesign:
     gamma_lmi: float = math.nan
     scale: float | None = None
     limits: GainLimits | None = None
+    sample_time: float | None = None
 
     @property
     def certified(self) -> bool:
@@ -351,7 +357,7 @@ def _check_gamma_value(gamma) -> float:
     return g
 
 
-def lmi_matrix(plant: LinearPlant, gamma: float, Q, L) -> np.ndarray:
+def lmi_matrix(plant: LinearPlant, gamma: float, Q, L, *, sample_time: float | None = None) -> np.ndarray:
     """Assemble ``M̄(P, γ, Q, L)`` of Larby & Forni, eq. (8), with numpy.
 
     Parameters
@@ -364,17 +370,49 @@ def lmi_matrix(plant: LinearPlant, gamma: float, Q, L) -> np.ndarray:
         Symmetric LMI variable.
     L : array_like, shape (N, 2N)
         LMI variable.
+    sample_time : float, optional
+        Sample time h (s) of a controller that holds ``F_c`` over each period (zero-order
+        hold).  Given, the matrix is the sampled-data counterpart of (8): the discrete
+        bounded-real inequality of the ZOH plant (see Notes).
 
     Returns
     -------
-    ndarray, shape (2N + m + p, 2N + m + p)
-        ``[[Q Aᵀ − Lᵀ B1ᵀ + A Q − B1 L, B2, Q Cᵀ], [B2ᵀ, −γI, 0], [C Q, 0, −γI]]``;
+    ndarray, shape (2N + m + p, 2N + m + p), or (4N + m + p, 4N + m + p) with a sample time
+        Continuous time: ``[[Q Aᵀ − Lᵀ B1ᵀ + A Q − B1 L, B2, Q Cᵀ], [B2ᵀ, −γI, 0], [C Q, 0, −γI]]``;
+        with a sample time: ``−M_d`` (below).  In both cases ``≺ 0`` certifies the bound;
         symmetric when Q is.
+
+    Notes
+    -----
+    With ``(Φ, Γ1, Γ2)`` the ZOH discretisation of (A, B1, B2) at h (the disturbance held
+    over each period too, :func:`impedance_synth.design.sampled.zoh`), the closed loop
+    ``x_{k+1} = (Φ − Γ1 K) x_k + Γ2 F_d,k``, ``y_k = C x_k`` with ``K = L Q⁻¹`` is stable
+    with ℓ2 gain below γ if (discrete bounded-real lemma, congruence with ``Q = P⁻¹``)
+
+        M_d = [[Q, ΦQ − Γ1L, Γ2, 0], [(ΦQ − Γ1L)ᵀ, Q, 0, QCᵀ], [Γ2ᵀ, 0, γI, 0], [0, CQ, 0, γI]] ≻ 0.
+
+    It is affine in (Q, L, γ) like (8), so LMI 2's structure (diagonal Q11, Q12, Q22, L1,
+    L2 with Q12 ≺ 0, L ≻ 0) gives ``K = [diag(k) diag(b)]`` with k, b > 0 exactly as in
+    Lemma 1, and the gain limits carry over unchanged.
     """
     g = _check_gamma_value(gamma)
     Q, L = _check_QL(plant, Q, L)
-    A, B1, B2, C = plant.A, plant.B1, plant.B2, plant.C
     m, p = plant.n_inputs, plant.n_outputs
+    if sample_time is not None:
+        d = zoh(plant, sample_time)
+        X = d.Phi @ Q - d.G1 @ L
+        CQ = plant.C @ Q
+        n2 = Q.shape[0]
+        Md = np.block(
+            [
+                [Q, X, d.G2, np.zeros((n2, p))],
+                [X.T, Q, np.zeros((n2, m)), CQ.T],
+                [d.G2.T, np.zeros((m, n2)), g * np.eye(m), np.zeros((m, p))],
+                [np.zeros((p, n2)), CQ, np.zeros((p, m)), g * np.eye(p)],
+            ]
+        )
+        return -Md
+    A, B1, B2, C = plant.A, plant.B1, plant.B2, plant.C
     S = A @ Q - B1 @ L
     CQ = C @ Q
     return np.block(
@@ -386,12 +424,14 @@ def lmi_matrix(plant: LinearPlant, gamma: float, Q, L) -> np.ndarray:
     )
 
 
-def lmi_gamma(plant: LinearPlant, Q, L) -> float:
+def lmi_gamma(plant: LinearPlant, Q, L, *, sample_time: float | None = None) -> float:
     """Smallest γ for which given ``Q, L`` satisfy ``M̄(P, γ, Q, L) ≺ 0`` (eq. (8)).
 
     With ``X = Q Aᵀ − Lᵀ B1ᵀ + A Q − B1 L`` and ``G = [B2, Q Cᵀ]``, the Schur complement of the
     ``−γI`` block gives ``M̄ ≺ 0  ⇔  X ≺ 0  and  γ > λ_max(Gᵀ (−X)⁻¹ G)``, so the returned value
-    is the infimum (not attained) of the certified γ.
+    is the infimum (not attained) of the certified γ.  With a sample time the same holds for
+    ``M_d`` of :func:`lmi_matrix` with ``−X`` replaced by ``W = [[Q, ΦQ − Γ1L], [·ᵀ, Q]]`` and
+    ``G = [[Γ2, 0], [0, QCᵀ]]``.
 
     Parameters
     ----------
@@ -399,6 +439,8 @@ def lmi_gamma(plant: LinearPlant, Q, L) -> float:
         Linearisation, eq. (7).
     Q : array_like, shape (2N, 2N)
     L : array_like, shape (N, 2N)
+    sample_time : float, optional
+        Sample time h (s) of a zero-order-hold controller.
 
     Returns
     -------
@@ -406,13 +448,23 @@ def lmi_gamma(plant: LinearPlant, Q, L) -> float:
         ``λ_max(Gᵀ (−X)⁻¹ G)``, or ``inf`` when ``X`` is not negative definite.
     """
     Q, L = _check_QL(plant, Q, L)
-    S = plant.A @ Q - plant.B1 @ L
-    X = 0.5 * ((S + S.T) + (S + S.T).T)
+    if sample_time is not None:
+        d = zoh(plant, sample_time)
+        X = d.Phi @ Q - d.G1 @ L
+        Qs = 0.5 * (Q + Q.T)
+        W = np.block([[Qs, X], [X.T, Qs]])
+        n2, m, p = Q.shape[0], plant.n_inputs, plant.n_outputs
+        G = np.block([[d.G2, np.zeros((n2, p))], [np.zeros((n2, m)), Qs @ plant.C.T]])
+        negX = W
+    else:
+        S = plant.A @ Q - plant.B1 @ L
+        X = 0.5 * ((S + S.T) + (S + S.T).T)
+        negX = -X
+        G = np.hstack([plant.B2, Q @ plant.C.T])
     try:
-        U = np.linalg.cholesky(-X)  # -X = U Uᵀ
+        U = np.linalg.cholesky(negX)  # -X = U Uᵀ
     except np.linalg.LinAlgError:
         return math.inf
-    G = np.hstack([plant.B2, Q @ plant.C.T])
     Y = np.linalg.solve(U, G)  # Gᵀ(−X)⁻¹G = YᵀY
     return float(np.linalg.norm(Y, 2) ** 2)
 
@@ -461,7 +513,7 @@ def _resolve_solver(solver) -> str:
     return name
 
 
-def _resolve_problem(gamma, objective, structure, bounds: _Bounds) -> tuple[float | None, str]:
+def _resolve_problem(gamma, objective, structure, bounds: _Bounds, sampled: bool = False) -> tuple[float | None, str]:
     if structure not in _STRUCTURES:
         raise InputError(f"structure must be one of {_STRUCTURES}, got {structure!r}")
     if isinstance(gamma, str):
@@ -487,7 +539,8 @@ def _resolve_problem(gamma, objective, structure, bounds: _Bounds) -> tuple[floa
             raise InputError("objective 'compliant' needs structure 'diagonal' (it bounds k and b per coordinate)")
     if obj == "min_gamma":
         bounded = bounds.norm_max is not None or (structure == "diagonal" and bounds.k_max is not None)
-        if not bounded:
+        # Sampled, large gains destabilise the held loop, so the smallest γ is finite without limits.
+        if not bounded and not sampled:
             need = "GainLimits(k_max=..., b_max=...) or GainLimits(norm_max=...)" if structure == "diagonal" else (
                 "GainLimits(norm_max=...)"
             )
@@ -515,10 +568,12 @@ class _Sdp:
     build_time: float
 
 
-def _build(plants, structure, gamma, bounds: _Bounds, margin, *, compliant_ref=None, lmi_margin=None) -> _Sdp:
+def _build(plants, structure, gamma, bounds: _Bounds, margin, *, compliant_ref=None, lmi_margin=None,
+           sample_time=None) -> _Sdp:
     """Build LMI 1 or LMI 2 for every plant; ``gamma=None`` makes γ a variable to minimise.
 
-    ``lmi_margin`` (default ``margin``) is the margin of the M̄ blocks alone.
+    ``lmi_margin`` (default ``margin``) is the margin of the M̄ blocks alone; with
+    ``sample_time`` the M̄ blocks are the sampled-data ones of :func:`lmi_matrix`.
     """
     t0 = time.perf_counter()
     n = plants[0].n
@@ -577,6 +632,10 @@ def _build(plants, structure, gamma, bounds: _Bounds, margin, *, compliant_ref=N
         objective = cp.Minimize(0)
 
     I_m, I_p, Z_mp = np.eye(m), np.eye(p), np.zeros((m, p))
+    if sample_time is not None:
+        cons += _sampled_blocks(plants, Q, L, g, sample_time, eps if lmi_margin is None else float(lmi_margin))
+        problem = cp.Problem(objective, cons)
+        return _Sdp(problem, Q, L, g, scale, time.perf_counter() - t0)
     big = 2 * n + m + p
     neg_eps = -(eps if lmi_margin is None else float(lmi_margin)) * np.eye(big)
     # A Q is shared between plants with the same A (A = [[0, I], [0, 0]] for every pose of eq. (7)).
@@ -598,6 +657,29 @@ def _build(plants, structure, gamma, bounds: _Bounds, margin, *, compliant_ref=N
 
     problem = cp.Problem(objective, cons)
     return _Sdp(problem, Q, L, g, scale, time.perf_counter() - t0)
+
+
+def _sampled_blocks(plants, Q, L, g, h: float, margin: float) -> list[cp.Constraint]:
+    """``M_d(P_i) ⪰ margin·I`` for every plant (the sampled-data LMI of :func:`lmi_matrix`)."""
+    n = plants[0].n
+    m, p = plants[0].n_inputs, plants[0].n_outputs
+    n2 = 2 * n
+    big = 2 * n2 + m + p
+    cons = []
+    for P in plants:
+        d = zoh(P, h)
+        X = d.Phi @ Q - d.G1 @ L
+        CQ = P.C @ Q
+        Md = cp.bmat(
+            [
+                [Q, X, d.G2, np.zeros((n2, p))],
+                [X.T, Q, np.zeros((n2, m)), CQ.T],
+                [d.G2.T, np.zeros((m, n2)), g * np.eye(m), np.zeros((m, p))],
+                [np.zeros((p, n2)), CQ, np.zeros((p, m)), g * np.eye(p)],
+            ]
+        )
+        cons.append(Md >> margin * np.eye(big))
+    return cons
 
 
 @dataclass
@@ -657,10 +739,10 @@ def _gains(Q: np.ndarray, L: np.ndarray) -> np.ndarray:
     return np.linalg.solve(Q, L.T).T
 
 
-def _max_eigs(plants, gamma, Q, L) -> np.ndarray:
+def _max_eigs(plants, gamma, Q, L, sample_time=None) -> np.ndarray:
     out = np.empty(len(plants))
     for i, P in enumerate(plants):
-        M = lmi_matrix(P, gamma, Q, L)
+        M = lmi_matrix(P, gamma, Q, L, sample_time=sample_time)
         out[i] = np.linalg.eigvalsh(0.5 * (M + M.T))[-1]
     return out
 
@@ -672,19 +754,20 @@ def jacobi_scaled(M: np.ndarray) -> np.ndarray:
     return M / np.outer(d, d)
 
 
-def _certified_robustly(plants, gamma, Q, L) -> bool:
+def _certified_robustly(plants, gamma, Q, L, sample_time=None) -> bool:
     """λ_max(S M̄_i S) ≤ −CERTIFICATE_RTOL·‖S M̄_i S‖₂ at every pose (see CERTIFICATE_RTOL)."""
     for P in plants:
-        Ms = jacobi_scaled(lmi_matrix(P, gamma, Q, L))
+        Ms = jacobi_scaled(lmi_matrix(P, gamma, Q, L, sample_time=sample_time))
         lam = np.linalg.eigvalsh(0.5 * (Ms + Ms.T))
         if lam[-1] > -CERTIFICATE_RTOL * float(np.max(np.abs(lam))):
             return False
     return True
 
 
-def _robust_margin(plants, gamma, Q, L) -> float:
+def _robust_margin(plants, gamma, Q, L, sample_time=None) -> float:
     """An absolute margin large against round-off at this scale: CERTIFICATE_RTOL·max_i ‖M̄_i‖₂."""
-    return CERTIFICATE_RTOL * max(float(np.linalg.norm(lmi_matrix(P, gamma, Q, L), 2)) for P in plants)
+    return CERTIFICATE_RTOL * max(
+        float(np.linalg.norm(lmi_matrix(P, gamma, Q, L, sample_time=sample_time), 2)) for P in plants)
 
 
 def _active_limits(k, b, Q, L, bounds: _Bounds, rtol: float) -> list[str]:
@@ -728,6 +811,7 @@ def synthesize(
     margin: float = DEFAULT_MARGIN,
     solver: str | None = None,
     solver_options: dict | None = None,
+    sample_time: float | None = None,
 ) -> HinfDesign:
     """Synthesise a state feedback ``K = L Q⁻¹`` with L2 gain below γ at every pose.
 
@@ -756,6 +840,12 @@ def synthesize(
         Case-insensitive; default :data:`DEFAULT_SOLVER`.  MOSEK only when installed.
     solver_options : dict, optional
         Keyword arguments passed to ``cvxpy.Problem.solve``.
+    sample_time : float, optional
+        Sample time h = 1 / control rate (s) of a digital controller that holds ``F_c`` over
+        each period.  Given, every pose's M̄ is the sampled-data LMI of :func:`lmi_matrix`
+        (discrete bounded-real lemma of the zero-order-hold plant): the design is then stable
+        at that rate with discrete ℓ2 gain below γ at every pose, the structure and the
+        gain limits unchanged.  ``gamma="minimize"`` needs no gain limits then.
 
     Returns
     -------
@@ -766,7 +856,10 @@ def synthesize(
     ------
     InfeasibleError
         The solver certified that no ``Q, L`` exist (status "infeasible" or
-        "infeasible_inaccurate"); the message names the solver and γ.
+        "infeasible_inaccurate"); the message names the solver and γ, and says what binds
+        (``diagnosis``, from :func:`_diagnose`): the smallest γ reachable under the same
+        limits and rate, the poses whose M̄ is violated most there at the requested γ, and the
+        limits active there.
     SolverFailedError
         The solver stopped without an answer (cvxpy ``SolverError``, e.g. Clarabel's
         ``NumericalError`` near the boundary of feasibility).  This is not read as
@@ -847,7 +940,11 @@ def synthesize(
     plants = _check_plants(plants)
     n = plants[0].n
     bounds = _Bounds.resolve(limits, n)
-    g_req, obj = _resolve_problem(gamma, objective, structure, bounds)
+    if sample_time is not None:
+        sample_time = float(sample_time)
+        if not (math.isfinite(sample_time) and sample_time > 0.0):
+            raise InputError(f"sample_time must be a positive number of seconds, got {sample_time!r}")
+    g_req, obj = _resolve_problem(gamma, objective, structure, bounds, sampled=sample_time is not None)
     margin = float(margin)
     if not math.isfinite(margin) or margin < 0.0:
         raise InputError(f"margin must be a finite number >= 0, got {margin!r}")
@@ -857,34 +954,108 @@ def synthesize(
     options = dict(solver_options or {})
     options.setdefault("verbose", False)
 
-    if obj == "compliant":
-        return _compliant(plants, g_req, bounds, limits, margin, name, options)
+    h = sample_time
+    try:
+        if obj == "compliant":
+            return _compliant(plants, g_req, bounds, limits, margin, name, options, h)
+        if obj == "min_gamma":
+            return _min_gamma(plants, structure, bounds, limits, margin, name, options, h)
+        return _solve_direct(plants, structure, obj, g_req, bounds, limits, margin, name, options, h)
+    except InfeasibleError as e:
+        if g_req is None or e.diagnosis is not None:
+            raise
+        diag = _diagnose(plants, structure, g_req, bounds, margin, name, options, h)
+        raise InfeasibleError(f"{e} {diag['text']}", status=e.status, solver=e.solver, diagnosis=diag) from None
 
-    what = f"{'LMI 2' if structure == 'diagonal' else 'LMI 1'} with {len(plants)} pose(s), {_gamma_text(g_req)}"
+
+#: Relative accuracy of the γ bisection that replaces the direct min-γ SDP when a solver stops on it.
+GAMMA_BISECTION_RTOL = 1e-3
+
+
+def _min_gamma(plants, structure, bounds, limits, margin, name, options, h, *, start: float = 1.0) -> HinfDesign:
+    """min γ in one SDP; if the solver stops on it, a geometric bisection on γ instead.
+
+    Sampled at a fixed rate without gain limits, the smallest γ sits where the gains are at the
+    edge of the held loop's stability, and the γ-minimising SDP is badly scaled there (measured:
+    CVXOPT and Clarabel both stop on the iiwa 14 problem at 1 kHz).  Feasibility SDPs at fixed γ
+    are well posed and CVXOPT certifies their infeasibility, so γ is then bracketed by factors
+    of 10 from ``start`` and bisected to ``GAMMA_BISECTION_RTOL``; the design returned is the
+    one at the smallest feasible γ found, so it is certified.
+    """
+    try:
+        return _solve_direct(plants, structure, "min_gamma", None, bounds, limits, margin, name, options, h)
+    except SolverFailedError:
+        pass
+    n_solves = 0
+    best: HinfDesign | None = None
+
+    def feasible(g: float) -> bool:
+        nonlocal best, n_solves
+        n_solves += 1
+        try:
+            d = _solve_direct(plants, structure, "feasibility", g, bounds, limits, margin, name, options, h)
+        except (InfeasibleError, SolverFailedError):
+            return False
+        if not d.certified:
+            return False
+        if best is None or g < best.gamma:
+            best = d
+        return True
+
+    g_lo = g_hi = float(start)
+    if feasible(g_hi):
+        g_lo = g_hi / 10.0
+        while feasible(g_lo) and g_lo > 1e-12:
+            g_hi, g_lo = g_lo, g_lo / 10.0
+    else:
+        while not feasible(g_hi):
+            g_lo, g_hi = g_hi, g_hi * 10.0
+            if g_hi > 1e12:
+                raise InfeasibleError(f"no γ below 1e12 is certified{_rate_text(h)} ({name})", solver=name)
+    while g_hi / g_lo - 1.0 > GAMMA_BISECTION_RTOL:
+        mid = math.sqrt(g_hi * g_lo)
+        if feasible(mid):
+            g_hi = mid
+        else:
+            g_lo = mid
+    best.objective = "min_gamma"
+    best.gamma_requested = None
+    best.n_solves = n_solves
+    return best
+
+
+def _rate_text(h) -> str:
+    return "" if h is None else f", sampled at {1.0 / h:g} Hz"
+
+
+def _solve_direct(plants, structure, obj, g_req, bounds, limits, margin, name, options, h) -> HinfDesign:
+    """One SDP (fixed γ or min γ), solved again with a relative margin if round-off needs it."""
+    what = (f"{'LMI 2' if structure == 'diagonal' else 'LMI 1'} with {len(plants)} pose(s), "
+            f"{_gamma_text(g_req)}{_rate_text(h)}")
     lmi_margin = margin
     solve_time = setup_time = 0.0
     for n_solves in range(1, 2 + CERTIFICATE_RETRIES):
-        sdp = _build(plants, structure, g_req, bounds, margin, lmi_margin=lmi_margin)
+        sdp = _build(plants, structure, g_req, bounds, margin, lmi_margin=lmi_margin, sample_time=h)
         out = _run(sdp, name, options, what)
         solve_time += out.solve_time
         setup_time += sdp.build_time + out.compile_time
         if out.status in _INFEASIBLE:
             raise InfeasibleError(
-                f"{what} is infeasible ({name} status {out.status!r})", status="infeasible", solver=name
+                f"{what} is infeasible ({name} status {out.status!r}).", status="infeasible", solver=name
             )
         if out.status not in _SOLVED:
             raise SolverFailedError(f"{name} returned status {out.status!r} on {what}")
         Q, L, g = _values(sdp)
-        if _certified_robustly(plants, g, Q, L):
+        if _certified_robustly(plants, g, Q, L, h):
             break
         # The certificate is within round-off: solve again with a margin relative to ‖M̄‖.
-        lmi_margin = 2.0 * _robust_margin(plants, g, Q, L)
+        lmi_margin = 2.0 * _robust_margin(plants, g, Q, L, h)
     if out.status == cp.OPTIMAL_INACCURATE:
         warnings.warn(f"{name} returned 'optimal_inaccurate' on {what}; re-check the design", RuntimeWarning,
                       stacklevel=2)
     design = _design(
         plants, structure, obj, Q, L, g, g_req, out.status, name, solve_time,
-        setup_time, lmi_margin, bounds, limits, n_solves=n_solves,
+        setup_time, lmi_margin, bounds, limits, n_solves=n_solves, sample_time=h,
     )
     if not design.certified:
         warnings.warn(
@@ -895,8 +1066,25 @@ def synthesize(
     return design
 
 
+def certificate_design(plants, *, structure: str, objective: str, Q, L, gamma: float, gamma_requested,
+                       status: str, solver: str, margin: float, limits: GainLimits | None = None,
+                       sample_time: float | None = None, n_solves: int = 1) -> HinfDesign:
+    """The `HinfDesign` a stored certificate (Q, L, γ) states, its derived numbers recomputed.
+
+    ``K = L Q⁻¹``, k, b, the re-assembled M̄'s largest eigenvalues, ``gamma_lmi`` and the active
+    limits are computed exactly as :func:`synthesize` computes them for its answer, so a result
+    file can be compared with them field by field.  Timings are NaN (not known).
+    """
+    plants = _check_plants(plants)
+    Q = as_matrix("Q", Q, (2 * plants[0].n, 2 * plants[0].n))
+    L = as_matrix("L", L, (plants[0].n, 2 * plants[0].n))
+    bounds = _Bounds.resolve(limits, plants[0].n)
+    return _design(plants, structure, objective, Q, L, float(gamma), gamma_requested, status, solver, math.nan,
+                   math.nan, float(margin), bounds, limits, n_solves=n_solves, sample_time=sample_time)
+
+
 def _design(plants, structure, obj, Q, L, g, g_req, status, solver, solve_time, setup_time, margin, bounds,
-            limits, *, n_solves, scale=None) -> HinfDesign:
+            limits, *, n_solves, scale=None, sample_time=None) -> HinfDesign:
     K = _gains(Q, L)
     n = plants[0].n
     if structure == "diagonal":
@@ -922,14 +1110,15 @@ def _design(plants, structure, obj, Q, L, g, g_req, status, solver, solve_time, 
         n_solves=n_solves,
         n_poses=len(plants),
         labels=[P.label for P in plants],
-        lmi_max_eig=_max_eigs(plants, g, Q, L),
-        gamma_lmi=max(lmi_gamma(P, Q, L) for P in plants),
+        lmi_max_eig=_max_eigs(plants, g, Q, L, sample_time),
+        gamma_lmi=max(lmi_gamma(P, Q, L, sample_time=sample_time) for P in plants),
         scale=scale,
         limits=limits,
+        sample_time=sample_time,
     )
 
 
-def _compliant(plants, gamma, bounds: _Bounds, limits, margin, solver, options) -> HinfDesign:
+def _compliant(plants, gamma, bounds: _Bounds, limits, margin, solver, options, h=None) -> HinfDesign:
     """Bisection on the compliance scale s (objective "compliant"); see synthesize's notes."""
     n = plants[0].n
     if bounds.k_max is not None:
@@ -938,11 +1127,11 @@ def _compliant(plants, gamma, bounds: _Bounds, limits, margin, solver, options) 
     else:
         k_ref, b_ref = np.ones(n), np.ones(n)
         s_cap = 1e12
-    sdp = _build(plants, "diagonal", gamma, bounds, margin, compliant_ref=(k_ref, b_ref))
+    sdp = _build(plants, "diagonal", gamma, bounds, margin, compliant_ref=(k_ref, b_ref), sample_time=h)
     setup_time = sdp.build_time
     solve_time = 0.0
     n_solves = 0
-    what = f"LMI 2 with {len(plants)} pose(s), γ = {gamma:g}, compliance scale"
+    what = f"LMI 2 with {len(plants)} pose(s), γ = {gamma:g}{_rate_text(h)}, compliance scale"
     best = None  # (s, Q, L, status)
 
     def feasible(s: float) -> bool:
@@ -958,7 +1147,7 @@ def _compliant(plants, gamma, bounds: _Bounds, limits, margin, solver, options) 
         if out.status not in _SOLVED:
             return False
         Q, L, _ = _values(sdp)
-        if not _certified_robustly(plants, gamma, Q, L) or np.linalg.eigvalsh(Q)[0] <= 0.0:
+        if not _certified_robustly(plants, gamma, Q, L, h) or np.linalg.eigvalsh(Q)[0] <= 0.0:
             return False  # not certified robustly against round-off (see CERTIFICATE_RTOL)
         if best is None or s < best[0]:
             best = (s, Q, L, out.status)
@@ -979,7 +1168,7 @@ def _compliant(plants, gamma, bounds: _Bounds, limits, margin, solver, options) 
         if best is None:
             hint = "within the gain limits" if bounds.k_max is not None else "with gains below 1e12"
             raise InfeasibleError(
-                f"{what}: no certified design {hint} ({solver}); γ = {gamma:g} is too small",
+                f"{what}: no certified design {hint} ({solver}); γ = {gamma:g} is too small.",
                 status="infeasible", solver=solver,
             )
     while s_hi / s_lo - 1.0 > COMPLIANT_RTOL:
@@ -996,5 +1185,47 @@ def _compliant(plants, gamma, bounds: _Bounds, limits, margin, solver, options) 
         )
     return _design(
         plants, "diagonal", "compliant", Q, L, gamma, gamma, status, solver, solve_time, setup_time, margin,
-        bounds, limits, n_solves=n_solves, scale=s_best,
+        bounds, limits, n_solves=n_solves, scale=s_best, sample_time=h,
     )
+
+
+#: How many poses an infeasibility diagnosis names.
+DIAGNOSIS_POSES = 3
+
+
+def _diagnose(plants, structure, gamma, bounds: _Bounds, margin, solver, options, h) -> dict:
+    """Why no design meets ``gamma``: what binds at the smallest γ reachable (see synthesize).
+
+    Relaxing γ is the natural relaxation of the problem: γ* = min γ under the same structure,
+    limits and rate.  If it exists, γ* > γ is the best γ achievable; at its optimum (Q*, L*),
+    the poses whose M̄ evaluated at the requested γ has the largest eigenvalue are those that
+    bind most, and the limits the gains sit on are the ones that keep γ from going lower.  If
+    even min γ is infeasible, no gains within the limits make every pose's (sampled) loop
+    satisfy the LMI at any γ.  Without limits in continuous time the relaxation is unbounded
+    (γ → 0 with infinite gains) and nothing is reported.
+    """
+    out: dict = {"best_gamma": None, "worst_poses": [], "active_limits": [], "limits_alone": False, "text": ""}
+    bounded = bounds.norm_max is not None or (structure == "diagonal" and bounds.k_max is not None)
+    if not bounded and h is None:
+        return out
+    try:
+        best = _min_gamma(plants, structure, bounds, None, margin, solver, options, h, start=gamma)
+    except InfeasibleError:
+        out["limits_alone"] = True
+        out["text"] = ("Even with γ free no gains within the limits satisfy the LMI at every pose"
+                       + (" at this rate" if h is not None else "") + ": relax the gain limits"
+                       + (" or raise the control rate" if h is not None else "") + ".")
+        return out
+    except SolverFailedError:
+        return out
+    out["best_gamma"] = float(best.gamma)
+    lam = _max_eigs(plants, gamma, best.Q, best.L, h)
+    order = [int(i) for i in np.argsort(-lam)[:DIAGNOSIS_POSES]]
+    out["worst_poses"] = [{"pose": i + 1, "label": plants[i].label, "max_eig": float(lam[i])} for i in order]
+    out["active_limits"] = list(best.active_limits)
+    poses = ", ".join(f"pose {w['pose']}" + (f" ({w['label']})" if w["label"] else "") + f" λ_max {w['max_eig']:.3g}"
+                      for w in out["worst_poses"])
+    lim = f"; limits active there: {', '.join(best.active_limits)}" if best.active_limits else ""
+    out["text"] = (f"The best γ achievable with these limits{_rate_text(h)} is {best.gamma:.6g}; at that design "
+                   f"the LMI at γ = {gamma:g} is violated most at {poses}{lim}.")
+    return out

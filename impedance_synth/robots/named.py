@@ -17,7 +17,8 @@ import pinocchio as pin
 from ..exceptions import SpecError
 from .robot import Robot
 
-__all__ = ["planar_2link", "panda", "iiwa14", "from_urdf", "example_robot_data_path", "STANDARD_GRAVITY"]
+__all__ = ["planar_2link", "panda", "iiwa14", "from_urdf", "example_robot_data_path", "example_robot",
+           "EXAMPLE_ROBOTS", "STANDARD_GRAVITY"]
 
 #: Standard gravity, m/s² (ISO 80000-3).
 STANDARD_GRAVITY = 9.80665
@@ -115,7 +116,7 @@ def example_robot_data_path(relative: str) -> Path:
     try:
         files = importlib.metadata.files("example-robot-data") or []
     except importlib.metadata.PackageNotFoundError as e:
-        raise SpecError("robot 'panda' needs the package example-robot-data (pip install example-robot-data)") from e
+        raise SpecError("this robot needs the package example-robot-data (pip install example-robot-data)") from e
     suffix = "example-robot-data/robots/" + relative
     for f in files:
         if str(f).replace("\\", "/").endswith(suffix):
@@ -123,6 +124,26 @@ def example_robot_data_path(relative: str) -> Path:
             if p.is_file():
                 return p
     raise SpecError(f"example-robot-data is installed but has no file {relative!r}")
+
+
+#: Arms of example-robot-data by name: the URDF below its ``robots`` folder.
+EXAMPLE_ROBOTS: dict[str, str] = {
+    "panda": "panda_description/urdf/panda.urdf",
+    "ur3": "ur_description/urdf/ur3_robot.urdf",
+    "ur5": "ur_description/urdf/ur5_robot.urdf",
+    "ur10": "ur_description/urdf/ur10_robot.urdf",
+}
+
+
+def example_robot(name: str) -> Path:
+    """The URDF of an example-robot-data arm, by name (`EXAMPLE_ROBOTS`) or by its path below
+    the package's ``robots`` folder (``"ur_description/urdf/ur5_robot.urdf"``)."""
+    if name in EXAMPLE_ROBOTS:
+        return example_robot_data_path(EXAMPLE_ROBOTS[name])
+    if "/" in name and name.endswith(".urdf"):
+        return example_robot_data_path(name)
+    raise SpecError(f"robot.example_robot_data: unknown robot {name!r}; expected one of "
+                    f"{', '.join(sorted(EXAMPLE_ROBOTS))} or a path such as 'ur_description/urdf/ur5_robot.urdf'")
 
 
 def from_urdf(path: str | Path, *, locked_joints: dict[str, float] | None = None, name: str | None = None) -> Robot:

@@ -3,6 +3,19 @@
 Exit codes as for the other commands: 0 every required check holds; 1 a
 check fails (energy balance, L2 gain above γ, a diverging simulation); 2 a
 wrong spec, result or scenario (the message names the field).
+
+Without a disturbance (no ``-s/--scenario`` and no ``simulation.disturbance``)
+a run at rest gets the default disturbance of `impedance_synth.sim.spec`: one
+step per coordinate of z_d (hinf), of the joints or task coordinates
+(damping), or of the frame position (modal), each the force or torque of a
+1 cm / 0.01 rad static deflection under the design's stiffness; one console
+line says what it is and the ``.sim.json`` records it under
+``settings.disturbance.default``.  ``compare`` sizes it by the first design and
+applies the same F_d(t) to every design with the same coordinates.  A run that
+nothing excites says so instead of reporting its checks as measured.  The
+control rate is, in this order, ``--control-rate``, the scenario's, the spec's
+``simulation.control_rate``, its ``synthesis.control_rate``, or 1 kHz; one line
+names the one used.
 """
 
 from __future__ import annotations
@@ -29,6 +42,7 @@ def _pct(x) -> str:
 
 
 def _overrides(duration, control_rate, physics_dt, integrator, damping, xi, online) -> dict:
+    """The scenario fields set on the command line (None: not given)."""
     out = {"duration": duration, "control_rate": control_rate, "physics_dt": physics_dt,
            "integrator": integrator, "damping": damping, "xi": xi}
     if online:
@@ -42,6 +56,56 @@ def _scenario(path: Optional[Path]) -> dict:
     return {} if path is None else load_scenario(path)
 
 
+def _interval(p) -> str:
+    end = "∞" if p["end"] is None else _fmt(p["end"], 3)
+    return f"[{_fmt(p['start'], 3)}, {end}) s"
+
+
+def setup_lines(res, scenario: Optional[Path] = None) -> list[str]:
+    """What drives the run and at which rate, one line each: the default disturbance and the control rate."""
+    st = res.settings
+    lines = []
+    d = st.get("disturbance") or {}
+    rec = d.get("default")
+    if rec is not None:
+        units = ["N" if u == "m" else "N·m" for u in rec["deflection_units"]]
+        parts = []
+        for p in d["pulses"]:
+            i = next(j for j, v in enumerate(p["value"]) if v != 0.0)
+            parts.append(f"{rec['labels'][i]} {_fmt(p['value'][i])} {units[i]} on {_interval(p)}")
+        defl = " / ".join(sorted({f"{_fmt(x)} {u}" for x, u in zip(rec["deflection"], rec["deflection_units"])}))
+        sized = "" if rec.get("from") in (None, st.get("design", {}).get("name")) else f" (sized by {rec['from']})"
+        lines.append(f"default disturbance (no -s/--scenario, no simulation.disturbance): one step per coordinate "
+                     f"of {rec['coordinates']}, each a static deflection of {defl} under the design's stiffness"
+                     f"{sized}: " + ", ".join(parts)
+                     + (f"; not excitable: {', '.join(rec['unexcitable'])}" if rec["unexcitable"] else "")
+                     + ("; the duration is shorter than the responses need: they may overlap" if rec["overlap"]
+                        else ""))
+    src = st.get("control_rate_source", "default")
+    if src == "scenario" and scenario is not None:
+        src = f"scenario {scenario}"
+    lines.append(f"control rate {_fmt(st['control_rate_hz'])} Hz ({src})")
+    return lines
+
+
+def _tag(c) -> str:
+    if not c.holds and c.name == "excitation":
+        return "[yellow]none[/]"
+    if not c.holds and c.detail.startswith("not measured"):
+        return "[yellow]not measured[/]"
+    if c.required:
+        return "[green]ok[/]" if c.holds else "[red]FAIL[/]"
+    return "info: yes" if c.holds else "info: no"
+
+
+def excitation_warning(res) -> Optional[str]:
+    """The warning of a run that nothing excites, or None."""
+    if res.excited:
+        return None
+    return (f"{res.name}: no excitation (F_d ≡ 0, at rest at the reference): the L2 gain, overshoot and settling "
+            "time are not measured and the energy balance holds trivially; give a disturbance with -s/--scenario")
+
+
 def print_sim(res, console) -> None:
     """The checks and the per-coordinate metrics of one run, as rich tables."""
     from rich.table import Table
@@ -51,8 +115,7 @@ def print_sim(res, console) -> None:
     t.add_column("result")
     t.add_column("detail", overflow="fold")
     for c in res.checks:
-        tag = ("[green]ok[/]" if c.holds else "[red]FAIL[/]") if c.required else ("info: yes" if c.holds else "info: no")
-        t.add_row(c.name, tag, c.detail)
+        t.add_row(c.name, _tag(c), c.detail)
     console.print(t)
     m = res.metrics.get("coordinates", {})
     if m:
@@ -64,7 +127,10 @@ def print_sim(res, console) -> None:
                        _fmt(m["settling_time"][i], 3), _fmt(m["final_deviation"][i]))
         console.print(t2)
     g = res.metrics.get("l2_gain")
-    if g:
+    if g and g.get("measured") is None:
+        console.print(f"L2 gain ‖y‖₂/‖F_d‖₂ {g.get('not_measured', 'not measured')}   "
+                      f"linear H∞ norm at q* {_fmt(g['hinf_norm'])}   γ {_fmt(g['gamma'])}")
+    elif g:
         console.print(f"L2 gain ‖y‖₂/‖F_d‖₂ = {_fmt(g['measured'])}   linear prediction {_fmt(g['linear_prediction'])}"
                       f"   linear H∞ norm at q* {_fmt(g['hinf_norm'])}   γ {_fmt(g['gamma'])}")
     console.print(f"peak torque {_fmt(res.metrics['peak_torque']['max'])} N·m;  "
@@ -91,7 +157,7 @@ def _compare_table(results, console) -> None:
         e = next((c for c in r.checks if c.name.startswith("energy balance")), None)
         t2.add_row(r.name, _fmt(g.get("measured")), _fmt(g.get("hinf_norm")), _fmt(g.get("gamma")),
                    _fmt(r.metrics["peak_torque"]["max"]), "—" if e is None else ("ok" if e.holds else "FAIL"),
-                   "yes" if r.passed else "[red]no[/]")
+                   ("yes" if r.excited else "yes, [yellow]not excited[/]") if r.passed else "[red]no[/]")
     console.print(t2)
 
 
@@ -102,7 +168,7 @@ _VARIANT_FIELD = {"hinf": "damping", "modal": "mapping"}
 
 def register(app: typer.Typer) -> None:
     """Add the ``simulate`` and ``compare`` commands to the CLI ``app``."""
-    from ..cli import console, fail, guarded
+    from ..cli import console, err, fail, guarded
 
     @app.command()
     def simulate(
@@ -120,19 +186,31 @@ def register(app: typer.Typer) -> None:
         plots: bool = typer.Option(True, "--plots/--no-plots", help="write PNG figures"),
         quiet: bool = typer.Option(False, "-q", "--quiet", help="print only the paths written"),
     ) -> None:
-        """Simulate a design under a disturbance in MuJoCo; check energy balance and the L2 gain."""
+        """Simulate a design under a disturbance in MuJoCo; check energy balance and the L2 gain.
+
+        Without -s/--scenario and without a simulation.disturbance in the spec, a run at rest gets the
+        default disturbance: one step per coordinate of z_d (hinf), of the joints or task coordinates
+        (damping) or of the frame position (modal), in turn, each the force (N) or torque (N·m) that
+        deflects its coordinate by 1 cm or 0.01 rad under the design's stiffness, held until the slowest
+        mode has settled (and the run as long as the steps need, unless --duration is given).  The control
+        rate is --control-rate, else the scenario's, else the spec's synthesis.control_rate, else 1 kHz.
+        """
 
         def call():
             from .spec import run_file
 
-            layer = {**_scenario(scenario), **_overrides(duration, control_rate, physics_dt, integrator,
-                                                          damping, xi, online)}
-            return run_file(source, layer)
+            return run_file(source, _scenario(scenario),
+                            overrides=_overrides(duration, control_rate, physics_dt, integrator, damping, xi, online))
 
         res = guarded(call)
         paths = res.save(out, plots=plots)
         if not quiet:
+            for line in setup_lines(res, scenario):
+                console.print(line, highlight=False, markup=False)
             print_sim(res, console)
+        warning = excitation_warning(res)
+        if warning:
+            err.print(f"[bold yellow]warning:[/] {warning}", highlight=False)
         for p in paths.values():
             console.print(f"wrote {p}")
         if not res.passed:
@@ -152,7 +230,11 @@ def register(app: typer.Typer) -> None:
         control_rate: Optional[float] = typer.Option(None, help="control rate, Hz"),
         plots: bool = typer.Option(True, "--plots/--no-plots", help="write PNG figures"),
     ) -> None:
-        """Run several designs on one disturbance; one table of metrics and overlaid plots."""
+        """Run several designs on one disturbance; one table of metrics and overlaid plots.
+
+        Without -s/--scenario, the default disturbance of `simulate` is sized by the first design and the
+        same F_d(t) is applied to every design with the same disturbance coordinates.
+        """
         from ..results import write_json
 
         wanted = [v.strip() for v in variants.split(",") if v.strip()]
@@ -166,21 +248,38 @@ def register(app: typer.Typer) -> None:
                 from ..exceptions import SpecError
 
                 raise SpecError(f"--variants: expected {', '.join(sorted(known))}, got {', '.join(bad) or 'nothing'}")
-            layer = {**_scenario(scenario), **_overrides(duration, control_rate, None, None, None, xi, False)}
+            layer = _scenario(scenario)
+            over = _overrides(duration, control_rate, None, None, None, xi, False)
             runs = []
+            default = None  # the first default disturbance, applied to the designs after it
             for src in sources:
                 d = load_design(src)
                 field, own = _VARIANT_FIELD.get(d.method), _VARIANTS.get(d.method, ())
                 mine = [v for v in wanted if v == "design" or v in own] or ["design"]
                 for v in mine:
                     name = d.name if v == "design" else f"{d.name}.{v}"
-                    runs.append(run_design(d, {**layer, field: v} if field else layer, name=name))
+                    r = run_design(d, layer, overrides={**over, field: v} if field else over, name=name,
+                                   default_disturbance=default)
+                    rec = (r.settings.get("disturbance") or {}).get("default")
+                    if default is None and rec is not None:
+                        default = {"pulses": r.settings["disturbance"]["pulses"], "record": rec}
+                    runs.append(r)
             return runs
 
         results = guarded(call)
         for r in results:
             r.save(out, plots=False)
+        shown = set()
+        for r in results:
+            for line in setup_lines(r, scenario):
+                if line not in shown:
+                    shown.add(line)
+                    console.print(f"{r.name}: {line}", highlight=False, markup=False)
         _compare_table(results, console)
+        for r in results:
+            warning = excitation_warning(r)
+            if warning:
+                err.print(f"[bold yellow]warning:[/] {warning}", highlight=False)
         doc = {"kind": "comparison", "runs": [r.to_dict() for r in results]}
         console.print(f"wrote {write_json(out / 'compare.json', doc)}")
         if plots:

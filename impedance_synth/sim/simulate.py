@@ -16,6 +16,12 @@ through its own kinematics (`impedance_synth.sim.applied`).  The returned
   over the run, next to the bound γ, the linear H∞ norm of the plant (7) at q*
   under the same gains, and the gain of the linear closed loop driven by the
   same F_d(t) (the "linear prediction"; small disturbances should match it).
+
+A run that nothing excites — F_d ≡ 0, the arm at rest at its reference, a
+reference that holds — measures nothing: its L2 gain, overshoot and settling
+time are reported as "not measured: no excitation" (``SimResult.excited`` is
+False and an information check says so), never as numbers computed on
+round-off.
 """
 
 from __future__ import annotations
@@ -39,7 +45,8 @@ from .controllers import Controller, TaskKinematics
 from .disturbances import Disturbance
 from .model import SimModel, build_model
 
-__all__ = ["Performance", "SimResult", "simulate", "ENERGY_RTOL", "ENERGY_ATOL", "GAIN_RTOL", "SETTLING_BAND"]
+__all__ = ["Performance", "SimResult", "simulate", "ENERGY_RTOL", "ENERGY_ATOL", "GAIN_RTOL", "SETTLING_BAND",
+           "MIN_MOVE", "MOVE_ATOL", "NO_EXCITATION"]
 
 #: Tolerance of the energy-balance check, relative to the energy scale of the run
 #: (largest of |∫F_dᵀż_d|, |H_d(t) − H_d(0)| and the dissipated energy).
@@ -53,6 +60,13 @@ SETTLING_BAND = 0.02
 #: Segments where a coordinate moves less than this fraction of its peak deviation are not
 #: used for its overshoot and settling time.
 MIN_MOVE = 0.1
+#: Absolute floor of a move that counts for overshoot and settling time, m or rad: a nanometre
+#: or a nanoradian, some 10⁶ times the round-off of coordinates of order 1 (a run at rest
+#: deviates by ~1e-17) and 10⁷ below the default deflection of 1 cm.  A coordinate whose peak
+#: deviation stays below it has no overshoot or settling time (None: not measured).
+MOVE_ATOL = 1e-9
+#: What the checks and metrics that need an excitation say when there is none.
+NO_EXCITATION = "not measured: no excitation"
 
 
 @dataclass
@@ -165,6 +179,13 @@ class SimResult:
         return all(c.holds for c in self.checks if c.required)
 
     @property
+    def excited(self) -> bool:
+        """True if something drives the run: F_d ≢ 0, a start away from rest at the reference, or a moving
+        reference (``metrics["excitation"]``)."""
+        e = self.metrics.get("excitation")
+        return True if e is None else any(e.values())
+
+    @property
     def energy_residual(self) -> np.ndarray | None:
         """H_d(t) − H_d(0) − ∫F_dᵀż_d: must stay ≤ the tolerance (≈ −dissipated)."""
         if self.H_d is None:
@@ -195,6 +216,7 @@ class SimResult:
             "kind": "simulation",
             "name": self.name,
             "passed": self.passed,
+            "excited": self.excited,
             "diverged": self.diverged,
             "checks": [c.to_dict() for c in self.checks],
             "metrics": self.metrics,
@@ -532,9 +554,12 @@ def segment_metrics(t: np.ndarray, dev: np.ndarray, events, band: float = SETTLI
     time is the time from the segment start until it stays within ``band`` ×
     the move of the end value.  A coordinate still outside the band in the last
     tenth of a segment has not settled (settling time None).  Segments in which a
-    coordinate moves by less than `MIN_MOVE` × its peak deviation are not counted
-    for it (e.g. the small coupled motion of y while a force acts along x); a
-    coordinate with no such segment has overshoot 0 and settling time 0.
+    coordinate moves by less than `MIN_MOVE` × its peak deviation, or by less
+    than `MOVE_ATOL` (1e-9 m or rad), are not counted for it (e.g. the small
+    coupled motion of y while a force acts along x); a coordinate with no such
+    segment has overshoot 0 and settling time 0 if its peak deviation reaches
+    `MOVE_ATOL`, and None (not measured: it did not move, e.g. round-off of a
+    run at rest) if it does not.
 
     Parameters
     ----------
@@ -547,7 +572,7 @@ def segment_metrics(t: np.ndarray, dev: np.ndarray, events, band: float = SETTLI
     Returns
     -------
     dict
-        ``peak`` (N,), ``overshoot`` (N,) fraction, ``settling_time`` (N,) s or None.
+        ``peak`` (N,), ``overshoot`` (N,) fraction or None, ``settling_time`` (N,) s or None.
     """
     T, N = dev.shape
     cuts = [0] + [int(np.searchsorted(t, e - 1e-12)) for e in events if t[0] < e < t[-1]] + [T]
@@ -562,7 +587,7 @@ def segment_metrics(t: np.ndarray, dev: np.ndarray, events, band: float = SETTLI
         ts = t[a:b]
         for i in range(N):
             delta = seg[-1, i] - seg[0, i]
-            if abs(delta) < MIN_MOVE * peak[i] or abs(delta) == 0.0:
+            if abs(delta) < max(MIN_MOVE * peak[i], MOVE_ATOL):
                 continue
             s = math.copysign(1.0, delta)
             over[i] = max(over[i], max(0.0, float(np.max(s * (seg[:, i] - seg[-1, i])))) / abs(delta))
@@ -574,7 +599,9 @@ def segment_metrics(t: np.ndarray, dev: np.ndarray, events, band: float = SETTLI
                 ts_i = None if last >= int(0.9 * (b - a)) else float(ts[min(last + 1, b - a - 1)] - ts[0])
             if settle[i] is not None:
                 settle[i] = None if ts_i is None else max(settle[i], ts_i)
-    return {"peak": peak.tolist(), "overshoot": over.tolist(), "settling_time": settle}
+    still = peak < MOVE_ATOL
+    return {"peak": peak.tolist(), "overshoot": [None if still[i] else float(over[i]) for i in range(N)],
+            "settling_time": [None if still[i] else settle[i] for i in range(N)]}
 
 
 def _analyse(res: SimResult, controller: Controller, perf: Performance | None, dist: Disturbance | None) -> None:
@@ -586,6 +613,13 @@ def _analyse(res: SimResult, controller: Controller, perf: Performance | None, d
                         if res.diverged
                         else f"{T} samples, no numerical blow-up"))
     metrics: dict = {}
+    # what drives the run: a disturbance that is not identically zero, a start away from rest at the
+    # reference, or a reference that moves (set below once z_c_ref is known)
+    q_ref = res.settings.get("q_ref")
+    off = 0.0 if q_ref is None or not T else float(np.max(np.abs(q[0] - np.asarray(q_ref))))
+    excitation = {"disturbance": bool(dist is not None and T and np.any(res.F_d != 0.0)),
+                  "initial_state": bool(T and (off > MOVE_ATOL or np.any(qd[0] != 0.0))),
+                  "reference": False}
     q_lin = perf.q_star if perf is not None else np.asarray(getattr(controller, "q_star", q[0]), dtype=float)
     lin = controller.linear_feedback(q_lin)
     h_c = getattr(controller, "h_c", None)
@@ -598,6 +632,7 @@ def _analyse(res: SimResult, controller: Controller, perf: Performance | None, d
         zr = controller.task_reference(t)
         if zr is not None:  # a tracking controller: the reference may move, shape (T, N)
             res.z_c_ref = zr[0] if zr.size and np.all(zr == zr[0]) else zr
+            excitation["reference"] = bool(np.ndim(res.z_c_ref) == 2)
         else:
             res.z_c_ref = np.asarray(r, dtype=float) if r is not None else h_c.value(q_lin)
     if perf is not None:
@@ -630,8 +665,32 @@ def _analyse(res: SimResult, controller: Controller, perf: Performance | None, d
             f"max over t of H_d(t) − H_d(0) − ∫F_dᵀż_d = {resid[worst]:.4g} J at t = {t[worst]:.3f} s "
             f"(tolerance {tol:.3g} J = {ENERGY_RTOL:g} × {scale:.4g} J + {ENERGY_ATOL:g} J)"
             + ("" if err is None else f"; |balance with dissipation| ≤ {np.max(np.abs(err)):.3g} J")))
+    metrics["excitation"] = excitation
+    excited = any(excitation.values())
+    if not excited:
+        checks.append(Claim("excitation", False,
+                            "none: F_d ≡ 0, the arm starts at rest at its reference and the reference holds; "
+                            "the L2 gain, overshoot and settling time are not measured and the energy balance "
+                            "holds trivially", required=False))
     # L2 gain
-    if perf is not None and dist is not None and T > 1:
+    if perf is not None and not excitation["disturbance"] and T > 1:
+        hn = None
+        if lin is not None and (dist is None or list(dist.labels) == list(perf.h_d.labels)):
+            from ..analysis.certificates import hinf_norm
+
+            try:
+                hn = float(hinf_norm(linearize(lin[0], perf.h_d, perf.q_star, perf.W1, perf.W2), lin[1]))
+            except ValueError:
+                hn = None
+        metrics["l2_gain"] = {"measured": None, "gamma": perf.gamma, "hinf_norm": hn, "linear_prediction": None,
+                              "nonlinear_vs_linear": None, "norm_F_d": 0.0, "norm_y": None,
+                              "not_measured": f"{NO_EXCITATION} (F_d ≡ 0)"}
+        if perf.gamma is not None:
+            checks.append(Claim("measured L2 gain ≤ γ (Theorem 1, local)", False,
+                                f"{NO_EXCITATION} (F_d ≡ 0): ‖y‖₂/‖F_d‖₂ is undefined; "
+                                f"γ = {perf.gamma:.4g}",
+                                required=False))
+    if perf is not None and excitation["disturbance"] and T > 1:
         nF = _l2_held(t, res.F_d)
         ny = _l2(t, res.y)
         gain = ny / nF if nF > 0 else math.nan
@@ -671,8 +730,8 @@ def _analyse(res: SimResult, controller: Controller, perf: Performance | None, d
     dev, labels = res.deviation(which)
     sm = segment_metrics(t, dev, res.events)
     tracking = which == "z_c" and res.z_c_ref is not None and np.ndim(res.z_c_ref) == 2
-    if tracking:  # overshoot and settling are step-response measures: not defined against a moving reference
-        sm["overshoot"] = [None] * dev.shape[1]
+    if tracking or not excited:  # step-response measures: not defined against a moving reference or without
+        sm["overshoot"] = [None] * dev.shape[1]  # a step (a run at rest would measure its round-off)
         sm["settling_time"] = [None] * dev.shape[1]
     metrics["coordinates"] = {"which": which, "labels": labels, "tracking": tracking, **sm,
                               "rms": np.sqrt(np.mean(dev**2, axis=0)).tolist() if T else [],

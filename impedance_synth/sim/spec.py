@@ -4,8 +4,8 @@ A scenario reads (in a spec's ``simulation:`` section, or alone in a YAML file
 such as ``problems/scenarios/larby_fig4.yaml``)::
 
     name: fig4                  # appended to the design's name in output files
-    duration: 10.0              # s
-    control_rate: 1000          # Hz; the controller's torque is held in between
+    duration: 10.0              # s (default 10 s; with the default disturbance, as long as it needs)
+    control_rate: 1000          # Hz; the controller's torque is held in between (default below)
     physics_dt: 0.001           # s, must divide the control period (default: equal to it)
     integrator: RK4             # RK4 | Euler | implicit | implicitfast
     model_source: auto          # auto | pinocchio | urdf (see impedance_synth.sim.model)
@@ -31,6 +31,28 @@ design's D, or for ``space: task`` the law in task coordinates;
 impedance of Saldarriaga et al. (5), (18)–(19) with the spec's K_C and C_C,
 the joint gains re-mapped at every tick (K_G neglected, as in their §5).  A
 result file (JSON) carries its spec, so the same applies.
+
+**No silent experiment.**  A run for which neither the scenario nor the spec's
+``simulation:`` section gives a ``disturbance``, that starts at rest at the
+reference (no ``q0``/``qd0`` away from it) and tracks no moving reference (a
+``reference: circle`` is an experiment of its own) gets the default
+disturbance of `impedance_synth.sim.disturbances.default_pulses`: one step per
+coordinate, in turn, each the force or torque that deflects its coordinate by
+1 cm or 0.01 rad under the design's stiffness.  The coordinates are those of
+z_d for ``method: hinf`` (``disturbance.at``, or z_c for ``same``), the joints
+(torques) for a ``method: damping`` design in joint space, its task coordinates
+for ``space: task``, and the frame's position (a force at the frame) for
+``method: modal``.  Without a ``duration`` the run lasts as long as the pulses
+need.  It is recorded in the result's ``settings.disturbance.default`` and
+``settings.scenario.disturbance``.  Where no such default exists (a coordinate
+no spring holds, a stiffness that is not positive) the run is refused with a
+`SpecError` that asks for a disturbance (``-s/--scenario``).  ``disturbance:
+[]`` asks for a run without one; it is reported as not excited.
+
+**Control rate.**  The first of: the ``overrides`` (``--control-rate``), the
+scenario, the spec's ``simulation.control_rate``, the spec's
+``synthesis.control_rate`` (the rate the design is for, method hinf), and
+1000 Hz.  Which one applied is stored in ``settings.control_rate_source``.
 """
 
 from __future__ import annotations
@@ -42,12 +64,15 @@ from typing import Any, Literal, Union
 import numpy as np
 from pydantic import Field, ValidationError, field_validator, model_validator
 
-from ..exceptions import SpecError
+from ..exceptions import InputError, SpecError
 from ..spec.expr import numbers
 from ..spec.schema import Num, StrictModel, spec_error_from_validation
 
 __all__ = ["SimulationSpec", "parse_simulation", "load_scenario", "merge_scenarios", "load_design",
-           "Design", "run_design", "run_file"]
+           "Design", "run_design", "run_file", "resolve_control_rate", "DEFAULT_CONTROL_RATE"]
+
+#: Control rate of a run when neither the command line, the scenario nor the spec gives one, Hz.
+DEFAULT_CONTROL_RATE = 1000.0
 
 
 class PulseSpec(StrictModel):
@@ -68,15 +93,15 @@ class PulseSpec(StrictModel):
     @model_validator(mode="after")
     def _one_kind(self) -> "PulseSpec":
         if (self.value is None) == (self.frame is None):
-            raise ValueError("give either value (F_d in the coordinates of z_d) or frame with force/torque")
+            raise InputError("give either value (F_d in the coordinates of z_d) or frame with force/torque")
         if self.frame is not None and self.force is None and self.torque is None:
-            raise ValueError(f"frame {self.frame!r}: give force and/or torque (3 numbers each, world axes)")
+            raise InputError(f"frame {self.frame!r}: give force and/or torque (3 numbers each, world axes)")
         if self.value is not None and (self.force is not None or self.torque is not None):
-            raise ValueError("force and torque go with frame, not with value")
+            raise InputError("force and torque go with frame, not with value")
         if self.start < 0:
-            raise ValueError(f"start must be >= 0 s, got {self.start}")
+            raise InputError(f"start must be >= 0 s, got {self.start}")
         if self.end is not None and not self.end > self.start:
-            raise ValueError(f"end ({self.end} s) must be after start ({self.start} s)")
+            raise InputError(f"end ({self.end} s) must be after start ({self.start} s)")
         return self
 
 
@@ -113,7 +138,7 @@ class SimulationSpec(StrictModel):
     name: str | None = Field(default=None, pattern=r"^[A-Za-z0-9_.\-]+$")
     description: str = ""
     duration: float = Field(default=10.0, gt=0)
-    control_rate: float = Field(default=1000.0, gt=0)
+    control_rate: float | None = Field(default=None, gt=0)  # Hz; None: see `resolve_control_rate`
     physics_dt: float | None = Field(default=None, gt=0)
     integrator: Literal["RK4", "Euler", "implicit", "implicitfast"] = "RK4"
     model_source: Literal["auto", "pinocchio", "urdf"] = "auto"
@@ -137,12 +162,12 @@ class SimulationSpec(StrictModel):
     def _consistent(self) -> "SimulationSpec":
         kinds = {"value" if p.value is not None else "frame" for p in self.disturbance}
         if len(kinds) > 1:
-            raise ValueError("disturbance: all pulses must be of one kind (value, or frame wrenches)")
+            raise InputError("disturbance: all pulses must be of one kind (value, or frame wrenches)")
         frames = {p.frame for p in self.disturbance if p.frame is not None}
         if len(frames) > 1:
-            raise ValueError(f"disturbance: wrenches at one frame only, got {sorted(frames)}")
+            raise InputError(f"disturbance: wrenches at one frame only, got {sorted(frames)}")
         if self.gains is not None and self.damping != "design":
-            raise ValueError("gains and damping: naive|prescribed exclude each other")
+            raise InputError("gains and damping: naive|prescribed exclude each other")
         return self
 
 
@@ -230,8 +255,13 @@ def load_design(path: str | Path) -> Design:
 
 def _parse_method_spec(method: str, data: dict, source: str):
     if method == "hinf":
-        from ..spec.schema import parse_spec
+        from ..spec.schema import SynthesisSpec, parse_spec
 
+        syn = data.get("synthesis") if isinstance(data, dict) else None
+        if isinstance(syn, dict) and "control_rate" in syn and "control_rate" not in SynthesisSpec.model_fields:
+            # a result that records the rate its design is for: the simulation reads the rate from the
+            # document (`resolve_control_rate`); a schema without the field would refuse it
+            data = {**data, "synthesis": {k: v for k, v in syn.items() if k != "control_rate"}}
         return parse_spec(data, source=source)
     if method == "damping":
         from ..spec.damping import parse_spec
@@ -446,18 +476,123 @@ def _modal_parts(design: Design, sim: SimulationSpec):
     return robot, ctrl, q
 
 
-def run_design(design: Design, scenario: dict | None = None, *, solver: str | None = None, name: str | None = None):
+def _spec_control_rate(design: Design) -> tuple[float | None, str]:
+    """``synthesis.control_rate`` of the design's spec (Hz): the parsed spec's, else the result document's."""
+    rate = getattr(getattr(design.spec, "synthesis", None), "control_rate", None)
+    if rate is None and isinstance(design.doc, dict) and isinstance(design.doc.get("spec"), dict):
+        syn = design.doc["spec"].get("synthesis") or {}
+        rate = syn.get("control_rate") if isinstance(syn, dict) else None
+    where = ("synthesis.control_rate of the result's spec" if str(design.source).endswith(".json")
+             else "synthesis.control_rate of the spec")
+    if rate is None:
+        return None, where
+    if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not (math.isfinite(rate) and rate > 0):
+        raise SpecError(f"{design.source}: synthesis.control_rate must be a positive number of Hz, got {rate!r}")
+    return float(rate), where
+
+
+def resolve_control_rate(design: Design, own: dict | None, scenario: dict | None,
+                         overrides: dict | None) -> tuple[float, str]:
+    """The control rate of a run, Hz, and where it comes from.
+
+    The first that gives one of: ``overrides`` (the command line,
+    ``"--control-rate"``), ``scenario`` (``"scenario"``), the spec's own
+    ``simulation:`` section, the spec's ``synthesis.control_rate`` (the rate the
+    design is for), and `DEFAULT_CONTROL_RATE` (``"default"``).
+    """
+    for layer, where in ((overrides, "--control-rate"), (scenario, "scenario"),
+                         (own, "simulation.control_rate of the spec")):
+        if layer and layer.get("control_rate") is not None:
+            return layer["control_rate"], where
+    rate, where = _spec_control_rate(design)
+    if rate is not None:
+        return rate, where
+    return DEFAULT_CONTROL_RATE, "default"
+
+
+def _default_coordinates(design: Design, robot, ctrl, q_star, h_d):
+    """(coordinate map, J_c, K, B) of the default disturbance of a design: where it acts and which springs hold it."""
+    if design.method == "hinf":
+        return h_d, ctrl.h_c.jacobian(q_star), ctrl.K, ctrl.B
+    if design.method == "modal":
+        return ctrl.h_c, robot.frame_jacobian(q_star, ctrl.frame), ctrl.K_C, ctrl.C_C
+    lin = ctrl.linear_feedback(q_star)
+    if lin is None:  # pragma: no cover - every damping controller has a linear form
+        raise SpecError(f"{design.name}: no default disturbance for this controller; "
+                        "give a disturbance with -s/--scenario")
+    h, KB = lin
+    N = h.dim
+    return h, h.jacobian(q_star), KB[:, :N], KB[:, N:]
+
+
+def _default_disturbance(design: Design, robot, ctrl, q_star, h_d, duration: float | None, reuse: dict | None):
+    """The default disturbance (`default_pulses`) of a design, or ``reuse``'s pulses for the same coordinates."""
+    from ..opspace.maps import JointCoordinates
+    from .disturbances import Pulse, TaskForce, default_pulses
+
+    h, J_c, K, B = _default_coordinates(design, robot, ctrl, q_star, h_d)
+    if reuse is not None and list(reuse["record"]["labels"]) == list(h.labels):
+        pulses = [Pulse(p["value"], p["start"], math.inf if p["end"] is None else p["end"]) for p in reuse["pulses"]]
+        record = dict(reuse["record"])  # its "from" names the design whose stiffness sized it
+    else:
+        try:
+            pulses, record = default_pulses(robot.mass_matrix(q_star), J_c, K, B, h.jacobian(q_star), h.kinds,
+                                            h.labels, duration=duration)
+        except SpecError as e:
+            raise SpecError(f"{design.name}: no default disturbance ({e}); "
+                            "give a disturbance with -s/--scenario or a simulation: section") from None
+        record["from"] = design.name
+    if design.method == "hinf":
+        record["coordinates"] = "z_d"
+    elif design.method == "modal":
+        record["coordinates"] = "frame position (a force at the frame)"
+    else:
+        record["coordinates"] = "joints (torques)" if isinstance(h, JointCoordinates) else "task coordinates"
+    dist = TaskForce(h, pulses)
+    dist.default = record
+    return dist
+
+
+def run_design(design: Design, scenario: dict | None = None, *, solver: str | None = None, name: str | None = None,
+               overrides: dict | None = None, default_disturbance: dict | None = None):
     """Simulate a `Design` under a scenario (the spec's ``simulation:`` overridden by ``scenario``).
+
+    Without a disturbance, at rest at the reference and with no moving
+    reference, the run gets the default disturbance (module notes,
+    `impedance_synth.sim.disturbances.default_pulses`).
+
+    Parameters
+    ----------
+    design : Design
+    scenario : dict, optional
+        Scenario fields (a file's, or the caller's); override the spec's ``simulation:``.
+    solver : str, optional
+        Solver of a spec that is designed here.
+    name : str, optional
+        Name of the run (default the design's).
+    overrides : dict, optional
+        Fields set on the command line; override ``scenario`` (their ``control_rate`` is reported as
+        ``--control-rate``).
+    default_disturbance : dict, optional
+        ``{"pulses": [...], "record": {...}}`` of an earlier run's default
+        (``settings.disturbance`` of its result): reused when this design's
+        default coordinates are the same, so that designs compared on a default
+        disturbance meet the same F_d(t).
 
     Returns
     -------
     SimResult
+        ``settings`` records the scenario as run, ``disturbance_source``
+        (``"scenario"``, ``"default"`` or ``"none"``) and ``control_rate_source``.
     """
     from .simulate import simulate
 
     own = getattr(design.spec, "simulation", None)
-    sim = parse_simulation(merge_scenarios(own, scenario), source="simulation")
+    merged = merge_scenarios(own, scenario, overrides)
+    sim = parse_simulation(merged, source="simulation")
     _check_fields_apply(sim, design.method)
+    rate, rate_source = resolve_control_rate(design, own, scenario, overrides)
+    sim = sim.model_copy(update={"control_rate": float(rate)})
     perf, h_d = None, None
     if design.method == "hinf":
         robot, ctrl, perf, q_star, h_d = _hinf_parts(design, sim, solver)
@@ -470,19 +605,34 @@ def run_design(design: Design, scenario: dict | None = None, *, solver: str | No
     n = robot.n
     q0 = q_star if sim.q0 is None else _vector("q0", sim.q0, n)
     qd0 = None if sim.qd0 is None else _vector("qd0", sim.qd0, n)
-    dist = _disturbance(sim, robot, h_d)
+    at_rest = bool(np.all(q0 == q_star)) and (qd0 is None or not np.any(qd0))
+    tracking = sim.reference is not None and sim.reference.type != "hold"
+    duration = sim.duration
+    if "disturbance" in merged or not at_rest or tracking:
+        dist = _disturbance(sim, robot, h_d)
+        source = "scenario" if sim.disturbance else "none"
+    else:
+        dist = _default_disturbance(design, robot, ctrl, q_star, h_d,
+                                    sim.duration if "duration" in merged else None, default_disturbance)
+        duration = sim.duration if "duration" in merged else dist.default["duration_s"]
+        sim = sim.model_copy(update={"duration": duration, "disturbance": [
+            PulseSpec(value=p.value.tolist(), start=p.start, end=p.end) for p in dist.pulses]})
+        source = "default"
     base = name or design.name
     run_name = base if not sim.name else f"{base}.{sim.name}"
-    res = simulate(robot, ctrl, sim.duration, q0=q0, qd0=qd0, disturbance=dist, control_rate=sim.control_rate,
+    res = simulate(robot, ctrl, duration, q0=q0, qd0=qd0, disturbance=dist, control_rate=sim.control_rate,
                    physics_dt=sim.physics_dt, integrator=sim.integrator, model_source=sim.model_source,
                    performance=perf, name=run_name, q_ref=q_star)
     res.settings["design"] = {"method": design.method, "name": design.name, "source": design.source,
                               "damping": sim.damping, "xi": sim.xi, "online": sim.online,
                               "mapping": sim.mapping}
     res.settings["scenario"] = sim.model_dump(mode="json")
+    res.settings["disturbance_source"] = source
+    res.settings["control_rate_source"] = rate_source
     return res
 
 
-def run_file(path: str | Path, scenario: dict | None = None, *, solver: str | None = None):
+def run_file(path: str | Path, scenario: dict | None = None, *, solver: str | None = None,
+             overrides: dict | None = None):
     """`run_design` for a spec (YAML) or result (JSON) file."""
-    return run_design(load_design(path), scenario, solver=solver)
+    return run_design(load_design(path), scenario, solver=solver, overrides=overrides)

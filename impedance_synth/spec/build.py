@@ -9,7 +9,7 @@ import numpy as np
 
 from ..exceptions import DimensionError, SpecError, UnknownFrameError
 from ..opspace import OpSpacePlant, Stack, build_map, linearize_poses
-from ..robots import Robot, from_urdf, iiwa14, panda, planar_2link
+from ..robots import Robot, example_robot, from_urdf, iiwa14, panda, planar_2link
 from .schema import HinfSpec, RobotSpec
 
 __all__ = ["Problem", "build_robot", "build_problem", "expand"]
@@ -26,9 +26,12 @@ def build_robot(spec: RobotSpec, base_dir: Path | None = None) -> Robot:
     elif spec.name == "iiwa14":
         robot = iiwa14()
     else:
-        path = Path(spec.urdf)
-        if not path.is_absolute() and base_dir is not None:
-            path = base_dir / path
+        if spec.example_robot_data:
+            path = example_robot(spec.example_robot_data)
+        else:
+            path = Path(spec.urdf)
+            if not path.is_absolute() and base_dir is not None:
+                path = base_dir / path
         robot = from_urdf(path, locked_joints=spec.locked_joints)
     for f in spec.frames:
         try:

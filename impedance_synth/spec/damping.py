@@ -66,13 +66,19 @@ are Λ(q*), K_x and D_x, and ``task`` holds the coordinate ``labels``,
 ``x_star``, ``J``, the joint inertia ``M_q`` and the joint matrices ``K_q`` =
 JᵀKJ, ``D_q`` = JᵀDJ the torque law applies, and ``n_zero_modes``.
 
-`verify` re-checks a result document without the design code: see its notes.
+`verify` recomputes the whole document from its stored spec and compares every
+field (but `PROVENANCE`), and re-checks the stored matrices and modes without the
+design code (`independent_checks`): see its notes.
 """
 
 from __future__ import annotations
 
+import copy
+import json
 import math
+import re
 import time
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union
@@ -87,6 +93,7 @@ from scipy.optimize import linear_sum_assignment
 
 from .._validate import check_spd
 from ..analysis.claims import Claim
+from ..analysis.documents import RTOL, Mismatch, compare_documents, mismatch_text
 from ..design.damping import (
     DampingDesign,
     LogCoshPotential,
@@ -106,6 +113,7 @@ from .expr import numbers
 from .schema import Component, Num, RobotSpec, StrictModel, read_yaml, validate_spec
 
 __all__ = ["DampingSpec", "DampingResult", "Claim", "VerifyReport", "parse_spec", "load_spec", "build_model",
+           "independent_checks", "PROVENANCE",
            "solve", "solve_file", "verify", "print_result", "numbers", "matrix_of", "ZETA_TOL", "LINEARISATION_RTOL",
            "MODES_TOL", "REBUILD_RTOL"]
 
@@ -557,18 +565,41 @@ def _linearise_robot(robot, q_star: np.ndarray, gradient, damping, h: float = FD
     return A
 
 
-def _match(design: DampingDesign, an: ModalAnalysis) -> list[int]:
-    """Closed-loop mode matched to each designed mode (by ω_n and ζ; a multiset comparison)."""
+def _match(design: DampingDesign, an: ModalAnalysis, xi: np.ndarray | None = None) -> list[int]:
+    """Closed-loop mode matched to each designed mode (by ω_n and ζ; a multiset comparison).
+
+    The cost of a pair is (ln(ω_n / ω_p))² + (ζ - ζ_p)²: strictly convex, so that where
+    no closed-loop mode is near its prediction (the naive design, which assumes M = I,
+    has every ω_n above √K_ii) the optimum is still one assignment (ordered by ω_n),
+    not any of many of equal cost.  Designed modes that are the same (equal predicted ω_n within `CLUSTER_RTOL`, equal
+    predicted ζ and ξ: the naive design's ω_n = √K_ii of equal diagonal entries, or a
+    repeated Σ_K) are interchangeable, and the assignment alone would order their
+    closed-loop modes by round-off.  Within such a group the closed-loop modes are listed
+    by decreasing ω_n (then ζ), so that a recomputation gives the same order.
+    """
     w_p, z_p = design.predicted_omega_n, design.predicted_zeta
+    xi = z_p if xi is None else xi
     cost = np.empty((w_p.size, len(an.modes)))
     for i in range(w_p.size):
         for j, m in enumerate(an.modes):
             if m.kind == "zero" or not np.isfinite(m.zeta):
                 cost[i, j] = 1e6
             else:
-                cost[i, j] = abs(math.log(m.omega_n / w_p[i])) + abs(m.zeta - z_p[i])
+                cost[i, j] = math.log(m.omega_n / w_p[i]) ** 2 + (m.zeta - z_p[i]) ** 2
     r, c = linear_sum_assignment(cost)
-    return [int(j) for j in c[np.argsort(r)]]
+    matched = [int(j) for j in c[np.argsort(r)]]
+    left = list(range(w_p.size))
+    while left:
+        i = left[0]
+        group = [k for k in left if abs(w_p[k] - w_p[i]) <= CLUSTER_RTOL * w_p[i]
+                 and abs(z_p[k] - z_p[i]) <= 1e-9 and xi[k] == xi[i]]
+        left = [k for k in left if k not in group]
+        if len(group) > 1:
+            modes = sorted((matched[k] for k in group),
+                           key=lambda j: (-an.modes[j].omega_n, np.nan_to_num(an.modes[j].zeta)))
+            for k, j in zip(group, modes):
+                matched[k] = j
+    return matched
 
 
 def _cluster_errors(design: DampingDesign, an: ModalAnalysis, matched: list[int]) -> tuple[float, float]:
@@ -655,7 +686,7 @@ def solve(spec: DampingSpec | dict, base_dir: Path | None = None) -> DampingResu
     redundant = n < n_q
     rank_rtol = FD_RANK_RTOL if (redundant and robot is not None) else 1e-9
     closed = modal_analysis(np.eye(n_q), -A[n_q:, :n_q], -A[n_q:, n_q:], rank_rtol=rank_rtol)
-    matched = _match(design, closed)
+    matched = _match(design, closed, xi)
 
     # the other design, for comparison
     if spec.approach == "naive":
@@ -663,7 +694,7 @@ def solve(spec: DampingSpec | dict, base_dir: Path | None = None) -> DampingResu
     else:
         other = naive_design(M, design.K, xi)
     other_modes = modal_analysis(M, design.K, other.D)
-    other_match = _match(other, other_modes)
+    other_match = _match(other, other_modes, xi)
     comparison = {
         "approach": other.approach,
         "D": other.D,
@@ -697,7 +728,8 @@ def solve(spec: DampingSpec | dict, base_dir: Path | None = None) -> DampingResu
               required=exact),
         Claim("D symmetric positive definite", bool(lam_D[0] > 0 and np.allclose(design.D, design.D.T)),
               f"smallest eigenvalue of D {lam_D[0]:.6g} " + ("N·m·s/rad" if model.space == "joint" else "(SI)")),
-        Claim("stable", max_re < 0.0, f"largest real part of the closed-loop eigenvalues {max_re:.6g} 1/s"
+        # 4 digits: a critically damped mode is a double root, whose two roots split by √ of A's round-off
+        Claim("stable", max_re < 0.0, f"largest real part of the closed-loop eigenvalues {max_re:.4g} 1/s"
               + (f" ({closed.n_zero} zero mode(s) of the redundancy left out)" if closed.n_zero else "")),
     ]
     if model.space == "task":
@@ -781,6 +813,212 @@ def rel_diff(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.max(np.abs(a - b), initial=0.0) / max(1.0, float(np.max(np.abs(b), initial=0.0))))
 
 
+# --------------------------------------------------------------------------- the recomputation
+#: Fields of a result that are not claims and are not compared with the recomputation.
+#: ``timing``: the wall-clock times of the run that wrote the file; no recomputation repeats them.
+#: ``spec_dir``: an input beside ``spec``, not a claim: the folder the spec's relative paths (a
+#: ``urdf``) resolve from.  verify rebuilds from it: where it matters, a wrong folder changes or
+#: breaks the rebuild and is caught; where it does not (a named robot), no number depends on it.
+PROVENANCE = ("timing", "spec_dir")
+#: Entries of a stored matrix are compared with an absolute tolerance of this times the matrix's
+#: largest |entry| (beside `RTOL`): an entry that is zero up to round-off (K_q[5][7] ≈ 1e-14 beside
+#: entries of 10⁴) carries the round-off of the largest entries, not of its own size.
+MATRIX_ATOL_REL = 1e-12
+#: The linearised A is by central differences (step `FD_STEP`): its round-off is ε·|f| / h ≈ 1e-10
+#: of its largest entry, so its entries (and ``relative_error``) get this absolute tolerance.
+FD_ATOL_REL = 1e-8
+#: A critically damped mode (ξ = 1) or one of a cluster of equal modes is a multiple root of A: its
+#: roots split by about the square root of A's error (≈ 1e-5 of ω_n for A by central differences).
+#: Its eigenvalues (and, in a cluster, its ζ and ω_n) get this absolute tolerance, times ω_n for
+#: eigenvalues and ω_n.  The ζ and ω_n of a critically damped mode alone come from the sum and the
+#: product of its two roots, which are as accurate as A: they keep `RTOL`.
+ROOT_ATOL_REL = 1e-4
+#: |ζ - 1| below which a mode's roots count as a double root (for `ROOT_ATOL_REL`).
+CRITICAL_BAND = 1e-3
+#: Absolute tolerance of a stored |ζ - ξ| (``comparison.max_zeta_error``): ζ of the proposed design
+#: meets ξ to round-off, and a relative tolerance of a number at round-off level means nothing.
+ZETA_ATOL = 1e-9
+#: |ζ - 1| below which a mode may be called underdamped or overdamped (both are right).
+KIND_TOL = 1e-6
+#: Recomputed documents kept, by spec: repeated checks of results of one spec solve it once.
+RECOMPUTED_CACHE_SIZE = 8
+
+_OSCILLATORY = ("underdamped", "overdamped")
+_recomputed: OrderedDict[str, dict] = OrderedDict()
+
+
+def recomputed_document(doc: dict, method: str, parse, solve_spec) -> dict:
+    """The document a fresh solve of the stored ``spec`` (with ``spec_dir``) writes, in JSON form.
+
+    Parameters
+    ----------
+    doc : dict
+        A result document with a ``spec``.
+    method : str
+        Its method (part of the cache key).
+    parse, solve_spec : callable
+        The method's ``parse_spec(data, source)`` and ``solve(spec, base_dir)``.
+
+    Returns
+    -------
+    dict
+        ``solve(...).to_dict()`` after a JSON round trip.  Kept for the last
+        `RECOMPUTED_CACHE_SIZE` specs (not for a ``urdf`` robot, whose file may change);
+        the caller must not modify it.
+
+    Raises
+    ------
+    SpecError
+        The stored spec is not valid or cannot be solved (the message names the field).
+    """
+    base = doc.get("spec_dir")
+    if base is not None and not isinstance(base, str):
+        raise SpecError(f"result: spec_dir must be a folder (a string) or null, got {base!r}")
+    spec = parse(doc["spec"], source="result spec")
+    robot = getattr(spec, "robot", None)
+    cacheable = robot is None or robot.name != "urdf"
+    key = json.dumps([method, doc["spec"], base], sort_keys=True, default=str)
+    if cacheable and key in _recomputed:
+        _recomputed.move_to_end(key)
+        return _recomputed[key]
+    try:
+        result = solve_spec(spec, None if base is None else Path(base))
+    except SpecError as e:
+        raise SpecError(f"result spec: {e}") from None
+    rec = json.loads(json.dumps(result.to_dict()))
+    if cacheable:
+        _recomputed[key] = rec
+        while len(_recomputed) > RECOMPUTED_CACHE_SIZE:
+            _recomputed.popitem(last=False)
+    return rec
+
+
+def matrix_tolerances(doc: dict, paths) -> dict[str, tuple[float, float]]:
+    """(`RTOL`, `MATRIX_ATOL_REL` · max |X|) for each array field ``paths`` (dotted) of ``doc``."""
+    out = {}
+    for path in paths:
+        node = doc
+        for key in path.split("."):
+            node = node.get(key) if isinstance(node, dict) else None
+        try:
+            a = np.asarray(node, dtype=float)
+        except (TypeError, ValueError):
+            continue
+        if a.size and np.all(np.isfinite(a)):
+            out[path] = (RTOL, MATRIX_ATOL_REL * float(np.max(np.abs(a))))
+    return out
+
+
+def settle_kind(stored: Any, recomputed: Any, zeta=None) -> None:
+    """Where the recomputed ζ is within `KIND_TOL` of 1, take its kind into ``stored`` (a copy).
+
+    ``stored`` and ``recomputed`` are modes (dicts with ``kind`` and ``zeta``), or with ``zeta``
+    given, lists of kinds beside the recomputed ζ.  A critically damped mode is underdamped or
+    overdamped by round-off: either name is right, every number of it is still compared.
+    """
+    if zeta is not None:
+        if isinstance(stored, list) and isinstance(recomputed, list) and len(stored) == len(recomputed):
+            for k, (a, b, z) in enumerate(zip(stored, recomputed, zeta)):
+                if a in _OSCILLATORY and b in _OSCILLATORY and _is_num(z) and abs(z - 1.0) <= KIND_TOL:
+                    stored[k] = b
+        return
+    if isinstance(stored, dict) and isinstance(recomputed, dict):
+        z = recomputed.get("zeta")
+        if stored.get("kind") in _OSCILLATORY and recomputed.get("kind") in _OSCILLATORY and _is_num(z) \
+                and abs(z - 1.0) <= KIND_TOL:
+            stored["kind"] = recomputed["kind"]
+
+
+def _is_num(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def mode_tolerances(path: str, mode: dict, clustered: bool = False) -> dict[str, tuple[float, float]]:
+    """Tolerances of one recomputed mode at ``path`` (normalised, e.g. ``modes[]``), see `ROOT_ATOL_REL`."""
+    w = mode.get("omega_n") if isinstance(mode, dict) else None
+    z = mode.get("zeta") if isinstance(mode, dict) else None
+    if not _is_num(w):
+        return {}
+    double = clustered or (_is_num(z) and abs(z - 1.0) <= CRITICAL_BAND)
+    lam = np.asarray(mode.get("eigenvalues") or [[0.0, 0.0]], dtype=float)
+    out = {f"{path}.eigenvalues": (RTOL, (ROOT_ATOL_REL * w) if double
+                                   else MATRIX_ATOL_REL * float(np.max(np.abs(lam))))}
+    if clustered:
+        out[f"{path}.zeta"] = (RTOL, ROOT_ATOL_REL)
+        out[f"{path}.omega_n"] = (RTOL, ROOT_ATOL_REL * w)
+    return out
+
+
+def compare_modes(stored: Any, recomputed: list, path: str, clustered=()) -> list[Mismatch]:
+    """A stored list of modes against the recomputed one, each mode with its own `mode_tolerances`."""
+    if not isinstance(stored, list) or len(stored) != len(recomputed):
+        return compare_documents(stored, recomputed, path=path)
+    out = []
+    for i, (a, b) in enumerate(zip(stored, recomputed)):
+        a = copy.deepcopy(a)
+        settle_kind(a, b)
+        tol = mode_tolerances(_norm(path) + "[]", b, i in clustered)
+        out += compare_documents(a, b, path=f"{path}[{i + 1}]", tolerances=tol)
+    return out
+
+
+def _norm(path: str) -> str:
+    return re.sub(r"\[\d+\]", "[]", path)
+
+
+def in_document_order(mismatches: list[Mismatch], doc: dict) -> list[Mismatch]:
+    """``mismatches`` sorted by the position of their top-level field in ``doc`` (stable within one)."""
+    order = {k: i for i, k in enumerate(doc)}
+    return sorted(mismatches, key=lambda m: order.get(re.split(r"[.\[]", m.path, maxsplit=1)[0], len(order)))
+
+
+def disagreement_error(mismatches: list[Mismatch], report: VerifyReport) -> SpecError:
+    """The `SpecError` for a document that differs from its recomputation (fields named)."""
+    failing = [c.name for c in report.claims if c.required and not c.holds]
+    return SpecError("result disagrees with its spec: " + mismatch_text(mismatches)
+                     + (f" (independent checks that fail as well: {', '.join(failing)})" if failing else ""))
+
+
+def design_checks_claim(recomputed: dict) -> Claim:
+    """The design's own checks, rerun by the recomputation: a claim of the report."""
+    ver = recomputed.get("verification") or {}
+    claims = ver.get("claims") or []
+    failing = [c["name"] for c in claims if c.get("required", True) and not c.get("holds")]
+    return Claim("the design's own checks, rerun from the spec", bool(ver.get("passed")) and not failing,
+                 f"{len(claims)} checks of the solve recomputed ({', '.join(c['name'] for c in claims)}): "
+                 + (f"failing: {', '.join(failing)}" if failing else "every required one holds")
+                 + "; every stored field agrees with the recomputed document")
+
+
+def only_checked_fields(doc: dict, allowed: dict, where: str = "") -> list[str]:
+    """Fields of ``doc`` outside ``allowed`` (a tree of names; None: a leaf, a dict: its fields,
+    applied to each entry of a list), as paths."""
+    extra = []
+    for key, value in doc.items():
+        path = f"{where}.{key}" if where else key
+        if key not in allowed:
+            extra.append(path)
+            continue
+        sub = allowed[key]
+        if sub is None:
+            continue
+        items = value if isinstance(value, list) else [value]
+        for i, item in enumerate(items):
+            if isinstance(item, dict):
+                extra += only_checked_fields(item, sub, f"{path}[{i + 1}]" if isinstance(value, list) else path)
+    return extra
+
+
+def reject_unchecked(doc: dict, allowed: dict) -> None:
+    """`SpecError` if a document without ``spec`` holds a field that no independent claim checks."""
+    extra = only_checked_fields({k: v for k, v in doc.items() if not (k in ("spec", "spec_dir") and v is None)},
+                                allowed)
+    if extra:
+        shown = ", ".join(extra[:6]) + (f" and {len(extra) - 6} more" if len(extra) > 6 else "")
+        raise SpecError(f"result: no spec, and {shown} cannot be checked without one: verify needs the spec the "
+                        f"result was made from (a hand-written result may hold only {', '.join(allowed)})")
+
+
 def _spd_detail(name: str, X: np.ndarray) -> tuple[bool, str]:
     asym = rel_diff(X, X.T)
     lam = np.linalg.eigvalsh(0.5 * (X + X.T))
@@ -849,8 +1087,90 @@ def _stored_modes(doc: dict, n: int) -> tuple[np.ndarray, np.ndarray]:
     return zeta, omega
 
 
+#: The fields a ``method: damping`` document without a spec may hold: each is checked by a claim
+#: of `independent_checks` (``name`` is a label; ``approach`` and ``space`` say which claims apply).
+SPECLESS_FIELDS = {"method": None, "name": None, "approach": None, "space": None, "M": None, "K": None,
+                   "D": None, "xi": None, "modes": {"zeta": None, "omega_n": None},
+                   "task": {"J": None, "M_q": None, "K_q": None, "D_q": None}}
+#: Array fields of a damping document compared with `MATRIX_ATOL_REL` (see `matrix_tolerances`).
+_DAMPING_ARRAYS = ("M", "K", "D", "W", "phi", "sigma_mk", "sigma_D", "comparison.D", "task.J", "task.M_q",
+                   "task.K_q", "task.D_q", "task.x_star")
+
+
 def verify(doc: dict, **options) -> VerifyReport:
-    """Re-check a ``method: damping`` result from its stored matrices and spec.
+    """Re-check a ``method: damping`` result: every stored field, and independent claims.
+
+    Two opinions, both required:
+
+    1. The whole document is recomputed from its stored ``spec`` (and ``spec_dir``)
+       by `solve`, which is closed-form (and a linearisation by finite differences),
+       and compared field by field (`compare_documents`) with the stored one: every
+       field but `PROVENANCE` (the wall-clock ``timing``, and ``spec_dir``, an input),
+       the stored ``verification`` included.  Numbers agree within `RTOL`; matrix
+       entries also within `MATRIX_ATOL_REL` of the matrix's largest entry, the finite-
+       difference A within `FD_ATOL_REL`, roots of multiple modes within `ROOT_ATOL_REL`.
+       A field that differs, is missing or is not recomputed rejects the file.  The
+       design's own checks, rerun, are one claim of the report.
+    2. `independent_checks`: the stored matrices and modes re-checked without the
+       design code (eigenvalues of the first-order matrix, SPD, task space, the spec's
+       M(q*) and K rebuilt).
+
+    A document without ``spec`` (written by hand) is checked by the independent claims
+    alone, and may therefore hold only the fields they check (`SPECLESS_FIELDS`: M, K,
+    D, ξ, the modes' ζ and ω_n, in task space J, M_q, K_q, D_q): the claim is then
+    that D gives the stored modes for the stored M and K, not that M is a robot's
+    inertia.  Any other field rejects it, since nothing would check it.
+
+    Returns
+    -------
+    VerifyReport
+        The independent claims, and with a spec the rerun design checks; ``passed``
+        if every required claim holds (exit 1 otherwise).
+
+    Raises
+    ------
+    SpecError
+        The document is malformed (a missing field, a matrix of the wrong shape), holds
+        a field that verify does not check, or differs from its recomputation (the
+        message names the fields, stored and recomputed values).
+    """
+    no_options(options, "damping")
+    if not isinstance(doc, dict) or doc.get("method") != "damping":
+        raise SpecError("result: method must be 'damping'")
+    if doc.get("spec") is None:
+        reject_unchecked(doc, SPECLESS_FIELDS)
+        return independent_checks(doc)
+    report = independent_checks(doc)
+    rec = recomputed_document(doc, "damping", parse_spec, solve)
+    mismatches = _damping_mismatches(doc, rec)
+    if mismatches:
+        raise disagreement_error(mismatches, report)
+    report.claims.append(design_checks_claim(rec))
+    return report
+
+
+def _damping_mismatches(doc: dict, rec: dict) -> list[Mismatch]:
+    """Fields of ``doc`` that differ from the recomputed ``rec`` (tolerances: see `verify`)."""
+    tol = matrix_tolerances(rec, _DAMPING_ARRAYS)
+    lin = rec.get("linearisation") or {}
+    if lin.get("A"):
+        tol["linearisation.A"] = (RTOL, FD_ATOL_REL * float(np.max(np.abs(np.asarray(lin["A"], dtype=float)))))
+    tol["linearisation.relative_error"] = (RTOL, FD_ATOL_REL)
+    tol["comparison.max_zeta_error"] = (RTOL, ZETA_ATOL)
+    stored = copy.deepcopy(doc)
+    cs, cr = stored.get("comparison"), rec.get("comparison") or {}
+    if isinstance(cs, dict) and isinstance(cs.get("modes"), list):
+        for a, b in zip(cs["modes"], cr.get("modes") or []):
+            settle_kind(a, b)
+    out = compare_documents(stored, rec, skip=set(PROVENANCE) | {"modes"}, tolerances=tol)
+    modes = rec["modes"]
+    clustered = {i for i, a in enumerate(modes) for j, b in enumerate(modes) if i != j and a["xi"] == b["xi"]
+                 and abs(a["predicted_omega_n"] - b["predicted_omega_n"]) <= CLUSTER_RTOL * a["predicted_omega_n"]}
+    return in_document_order(compare_modes(doc.get("modes"), modes, "modes", clustered) + out, rec)
+
+
+def independent_checks(doc: dict) -> VerifyReport:
+    """Re-check a ``method: damping`` result from its stored matrices (and spec), without the design.
 
     Independently of the design:
 
@@ -865,12 +1185,14 @@ def verify(doc: dict, **options) -> VerifyReport:
     * with a stored ``spec``: M(q*) (or Λ(q*)), J, K and ξ rebuilt from it (the robot
       model, the pose, the potential's Hessian) equal the stored ones within `REBUILD_RTOL`.
 
+    These are the second opinion of `verify`, which also compares every field with
+    the recomputed document.
+
     Raises
     ------
     SpecError
         The document is malformed (a missing field or a matrix of the wrong shape).
     """
-    no_options(options, "damping")
     if not isinstance(doc, dict) or doc.get("method") != "damping":
         raise SpecError("result: method must be 'damping'")
     M = doc_array(doc, "M", (None, None))

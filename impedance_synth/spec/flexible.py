@@ -30,10 +30,19 @@ The result holds the contract keys ``method``, ``K_F``, ``K_G``, ``K_H``, ``J_e`
 the round trip (13)–(15) ↔ (25)–(27), the controlled plant (7)–(12) against (16) in the
 coordinates (18)–(19), the conditions of Proposition 1, and the frequency-domain and KYP
 positive-realness tests of the admittance τ_e → q̇ (with the outer loop (44) when given).
+
+`verify` holds a result to every number it stores: it recomputes the whole document from the
+stored ``spec`` with `solve`'s own pipeline (the closed-form gains, the analysis, the compared
+cases and, when the result has one, the time response) and compares it field by field; only the
+wall-clock ``timing`` (:data:`PROVENANCE`) is left out.  Then it runs the independent checks on
+the stored matrices themselves.
 """
 
 from __future__ import annotations
 
+import json
+import math
+import re
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -50,12 +59,15 @@ from pydantic import (
 )
 
 from ..analysis.admittance import (
+    KYP_RTOL,
     admittance_error,
     desired_admittance,
     passivity_margin,
+    passivity_region,
     positive_real,
 )
 from ..analysis.claims import Claim
+from ..analysis.documents import RTOL, Mismatch, compare_documents, mismatch_text
 from ..design.flexible import (
     FlexibleDesign,
     closed_loop_model,
@@ -74,7 +86,9 @@ from .expr import ExpressionError, evaluate, numbers
 from .schema import RobotSpec, StrictModel, read_yaml, spec_error_from_validation, validate_spec
 
 __all__ = ["FlexibleSpec", "FlexibleResult", "parse_spec", "load_spec", "build", "solve", "solve_file", "verify",
-           "print_result", "ROUND_TRIP_RTOL", "STATE_MATRIX_RTOL"]
+           "recompute", "Recomputation", "VerifyReport", "document_tolerances", "compare_with_recomputation",
+           "print_result", "PROVENANCE",
+           "ROUND_TRIP_RTOL", "STATE_MATRIX_RTOL"]
 
 #: Relative tolerance of the round trip (13)–(15) ↔ (25)–(27).
 ROUND_TRIP_RTOL = 1e-9
@@ -521,22 +535,38 @@ def solve(spec: FlexibleSpec | dict, base_dir: Path | None = None, *, simulate: 
     ----------
     spec : FlexibleSpec or dict
     base_dir : Path, optional
-        Folder that a URDF path is relative to.
+        Folder that a URDF path is relative to.  The result stores it as ``spec_dir`` only when
+        the spec reads a file relative to it (a ``urdf`` link with a relative path).
     simulate : bool, optional
         Run the spec's ``simulation`` scenario (default: whenever the spec has one).
     solver : str, optional
-        cvxpy solver of the KYP LMI (overrides ``analysis.solver``).
+        cvxpy solver of the KYP LMI (overrides ``analysis.solver``; the stored ``spec`` records
+        the solver used, so that `verify` repeats the same computation).
 
     Raises
     ------
     SpecError
         Bad spec (exit code 2 in the CLI).
     """
+    return _solve(spec, base_dir, simulate=simulate, solver=solver)[0]
+
+
+def _uses_spec_dir(spec: FlexibleSpec) -> bool:
+    """Does building the spec read a file relative to its folder (a relative URDF path)?"""
+    link = spec.robot.link
+    return isinstance(link, RobotSpec) and link.name == "urdf" and not Path(link.urdf).is_absolute()
+
+
+def _solve(spec: FlexibleSpec | dict, base_dir: Path | None, *, simulate: bool | None,
+           solver: str | None) -> tuple[FlexibleResult, Problem]:
+    """`solve`, also returning the `Problem` it built (which `verify` reuses for its own checks)."""
     t0 = time.perf_counter()
     if isinstance(spec, dict):
         spec = parse_spec(spec)
+    if solver is not None:
+        spec = spec.model_copy(update={"analysis": spec.analysis.model_copy(update={"solver": solver})})
     problem = build(spec, base_dir)
-    analysis = spec.analysis if solver is None else spec.analysis.model_copy(update={"solver": solver})
+    analysis = spec.analysis
     Y_d, omega = _target_tf(problem)
     main, pr, model = _design_summary(problem, problem.design, Y_d, omega, analysis)
     t_analysis = time.perf_counter()
@@ -559,20 +589,24 @@ def solve(spec: FlexibleSpec | dict, base_dir: Path | None = None, *, simulate: 
         target = {"error": main.get("target_error"), "omega_range": [float(omega[0]), float(omega[-1])]}
         if problem.arm.n == 1:
             target.update(_poles_zeros(Y_d if hasattr(Y_d, "A") else _ss(Y_d)))
-    time_response = None
+    time_response, run_times = None, []
     if spec.simulation and (simulate or (simulate is None and spec.simulation.get("run", True))):
         if pr.frequency.rhp_poles:
             time_response = {"skipped": f"the closed loop is unstable ({pr.frequency.rhp_poles} pole(s) in Re s > 0)"}
         else:
-            time_response = run_simulation(problem)
+            time_response, run_times = _run_simulation(problem)
     t1 = time.perf_counter()
-    return FlexibleResult(
+    timing = {"total_s": t1 - t0, "analysis_s": t_analysis - t0}
+    if run_times:
+        timing["simulation_runs_s"] = run_times
+    result = FlexibleResult(
         name=spec.name, design=problem.design, passive=pr.passive, passivity_margin=margin, claims=claims,
         admittance=admittance, cases=cases, target=target, robot=problem.arm.describe(),
         pose=problem.pose.tolist(), notes=problem.notes, spec=spec.model_dump(mode="json"),
-        spec_dir=None if base_dir is None else str(base_dir), time_response=time_response,
-        timing={"total_s": t1 - t0, "analysis_s": t_analysis - t0},
+        spec_dir=str(base_dir) if base_dir is not None and _uses_spec_dir(spec) else None,
+        time_response=time_response, timing=timing,
     )
+    return result, problem
 
 
 def _ss(tf):
@@ -632,7 +666,15 @@ def run_simulation(problem: Problem) -> dict:
     with (44) (python-control, matrix exponential) against the target (4).  A robot: the
     nonlinear simulation of (1)–(2) under (39) + (44) (`impedance_synth.sim.flexible`) against
     the target (45) with ``K_θ = K_d`` and ``D_θ = D_d``.
+
+    Both are deterministic functions of the spec (fixed grids, fixed integrator tolerances), so
+    `verify` re-runs them; the wall-clock time of each run goes to the result's ``timing``.
     """
+    return _run_simulation(problem)[0]
+
+
+def _run_simulation(problem: Problem) -> tuple[dict, list[float]]:
+    """`run_simulation` and the wall-clock time of each nonlinear run, s (empty for one DoF)."""
     import control
 
     opt = _sim_options(problem)
@@ -662,7 +704,7 @@ def run_simulation(problem: Problem) -> dict:
                 e = np.interp(t, r["trace"]["t"], r["trace"]["y"]) - y
                 r["rms_error"] = float(np.sqrt(np.mean(e ** 2)))
         return {"kind": "linear step response", "joint": j + 1, "value": value, "t_final": T, "runs": runs,
-                "target": target}
+                "target": target}, []
     from ..sim.flexible import FlexibleController, StepTorque, simulate, simulate_target
 
     if spec.outer_loop is None:
@@ -676,69 +718,362 @@ def run_simulation(problem: Problem) -> dict:
                              n_samples=opt["n_samples"])
         target = {"label": "target (45)", "q_final": float(tg.q[-1, j]), "q_peak": float(np.max(tg.q[:, j])),
                   "trace": _trace(tg.t, tg.q[:, j])}
+    run_times = []
     for label, d in designs:
         ctrl = FlexibleController(problem.arm, d.J_e, d.K_e, K_phi=problem.K_phi, D_phi=problem.D_phi,
                                   q_d=problem.pose, gravity_compensation=spec.outer_loop.gravity_compensation)
         r = simulate(problem.arm, ctrl, T, tau_e=tau_e, n_samples=opt["n_samples"], rtol=opt["rtol"],
                      atol=opt["atol"], label=label)
         run = {"label": label, "J_e": d.J_e, "q_final": float(r.q[-1, j]), "q_peak": float(np.max(r.q[:, j])),
-               "tau_range": [float(r.tau[:, j].min()), float(r.tau[:, j].max())], "wall_time_s": r.wall_time_s,
+               "tau_range": [float(r.tau[:, j].min()), float(r.tau[:, j].max())],
                "trace": _trace(r.t, r.q[:, j])}
+        run_times.append(r.wall_time_s)
         if tg is not None:
             e = r.q[:, j] - tg.q[:, j]
             run["rms_error"] = float(np.sqrt(np.mean(e ** 2)))
             run["max_error"] = float(np.max(np.abs(e)))
         runs.append(run)
     return {"kind": "nonlinear simulation (39)+(44)", "joint": j + 1, "value": value, "t_final": T, "runs": runs,
-            "target": target}
+            "target": target}, run_times
 
 
 # --------------------------------------------------------------------------- verify
+#: Fields of a result that `verify` does not compare with its recomputation.  Only ``timing``:
+#: wall-clock seconds (the whole solve, its analysis, each nonlinear simulation run) depend on
+#: the machine and its load, so no recomputation can reproduce them, and nothing is derived
+#: from them.  Every other field, ``spec`` and ``spec_dir`` included, is recomputed and compared.
+PROVENANCE: tuple[str, ...] = ("timing",)
+
+#: Absolute floor of a design matrix entry (K_F … D_e, M, J, K, D), relative to the largest
+#: entry of the matrices it is computed with: entries that vanish in exact arithmetic (the
+#: off-diagonal terms of K_F = −J M(q*)⁻¹, of K_G = K_H − K_F − I) are round-off of that size.
+MATRIX_ATOL_REL = 1e-10
+#: Absolute floor of a passivity margin (dimensionless, 1 without force feedback): near the
+#: boundary of the region the relative error of a margin means nothing; 1e-9 is far above the
+#: round-off of the eigenvalues of K⁻¹K_e and J J_e⁻¹ and far below any meaningful change.
+MARGIN_ATOL = 1e-9
+#: Absolute floor of noise-level quantities, relative to the scale they are computed at: the
+#: frequency test's ``min_eig`` (0 up to round-off for a lossless-at-ω → 0, ∞ admittance),
+#: relative to its ``scale``; the real parts of imaginary-axis poles and the imaginary parts of
+#: real poles, relative to the largest pole modulus; the first samples of a step response
+#: (0 at t = 0), relative to the largest sample.
+NOISE_ATOL_REL = 1e-9
+#: Absolute floor of the KYP re-check's ``max_eig`` and ``min_eig_P``, as a fraction of the
+#: threshold KYP_RTOL they are tested against: a difference below it cannot change the verdict.
+KYP_ATOL_FRACTION = 1e-2
+#: The nonlinear simulation's samples agree with a re-run to the integrator's own error control
+#: (``|e| ≲ rtol·|q| + atol`` per step, the spec's ``simulation.rtol``/``atol``), which a change
+#: of BLAS or thread count may exercise; this factor is the margin over it.
+SIMULATION_TOL_FACTOR = 10.0
+
+# the matrices each design matrix is computed from, for the scale of its round-off (J, K and D
+# are the spec's numbers, compared exactly)
+_MATRIX_GROUPS = {"K_F": ("K_F", "K_G", "K_H"), "K_G": ("K_F", "K_G", "K_H"), "K_H": ("K_F", "K_G", "K_H"),
+                  "J_e": ("J_e",), "K_e": ("K_e",), "D_e": ("D_e",), "M": ("M",)}
+
+
+def _abs_max(*trees) -> float:
+    """Largest |number| in nested lists and dicts (0 if there is none)."""
+    best = 0.0
+    stack = list(trees)
+    while stack:
+        x = stack.pop()
+        if isinstance(x, dict):
+            stack.extend(x.values())
+        elif isinstance(x, list):
+            stack.extend(x)
+        elif isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x):
+            best = max(best, abs(float(x)))
+    return best
+
+
+def document_tolerances(recomputed: dict) -> dict[str, tuple[float, float]]:
+    """Tolerances ``(rtol, atol)`` by field of a recomputed result document.
+
+    Every number is compared with ``rtol`` = :data:`impedance_synth.analysis.documents.RTOL`
+    (the recomputation repeats the same floating-point operations; on one installation it is
+    exact).  The absolute floors below are for quantities whose exact value is zero or noise
+    (see :data:`MATRIX_ATOL_REL`, :data:`MARGIN_ATOL`, :data:`NOISE_ATOL_REL`,
+    :data:`KYP_ATOL_FRACTION`) and for the nonlinear simulation (:data:`SIMULATION_TOL_FACTOR`);
+    their scales are taken from ``recomputed``, never from the stored document.
+
+    Parameters
+    ----------
+    recomputed : dict
+        The document recomputed from the spec (`recompute`).
+
+    Returns
+    -------
+    dict of str to (float, float)
+        Keyed by normalised path prefix (``cases[].K_F``), as `compare_documents` takes them.
+    """
+    tol: dict[str, tuple[float, float]] = {}
+    cases = recomputed.get("cases") or []
+    runs = (recomputed.get("time_response") or {}).get("runs") or []
+    for key, group in _MATRIX_GROUPS.items():
+        floor = 1.0 if key in ("K_F", "K_G", "K_H") else 0.0  # K_G = K_H − K_F − I: the I counts too
+        tol[key] = (RTOL, MATRIX_ATOL_REL * max(_abs_max(*(recomputed.get(g) for g in group)), floor))
+        if key != "M":
+            scale = max(_abs_max(*(c.get(g) for c in cases for g in group)), floor)
+            tol[f"cases[].{key}"] = (RTOL, MATRIX_ATOL_REL * scale)
+    tol["time_response.runs[].J_e"] = (RTOL, MATRIX_ATOL_REL * _abs_max(*(r.get("J_e") for r in runs)))
+    tol["passivity_margin"] = tol["cases[].passivity_margin"] = (RTOL, MARGIN_ATOL)
+    for where, parts in (("admittance", [recomputed.get("admittance") or {}]), ("cases[]", cases),
+                         ("target", [recomputed.get("target") or {}])):
+        for key in ("poles", "zeros"):
+            tol[f"{where}.{key}"] = (RTOL, NOISE_ATOL_REL * _abs_max(*(p.get(key) for p in parts)))
+    pas = (recomputed.get("admittance") or {}).get("passivity") or {}
+    freq = pas.get("frequency") or {}
+    scale = float(freq.get("scale") or 0.0)
+    for key in ("min_eig", "residue_min_eig"):
+        tol[f"admittance.passivity.frequency.{key}"] = (RTOL, NOISE_ATOL_REL * scale)
+    for key in ("max_eig", "min_eig_P"):
+        tol[f"admittance.passivity.kyp.{key}"] = (RTOL, KYP_ATOL_FRACTION * KYP_RTOL)
+    # the equality residual is tested against 1e-6 (`kyp_test`): a floor of 1 % of that
+    tol["admittance.passivity.kyp.equality_residual"] = (RTOL, KYP_ATOL_FRACTION * 1e-6)
+    tr = recomputed.get("time_response") or {}
+    if tr.get("runs") is not None:
+        traces = [r.get("trace", {}).get("y") for r in runs] + [(tr.get("target") or {}).get("trace", {}).get("y")]
+        q_scale = _abs_max(*traces)
+        if tr.get("kind", "").startswith("nonlinear"):
+            sim = (recomputed.get("spec") or {}).get("simulation") or {}
+            s_rtol, s_atol = float(evaluate(sim.get("rtol", 1e-6))), float(evaluate(sim.get("atol", 1e-8)))
+            q_tol = (max(RTOL, SIMULATION_TOL_FACTOR * s_rtol), SIMULATION_TOL_FACTOR * (s_rtol * q_scale + s_atol))
+            tau_scale = _abs_max(*(r.get("tau_range") for r in runs))
+            tol["time_response.runs[].tau_range"] = (q_tol[0], SIMULATION_TOL_FACTOR * s_rtol * tau_scale)
+        else:
+            q_tol = (RTOL, NOISE_ATOL_REL * q_scale)
+        for key in ("trace.y", "q_final", "q_peak", "rms_error", "max_error"):
+            tol[f"time_response.runs[].{key}"] = q_tol
+            tol[f"time_response.target.{key}"] = q_tol
+    return tol
+
+
+def compare_with_recomputation(doc: dict, recomputed: dict) -> list[Mismatch]:
+    """Every field where a stored document differs from its recomputation (empty: they agree).
+
+    `compare_documents` with :data:`PROVENANCE` skipped and the tolerances of
+    `document_tolerances`, one top-level field at a time (each with only the tolerances under
+    it, which keeps the long time-response traces cheap to compare).
+
+    Parameters
+    ----------
+    doc, recomputed : dict
+        The stored and the recomputed result documents.
+
+    Returns
+    -------
+    list of Mismatch
+        In the order of the stored fields, then the missing ones.
+    """
+    tol = document_tolerances(recomputed)
+    out: list[Mismatch] = []
+    for key in [*doc, *(k for k in recomputed if k not in doc)]:
+        sub = {p: t for p, t in tol.items() if re.split(r"[.\[]", p, maxsplit=1)[0] == key}
+        out += compare_documents({key: doc[key]} if key in doc else {},
+                                 {key: recomputed[key]} if key in recomputed else {},
+                                 skip=frozenset(PROVENANCE), tolerances=sub)
+    return out
+
+
+@dataclass(frozen=True)
+class Recomputation:
+    """A result document recomputed from the spec of a stored one.
+
+    Attributes
+    ----------
+    origin : str
+        What it was computed from: the stored ``spec`` and ``spec_dir`` and whether the stored
+        result has a time response (canonical JSON).  `verify` uses a given recomputation only
+        for a document of the same origin.
+    document : dict
+        The recomputed result document (``FlexibleResult.to_dict``).
+    problem : Problem
+        The problem built from the spec.
+    """
+
+    origin: str
+    document: dict
+    problem: Problem = field(repr=False)
+
+
+def _origin(doc: dict) -> str:
+    return json.dumps({"spec": doc.get("spec"), "spec_dir": doc.get("spec_dir"),
+                       "simulated": doc.get("time_response") is not None}, sort_keys=True, default=repr)
+
+
+def _require_spec(doc: Any) -> tuple[FlexibleSpec, Path | None]:
+    if not isinstance(doc, dict):
+        raise SpecError(f"result: expected a mapping of fields, got {type(doc).__name__}")
+    if "spec" not in doc:
+        raise SpecError("result: verify needs the spec the result was made from (field 'spec', written by solve)")
+    base = doc.get("spec_dir")
+    if base is not None and not isinstance(base, str):
+        raise SpecError(f"result: spec_dir must be a folder path (a string) or null, got {base!r}")
+    return parse_spec(doc["spec"], source="result spec"), (Path(base) if base else None)
+
+
+def recompute(doc: dict) -> Recomputation:
+    """Recompute a result document from its stored ``spec`` (and ``spec_dir``) with `solve`'s pipeline.
+
+    The gains (13)–(15) or (25)–(27), the passivity margin, the admittance, its positive-realness
+    tests (the KYP LMI with the solver the spec names), the compared cases, the target and its
+    error are computed again; so is the time response when the stored result has one (the
+    exact step response for one DoF, the nonlinear simulation for a robot: deterministic, so a
+    re-run reproduces it, at the cost of one more simulation).
+
+    Parameters
+    ----------
+    doc : dict
+        A stored result document (JSON).
+
+    Returns
+    -------
+    Recomputation
+
+    Raises
+    ------
+    SpecError
+        No ``spec``, a malformed one, or a ``spec_dir`` that is not a path.
+    """
+    spec, base = _require_spec(doc)
+    result, problem = _solve(spec, base, simulate=doc.get("time_response") is not None, solver=None)
+    return Recomputation(_origin(doc), result.to_dict(), problem)
+
+
 @dataclass
 class VerifyReport:
-    """Re-check of a result document: ``passed`` and ``claims``."""
+    """Re-check of a result document: ``passed``, ``claims`` and the recomputation compared with.
+
+    Attributes
+    ----------
+    passed : bool
+        Every required claim holds.
+    claims : list of Claim
+        The independent checks of the stored numbers.
+    recomputation : Recomputation, optional
+        The document recomputed from the spec; pass it as ``reference`` to `verify` other
+        documents made from the same spec without recomputing.
+    """
 
     passed: bool
     claims: list[Claim]
+    recomputation: Recomputation | None = field(default=None, repr=False)
 
 
-def verify(doc: dict, **_options) -> VerifyReport:
-    """Re-check a result: rebuild the design from its ``spec`` and compare, then re-test passivity
-    of the document's own ``J_e``, ``K_e``, ``D_e``.
-    """
-    for key in ("spec", "K_F", "K_G", "J_e", "K_e", "D_e"):
-        if key not in doc:
-            raise SpecError(f"result: missing field {key!r}")
-    spec = parse_spec(doc["spec"], source="result spec")
-    base = doc.get("spec_dir")
-    problem = build(spec, Path(base) if base else None)
-    d = problem.design
-    claims = []
-    n = d.n
-    for key in ("K_F", "K_G", "K_H", "J_e", "K_e", "D_e"):
-        if key not in doc:
-            continue
-        try:
-            got = np.asarray(doc[key], dtype=float).reshape(n, n)
-        except (TypeError, ValueError):
-            raise SpecError(f"result: {key} must be an {n}×{n} matrix (list of lists)") from None
-        ref = getattr(d, key)
-        err = _rel(got + (np.eye(n) if key == "K_G" else 0), ref + (np.eye(n) if key == "K_G" else 0))
-        claims.append(Claim(f"{key} matches the spec", err <= 1e-8, f"max relative difference {err:.3g}"))
-    # the document's shaped matrices give the same closed loop and verdict
-    from ..design.flexible import FlexibleDesign as _FD
+def _stored_matrix(doc: dict, key: str, n: int) -> np.ndarray:
+    try:
+        X = np.asarray(doc[key], dtype=float).reshape(n, n)
+    except (KeyError, TypeError, ValueError):
+        raise SpecError(f"result: {key} must be an {n}×{n} matrix (list of lists)") from None
+    return X
 
-    doc_design = _FD(K_F=np.asarray(doc["K_F"], float).reshape(n, n), K_G=np.asarray(doc["K_G"], float).reshape(n, n),
-                     K_H=np.asarray(doc.get("K_H", d.K_H), float).reshape(n, n),
-                     J_e=np.asarray(doc["J_e"], float).reshape(n, n), K_e=np.asarray(doc["K_e"], float).reshape(n, n),
-                     D_e=np.asarray(doc["D_e"], float).reshape(n, n), M=d.M, J=d.J, K=d.K, D=d.D,
-                     conditions=d.conditions, source=d.source)
-    pr = positive_real(problem.model(doc_design), kyp=spec.analysis.kyp, solver=spec.analysis.solver)
+
+def _proposition1_claim(J_e: np.ndarray, K_e: np.ndarray, D_e: np.ndarray) -> Claim:
+    """J_e, K_e symmetric positive definite, D_e symmetric PSD (Proposition 1), by eigenvalues."""
+    worst_asym, lows = 0.0, []
+    for name, X, strict in (("J_e", J_e, True), ("K_e", K_e, True), ("D_e", D_e, False)):
+        scale = float(np.max(np.abs(X)))
+        asym = float(np.max(np.abs(X - X.T))) / scale if scale > 0 else 0.0
+        worst_asym = max(worst_asym, asym)
+        lo = float(np.linalg.eigvalsh(0.5 * (X + X.T))[0])
+        floor = 1e-12 * scale
+        lows.append((name, lo, lo > floor if strict else lo >= -floor))
+    ok = worst_asym <= 1e-9 and all(good for _, _, good in lows)
+    return Claim("stored J_e, K_e ≻ 0 and D_e ⪰ 0, symmetric (Proposition 1)", bool(ok),
+                 "λ_min: " + ", ".join(f"{nm} {lo:.6g}" for nm, lo, _ in lows) + f"; max asymmetry {worst_asym:.3g}")
+
+
+def _storage_claim(model) -> Claim:
+    """ℛ ⪰ 0 and 𝒬 ⪰ 0 of the linearised loop (16)–(17) with (44): ½xᵀ𝒬x is a storage (information)."""
+    R, Q = model.dissipation, model.hessian
+    lo_R = float(np.linalg.eigvalsh(0.5 * (R + R.T))[0])
+    lo_Q = float(np.linalg.eigvalsh(0.5 * (Q + Q.T))[0])
+    sR, sQ = max(float(np.max(np.abs(R))), 1e-300), max(float(np.max(np.abs(Q))), 1e-300)
+    ok = lo_R >= -1e-12 * sR and lo_Q >= -1e-12 * sQ
+    return Claim("port-Hamiltonian loop (16)–(17) with (44): ℛ ⪰ 0, 𝒬 ⪰ 0 (H a storage)", bool(ok),
+                 f"λ_min(ℛ) = {lo_R:.4g}, λ_min(𝒬) = {lo_Q:.4g}", required=False)
+
+
+def _independent_claims(doc: dict, problem: Problem) -> list[Claim]:
+    """Checks of the stored numbers that do not go through the recomputation's code path."""
+    spec = problem.spec
+    n = problem.arm.n
+    mats = {k: _stored_matrix(doc, k, n) for k in ("K_F", "K_G", "K_H", "J_e", "K_e", "D_e", "M", "J", "K", "D")}
+    stored = FlexibleDesign(K_F=mats["K_F"], K_G=mats["K_G"], K_H=mats["K_H"], J_e=mats["J_e"], K_e=mats["K_e"],
+                            D_e=mats["D_e"], M=mats["M"], J=mats["J"], K=mats["K"], D=mats["D"],
+                            conditions=[], source=str(doc.get("design_source", problem.design.source)))
+    claims = [_proposition1_claim(stored.J_e, stored.K_e, stored.D_e), round_trip_claim(stored)]
+    try:
+        claims.append(state_matrix_claim(stored, K_link=problem.K_link))
+    except (np.linalg.LinAlgError, ValueError) as e:
+        claims.append(Claim("controlled plant (7)–(12) in coordinates (18)–(19) = (16)", False, str(e)))
+    model = problem.model(stored)
+    claims.append(_storage_claim(model))
+    pr = positive_real(model, kyp=spec.analysis.kyp, solver=spec.analysis.solver, n_omega=spec.analysis.n_omega)
     claims += pr.claims
-    if "passive" in doc:
-        claims.append(Claim("passive as the result says", bool(doc["passive"]) == pr.passive,
-                            f"result {doc['passive']}, re-check {pr.passive}"))
-    return VerifyReport(all(c.holds for c in claims if c.required), claims)
+    passive = doc.get("passive")
+    claims.append(Claim("passive as the result says", bool(passive) == pr.passive,
+                        f"result {passive}, re-check of the stored matrices {pr.passive}"))
+    margin = doc.get("passivity_margin")
+    mine = passivity_margin(stored)
+    if n == 1:
+        # Remark 2 in closed form from the stored gains: min(1 − K_F M/J, 1 + K_F + K_G)
+        closed = float(passivity_region(stored.M[0, 0], stored.J[0, 0]).margin(stored.K_F[0, 0], stored.K_G[0, 0]))
+        how = f"min(μ_K, μ_K μ_J) = {mine:.6g}, min(1 − K_F M/J, 1 + K_F + K_G) = {closed:.6g}"
+    else:
+        closed = mine
+        how = f"min(μ_K, μ_K μ_J) of the stored K_e, J_e = {mine:.6g}"
+    ok = isinstance(margin, (int, float)) and not isinstance(margin, bool) and all(
+        abs(float(margin) - v) <= MARGIN_ATOL + RTOL * abs(v) for v in (mine, closed))
+    claims.append(Claim("passivity margin of the stored J_e, K_e as the result says", bool(ok),
+                        f"result {margin}, {how}"))
+    return claims
+
+
+def verify(doc: dict, *, reference: Recomputation | None = None, **_options) -> VerifyReport:
+    """Re-check a result: every stored field against its recomputation, then independent claims.
+
+    1. The document is recomputed from its ``spec`` (and ``spec_dir``) by `recompute` and compared
+       field by field (`impedance_synth.analysis.documents.compare_documents`, tolerances of
+       `document_tolerances`); only :data:`PROVENANCE` is left out.  A field that differs, is
+       missing or is not produced by the recomputation rejects the file.
+    2. The stored numbers are checked on their own: Proposition 1 for the stored J_e, K_e, D_e;
+       the round trip (13)–(15) ↔ (25)–(27) between the stored gains and shaped matrices; the
+       controlled plant (7)–(12) in the coordinates (18)–(19) against (16); the storage of the
+       port-Hamiltonian loop (information); the frequency-domain and KYP positive-realness tests
+       of the admittance τ_e → q̇ built from the stored matrices; the stored verdict ``passive``
+       and ``passivity_margin`` against them.
+
+    Parameters
+    ----------
+    doc : dict
+        A result document (`FlexibleResult.to_dict`, read from JSON).
+    reference : Recomputation, optional
+        A recomputation of a document with the same ``spec``, ``spec_dir`` and presence of a
+        time response (e.g. ``verify(first).recomputation``), to check many documents of one
+        spec without recomputing each; one of another origin is ignored and the document is
+        recomputed.
+
+    Returns
+    -------
+    VerifyReport
+        ``passed`` is False when a claim of step 2 fails (exit code 1 in the CLI).
+
+    Raises
+    ------
+    SpecError
+        No spec ("verify needs the spec the result was made from"), a malformed spec, or a
+        stored field that disagrees with the recomputation: "result disagrees with its spec:
+        <field>: stored …, recomputed …" (exit code 2 in the CLI).
+    """
+    _require_spec(doc)
+    rec = reference if reference is not None and reference.origin == _origin(doc) else recompute(doc)
+    mismatches = compare_with_recomputation(doc, rec.document)
+    if mismatches:
+        raise SpecError(f"result disagrees with its spec: {mismatch_text(mismatches)}")
+    claims = _independent_claims(doc, rec.problem)
+    return VerifyReport(all(c.holds for c in claims if c.required), claims, rec)
 
 
 # --------------------------------------------------------------------------- printing

@@ -39,13 +39,15 @@ contract.  Also: ``K_J``, ``K_G``, ``K_B``, ``M``, ``J``, ``J_dot`` (None
 without a joint velocity), ``K_C``, ``C_C``, ``n_zero_modes``, ``pairing``,
 ``verification``, the validated ``spec`` and ``spec_dir``.
 
-`verify` re-checks a result document from its stored matrices (and spec)
-without the modal analysis code: see its notes.  `ModalResult.plot` and
+`verify` recomputes the whole document from its stored spec and compares every
+field (but `PROVENANCE`), and re-checks the stored matrices, modes and study
+without the modal analysis code (`independent_checks`): see its notes.  `ModalResult.plot` and
 `ModalStudy.plot` draw the study (`impedance_synth.plots_modal`).
 """
 
 from __future__ import annotations
 
+import copy
 import math
 import time
 from dataclasses import dataclass, field
@@ -62,6 +64,7 @@ from scipy.optimize import linear_sum_assignment
 
 from .._validate import check_spd
 from ..analysis.claims import Claim
+from ..analysis.documents import compare_documents
 from ..design.mapping import (
     JointImpedance,
     cartesian_to_joint,
@@ -78,18 +81,27 @@ from ..design.modal import (
 from ..exceptions import DimensionError, InputError, SpecError, UnknownFrameError
 from ..results import _plain
 from .damping import (
+    PROVENANCE,
     MatrixIn,
     VerifyReport,
+    compare_modes,
+    design_checks_claim,
+    disagreement_error,
     doc_array,
+    in_document_order,
     matrix_of,
+    matrix_tolerances,
     no_options,
+    recomputed_document,
+    reject_unchecked,
     rel_diff,
+    settle_kind,
 )
 from .expr import numbers
 from .schema import Num, RobotSpec, StrictModel, read_yaml, validate_spec
 
 __all__ = ["ModalSpec", "ModalResult", "AXIS_NAMES", "parse_spec", "load_spec", "solve", "solve_file", "verify",
-           "print_result"]
+           "independent_checks", "PROVENANCE", "print_result"]
 
 #: Cartesian axis names of the rows of a 6×n Jacobian, numbered 1..6.
 AXIS_NAMES = ("x", "y", "z", "rx", "ry", "rz")
@@ -494,8 +506,86 @@ def _pair_values(a: complex, b: complex) -> tuple[float, float]:
     return z, w
 
 
+#: The fields a ``method: modal`` document without a spec may hold: each is checked by a claim of
+#: `independent_checks` (``name`` is a label).  J, K_C, C_C, K_G go together (the mapping claim);
+#: K_B goes with J_dot (K_B = JᵀC_C J̇).
+SPECLESS_FIELDS = {"method": None, "name": None, "M": None, "K_q": None, "C_q": None,
+                   "modes": {"kind": None, "zeta": None, "omega_n": None, "eigenvalues": None}}
+_SPECLESS_MAPPING = {"J": None, "K_C": None, "C_C": None, "K_G": None}
+_SPECLESS_STUDY = {"study": {"matrix": None, "element": None, "values": None, "zeta": None, "omega_n": None,
+                             "kind": None, "stable": None, "positive_definite": None}}
+#: Array fields of a modal document compared with `MATRIX_ATOL_REL` (see `matrix_tolerances`).
+_MODAL_ARRAYS = ("M", "J", "J_dot", "K_C", "C_C", "K_J", "K_G", "K_B", "K_q", "C_q")
+
+
 def verify(doc: dict, **options) -> VerifyReport:
-    """Re-check a ``method: modal`` result from its stored matrices and spec.
+    """Re-check a ``method: modal`` result: every stored field, and independent claims.
+
+    Two opinions, both required:
+
+    1. The whole document is recomputed from its stored ``spec`` (and ``spec_dir``) by
+       `solve` (the mapping (17)–(19) is closed-form; the modal analysis and the study
+       are eigenvalue problems) and compared field by field (`compare_documents`) with
+       the stored one: every field but `PROVENANCE` (the wall-clock ``timing``, and
+       ``spec_dir``, an input), the stored ``verification`` included.  Numbers agree
+       within `RTOL`, matrix entries also within `MATRIX_ATOL_REL` of the matrix's
+       largest entry, roots of a (nearly) critically damped mode within `ROOT_ATOL_REL`;
+       a mode within `KIND_TOL` of ζ = 1 may be stored as underdamped or overdamped.
+       A field that differs, is missing or is not recomputed rejects the file.  The
+       solve's own checks, rerun, are one claim of the report.
+    2. `independent_checks`: the stored matrices, modes and study re-checked without
+       the modal analysis code.
+
+    A document without ``spec`` (written by hand) is checked by the independent claims
+    alone, and may therefore hold only the fields they check (`SPECLESS_FIELDS`: M,
+    K_q, C_q and the modes; with J, K_C and C_C also K_G, J_dot and K_B, and a study).
+    Any other field rejects it, since nothing would check it.
+
+    Returns
+    -------
+    VerifyReport
+        ``passed`` if every required claim holds (exit 1 otherwise).
+
+    Raises
+    ------
+    SpecError
+        The document is malformed, holds a field that verify does not check, or differs
+        from its recomputation (the message names the fields, stored and recomputed values).
+    """
+    no_options(options, "modal")
+    if not isinstance(doc, dict) or doc.get("method") != "modal":
+        raise SpecError("result: method must be 'modal'")
+    if doc.get("spec") is None:
+        allowed = dict(SPECLESS_FIELDS)
+        if all(doc.get(k) is not None for k in ("J", "K_C", "C_C")):
+            allowed.update(_SPECLESS_MAPPING, **_SPECLESS_STUDY)
+            if doc.get("J_dot") is not None:
+                allowed.update(J_dot=None, K_B=None)
+        reject_unchecked(doc, allowed)
+        return independent_checks(doc)
+    report = independent_checks(doc)
+    rec = recomputed_document(doc, "modal", parse_spec, solve)
+    mismatches = _modal_mismatches(doc, rec)
+    if mismatches:
+        raise disagreement_error(mismatches, report)
+    report.claims.append(design_checks_claim(rec))
+    return report
+
+
+def _modal_mismatches(doc: dict, rec: dict) -> list:
+    """Fields of ``doc`` that differ from the recomputed ``rec`` (tolerances: see `verify`)."""
+    tol = matrix_tolerances(rec, _MODAL_ARRAYS)
+    stored = copy.deepcopy(doc)
+    st, rt = stored.get("study"), rec.get("study")
+    if isinstance(st, dict) and isinstance(rt, dict) and isinstance(st.get("kind"), list):
+        for a, b, z in zip(st["kind"], rt.get("kind") or [], rt.get("zeta") or []):
+            settle_kind(a, b, zeta=z)
+    out = compare_documents(stored, rec, skip=set(PROVENANCE) | {"modes"}, tolerances=tol)
+    return in_document_order(compare_modes(doc.get("modes"), rec["modes"], "modes") + out, rec)
+
+
+def independent_checks(doc: dict) -> VerifyReport:
+    """Re-check a ``method: modal`` result from its stored matrices (and spec), without the modal analysis.
 
     Independently of the modal analysis that produced it:
 
@@ -511,6 +601,9 @@ def verify(doc: dict, **options) -> VerifyReport:
     * with a stored ``spec``: M, J (from the robot at q, or as given), K_C, C_C, K_G
       and J̇ rebuilt from it equal the stored ones within `REBUILD_RTOL`.
 
+    These are the second opinion of `verify`, which also compares every field with
+    the recomputed document.
+
     Raises
     ------
     SpecError
@@ -518,7 +611,6 @@ def verify(doc: dict, **options) -> VerifyReport:
     """
     from .damping import REBUILD_RTOL
 
-    no_options(options, "modal")
     if not isinstance(doc, dict) or doc.get("method") != "modal":
         raise SpecError("result: method must be 'modal'")
     M = doc_array(doc, "M", (None, None))

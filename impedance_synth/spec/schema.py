@@ -69,6 +69,10 @@ class RobotSpec(StrictModel):
     mass_distribution: Literal["point", "rod"] | None = None
     plane: Literal["vertical", "horizontal"] | None = None
     urdf: str | None = None
+    #: A robot of the installed example-robot-data package, by name (see ``EXAMPLE_ROBOTS``) or
+    #: by its path below the package's ``robots`` folder; resolved on this machine, so the spec
+    #: is portable.
+    example_robot_data: str | None = None
     locked_joints: dict[str, float] | None = None
     frames: list[PointFrame] = Field(default_factory=list)
 
@@ -77,7 +81,7 @@ class RobotSpec(StrictModel):
     def _shorthand(cls, v: Any) -> Any:
         if isinstance(v, str):
             return {"name": v}
-        if isinstance(v, dict) and "name" not in v and "urdf" in v:
+        if isinstance(v, dict) and "name" not in v and ("urdf" in v or "example_robot_data" in v):
             return {"name": "urdf", **v}
         return v
 
@@ -88,9 +92,11 @@ class RobotSpec(StrictModel):
             given = [f for f in planar if getattr(self, f) is not None]
             if given:
                 raise InputError(f"{', '.join(given)} apply only to planar_2link, not to {self.name}")
-        if self.name == "urdf" and not self.urdf:
-            raise InputError("robot 'urdf' needs the field urdf: PATH")
-        if self.name != "urdf" and (self.urdf or self.locked_joints):
+        if self.name == "urdf" and not (self.urdf or self.example_robot_data):
+            raise InputError("robot 'urdf' needs the field urdf: PATH (or example_robot_data: NAME)")
+        if self.urdf and self.example_robot_data:
+            raise InputError("give either urdf: PATH or example_robot_data: NAME, not both")
+        if self.name != "urdf" and (self.urdf or self.locked_joints or self.example_robot_data):
             raise InputError(f"urdf and locked_joints apply only to robot 'urdf', not to {self.name}")
         return self
 
@@ -149,6 +155,9 @@ class SynthesisSpec(StrictModel):
     margin: float | None = Field(default=None, gt=0)
     gain_limits: GainLimitsSpec | None = None
     max_jacobian_condition: float = Field(default=1e8, gt=1)
+    #: Rate of the digital controller, Hz (F_c held over each period, zero-order hold); None:
+    #: a continuous-time controller, certified as such (verify then says so as a warning).
+    control_rate: float | None = Field(default=None, gt=0)
 
 
 class HinfSpec(StrictModel):
@@ -201,10 +210,11 @@ class HinfSpec(StrictModel):
             raise InputError(f"pose_labels: has {len(self.pose_labels)} entries for {len(self.poses)} poses")
         if self.gamma == "minimize" and self.synthesis.objective == "compliant":
             raise InputError("synthesis.objective: 'compliant' needs a numeric gamma, not 'minimize'")
-        if self.gamma == "minimize" and self.synthesis.gain_limits is None:
+        if self.gamma == "minimize" and self.synthesis.gain_limits is None and self.synthesis.control_rate is None:
             raise InputError(
-                "gamma: minimize needs synthesis.gain_limits (without limits on the gains the infimum "
-                "of gamma is 0, approached with infinite stiffness and damping)"
+                "gamma: minimize needs synthesis.gain_limits or synthesis.control_rate (in continuous time, "
+                "without limits on the gains the infimum of gamma is 0, approached with infinite stiffness "
+                "and damping)"
             )
         return self
 

@@ -1,0 +1,191 @@
+"""``method: flexible``: every stored field of a result is checked by ``verify`` (tamper corpus).
+
+For Donaire et al.'s §IV-A problem (one joint) and the §IV-B problem on the iiwa 14, each leaf of
+the result document except the spec (the input of the recomputation) and the wall-clock
+provenance is edited in turn (`tests.tamper`), and ``verify`` must reject the copy: a
+``SpecError`` naming the field (exit 2), or a failing claim (exit 1).
+"""
+
+import copy
+import json
+import time
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from impedance_synth.cli import app
+from impedance_synth.exceptions import SpecError
+from impedance_synth.spec import flexible as fx
+from tests.tamper import tampered
+
+ROOT = Path(__file__).resolve().parent.parent
+PROBLEMS = {"1dof": ROOT / "problems" / "donaire_1dof.yaml", "7dof": ROOT / "problems" / "donaire_7dof.yaml"}
+SKIP = ("spec", "timing", *fx.PROVENANCE)
+runner = CliRunner()
+
+
+def as_json(doc: dict) -> dict:
+    """The document as a file holds it (JSON round trip)."""
+    return json.loads(json.dumps(doc))
+
+
+@pytest.fixture(scope="module")
+def solved():
+    """``solved(key)``: the problem solved once, its document and the report of verifying it untouched."""
+    cache = {}
+
+    def get(key: str):
+        if key not in cache:
+            doc = as_json(fx.solve_file(PROBLEMS[key]).to_dict())
+            cache[key] = (doc, fx.verify(doc))
+        return cache[key]
+
+    return get
+
+
+def rejected(doc: dict, reference) -> tuple[bool, str]:
+    """Does verify reject ``doc``, and with which message (or failing claims)?"""
+    try:
+        report = fx.verify(doc, reference=reference)
+    except SpecError as e:
+        return True, str(e)
+    failing = [c.name for c in report.claims if c.required and not c.holds]
+    return not report.passed, "failing claims: " + ", ".join(failing)
+
+
+@pytest.mark.parametrize("key", ["1dof", pytest.param("7dof", marks=pytest.mark.slow)])
+def test_untouched_result_verifies(solved, key):
+    doc, report = solved(key)
+    assert report.passed, [str(c) for c in report.claims if not c.holds]
+    names = {c.name for c in report.claims}
+    # the independent second opinion still runs beside the recomputation
+    assert "frequency test and KYP LMI agree" in names
+    assert "stored J_e, K_e ≻ 0 and D_e ⪰ 0, symmetric (Proposition 1)" in names
+    assert "passivity margin of the stored J_e, K_e as the result says" in names
+    # verifying with the recomputation of the first verify gives the same verdict
+    again = fx.verify(doc, reference=report.recomputation)
+    assert again.passed and [c.holds for c in again.claims] == [c.holds for c in report.claims]
+
+
+@pytest.mark.parametrize("key", ["1dof", pytest.param("7dof", marks=pytest.mark.slow)])
+def test_every_tampered_copy_is_rejected(solved, key):
+    doc, report = solved(key)
+    t0 = time.perf_counter()
+    corpus = list(tampered(doc, skip=SKIP))
+    survivors, unnamed = [], []
+    for path, bad in corpus:
+        caught, why = rejected(bad, report.recomputation)
+        if not caught:
+            survivors.append(path)
+        elif path not in why:
+            unnamed.append((path, why))
+    elapsed = time.perf_counter() - t0
+    print(f"\n{key}: {len(corpus)} tampered copies checked in {elapsed:.2f} s")
+    assert len(corpus) > 100
+    assert not survivors, f"verify accepted edits of: {survivors}"
+    assert not unnamed, f"the rejection does not name the edited field: {unnamed[:3]}"
+
+
+def test_passivity_margin_edit_is_named(solved):
+    """The reported bug: an edited passivity margin used to verify (here without a reference)."""
+    doc = copy.deepcopy(solved("1dof")[0])
+    doc["passivity_margin"] = 0.5
+    with pytest.raises(SpecError, match=r"result disagrees with its spec: passivity_margin: stored 0\.5, "
+                                        r"recomputed 0\.0999"):
+        fx.verify(doc)
+
+
+@pytest.mark.parametrize("edit, match", [
+    (lambda d: d.pop("spec"), r"verify needs the spec the result was made from"),
+    (lambda d: d.update(spec_dir=3.0), r"spec_dir must be a folder path"),
+    (lambda d: d.update(spec_dir="/somewhere/else"), r"spec_dir: stored '/somewhere/else', recomputed None"),
+    (lambda d: d.update(extra=1.0), r"extra: a field that verify does not produce"),
+    (lambda d: d.pop("cases"), r"cases: missing"),
+    (lambda d: d["cases"].pop(), r"cases: 8 entries stored, 9 recomputed"),
+    (lambda d: d["spec"]["design"].update(K_F=0.8), r"K_F\[1\]\[1\]: stored 0\.9, recomputed 0\.8"),
+])
+def test_malformed_or_disagreeing_documents_name_the_field(solved, edit, match):
+    doc = copy.deepcopy(solved("1dof")[0])
+    edit(doc)
+    with pytest.raises(SpecError, match=match):
+        fx.verify(doc)
+
+
+def test_result_without_time_response_recomputes_without_simulating(solved):
+    """``time_response: null`` (solved with ``simulate=False``) claims no time response; the rest is checked."""
+    doc = as_json(fx.solve_file(PROBLEMS["1dof"], simulate=False).to_dict())
+    assert doc["time_response"] is None
+    assert fx.verify(doc).passed
+    doc["cases"][2]["target_error"] *= 1.01
+    with pytest.raises(SpecError, match=r"cases\[3\]\.target_error"):
+        fx.verify(doc)
+
+
+def test_solver_override_is_recorded_in_the_spec():
+    """``solve(solver=...)`` stores the solver it used, so verify repeats the same KYP LMI."""
+    r = fx.solve_file(PROBLEMS["1dof"], simulate=False, solver="CVXOPT")
+    doc = as_json(r.to_dict())
+    assert doc["spec"]["analysis"]["solver"] == "CVXOPT"
+    assert doc["admittance"]["passivity"]["kyp"]["solver"] == "CVXOPT"
+    assert fx.verify(doc).passed
+
+
+# --------------------------------------------------------------------------- CLI
+def write(tmp_path: Path, doc: dict, name: str = "r.json") -> Path:
+    path = tmp_path / name
+    path.write_text(json.dumps(doc, indent=2))
+    return path
+
+
+def run(*args):
+    return runner.invoke(app, [str(a) for a in args])
+
+
+def test_cli_untouched_exits_0(solved, tmp_path):
+    res = run("verify", write(tmp_path, solved("1dof")[0]))
+    assert res.exit_code == 0, res.output
+    assert "every claim holds" in res.output
+
+
+@pytest.mark.parametrize("field, value", [
+    ("passivity_margin", 0.5),
+    ("K_H", [[6.0]]),
+    ("passive", False),
+])
+def test_cli_disagreeing_file_exits_2_naming_the_field(solved, tmp_path, field, value):
+    doc = copy.deepcopy(solved("1dof")[0])
+    doc[field] = value
+    res = run("verify", write(tmp_path, doc))
+    assert res.exit_code == 2, res.output
+    assert "result disagrees with its spec" in res.output and field in res.output
+    assert "every claim holds" not in res.output
+
+
+def test_cli_tampered_trace_sample_exits_2(solved, tmp_path):
+    doc = copy.deepcopy(solved("1dof")[0])
+    doc["time_response"]["runs"][0]["trace"]["y"][100] *= 1.001
+    res = run("verify", write(tmp_path, doc))
+    assert res.exit_code == 2, res.output
+    assert "time_response.runs[1].trace.y[101]" in res.output
+
+
+def test_cli_malformed_file_exits_2(tmp_path):
+    res = run("verify", write(tmp_path, {"method": "flexible", "K_F": [[0.9]]}))
+    assert res.exit_code == 2
+    assert "verify needs the spec the result was made from" in res.output
+
+
+def test_cli_failing_claim_exits_1(tmp_path):
+    """A result that agrees with its spec but whose design is not passive: a claim fails, exit 1."""
+    import yaml
+
+    spec = yaml.safe_load(PROBLEMS["1dof"].read_text())
+    spec["design"] = {"K_F": 1.0001, "K_G": 0.0}  # just above J/M = 1 (Remark 2)
+    spec["cases"] = []
+    spec.pop("simulation")
+    doc = as_json(fx.solve(spec).to_dict())
+    assert doc["passive"] is False
+    res = run("verify", write(tmp_path, doc))
+    assert res.exit_code == 1, res.output
+    assert "a claim does not hold" in res.output
