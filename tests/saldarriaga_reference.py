@@ -20,3 +20,14 @@ J_PAPER = np.array([
     [1, 0, 0.7072, 0.0001, -0.003, -0.0007, -1]])
 K_C = np.diag([3000.0, 5000, 12000, 100, 150, 100])      # §5
 C_C = np.diag([20.0, 30, 40, 12, 22, 0.75])               # §5.2
+
+
+#: §5's K_C and C_C on our Panda at the §5 pose, as a ``method: modal`` spec with a robot (YAML).
+SALDARRIAGA_SPEC = """name: saldarriaga_panda
+method: modal
+robot: panda
+q: [0, "-pi/4", 0, "-3*pi/4", 0, "pi/2", "pi/4"]
+frame: panda_hand_tcp
+K_C: [3000, 5000, 12000, 100, 150, 100]
+C_C: [20, 30, 40, 12, 22, 0.75]
+"""

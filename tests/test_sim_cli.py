@@ -11,6 +11,7 @@ from typer.testing import CliRunner
 from impedance_synth.cli import app
 from impedance_synth.spec.build import build_problem
 from impedance_synth.spec.schema import load_spec
+from saldarriaga_reference import SALDARRIAGA_SPEC as SALDARRIAGA
 
 ROOT = Path(__file__).resolve().parent.parent
 PROBLEMS = ROOT / "impedance_synth" / "problems"
@@ -180,16 +181,6 @@ simulation:
     assert peak[0] == pytest.approx(5.0 / 3000.0, rel=1e-3)  # critically damped: no overshoot
     assert max(peak[1:]) < 0.1 * peak[0]
     assert all(c["holds"] for c in doc["checks"] if c["required"])
-
-
-SALDARRIAGA = """name: saldarriaga_panda
-method: modal
-robot: panda
-q: [0, "-pi/4", 0, "-3*pi/4", 0, "pi/2", "pi/4"]
-frame: panda_hand_tcp
-K_C: [3000, 5000, 12000, 100, 150, 100]
-C_C: [20, 30, 40, 12, 22, 0.75]
-"""
 
 
 def test_simulate_a_joint_based_cartesian_impedance_under_a_push(tmp_path):

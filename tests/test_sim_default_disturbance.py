@@ -25,6 +25,7 @@ from impedance_synth.sim.simulate import MOVE_ATOL, NO_EXCITATION, segment_metri
 from impedance_synth.sim.spec import DEFAULT_CONTROL_RATE, load_design, run_design
 from impedance_synth.spec.build import build_problem
 from impedance_synth.spec.schema import load_spec
+from saldarriaga_reference import SALDARRIAGA_SPEC as SALDARRIAGA
 
 ROOT = Path(__file__).resolve().parent.parent
 PROBLEMS = ROOT / "impedance_synth" / "problems"
@@ -232,16 +233,6 @@ xi: 1.0
                                    np.full(3, DEFAULT_DEFLECTION["linear"]))
 
 
-SALDARRIAGA = """name: saldarriaga_panda
-method: modal
-robot: panda
-q: [0, "-pi/4", 0, "-3*pi/4", 0, "pi/2", "pi/4"]
-frame: panda_hand_tcp
-K_C: [3000, 5000, 12000, 100, 150, 100]
-C_C: [20, 30, 40, 12, 22, 0.75]
-"""
-
-
 def test_a_modal_design_held_at_q_gets_one_force_step_per_axis_at_its_frame(tmp_path):
     """Saldarriaga's K_C on the Panda: f_i = δ K_C,ii along x, y, z (C = the position block of K_C⁻¹)."""
     spec = tmp_path / "sal.yaml"
@@ -358,15 +349,13 @@ def test_the_yaml_specs_synthesis_control_rate_is_the_default_rate(tmp_path):
 
 
 def test_the_rate_is_read_from_the_parsed_spec_and_from_the_document(result_doc):
-    """`resolve_control_rate` reads the parsed spec's synthesis.control_rate, and the result document's
-    when the parsed spec has none."""
+    """`resolve_control_rate` reads the result's (validated) spec's synthesis.control_rate; a scenario's
+    rate comes first."""
     from impedance_synth.sim.spec import resolve_control_rate
 
     doc = json.loads(json.dumps(result_doc))
     doc["spec"]["synthesis"]["control_rate"] = 250
     design = load_design(_write(Path.cwd(), doc))
-    assert resolve_control_rate(design, None, None, None) == (250.0, "synthesis.control_rate of the result's spec")
-    object.__setattr__(design.spec, "synthesis", None)  # a parsed spec without the field: the document's
     assert resolve_control_rate(design, None, None, None) == (250.0, "synthesis.control_rate of the result's spec")
     assert resolve_control_rate(design, None, {"control_rate": 4000}, None) == (4000, "scenario")
     res = run_design(load_design(_write(Path.cwd(), doc)), {"duration": 0.2})

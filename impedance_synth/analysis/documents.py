@@ -86,8 +86,7 @@ def _norm_path(path: str) -> str:
     return re.sub(r"\[\d+\]", "[]", path)
 
 
-def _tolerance(path: str, rtol: float, atol: float, tolerances: dict[str, tuple[float, float]]):
-    norm = _norm_path(path)
+def _tolerance(norm: str, rtol: float, atol: float, tolerances: dict[str, tuple[float, float]]):
     best = None
     for prefix in tolerances:
         if norm == prefix or norm.startswith(prefix + ".") or norm.startswith(prefix + "["):
@@ -169,7 +168,7 @@ def compare_documents(
     """
     tolerances = tolerances or {}
     out: list[Mismatch] = []
-    _compare(stored, recomputed, path, rtol, atol, tolerances, frozenset(skip), out)
+    _compare(stored, recomputed, path, _norm_path(path), rtol, atol, tolerances, frozenset(skip), out)
     return out
 
 
@@ -179,28 +178,31 @@ def _child(path: str, key) -> str:
     return f"{path}.{key}" if path else str(key)
 
 
-def _compare(s, r, path, rtol, atol, tolerances, skip, out) -> None:
-    if _norm_path(path) in skip:
+def _compare(s, r, path, norm, rtol, atol, tolerances, skip, out) -> None:
+    """Compare ``s`` with ``r`` at ``path``; ``norm`` is ``path`` normalised (list indices ``[]``),
+    carried down the tree so that no path is parsed again."""
+    if norm in skip:
         return
     if isinstance(s, dict) and isinstance(r, dict):
-        for key in s:
+        for key in list(s) + [k for k in r if k not in s]:  # document order
+            child = f"{norm}.{key}" if norm else str(key)
+            if child in skip:
+                continue
             if key not in r:
-                if _norm_path(_child(path, key)) not in skip:
-                    out.append(Mismatch(_child(path, key), s[key], None, "not recomputed"))
-            else:
-                _compare(s[key], r[key], _child(path, key), rtol, atol, tolerances, skip, out)
-        for key in r:
-            if key not in s and _norm_path(_child(path, key)) not in skip:
+                out.append(Mismatch(_child(path, key), s[key], None, "not recomputed"))
+            elif key not in s:
                 out.append(Mismatch(_child(path, key), None, r[key], "missing"))
+            else:
+                _compare(s[key], r[key], _child(path, key), child, rtol, atol, tolerances, skip, out)
         return
     if isinstance(s, list) and isinstance(r, list):
         if len(s) != len(r):
             out.append(Mismatch(path, s, r, "length"))
             return
         for i, (a, b) in enumerate(zip(s, r)):
-            _compare(a, b, _child(path, i), rtol, atol, tolerances, skip, out)
+            _compare(a, b, _child(path, i), norm + "[]", rtol, atol, tolerances, skip, out)
         return
-    rt, at = _tolerance(path, rtol, atol, tolerances)
+    rt, at = _tolerance(norm, rtol, atol, tolerances)
     if _is_number(s) and _is_number(r):
         if not _numbers_close(s, r, rt, at):
             out.append(Mismatch(path, s, r))

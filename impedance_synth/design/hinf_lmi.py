@@ -1002,26 +1002,42 @@ def _min_gamma(plants, structure, bounds, limits, margin, name, options, h, *, s
             best = d
         return True
 
-    g_lo = g_hi = float(start)
-    if feasible(g_hi):
-        g_lo = g_hi / 10.0
-        while feasible(g_lo) and g_lo > 1e-12:
-            g_hi, g_lo = g_lo, g_lo / 10.0
-    else:
-        while not feasible(g_hi):
-            g_lo, g_hi = g_hi, g_hi * 10.0
-            if g_hi > 1e12:
-                raise InfeasibleError(f"no γ below 1e12 is certified{_rate_text(h)} ({name})", solver=name)
-    while g_hi / g_lo - 1.0 > GAMMA_BISECTION_RTOL:
-        mid = math.sqrt(g_hi * g_lo)
-        if feasible(mid):
-            g_hi = mid
-        else:
-            g_lo = mid
+    if not _geometric_search(feasible, float(start), GAMMA_BISECTION_RTOL, cap=1e12):
+        raise InfeasibleError(f"no γ below 1e12 is certified{_rate_text(h)} ({name})", solver=name)
     best.objective = "min_gamma"
     best.gamma_requested = None
     best.n_solves = n_solves
     return best
+
+
+def _geometric_search(feasible, start: float, rtol: float, *, cap: float, floor: float = 1e-12) -> bool:
+    """Bracket the threshold of a monotone test by factors of 10 from ``start``, then bisect it.
+
+    ``feasible(x)`` is True above a threshold and False below it; the caller records the
+    best feasible point it sees.  Downward the bracket stops below ``floor``; upward, past
+    ``cap`` the search gives up and returns False (nothing feasible up to ``cap``).  The
+    bisection is geometric and stops when ``hi / lo − 1 ≤ rtol``.
+    """
+    lo = hi = start
+    if feasible(hi):
+        lo = hi / 10.0
+        while feasible(lo):
+            hi, lo = lo, lo / 10.0
+            if lo < floor:
+                break
+    else:
+        lo, hi = hi, hi * 10.0
+        while hi <= cap and not feasible(hi):
+            lo, hi = hi, hi * 10.0
+        if hi > cap:
+            return False
+    while hi / lo - 1.0 > rtol:
+        mid = math.sqrt(hi * lo)
+        if feasible(mid):
+            hi = mid
+        else:
+            lo = mid
+    return True
 
 
 def _rate_text(h) -> str:
@@ -1153,30 +1169,13 @@ def _compliant(plants, gamma, bounds: _Bounds, limits, margin, solver, options, 
             best = (s, Q, L, out.status)
         return True
 
-    # Bracket [s_lo infeasible, s_hi feasible] by factors of 10, starting at 1 (or at the cap).
-    s = 1.0
-    if feasible(s):
-        s_hi, s_lo = s, s / 10.0
-        while feasible(s_lo):
-            s_hi, s_lo = s_lo, s_lo / 10.0
-            if s_lo < 1e-12:
-                break
-    else:
-        s_lo, s_hi = s, s * 10.0
-        while s_hi <= s_cap and not feasible(s_hi):
-            s_lo, s_hi = s_hi, s_hi * 10.0
-        if best is None:
-            hint = "within the gain limits" if bounds.k_max is not None else "with gains below 1e12"
-            raise InfeasibleError(
-                f"{what}: no certified design {hint} ({solver}); γ = {gamma:g} is too small.",
-                status="infeasible", solver=solver,
-            )
-    while s_hi / s_lo - 1.0 > COMPLIANT_RTOL:
-        mid = math.sqrt(s_hi * s_lo)
-        if feasible(mid):
-            s_hi = mid
-        else:
-            s_lo = mid
+    # Bracket [s_lo infeasible, s_hi feasible] by factors of 10 from 1 (up to the cap), then bisect.
+    if not _geometric_search(feasible, 1.0, COMPLIANT_RTOL, cap=s_cap):
+        hint = "within the gain limits" if bounds.k_max is not None else "with gains below 1e12"
+        raise InfeasibleError(
+            f"{what}: no certified design {hint} ({solver}); γ = {gamma:g} is too small.",
+            status="infeasible", solver=solver,
+        )
     s_best, Q, L, status = best
     if status == cp.OPTIMAL_INACCURATE:
         warnings.warn(

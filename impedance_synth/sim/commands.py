@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Optional
 
 import typer
+from rich.markup import escape
 
 __all__ = ["register"]
 
@@ -110,12 +111,12 @@ def print_sim(res, console) -> None:
     """The checks and the per-coordinate metrics of one run, as rich tables."""
     from rich.table import Table
 
-    t = Table(title=f"simulation {res.name}")
+    t = Table(title=escape(f"simulation {res.name}"))
     t.add_column("check")
     t.add_column("result")
     t.add_column("detail", overflow="fold")
     for c in res.checks:
-        t.add_row(c.name, _tag(c), c.detail)
+        t.add_row(escape(c.name), _tag(c), escape(c.detail))
     console.print(t)
     m = res.metrics.get("coordinates", {})
     if m:
@@ -123,7 +124,7 @@ def print_sim(res, console) -> None:
         for col in ("coordinate", "peak", "rms", "overshoot %", "settling s", "final"):
             t2.add_column(col, justify="right" if col != "coordinate" else "left")
         for i, lab in enumerate(m["labels"]):
-            t2.add_row(lab, _fmt(m["peak"][i]), _fmt(m["rms"][i]), _pct(m["overshoot"][i]),
+            t2.add_row(escape(lab), _fmt(m["peak"][i]), _fmt(m["rms"][i]), _pct(m["overshoot"][i]),
                        _fmt(m["settling_time"][i], 3), _fmt(m["final_deviation"][i]))
         console.print(t2)
     g = res.metrics.get("l2_gain")
@@ -146,7 +147,7 @@ def _compare_table(results, console) -> None:
     for r in results:
         m = r.metrics["coordinates"]
         for i, lab in enumerate(m["labels"]):
-            t.add_row(r.name if i == 0 else "", lab, _fmt(m["peak"][i]), _fmt(m["rms"][i]),
+            t.add_row(escape(r.name) if i == 0 else "", escape(lab), _fmt(m["peak"][i]), _fmt(m["rms"][i]),
                       _pct(m["overshoot"][i]), _fmt(m["settling_time"][i], 3))
     console.print(t)
     t2 = Table()
@@ -155,7 +156,7 @@ def _compare_table(results, console) -> None:
     for r in results:
         g = r.metrics.get("l2_gain") or {}
         e = next((c for c in r.checks if c.name.startswith("energy balance")), None)
-        t2.add_row(r.name, _fmt(g.get("measured")), _fmt(g.get("hinf_norm")), _fmt(g.get("gamma")),
+        t2.add_row(escape(r.name), _fmt(g.get("measured")), _fmt(g.get("hinf_norm")), _fmt(g.get("gamma")),
                    _fmt(r.metrics["peak_torque"]["max"]), "—" if e is None else ("ok" if e.holds else "FAIL"),
                    ("yes" if r.excited else "yes, [yellow]not excited[/]") if r.passed else "[red]no[/]")
     console.print(t2)
@@ -168,7 +169,7 @@ _VARIANT_FIELD = {"hinf": "damping", "modal": "mapping"}
 
 def register(app: typer.Typer) -> None:
     """Add the ``simulate`` and ``compare`` commands to the CLI ``app``."""
-    from ..cli import console, err, fail, guarded
+    from ..cli import console, err, fail  # every command of the app runs inside cli.guarded
 
     @app.command()
     def simulate(
@@ -196,13 +197,10 @@ def register(app: typer.Typer) -> None:
         rate is --control-rate, else the scenario's, else the spec's synthesis.control_rate, else 1 kHz.
         """
 
-        def call():
-            from .spec import run_file
+        from .spec import run_file
 
-            return run_file(source, _scenario(scenario),
-                            overrides=_overrides(duration, control_rate, physics_dt, integrator, damping, xi, online))
-
-        res = guarded(call)
+        res = run_file(source, _scenario(scenario),
+                       overrides=_overrides(duration, control_rate, physics_dt, integrator, damping, xi, online))
         paths = res.save(out, plots=plots)
         if not quiet:
             for line in setup_lines(res, scenario):
@@ -212,7 +210,7 @@ def register(app: typer.Typer) -> None:
         if warning:
             err.print(f"[bold yellow]warning:[/] {warning}", highlight=False)
         for p in paths.values():
-            console.print(f"wrote {p}")
+            console.print(f"wrote {p}", markup=False)
         if not res.passed:
             failed = ", ".join(c.name for c in res.checks if c.required and not c.holds)
             fail(f"a check on the trajectory fails: {failed}", 1)
@@ -239,34 +237,30 @@ def register(app: typer.Typer) -> None:
 
         wanted = [v.strip() for v in variants.split(",") if v.strip()]
 
-        def call():
-            from .spec import load_design, run_design
+        from .spec import load_design, run_design
 
-            known = {v for vs in _VARIANTS.values() for v in vs} | {"design"}
-            bad = [v for v in wanted if v not in known]
-            if bad or not wanted:
-                from ..exceptions import SpecError
+        known = {v for vs in _VARIANTS.values() for v in vs} | {"design"}
+        bad = [v for v in wanted if v not in known]
+        if bad or not wanted:
+            from ..exceptions import SpecError
 
-                raise SpecError(f"--variants: expected {', '.join(sorted(known))}, got {', '.join(bad) or 'nothing'}")
-            layer = _scenario(scenario)
-            over = _overrides(duration, control_rate, None, None, None, xi, False)
-            runs = []
-            default = None  # the first default disturbance, applied to the designs after it
-            for src in sources:
-                d = load_design(src)
-                field, own = _VARIANT_FIELD.get(d.method), _VARIANTS.get(d.method, ())
-                mine = [v for v in wanted if v == "design" or v in own] or ["design"]
-                for v in mine:
-                    name = d.name if v == "design" else f"{d.name}.{v}"
-                    r = run_design(d, layer, overrides={**over, field: v} if field else over, name=name,
-                                   default_disturbance=default)
-                    rec = (r.settings.get("disturbance") or {}).get("default")
-                    if default is None and rec is not None:
-                        default = {"pulses": r.settings["disturbance"]["pulses"], "record": rec}
-                    runs.append(r)
-            return runs
-
-        results = guarded(call)
+            raise SpecError(f"--variants: expected {', '.join(sorted(known))}, got {', '.join(bad) or 'nothing'}")
+        layer = _scenario(scenario)
+        over = _overrides(duration, control_rate, None, None, None, xi, False)
+        results = []
+        default = None  # the first default disturbance, applied to the designs after it
+        for src in sources:
+            d = load_design(src)
+            field, own = _VARIANT_FIELD.get(d.method), _VARIANTS.get(d.method, ())
+            mine = [v for v in wanted if v == "design" or v in own] or ["design"]
+            for v in mine:
+                name = d.name if v == "design" else f"{d.name}.{v}"
+                r = run_design(d, layer, overrides={**over, field: v} if field else over, name=name,
+                               default_disturbance=default)
+                rec = (r.settings.get("disturbance") or {}).get("default")
+                if default is None and rec is not None:
+                    default = {"pulses": r.settings["disturbance"]["pulses"], "record": rec}
+                results.append(r)
         for r in results:
             r.save(out, plots=False)
         shown = set()
@@ -281,7 +275,7 @@ def register(app: typer.Typer) -> None:
             if warning:
                 err.print(f"[bold yellow]warning:[/] {warning}", highlight=False)
         doc = {"kind": "comparison", "runs": [r.to_dict() for r in results]}
-        console.print(f"wrote {write_json(out / 'compare.json', doc)}")
+        console.print(f"wrote {write_json(out / 'compare.json', doc)}", markup=False)
         if plots:
             import matplotlib.pyplot as plt
 
@@ -292,7 +286,7 @@ def register(app: typer.Typer) -> None:
                 p = out / "compare.png"
                 fig.savefig(p, dpi=110)
                 plt.close(fig)
-                console.print(f"wrote {p}")
+                console.print(f"wrote {p}", markup=False)
             else:
                 console.print("the designs have different coordinates: no overlaid plot")
         if not all(r.passed for r in results):

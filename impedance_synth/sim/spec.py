@@ -255,13 +255,8 @@ def load_design(path: str | Path) -> Design:
 
 def _parse_method_spec(method: str, data: dict, source: str):
     if method == "hinf":
-        from ..spec.schema import SynthesisSpec, parse_spec
+        from ..spec.schema import parse_spec
 
-        syn = data.get("synthesis") if isinstance(data, dict) else None
-        if isinstance(syn, dict) and "control_rate" in syn and "control_rate" not in SynthesisSpec.model_fields:
-            # a result that records the rate its design is for: the simulation reads the rate from the
-            # document (`resolve_control_rate`); a schema without the field would refuse it
-            data = {**data, "synthesis": {k: v for k, v in syn.items() if k != "control_rate"}}
         return parse_spec(data, source=source)
     if method == "damping":
         from ..spec.damping import parse_spec
@@ -477,18 +472,12 @@ def _modal_parts(design: Design, sim: SimulationSpec):
 
 
 def _spec_control_rate(design: Design) -> tuple[float | None, str]:
-    """``synthesis.control_rate`` of the design's spec (Hz): the parsed spec's, else the result document's."""
+    """``synthesis.control_rate`` of the design's (validated) spec, Hz, and where it was read;
+    None for methods without the field."""
     rate = getattr(getattr(design.spec, "synthesis", None), "control_rate", None)
-    if rate is None and isinstance(design.doc, dict) and isinstance(design.doc.get("spec"), dict):
-        syn = design.doc["spec"].get("synthesis") or {}
-        rate = syn.get("control_rate") if isinstance(syn, dict) else None
-    where = ("synthesis.control_rate of the result's spec" if str(design.source).endswith(".json")
+    where = ("synthesis.control_rate of the result's spec" if design.doc is not None
              else "synthesis.control_rate of the spec")
-    if rate is None:
-        return None, where
-    if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not (math.isfinite(rate) and rate > 0):
-        raise SpecError(f"{design.source}: synthesis.control_rate must be a positive number of Hz, got {rate!r}")
-    return float(rate), where
+    return (None if rate is None else float(rate)), where
 
 
 def resolve_control_rate(design: Design, own: dict | None, scenario: dict | None,

@@ -55,8 +55,7 @@ def spec_warnings(spec: HinfSpec, problem: Problem) -> list[str]:
 
 
 def _pose_results(problem: Problem, report, max_eigs) -> list[PoseResult]:
-    g = getattr(report, "gains", report)
-    radii, dnorms = g.spectral_radii, g.discrete_norms
+    radii, dnorms = report.gains.spectral_radii, report.gains.discrete_norms
     out = []
     for i, p in enumerate(problem.plants):
         out.append(PoseResult(
@@ -195,13 +194,13 @@ def _check_provenance(doc: dict) -> None:
         raise SpecError("result: spec_dir must be a folder path or null")
 
 
-def _design_from_doc(doc: dict, spec: HinfSpec, problem: Problem) -> HinfDesign:
-    """The design a result document states: its certificate (Q, L, γ, margin) and its K.
+def _design_from_doc(doc: dict, spec: HinfSpec, problem: Problem) -> tuple[HinfDesign, HinfDesign]:
+    """The design a result document's certificate (Q, L, γ, margin) states, and its stored K.
 
     The structure, objective, limits and rate come from the spec, never from the file;
-    the derived numbers (k, b, the LMI's eigenvalues, the active limits) are recomputed from
-    the certificate, and ``K`` is the stored ``gains.K`` (checked against L Q⁻¹ by the
-    verification).
+    the derived numbers (K = L Q⁻¹, k, b, the LMI's eigenvalues, the active limits) are
+    recomputed from the certificate.  Returns ``(recomputed, stored)``: the second is the
+    first with the stored ``gains.K``, for the verification's claim K = L Q⁻¹.
     """
     N = problem.h_c.dim
     gains, cert = _field(doc, "gains"), _field(doc, "certificate")
@@ -226,7 +225,7 @@ def _design_from_doc(doc: dict, spec: HinfSpec, problem: Problem) -> HinfDesign:
         margin=float(margin), limits=gain_limits_of(spec, N), sample_time=sample_time_of(syn.control_rate),
         n_solves=int(doc.get("n_solves", 1)),
     )
-    return replace(design, K=K)
+    return design, replace(design, K=K)
 
 
 def _matrix(name: str, value, shape) -> np.ndarray:
@@ -306,22 +305,13 @@ def verify(doc: dict, *, gamma: float | None = None):
     spec = parse_spec(doc["spec"], source="result spec")
     base = doc.get("spec_dir")
     problem = build_problem(spec, Path(base) if base else None)
-    h = sample_time_of(spec.synthesis.control_rate)
-    N = problem.h_c.dim
     if doc.get("certificate") is None:
-        return _verify_gains_file(doc, problem, gamma, h)
+        return _verify_gains_file(doc, problem, gamma, sample_time_of(spec.synthesis.control_rate))
     _check_provenance(doc)
-    design = _design_from_doc(doc, spec, problem)
+    recomputed, design = _design_from_doc(doc, spec, problem)
     report = verify_design(problem.plants, design)
-    timing = doc["timing"]
-    expected = _result(spec, Path(base) if base else None, problem, design, report, timing).to_dict()
-    # gains.k, gains.b, gains.K: L Q⁻¹ recomputed from the certificate, not the stored K.
-    Kc = report.certificate.K
-    expected["gains"] = {"k": None if design.k is None else np.diag(Kc[:, :N]).tolist(),
-                         "b": None if design.k is None else np.diag(Kc[:, N:]).tolist(), "K": Kc.tolist()}
-    expected["status"] = doc.get("status") if doc.get("status") in _SOLVED_STATUSES else "optimal"
-    if expected.get("spec_dir") is None and doc.get("spec_dir") is not None:
-        expected["spec_dir"] = doc["spec_dir"]
+    # The document the certificate implies: gains L Q⁻¹ (not the stored K), the report recomputed.
+    expected = _result(spec, Path(base) if base else None, problem, recomputed, report, doc["timing"]).to_dict()
     mismatches = compare_documents(doc, expected, skip=PROVENANCE, tolerances=_tolerances(design, problem, report))
     if mismatches:
         raise SpecError("result disagrees with its recomputation from the spec and certificate: "
