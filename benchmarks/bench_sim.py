@@ -11,7 +11,7 @@ table and written to ``benchmarks/results/bench_sim.json``, for MuJoCo's RK4 (th
   end effector, which carries the disturbance): the ceiling for any Python controller loop;
 * **controller only** — calls per second of ``OpSpaceImpedance.torque`` (Pinocchio kinematics,
   Jacobians and gravity of the controller's own model);
-* **simulate loop** — `impedance_synth.sim.simulate` with the controller in the loop at 1 kHz
+* **simulate loop** — `impedance_synth.sim.runner` with the controller in the loop at 1 kHz
   (its ``wall_time``: the loop only);
 * **simulate total** — the same including the analysis after the loop (storage, output y,
   linear prediction, metrics), what a caller waits for.
@@ -66,8 +66,8 @@ def main(argv=None) -> int:
     import numpy as np
 
     from impedance_synth.sim import OpSpaceImpedance, Performance, Pulse, TaskForce, build_model, simulate
-    from impedance_synth.spec.build import build_problem
-    from impedance_synth.spec.schema import load_spec
+    from impedance_synth.methods.build import build_problem
+    from impedance_synth.methods.schema import load_spec
 
     load0 = os.getloadavg()
     spec, base = load_spec(PROBLEMS / "larby_iiwa14_gamma10.yaml")

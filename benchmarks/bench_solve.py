@@ -3,7 +3,7 @@
 Three measurements, printed as markdown tables and written to
 ``benchmarks/results/bench_solve.json``:
 
-1. **Scale and overhead.**  ``impedance_synth.spec.run.solve`` (spec parsing, robot build,
+1. **Scale and overhead.**  ``impedance_synth.methods.hinf.method`` (spec parsing, robot build,
    linearisation, problem build, cvxpy compilation, solve, independent verification) on the
    iiwa 14 hybrid problem ``larby_iiwa14_gamma10.yaml`` with its pose list replaced by 1, 10,
    100 and 500 poses, for a fixed γ and for γ minimised under gain limits, with every solver
@@ -109,8 +109,8 @@ def sample_poses(doc: dict, count: int, *, spread: float, max_cond: float, seed:
 
     Returns the poses (lists of floats) and sampling statistics.
     """
-    from impedance_synth.spec.build import build_problem
-    from impedance_synth.spec.schema import parse_spec
+    from impedance_synth.methods.build import build_problem
+    from impedance_synth.methods.schema import parse_spec
 
     problem = build_problem(parse_spec(doc))
     q_star = np.asarray(problem.plants[0].q, dtype=float)
@@ -153,7 +153,7 @@ def case_spec(doc: dict, poses: list, objective: str) -> dict:
 
 def run_case(doc: dict, solver: str) -> dict:
     """One ``solve``; times in seconds."""
-    from impedance_synth.spec.run import solve
+    from impedance_synth.methods.hinf import solve
 
     t0 = time.perf_counter()
     try:
@@ -258,10 +258,11 @@ def bench_stages(doc, poses, n_poses, solver, log) -> dict:
     separately; the passivity check is run once without and once with its KYP certificate, and
     the KYP time is the difference.
     """
-    from impedance_synth.analysis.certificates import check_lmi_certificate, hinf_norm, is_positive_real
-    from impedance_synth.design.hinf_lmi import GainLimits, synthesize
-    from impedance_synth.spec.build import build_problem
-    from impedance_synth.spec.schema import parse_spec
+    from impedance_synth.analysis.certificates import check_lmi_certificate, is_positive_real
+    from impedance_synth.analysis.hinf_norm import hinf_norm
+    from impedance_synth.design.hinf import GainLimits, synthesize
+    from impedance_synth.methods.build import build_problem
+    from impedance_synth.methods.schema import parse_spec
 
     log(f"stages of one solve ({solver}, min γ, {n_poses} poses) ...")
     out: dict = {"solver": solver, "n_poses": n_poses}
@@ -329,8 +330,8 @@ def table_stages(st: dict) -> str:
 
 
 def _timed_synth(plants, gamma, limits, solver):
-    from impedance_synth.design.hinf_lmi import synthesize
-    from impedance_synth.exceptions import InfeasibleError, SolverFailedError
+    from impedance_synth.design.hinf import synthesize
+    from impedance_synth.core.errors import InfeasibleError, SolverFailedError
 
     t0 = time.perf_counter()
     try:
@@ -385,9 +386,9 @@ def bench_bisection(doc, poses, solvers, n_poses, rtol, log) -> list[dict]:
     (``analysis.certificates.check_lmi_certificate``, margin 0); a solver error counts as
     infeasible.
     """
-    from impedance_synth.design.hinf_lmi import GainLimits
-    from impedance_synth.spec.build import build_problem
-    from impedance_synth.spec.schema import parse_spec
+    from impedance_synth.design.hinf import GainLimits
+    from impedance_synth.methods.build import build_problem
+    from impedance_synth.methods.schema import parse_spec
 
     plants = build_problem(parse_spec(case_spec(doc, poses[:n_poses], "min"))).plants
     limits = GainLimits(k_max=K_MAX, b_max=B_MAX)
@@ -446,7 +447,7 @@ def demo_command() -> list[str]:
     found = shutil.which("impedance-synth")
     if found:
         return [found, "demo"]
-    return [sys.executable, "-c", "from impedance_synth.cli import main; main()", "demo"]
+    return [sys.executable, "-c", "from impedance_synth.cli.app import main; main()", "demo"]
 
 
 def bench_demo(runs: int, log) -> dict:
@@ -526,7 +527,7 @@ def _sizes(text: str) -> tuple[int, ...]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from impedance_synth.design.hinf_lmi import DEFAULT_SOLVER
+    from impedance_synth.design.hinf import DEFAULT_SOLVER
 
     default_solvers = ",".join(dict.fromkeys([DEFAULT_SOLVER, "CLARABEL", "CVXOPT"]))
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],

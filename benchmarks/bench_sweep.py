@@ -5,7 +5,7 @@ run, printed as markdown tables and written to ``benchmarks/results/bench_sweep.
 
 1. **Certification of a 7-DoF design on 10⁴ poses.**  The iiwa 14 hybrid design of Larby &
    Forni §V-B at γ = 10 (``larby_iiwa14_gamma10.yaml``, solved here), certified by
-   ``impedance_synth.certify.certify`` on ``--poses`` poses drawn uniformly within the joint
+   ``impedance_synth.workflows.certify.certify`` on ``--poses`` poses drawn uniformly within the joint
    limits (``--region``), in chunks of 250: batched linearisation, closed-loop eigenvalues,
    SLICOT H∞ norm per pose.  Target: under 60 s on a 2-core machine.
 2. **A 100-point γ sweep** of the same problem (``sweep_iiwa14_gamma.yaml``, γ log-spaced from
@@ -43,7 +43,7 @@ def _log(msg: str) -> None:
 
 
 def _bench_certify(client, design: dict, region: str, n: int, chunk: int) -> dict:
-    from impedance_synth.certify import certify
+    from impedance_synth.workflows.certify import certify
 
     with tempfile.TemporaryDirectory() as warm:
         certify(design, region, 2 * chunk, chunk=chunk, out_dir=warm, client=client, progress=False, plot=False,
@@ -61,7 +61,7 @@ def _bench_certify(client, design: dict, region: str, n: int, chunk: int) -> dic
 def _bench_sweep(client, points: int) -> dict:
     import yaml
 
-    from impedance_synth.sweep import run_sweep
+    from impedance_synth.workflows.sweep import run_sweep
 
     doc = yaml.safe_load((PROBLEMS / "sweep_iiwa14_gamma.yaml").read_text())
     warm_doc = json.loads(json.dumps(doc))
@@ -91,9 +91,9 @@ def main(argv: list[str] | None = None) -> int:
     if a.quick:
         a.poses, a.points = 2000, 20
 
-    from impedance_synth.parallel import dask_client
-    from impedance_synth.spec.run import solve
-    from impedance_synth.spec.schema import load_spec
+    from impedance_synth.workflows.parallel import dask_client
+    from impedance_synth.methods.hinf import solve
+    from impedance_synth.methods.schema import load_spec
 
     load0 = os.getloadavg()
     spec, base = load_spec(PROBLEMS / "larby_iiwa14_gamma10.yaml")
@@ -136,7 +136,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"sweep outcome: {s['solved']} of {s['n']} solved, {s['verified']} verified; "
           f"{1e3 * s['worker_s_per_point']:.0f} ms of worker time per point")
 
-    from impedance_synth.results import write_json
+    from impedance_synth.core.jsonio import write_json
 
     write_json(HERE / "results" / "bench_sweep.json", {
         "machine": {"cpu_count": os.cpu_count(), "loadavg_start": load0, "loadavg_end": load1},

@@ -11,10 +11,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from impedance_synth.plots import plot_sigma  # noqa: E402
-from impedance_synth.spec.build import build_problem  # noqa: E402
-from impedance_synth.spec.run import solve_file  # noqa: E402
-from impedance_synth.spec.schema import load_spec  # noqa: E402
+from impedance_synth.plotting.hinf import plot_sigma  # noqa: E402
+from impedance_synth.methods.build import build_problem  # noqa: E402
+from impedance_synth.methods.hinf import solve_file  # noqa: E402
+from impedance_synth.methods.schema import load_spec  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 

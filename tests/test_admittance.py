@@ -29,8 +29,8 @@ from impedance_synth.design.flexible import (
     one_dof_model,
     shaped_from_gains,
 )
-from impedance_synth.exceptions import DimensionError
-from impedance_synth.plots_flexible import poles_zeros
+from impedance_synth.core.errors import DimensionError
+from impedance_synth.plotting.flexible import poles_zeros
 
 #: §IV-A: M = J = 3 kg, K = 1e6 N/m, D = 1 N·s/m, K_φ = 100 N/m, D_φ = 10 N·s/m.
 M, J, K, D = 3.0, 3.0, 1e6, 1.0

@@ -5,11 +5,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from impedance_synth.exceptions import DimensionError, SingularPoseError
+from impedance_synth.core.errors import DimensionError, SingularPoseError
 from impedance_synth.opspace import linearize
 from impedance_synth.opspace.batch import linearize_batch
-from impedance_synth.spec.build import build_problem
-from impedance_synth.spec.schema import load_spec
+from impedance_synth.methods.build import build_problem
+from impedance_synth.methods.schema import load_spec
 
 ROOT = Path(__file__).resolve().parent.parent
 #: numpy's stacked solve/inv/matmul run the same LAPACK/BLAS kernels per slice: equal to round-off.

@@ -10,21 +10,19 @@ import control
 import numpy as np
 import pytest
 
+from impedance_synth.analysis.hinf_norm import closed_loop, hinf_norm, hinf_norm_hamiltonian
 from impedance_synth.analysis.certificates import (
     Claim,
     DesignReport,
     GainReport,
     check_lmi_certificate,
-    closed_loop,
-    hinf_norm,
-    hinf_norm_hamiltonian,
     is_positive_real,
     verify_design,
     verify_gains,
 )
-from impedance_synth.design.hinf_lmi import GainLimits, synthesize
-from impedance_synth.design.plant import LinearPlant
-from impedance_synth.exceptions import DimensionError, InfeasibleError, SolverFailedError
+from impedance_synth.design.hinf import GainLimits, synthesize
+from impedance_synth.opspace.plant import LinearPlant
+from impedance_synth.core.errors import DimensionError, InfeasibleError, SolverFailedError
 from two_link_reference import PAPER_GAINS, POSES, W1, W2, plant_from, two_link_lambda
 
 # Named tolerances.
@@ -297,8 +295,8 @@ def test_reports_serialise_to_json(plants, design):
 def test_stiff_7dof_min_gamma_design_is_certified_robustly():
     """Gains near their 2000 N/m limits make ‖M̄‖ ≈ 1e7: the certificate must still clear the
     verifier's round-off floor, and passivity must be certified (physical KYP storage)."""
-    from impedance_synth.spec.build import build_problem
-    from impedance_synth.spec.schema import load_spec
+    from impedance_synth.methods.build import build_problem
+    from impedance_synth.methods.schema import load_spec
 
     spec, base = load_spec("problems/larby_iiwa14_gamma10.yaml")
     plants = build_problem(spec, base).plants

@@ -10,16 +10,16 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-import impedance_synth.certify as cz
-from impedance_synth.analysis.certificates import closed_loop, hinf_norm, hinf_norm_hamiltonian
-from impedance_synth.cli import app
-from impedance_synth.exceptions import SpecError
+import impedance_synth.workflows.certify as cz
+from impedance_synth.analysis.hinf_norm import closed_loop, hinf_norm, hinf_norm_hamiltonian
+from impedance_synth.cli.app import app
+from impedance_synth.core.errors import SpecError
 from impedance_synth.opspace import linearize
 from impedance_synth.opspace.batch import linearize_batch
 from impedance_synth.robots import iiwa14, planar_2link
-from impedance_synth.spec.build import build_problem
-from impedance_synth.spec.run import solve, verify
-from impedance_synth.spec.schema import load_spec, parse_spec
+from impedance_synth.methods.build import build_problem
+from impedance_synth.methods.hinf import solve, verify
+from impedance_synth.methods.schema import load_spec, parse_spec
 
 ROOT = Path(__file__).resolve().parent.parent
 PROBLEMS = ROOT / "problems"

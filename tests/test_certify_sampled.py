@@ -16,14 +16,14 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-import impedance_synth.certify as cz
+import impedance_synth.workflows.certify as cz
 from impedance_synth.analysis import sampled
-from impedance_synth.exceptions import SpecError
+from impedance_synth.core.errors import SpecError
 from impedance_synth.opspace import linearize
 from impedance_synth.opspace.batch import linearize_batch
-from impedance_synth.spec.build import build_problem
-from impedance_synth.spec.run import solve, solve_file
-from impedance_synth.spec.schema import load_spec, parse_spec
+from impedance_synth.methods.build import build_problem
+from impedance_synth.methods.hinf import solve, solve_file
+from impedance_synth.methods.schema import load_spec, parse_spec
 
 ROOT = Path(__file__).resolve().parent.parent
 UR5 = ROOT / "problems" / "ur5_position_wrist_1khz.yaml"
@@ -244,7 +244,7 @@ def test_resynthesis_at_a_rate_gives_sampled_data_gains(client, tmp_path, ur5_co
 
 def test_resynthesis_refuses_a_continuous_time_redesign(client, tmp_path, ur5_continuous, monkeypatch):
     """A method whose solve ignored the rate would be certified against the wrong loop: the loop stops."""
-    import impedance_synth.spec.run as run
+    import impedance_synth.methods.hinf.method as run
 
     def continuous_solve(spec, base=None, **kw):
         spec = copy.deepcopy(spec)

@@ -8,7 +8,7 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from impedance_synth.cli import app
+from impedance_synth.cli.app import app
 
 ROOT = Path(__file__).resolve().parent.parent
 TWO_LINK = ROOT / "problems" / "larby_two_link_gamma10.yaml"

@@ -12,10 +12,11 @@ import pytest
 import typer
 from typer.testing import CliRunner
 
-import impedance_synth.spec.run as hinf_method
-from impedance_synth.analysis.claims import Claim
-from impedance_synth.cli import EXIT_BUG, app, guarded
-from impedance_synth.exceptions import (
+import impedance_synth.methods.hinf.method as hinf_method
+from impedance_synth.core.claims import Claim
+from impedance_synth.cli.app import app
+from impedance_synth.cli.common import EXIT_BUG, guarded
+from impedance_synth.core.errors import (
     InfeasibleError,
     InputError,
     InputTypeError,
@@ -156,7 +157,7 @@ def test_claim_names_and_details_are_printed_literally(monkeypatch, tmp_path):
 def test_hinf_tables_print_labels_and_poses_literally():
     from rich.console import Console
 
-    from impedance_synth.report import print_hinf_result
+    from impedance_synth.methods.hinf.report import print_hinf_result
 
     pose = SimpleNamespace(label=None, q=[float("nan"), float("inf")], hinf_norm=1.0, lmi_max_eig=-0.1)
     result = SimpleNamespace(

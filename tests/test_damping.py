@@ -31,7 +31,7 @@ from impedance_synth.design.damping import (
     operational_space_inertia,
     simultaneous_diagonalization,
 )
-from impedance_synth.exceptions import DimensionError
+from impedance_synth.core.errors import DimensionError
 
 ZETA_TOL = 1e-10        # ζ of the exact linear closed loop vs the prescribed ξ
 ROOT_RTOL = 1e-9        # eigenvalues of 𝒜 vs the closed-form roots, relative to max |λ|

@@ -13,12 +13,12 @@ from scipy.optimize import linear_sum_assignment
 from damping_reference import TASK_2LINK, first_order
 from typer.testing import CliRunner
 
-from impedance_synth.cli import app
-from impedance_synth.exceptions import SingularPoseError, SpecError
+from impedance_synth.cli.app import app
+from impedance_synth.core.errors import SingularPoseError, SpecError
 from impedance_synth.robots import planar_2link
-from impedance_synth.spec import damping as spec_damping
-from impedance_synth.spec import modal as spec_modal
-from impedance_synth.spec.methods import METHODS, method_module
+from impedance_synth.methods import damping as spec_damping
+from impedance_synth.methods import modal as spec_modal
+from impedance_synth.methods.registry import METHODS, method_module
 
 ROOT = Path(__file__).resolve().parent.parent
 PROBLEMS = ROOT / "problems"
@@ -53,7 +53,7 @@ def modal_result():
 
 
 def test_methods_registered():
-    assert METHODS["damping"] == "impedance_synth.spec.damping" and METHODS["modal"] == "impedance_synth.spec.modal"
+    assert METHODS["damping"] == "impedance_synth.methods.damping" and METHODS["modal"] == "impedance_synth.methods.modal"
     assert method_module("damping") is spec_damping and method_module("modal") is spec_modal
 
 

@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 
 from impedance_synth.design.flexible import (
-    as_square,
     closed_loop_coordinates,
     closed_loop_model,
     closed_loop_ph,
@@ -15,9 +14,10 @@ from impedance_synth.design.flexible import (
     open_loop_ph,
     shaped_from_gains,
 )
-from impedance_synth.exceptions import DimensionError
+from impedance_synth.core.errors import DimensionError
 from impedance_synth.robots import planar_2link
 from impedance_synth.robots.flexible import FlexibleJointRobot, point_mass
+from impedance_synth.core.validate import as_square
 from impedance_synth.sim.flexible import (
     FlexibleController,
     StepTorque,

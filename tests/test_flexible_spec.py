@@ -8,10 +8,10 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from impedance_synth.cli import app
-from impedance_synth.exceptions import SpecError
-from impedance_synth.spec import flexible as fx
-from impedance_synth.spec.methods import method_module
+from impedance_synth.cli.app import app
+from impedance_synth.core.errors import SpecError
+from impedance_synth.methods import flexible as fx
+from impedance_synth.methods.registry import method_module
 
 ROOT = Path(__file__).resolve().parent.parent
 ONE_DOF = ROOT / "problems" / "donaire_1dof.yaml"

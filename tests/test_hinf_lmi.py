@@ -8,15 +8,13 @@ import cvxpy as cp
 import numpy as np
 import pytest
 
+from impedance_synth.analysis.hinf_norm import closed_loop, hinf_norm, hinf_norm_hamiltonian
 from impedance_synth.analysis.certificates import (
     check_lmi_certificate,
-    closed_loop,
-    hinf_norm,
-    hinf_norm_hamiltonian,
     verify_design,
 )
-from impedance_synth.design import hinf_lmi
-from impedance_synth.design.hinf_lmi import (
+from impedance_synth.design import hinf as hinf_lmi
+from impedance_synth.design.hinf import (
     COMPLIANT_RTOL,
     DEFAULT_SOLVER,
     GainLimits,
@@ -25,8 +23,8 @@ from impedance_synth.design.hinf_lmi import (
     lmi_matrix,
     synthesize,
 )
-from impedance_synth.design.plant import LinearPlant
-from impedance_synth.exceptions import DimensionError, InfeasibleError, SolverFailedError
+from impedance_synth.opspace.plant import LinearPlant
+from impedance_synth.core.errors import DimensionError, InfeasibleError, SolverFailedError
 from two_link_reference import POSES, W1, W2, plant_from, two_link_lambda, two_link_plants
 
 # Named tolerances.

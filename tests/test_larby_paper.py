@@ -18,9 +18,9 @@ import numpy as np
 import pytest
 
 from impedance_synth.analysis.certificates import verify_gains
-from impedance_synth.spec.build import build_problem
-from impedance_synth.spec.run import solve_file
-from impedance_synth.spec.schema import load_spec
+from impedance_synth.methods.build import build_problem
+from impedance_synth.methods.hinf import solve_file
+from impedance_synth.methods.schema import load_spec
 
 # Larby & Forni §V-A (table after Fig. 3) and §V-B (table after Fig. 5): (k, b) per γ.
 PAPER_TWO_LINK = {10.0: ([35.38, 293.61], [31.2, 14.32]), 0.1: ([367.52, 1267.59], [82.57, 20.3])}

@@ -13,7 +13,7 @@ from impedance_synth.design.mapping import (
     joint_to_cartesian,
     robot_joint_impedance,
 )
-from impedance_synth.exceptions import DimensionError
+from impedance_synth.core.errors import DimensionError
 from impedance_synth.robots import panda
 from saldarriaga_reference import C_C, J_PAPER, K_C
 

@@ -13,7 +13,7 @@ from impedance_synth.design.modal import (
     state_matrix,
     study_modes,
 )
-from impedance_synth.exceptions import DimensionError
+from impedance_synth.core.errors import DimensionError
 from saldarriaga_reference import C_C, J_PAPER, K_C, M_PAPER
 
 
@@ -203,9 +203,11 @@ def test_study_plot_draws_one_line_per_mode_and_shades_the_flags():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from impedance_synth.plotting.modal import plot_study
+
     values = np.arange(0.0, 81.0)
     st = cartesian_element_study(M_PAPER, J_PAPER, K_C, C_C, [(2, 4)], values)
-    ax_z, ax_w = st.plot()
+    ax_z, ax_w = plot_study(st)
     nzp = [i for i in range(st.n_modes) if not all(k == "zero" for k in st.kinds[i])]
     assert len(nzp) == 6
     assert len(ax_z.get_lines()) == 6 and len(ax_w.get_lines()) == 6
@@ -216,12 +218,12 @@ def test_study_plot_draws_one_line_per_mode_and_shades_the_flags():
     assert len(spans) == 1
     span = spans[0]
     assert (span.get_x(), span.get_x() + span.get_width()) == pytest.approx((59.5, 80.5))
-    ax_z, _ = st.plot(include_zero=True)
+    ax_z, _ = plot_study(st, include_zero=True)
     assert len(ax_z.get_lines()) == 7
     # a crossing into the right half plane: shaded, and the unstable points of mode 1 marked
     values = np.linspace(0.45, -0.55, 11)
     st = study_modes(values, lambda v: (np.eye(2), np.diag([1.0, 9.0]), np.diag([v, 1.0])), label="c_1")
-    ax_z, ax_w = st.plot()
+    ax_z, ax_w = plot_study(st)
     assert len(ax_z.get_lines()) == 2 and ax_w.get_xlabel() == "c_1"
     assert [p.get_label() for p in ax_z.patches] == ["right half plane"]
     marked = ax_z.collections[0].get_offsets()

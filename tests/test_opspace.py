@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from impedance_synth.exceptions import SingularPoseError, SpecError, UnknownFrameError
+from impedance_synth.core.errors import SingularPoseError, SpecError, UnknownFrameError
 from impedance_synth.opspace import build_map, linearize
 from impedance_synth.robots import iiwa14, planar_2link
 from two_link_reference import two_link_closed_form

@@ -17,7 +17,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from impedance_synth.exceptions import DimensionError, SpecError, UnknownFrameError
+from impedance_synth.core.errors import DimensionError, SpecError, UnknownFrameError
 from impedance_synth.robots import from_urdf, iiwa14, panda, planar_2link
 
 # --------------------------------------------------------------------------- tolerances

@@ -15,13 +15,13 @@ import yaml
 from typer.testing import CliRunner
 
 from impedance_synth.analysis.sampled import discrete_hinf_norm, open_loop_zoh, spectral_radius
-from impedance_synth.cli import app
-from impedance_synth.design.hinf_lmi import GainLimits, synthesize
+from impedance_synth.cli.app import app
+from impedance_synth.design.hinf import GainLimits, synthesize
 from impedance_synth.design.sampled import zoh
-from impedance_synth.exceptions import InfeasibleError
-from impedance_synth.spec.build import build_problem
-from impedance_synth.spec.run import solve, verify
-from impedance_synth.spec.schema import parse_spec
+from impedance_synth.core.errors import InfeasibleError
+from impedance_synth.methods.build import build_problem
+from impedance_synth.methods.hinf import solve, verify
+from impedance_synth.methods.schema import parse_spec
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 H = 1e-3  # 1 kHz

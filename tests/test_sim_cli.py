@@ -8,9 +8,9 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from impedance_synth.cli import app
-from impedance_synth.spec.build import build_problem
-from impedance_synth.spec.schema import load_spec
+from impedance_synth.cli.app import app
+from impedance_synth.methods.build import build_problem
+from impedance_synth.methods.schema import load_spec
 from saldarriaga_reference import SALDARRIAGA_SPEC as SALDARRIAGA
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -24,7 +24,7 @@ from impedance_synth.design.damping import (
     operational_space_inertia,
 )
 from impedance_synth.design.mapping import cartesian_to_joint
-from impedance_synth.exceptions import DimensionError, SpecError
+from impedance_synth.core.errors import DimensionError, SpecError
 from impedance_synth.opspace import FramePosition, JointCoordinates, Stack, linearize
 from impedance_synth.robots import iiwa14, panda, planar_2link
 from impedance_synth.sim import (
@@ -44,8 +44,8 @@ from impedance_synth.sim import (
     segment_metrics,
     simulate,
 )
-from impedance_synth.spec.build import build_problem
-from impedance_synth.spec.schema import load_spec
+from impedance_synth.methods.build import build_problem
+from impedance_synth.methods.schema import load_spec
 
 PROBLEMS = __import__("pathlib").Path(__file__).resolve().parent.parent / "impedance_synth" / "problems"
 #: Larby & Forni §V-A, table after Fig. 4: the paper's gains at γ = 0.1.
@@ -172,7 +172,7 @@ def test_task_space_damping_design_has_its_modes_on_the_arm(tmp_path):
     end effector follows the linear task loop Λ(q*) x̃̈ + D_x x̃̇ + K_x x̃ = 0 of the design."""
     from scipy.linalg import expm
 
-    from impedance_synth.sim import run_file
+    from impedance_synth.workflows.scenario import run_file
 
     spec = tmp_path / "task.yaml"
     spec.write_text(yaml.safe_dump({**TASK_2LINK, "simulation": {"name": "offset", "duration": 2.0,
@@ -197,7 +197,7 @@ def test_task_space_damping_design_has_its_modes_on_the_arm(tmp_path):
 
 def test_online_task_damping_keeps_the_ratios_at_every_pose(tmp_path):
     """simulation.online for a task-space design: D_x(q) from Λ(q) gives ζ = ξ at every pose."""
-    from impedance_synth.sim.spec import _damping_parts, load_design, parse_simulation
+    from impedance_synth.workflows.scenario import _damping_parts, load_design, parse_simulation
 
     spec = tmp_path / "task.yaml"
     spec.write_text(yaml.safe_dump(TASK_2LINK))

@@ -17,14 +17,14 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from impedance_synth.cli import app
-from impedance_synth.exceptions import SpecError
+from impedance_synth.cli.app import app
+from impedance_synth.core.errors import SpecError
 from impedance_synth.sim.disturbances import (DEFAULT_DEFLECTION, SETTLE_DECAY, default_pulses, slowest_decay_rate,
                                               static_compliance)
-from impedance_synth.sim.simulate import MOVE_ATOL, NO_EXCITATION, segment_metrics
-from impedance_synth.sim.spec import DEFAULT_CONTROL_RATE, load_design, run_design
-from impedance_synth.spec.build import build_problem
-from impedance_synth.spec.schema import load_spec
+from impedance_synth.sim.runner import MOVE_ATOL, NO_EXCITATION, segment_metrics
+from impedance_synth.workflows.scenario import DEFAULT_CONTROL_RATE, load_design, run_design
+from impedance_synth.methods.build import build_problem
+from impedance_synth.methods.schema import load_spec
 from saldarriaga_reference import SALDARRIAGA_SPEC as SALDARRIAGA
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -351,7 +351,7 @@ def test_the_yaml_specs_synthesis_control_rate_is_the_default_rate(tmp_path):
 def test_the_rate_is_read_from_the_parsed_spec_and_from_the_document(result_doc):
     """`resolve_control_rate` reads the result's (validated) spec's synthesis.control_rate; a scenario's
     rate comes first."""
-    from impedance_synth.sim.spec import resolve_control_rate
+    from impedance_synth.workflows.scenario import resolve_control_rate
 
     doc = json.loads(json.dumps(result_doc))
     doc["spec"]["synthesis"]["control_rate"] = 250

@@ -10,7 +10,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from impedance_synth.exceptions import SpecError, UnknownFrameError
+from impedance_synth.core.errors import SpecError, UnknownFrameError
 from impedance_synth.robots import iiwa14, panda, planar_2link
 from impedance_synth.sim.model import MIN_INERTIA, build_model, mjcf_from_robot
 

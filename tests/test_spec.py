@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 import yaml
 
-from impedance_synth.exceptions import SingularPoseError, SpecError
-from impedance_synth.spec.build import build_problem
-from impedance_synth.spec.expr import ExpressionError, evaluate
-from impedance_synth.spec.schema import load_spec, parse_spec
+from impedance_synth.core.errors import SingularPoseError, SpecError
+from impedance_synth.methods.build import build_problem
+from impedance_synth.core.expr import ExpressionError, evaluate
+from impedance_synth.methods.schema import load_spec, parse_spec
 
 BASE = yaml.safe_load("""
 name: t

@@ -15,12 +15,12 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-import impedance_synth.spec.run as hinf_run
-from impedance_synth.cli import app
-from impedance_synth.exceptions import SpecError
-from impedance_synth.parallel import RecordLog, RunLockedError, stable_key
-from impedance_synth.spec.schema import parse_spec
-from impedance_synth.sweep import get_path, load_sweep, parse_path, run_sweep, set_path, split_sweep, sweep_points
+import impedance_synth.methods.hinf.method as hinf_run
+from impedance_synth.cli.app import app
+from impedance_synth.core.errors import SpecError
+from impedance_synth.workflows.parallel import RecordLog, RunLockedError, stable_key
+from impedance_synth.methods.schema import parse_spec
+from impedance_synth.workflows.sweep import get_path, load_sweep, parse_path, run_sweep, set_path, split_sweep, sweep_points
 
 ROOT = Path(__file__).resolve().parent.parent
 PROBLEMS = ROOT / "problems"
@@ -267,7 +267,7 @@ def test_cli_bad_sweep_exits_2_and_writes_nothing(tmp_path):
 @pytest.mark.slow
 def test_local_cluster_in_processes(tmp_path):
     """The default path: a LocalCluster of worker processes started and shut down by the run."""
-    from impedance_synth.parallel import dask_client
+    from impedance_synth.workflows.parallel import dask_client
 
     spec = two_link(parameters={"gamma": [2.0, 20.0]})
     res = run_sweep(spec, tmp_path, workers=1, progress=False, plots=False)

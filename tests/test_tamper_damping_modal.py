@@ -17,10 +17,10 @@ from damping_reference import TASK_2LINK
 from tamper import tampered
 from typer.testing import CliRunner
 
-from impedance_synth.cli import app
-from impedance_synth.exceptions import SpecError
-from impedance_synth.spec import damping as spec_damping
-from impedance_synth.spec import modal as spec_modal
+from impedance_synth.cli.app import app
+from impedance_synth.core.errors import SpecError
+from impedance_synth.methods import damping as spec_damping
+from impedance_synth.methods import modal as spec_modal
 
 ROOT = Path(__file__).resolve().parent.parent
 PROBLEMS = ROOT / "problems"

@@ -14,9 +14,9 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from impedance_synth.cli import app
-from impedance_synth.exceptions import SpecError
-from impedance_synth.spec import flexible as fx
+from impedance_synth.cli.app import app
+from impedance_synth.core.errors import SpecError
+from impedance_synth.methods import flexible as fx
 from tests.tamper import tampered
 
 ROOT = Path(__file__).resolve().parent.parent

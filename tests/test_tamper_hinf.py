@@ -9,9 +9,9 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from impedance_synth.cli import app
-from impedance_synth.exceptions import SpecError
-from impedance_synth.spec.run import PROVENANCE, solve_file, verify
+from impedance_synth.cli.app import app
+from impedance_synth.core.errors import SpecError
+from impedance_synth.methods.hinf import PROVENANCE, solve_file, verify
 from tamper import tampered
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"

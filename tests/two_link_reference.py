@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from impedance_synth.design.plant import LinearPlant
+from impedance_synth.opspace.plant import LinearPlant
 
 M1 = M2 = 3.0  # kg (§V-A)
 L1 = L2 = 1.0  # m

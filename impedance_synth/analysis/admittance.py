@@ -42,9 +42,9 @@ import cvxpy as cp
 import numpy as np
 import scipy.linalg as sla
 
-from .._validate import as_matrix
-from ..exceptions import DimensionError, InputError, InputTypeError
-from .claims import Claim
+from impedance_synth.core.validate import as_matrix, as_square, check_psd
+from impedance_synth.core.errors import DimensionError, InputError, InputTypeError
+from impedance_synth.core.claims import Claim
 
 __all__ = [
     "PositiveRealCheck",
@@ -193,10 +193,6 @@ def desired_admittance(M_d, D_d, K_d):
         if not (M_d > 0 and D_d >= 0 and K_d >= 0):
             raise InputError(f"desired admittance needs M_d > 0, D_d ≥ 0, K_d ≥ 0; got {M_d}, {D_d}, {K_d}")
         return control.tf([1.0, 0.0], [M_d, D_d, K_d])
-    from ..design.flexible import (  # local: keep the import graph shallow
-        as_square,
-        check_psd,
-    )
 
     Md = as_square("M_d", M_d)
     n = Md.shape[0]
@@ -896,7 +892,7 @@ def passivity_map(M: float, J: float, K: float, D: float, K_F_values, K_G_values
     ndarray of bool, shape (len(K_G_values), len(K_F_values))
         NaN-free; a point where ``K_F + K_G + I`` is singular counts as not passive.
     """
-    from ..design.flexible import one_dof_model
+    from impedance_synth.design.flexible import one_dof_model
 
     KF = np.asarray(K_F_values, dtype=float).ravel()
     KG = np.asarray(K_G_values, dtype=float).ravel()

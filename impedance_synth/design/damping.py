@@ -39,8 +39,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validate import as_matrix, as_vector, check_spd
-from ..exceptions import DimensionError, InputError
+from impedance_synth.core.validate import as_matrix, as_vector, check_spd
+from impedance_synth.core.errors import DimensionError, InputError
 
 __all__ = [
     "DampingDesign",
@@ -227,7 +227,7 @@ def damping_ratios(M, K, D) -> tuple[np.ndarray, np.ndarray]:
     zeta, omega_n : ndarray, shape (n,)
         By decreasing ω_n (the order of `design_damping`), rad/s.
     """
-    from .modal import modal_analysis
+    from impedance_synth.design.modal import modal_analysis
 
     an = modal_analysis(M, K, D)
     order = np.argsort(an.omega_n)[::-1]

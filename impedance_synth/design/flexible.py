@@ -50,16 +50,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._validate import as_matrix, check_spd
-from ..analysis.claims import Claim
-from ..exceptions import DimensionError, InputError
+from impedance_synth.core.validate import PSD_RTOL, SYM_RTOL, _asymmetry, as_square, check_psd, check_spd
+from impedance_synth.core.claims import Claim
+from impedance_synth.core.errors import InputError
 
 __all__ = [
     "FlexibleDesign",
     "PortHamiltonianModel",
     "LinearSystem",
-    "as_square",
-    "check_psd",
     "damping_of",
     "gains_from_shaped",
     "shaped_from_gains",
@@ -73,69 +71,11 @@ __all__ = [
     "closed_loop_storage",
 ]
 
-#: Asymmetry allowed in D_e, J_e, K_e: ``max |X − Xᵀ| ≤ SYM_RTOL · max |X|``.
-SYM_RTOL = 1e-9
-#: A symmetric X counts as positive semidefinite if ``λ_min ≥ −PSD_RTOL · max |λ|``.
-PSD_RTOL = 1e-12
 
 
 # --------------------------------------------------------------------------------------------
 # Validation helpers
 # --------------------------------------------------------------------------------------------
-
-
-def as_square(name: str, value, n: int | None = None) -> np.ndarray:
-    """A square float matrix from a number, a vector (its diagonal) or a matrix.
-
-    Parameters
-    ----------
-    name : str
-        Name used in error messages (e.g. ``"J"``).
-    value : float, array_like of shape (n,), or array_like of shape (n, n)
-        A number means ``value · I_n`` (``n`` = 1 when not given), a vector a diagonal matrix.
-    n : int, optional
-        Expected size.
-
-    Returns
-    -------
-    ndarray, shape (n, n)
-    """
-    try:
-        a = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as e:
-        raise InputError(f"{name} must be a number, a vector or a matrix of numbers, got {value!r}") from e
-    if a.ndim == 0:
-        a = float(a) * np.eye(1 if n is None else n)
-    elif a.ndim == 1:
-        a = np.diag(a)
-    if a.ndim != 2 or a.shape[0] != a.shape[1]:
-        raise DimensionError(f"Incompatible dimensions of {name}: expected a square matrix, got shape {a.shape}")
-    if n is not None and a.shape != (n, n):
-        raise DimensionError(f"Incompatible dimensions of {name}: expected ({n}, {n}), got {a.shape}")
-    return as_matrix(name, a)
-
-
-def _asymmetry(X: np.ndarray) -> float:
-    """``max |X − Xᵀ|`` relative to ``max |X|`` (0 for the zero matrix)."""
-    scale = float(np.max(np.abs(X))) if X.size else 0.0
-    return float(np.max(np.abs(X - X.T))) / scale if scale > 0 else 0.0
-
-
-def check_psd(name: str, value, n: int | None = None) -> np.ndarray:
-    """Return ``value`` as a symmetric positive semidefinite matrix or raise naming it.
-
-    Accepts what :func:`as_square` accepts.  Used for the joint damping D, which the paper's
-    §IV-B sets to zero (so definiteness is not required).
-    """
-    a = as_square(name, value, n)
-    asym = _asymmetry(a)
-    if asym > SYM_RTOL:
-        raise InputError(f"{name} must be symmetric (max |{name} − {name}ᵀ| / max |{name}| = {asym:.3g})")
-    a = 0.5 * (a + a.T)
-    lam = np.linalg.eigvalsh(a)
-    if lam[0] < -PSD_RTOL * max(1.0, float(np.max(np.abs(lam)))):
-        raise InputError(f"{name} must be positive semidefinite, smallest eigenvalue is {lam[0]:.6g}")
-    return a
 
 
 def _spd(name: str, value, n: int | None) -> np.ndarray:

@@ -33,8 +33,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validate import as_matrix, as_vector, check_spd
-from ..exceptions import DimensionError, InputError
+from impedance_synth.core.validate import as_matrix, as_vector, check_spd
+from impedance_synth.core.errors import DimensionError, InputError
 
 __all__ = [
     "JointImpedance",

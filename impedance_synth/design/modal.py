@@ -43,9 +43,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from .._validate import as_matrix, as_vector, check_spd
-from ..exceptions import DimensionError, InputError
-from .mapping import cartesian_to_joint
+from impedance_synth.core.validate import as_matrix, as_vector, check_spd
+from impedance_synth.core.errors import DimensionError, InputError
+from impedance_synth.design.mapping import cartesian_to_joint
 
 __all__ = [
     "KINDS",
@@ -504,18 +504,6 @@ class ModalStudy:
     @property
     def n_modes(self) -> int:
         return self.zeta.shape[0]
-
-    def plot(self, axes=None, **kwargs):
-        """ζ_i(v) and ω_n,i(v) per mode, flagged values shaded; see `impedance_synth.plots_modal.plot_study`.
-
-        Returns
-        -------
-        (Axes, Axes)
-            matplotlib axes of ζ and of ω_n (rad/s) against the studied value.
-        """
-        from ..plots_modal import plot_study
-
-        return plot_study(self, axes=axes, **kwargs)
 
 
 def _mode_cost(a: Mode, b: Mode) -> float:

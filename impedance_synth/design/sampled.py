@@ -23,8 +23,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from ..exceptions import InputError
-from .plant import LinearPlant
+from impedance_synth.core.errors import InputError
+from impedance_synth.opspace.plant import LinearPlant
 
 __all__ = ["SampledPlant", "zoh", "sample_time_of"]
 

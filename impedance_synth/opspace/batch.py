@@ -26,9 +26,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..exceptions import DimensionError, InputError, SingularPoseError
-from .linearize import DEFAULT_MAX_CONDITION, OpSpacePlant, weight_matrix
-from .maps import TaskMap
+from impedance_synth.core.errors import DimensionError, InputError, SingularPoseError
+from impedance_synth.opspace.linearize import DEFAULT_MAX_CONDITION, OpSpacePlant, weight_matrix
+from impedance_synth.opspace.maps import TaskMap
 
 __all__ = ["PlantBatch", "linearize_batch"]
 

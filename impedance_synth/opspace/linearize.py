@@ -16,10 +16,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._validate import as_matrix
-from ..design.plant import LinearPlant
-from ..exceptions import DimensionError, SingularPoseError
-from .maps import TaskMap
+from impedance_synth.core.validate import as_matrix
+from impedance_synth.opspace.plant import LinearPlant
+from impedance_synth.core.errors import DimensionError, SingularPoseError
+from impedance_synth.opspace.maps import TaskMap
 
 __all__ = ["OpSpacePlant", "linearize", "linearize_poses", "weight_matrix", "DEFAULT_MAX_CONDITION"]
 

@@ -13,8 +13,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..exceptions import SpecError, UnknownFrameError
-from ..robots.robot import Robot
+from impedance_synth.core.errors import SpecError, UnknownFrameError
+from impedance_synth.robots.robot import Robot
 
 __all__ = ["TaskMap", "FramePosition", "FrameHeight", "JointCoordinates", "Stack", "AXES"]
 

@@ -19,10 +19,10 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .._validate import as_vector, check_spd
-from ..design.flexible import as_square, check_psd
-from ..exceptions import InputTypeError, SpecError
-from .robot import Robot
+from impedance_synth.core.validate import as_vector, check_spd
+from impedance_synth.core.validate import as_square, check_psd
+from impedance_synth.core.errors import InputTypeError, SpecError
+from impedance_synth.robots.robot import Robot
 
 __all__ = ["FlexibleJointRobot", "point_mass"]
 

@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import SpecError
-from .robot import Robot
+from impedance_synth.core.errors import SpecError
+from impedance_synth.robots.robot import Robot
 
 __all__ = ["planar_2link", "panda", "iiwa14", "from_urdf", "example_robot_data_path", "example_robot",
            "EXAMPLE_ROBOTS", "STANDARD_GRAVITY"]

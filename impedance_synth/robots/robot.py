@@ -14,8 +14,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from .._validate import as_vector
-from ..exceptions import SpecError, UnknownFrameError
+from impedance_synth.core.validate import as_vector
+from impedance_synth.core.errors import SpecError, UnknownFrameError
 
 __all__ = ["Robot"]
 

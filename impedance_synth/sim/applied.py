@@ -31,8 +31,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from .disturbances import Disturbance
-from .model import SimModel
+from impedance_synth.sim.disturbances import Disturbance
+from impedance_synth.sim.model import SimModel
 
 __all__ = ["AppliedDisturbance"]
 

@@ -34,10 +34,10 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .._validate import as_matrix, as_vector, check_spd
-from ..exceptions import DimensionError, InputError, SpecError
-from ..opspace.maps import AXES, FrameHeight, FramePosition, JointCoordinates, Stack, TaskMap
-from ..robots.robot import Robot
+from impedance_synth.core.validate import as_matrix, as_vector, check_spd
+from impedance_synth.core.errors import DimensionError, InputError, SpecError
+from impedance_synth.opspace.maps import AXES, FrameHeight, FramePosition, JointCoordinates, Stack, TaskMap
+from impedance_synth.robots.robot import Robot
 
 __all__ = [
     "Controller",
@@ -844,7 +844,7 @@ class JointImpedanceTracking(Controller):
 
     def gains(self, q, qd) -> tuple[np.ndarray, np.ndarray]:
         """(K_q, C_q) at the state (q, q̇), eqs (18)–(19), by `design.mapping.cartesian_to_joint`."""
-        from ..design.mapping import cartesian_to_joint
+        from impedance_synth.design.mapping import cartesian_to_joint
 
         q, qd = np.asarray(q, dtype=float), np.asarray(qd, dtype=float)
         J = self.robot.frame_jacobian(q, self.frame)

@@ -34,9 +34,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validate import as_vector
-from ..exceptions import SpecError
-from ..opspace.maps import AXES, FrameHeight, FramePosition, JointCoordinates, Stack, TaskMap
+from impedance_synth.core.validate import as_vector
+from impedance_synth.core.errors import SpecError
+from impedance_synth.opspace.maps import AXES, FrameHeight, FramePosition, JointCoordinates, Stack, TaskMap
 
 __all__ = ["Pulse", "Disturbance", "TaskForce", "FrameWrench", "larby_fig4", "larby_fig6",
            "static_compliance", "slowest_decay_rate", "default_pulses", "DEFAULT_DEFLECTION",

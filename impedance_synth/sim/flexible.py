@@ -37,11 +37,12 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .._validate import as_vector, check_spd
-from ..design.flexible import as_square, closed_loop_storage
-from ..robots.flexible import FlexibleJointRobot
-from ..robots.robot import Robot
-from ..exceptions import InputError, SimulationError
+from impedance_synth.core.validate import as_vector, check_spd
+from impedance_synth.core.validate import as_square
+from impedance_synth.design.flexible import closed_loop_storage
+from impedance_synth.robots.flexible import FlexibleJointRobot
+from impedance_synth.robots.robot import Robot
+from impedance_synth.core.errors import InputError, SimulationError
 
 __all__ = [
     "StepTorque",
@@ -303,7 +304,7 @@ class FlexibleSimResult:
 
     def plot(self, joint: int = 1, *, target=None, ax=None):
         """Link position of ``joint`` (0-based) against time; see `plots_flexible.plot_time_response`."""
-        from ..plots_flexible import plot_time_response
+        from impedance_synth.plotting.flexible import plot_time_response
 
         return plot_time_response([self], joint=joint, target=target, ax=ax)
 

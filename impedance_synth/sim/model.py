@@ -43,9 +43,9 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
-from .._validate import as_vector
-from ..exceptions import SpecError, UnknownFrameError
-from ..robots.robot import Robot
+from impedance_synth.core.validate import as_vector
+from impedance_synth.core.errors import SpecError, UnknownFrameError
+from impedance_synth.robots.robot import Robot
 
 __all__ = ["SimModel", "build_model", "mjcf_from_robot", "MIN_INERTIA", "MIN_MASS", "INTEGRATORS", "PORT_PREFIX"]
 
@@ -265,7 +265,7 @@ def _stripped_urdf(robot: Robot, path: Path) -> str:
 
 def _urdf_path(robot: Robot) -> Path | None:
     """The URDF file of a robot loaded from one, else None."""
-    from ..robots.named import example_robot_data_path
+    from impedance_synth.robots.named import example_robot_data_path
 
     if robot.name == "panda":
         return example_robot_data_path("panda_description/urdf/panda.urdf")

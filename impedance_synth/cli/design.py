@@ -1,0 +1,112 @@
+"""The design commands: ``solve``, ``verify``, ``demo`` and ``problems``."""
+
+from __future__ import annotations
+
+import importlib.resources
+from pathlib import Path
+from typing import Optional
+
+import typer
+from rich.markup import escape
+
+from impedance_synth.cli.common import console, fail
+from impedance_synth.core.errors import SpecError
+
+_COMMANDS: list = []
+
+
+def _command(f):
+    _COMMANDS.append(f)
+    return f
+
+
+DEMO_PROBLEM = "larby_two_link_gamma10.yaml"
+
+#: Larby & Forni §V-A, the table after Fig. 4: the paper's own 2-link gains at γ = 10.
+PAPER_TWO_LINK_GAMMA10 = ([35.38, 293.61], [31.2, 14.32])
+
+
+def _solve(path: Path, options: dict):
+    from impedance_synth.methods.registry import method_module, method_of_file
+
+    module = method_module(method_of_file(path))
+    return module, module.solve_file(path, **{k: v for k, v in options.items() if v is not None})
+
+
+@_command
+def solve(
+    spec: Path = typer.Argument(..., help="YAML task spec"),
+    out: Path = typer.Option(Path("results"), "-o", "--out", help="folder for <name>.json"),
+    solver: Optional[str] = typer.Option(None, help="LMI solver: CVXOPT, CLARABEL, SCS or MOSEK (overrides the spec)"),
+    quiet: bool = typer.Option(False, "-q", "--quiet", help="print only the path of the result"),
+) -> None:
+    """Solve a task spec (any method) and write DIR/<name>.json."""
+    from impedance_synth.core.jsonio import write_json
+
+    module, result = _solve(spec, {"solver": solver})
+    path = write_json(out / f"{result.name}.json", result.to_dict())
+    if not quiet:
+        module.print_result(result, console)
+    console.print(f"wrote {escape(str(path))}")
+    if not result.passed:
+        fail("the independent verification of the design failed (see the claims in the result)", 1)
+
+
+@_command
+def verify(
+    result: Path = typer.Argument(..., help="result JSON (or YAML with spec, gains and gamma)"),
+    gamma: Optional[float] = typer.Option(None, help="check the L2 gain against this γ instead of the file's"),
+) -> None:
+    """Re-check a result, or hand-written gains, against plants rebuilt from its spec."""
+    from impedance_synth.core.report import print_claims
+    from impedance_synth.core.jsonio import read_json
+    from impedance_synth.methods.registry import method_module
+
+    doc = read_json(result)
+    module = method_module(doc.get("method", "hinf"))
+    if not hasattr(module, "verify"):
+        raise SpecError(f"method {doc.get('method')!r} has no verify; its checks run in solve")
+    report = module.verify(doc, **({} if gamma is None else {"gamma": gamma}))
+    print_claims(report, console, title=f"verification of {escape(result.name)}")
+    if not report.passed:
+        fail("a claim does not hold", 1)
+    console.print("[green]every claim holds[/]")
+
+
+@_command
+def demo(solver: Optional[str] = typer.Option(None, help="LMI solver (default: the package default)")) -> None:
+    """Solve the embedded default problem (Larby & Forni §V-A, 2-link arm, γ = 10) and print it."""
+    ref = importlib.resources.files("impedance_synth") / "problems" / DEMO_PROBLEM
+    with importlib.resources.as_file(ref) as path:
+        module, result = _solve(path, {"solver": solver})
+    module.print_result(result, console)
+    k, b = PAPER_TWO_LINK_GAMMA10
+    console.print(f"paper (Larby & Forni §V-A, γ = 10): k = {k} N/m, b = {b} N·s/m — one feasible point among many")
+    if not result.passed:
+        fail("the independent verification of the design failed", 1)
+
+
+@_command
+def problems() -> None:
+    """List the problems shipped with the package (the papers' examples)."""
+    import yaml
+    from rich.table import Table
+
+    t = Table(title="problems (impedance_synth/problems; ./problems in a clone)")
+    t.add_column("file")
+    t.add_column("method")
+    t.add_column("description")
+    root = importlib.resources.files("impedance_synth") / "problems"
+    for f in sorted(root.iterdir(), key=lambda p: p.name):
+        if f.name.endswith(".yaml"):
+            doc = yaml.safe_load(f.read_text())
+            t.add_row(escape(f.name), escape(str(doc.get("method", "hinf"))), escape(str(doc.get("description", ""))))
+    console.print(t)
+
+
+
+
+def register(app: typer.Typer) -> None:
+    """Add the design commands to ``app``."""
+    for f in _COMMANDS:
+        app.command()(f)

@@ -1,0 +1,98 @@
+"""Safe evaluation of numeric expressions in specs, such as ``pi/2 + 1.0``.
+
+The expression is parsed with :mod:`ast` and only numbers, the constants
+``pi``, ``tau`` and ``e``, the operators ``+ - * / **`` and parentheses, and
+the functions ``deg`` (degrees → rad), ``sqrt``, ``sin``, ``cos`` are
+accepted.  Nothing is ever passed to ``eval``.
+"""
+
+from __future__ import annotations
+
+import ast
+import math
+import operator
+from impedance_synth.core.errors import InputError
+
+__all__ = ["evaluate", "numbers", "ExpressionError"]
+
+_CONSTANTS = {"pi": math.pi, "tau": math.tau, "e": math.e}
+_FUNCTIONS = {"deg": math.radians, "sqrt": math.sqrt, "sin": math.sin, "cos": math.cos}
+_BINARY = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul,
+           ast.Div: operator.truediv, ast.Pow: operator.pow}
+_UNARY = {ast.UAdd: operator.pos, ast.USub: operator.neg}
+_MAX_LENGTH = 200
+
+
+class ExpressionError(ValueError):
+    """An expression is not a valid numeric expression."""
+
+
+def _eval(node: ast.AST) -> float:
+    if isinstance(node, ast.Expression):
+        return _eval(node.body)
+    if isinstance(node, ast.Constant) and isinstance(node.value, (int, float)) and not isinstance(node.value, bool):
+        return float(node.value)
+    if isinstance(node, ast.Name) and node.id in _CONSTANTS:
+        return _CONSTANTS[node.id]
+    if isinstance(node, ast.BinOp) and type(node.op) in _BINARY:
+        left, right = _eval(node.left), _eval(node.right)
+        if isinstance(node.op, ast.Pow) and abs(right) > 64:
+            raise ExpressionError("exponent too large")
+        return _BINARY[type(node.op)](left, right)
+    if isinstance(node, ast.UnaryOp) and type(node.op) in _UNARY:
+        return _UNARY[type(node.op)](_eval(node.operand))
+    if (isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id in _FUNCTIONS
+            and len(node.args) == 1 and not node.keywords):
+        return _FUNCTIONS[node.func.id](_eval(node.args[0]))
+    raise ExpressionError(
+        "only numbers, pi, tau, e, + - * / **, parentheses and deg(), sqrt(), sin(), cos() are allowed"
+    )
+
+
+def evaluate(value) -> float:
+    """Return ``value`` as a finite float; strings are parsed as safe expressions.
+
+    Examples
+    --------
+    >>> round(evaluate("pi/2 + 1.0"), 6)
+    2.570796
+    >>> evaluate(3)
+    3.0
+    """
+    if isinstance(value, bool):
+        raise ExpressionError(f"expected a number, got {value!r}")
+    if isinstance(value, (int, float)):
+        out = float(value)
+    elif isinstance(value, str):
+        text = value.strip()
+        if not text or len(text) > _MAX_LENGTH:
+            raise ExpressionError(f"expected a numeric expression, got {value!r}")
+        try:
+            tree = ast.parse(text, mode="eval")
+        except SyntaxError as e:
+            raise ExpressionError(f"cannot parse {value!r} as a numeric expression") from e
+        try:
+            out = _eval(tree)
+        except ExpressionError as e:
+            raise ExpressionError(f"in {value!r}: {e}") from None
+        except (ZeroDivisionError, OverflowError, ValueError) as e:
+            raise ExpressionError(f"in {value!r}: {e}") from None
+    else:
+        raise ExpressionError(f"expected a number or an expression string, got {value!r}")
+    if not math.isfinite(out):
+        raise ExpressionError(f"{value!r} is not a finite number")
+    return out
+
+
+def numbers(value, what: str = "value"):
+    """`evaluate` applied to a number, an expression string, or nested lists of them.
+
+    For the validators of the spec schemas: an `ExpressionError` becomes a
+    ``ValueError`` whose message starts with ``what`` (the field's name).
+    """
+    if isinstance(value, list):
+        return [numbers(x, what) for x in value]
+    try:
+        return evaluate(value)
+    except ExpressionError as e:
+        raise InputError(f"{what}: {e}") from None

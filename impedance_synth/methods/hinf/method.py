@@ -1,0 +1,350 @@
+"""Spec → design → independent verification → result, and re-verification of a result.
+
+This is the one place that joins the layers: build the plants from the spec
+(robots, opspace), synthesise (design.hinf_lmi), re-check with the analysis
+module, and assemble a `HinfResult`.  The CLI and the notebooks call it.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from impedance_synth.analysis.certificates import verify_design, verify_gains
+from impedance_synth.core.claims import Claim
+from impedance_synth.core.documents import RTOL, compare_documents, mismatch_text
+from impedance_synth.core.validate import as_matrix
+from impedance_synth.design.hinf import DEFAULT_MARGIN, SOLVERS, GainLimits, HinfDesign, certificate_design, lmi_matrix, synthesize
+from impedance_synth.design.sampled import sample_time_of
+from impedance_synth.core.errors import DimensionError, InputError, SpecError
+from impedance_synth.methods.hinf.result import HinfResult, PoseResult
+from impedance_synth.methods.build import Problem, build_problem, expand
+from impedance_synth.methods.schema import HinfSpec, load_spec, parse_spec
+
+__all__ = ["solve", "solve_file", "verify", "gain_limits_of", "print_result"]
+
+
+def gain_limits_of(spec: HinfSpec, n: int) -> GainLimits | None:
+    """The spec's gain limits as a `GainLimits` with one value per coordinate."""
+    g = spec.synthesis.gain_limits
+    if g is None:
+        return None
+    vec = {f: expand(f"synthesis.gain_limits.{f}", getattr(g, f), n) for f in ("k_max", "b_max", "k_min", "b_min")}
+    return GainLimits(**{f: None if v is None else tuple(v) for f, v in vec.items()}, norm_max=g.norm_max)
+
+
+def spec_warnings(spec: HinfSpec, problem: Problem) -> list[str]:
+    """What in a valid spec deserves a warning: one scalar gain limit over coordinates of
+    different units (N/m and N·m/rad), which is rarely what was meant."""
+    out = []
+    g = spec.synthesis.gain_limits
+    k_units, b_units = problem.units
+    if g is not None and len(set(k_units)) > 1:
+        for f in ("k_max", "b_max", "k_min", "b_min"):
+            v = getattr(g, f)
+            if v is not None and not isinstance(v, list):
+                units = k_units if f.startswith("k") else b_units
+                out.append(f"synthesis.gain_limits.{f}: one number ({v:g}) for coordinates of different units "
+                           f"({', '.join(sorted(set(units)))}); give one value per coordinate if that is not meant")
+    return out
+
+
+def _pose_results(problem: Problem, report, max_eigs) -> list[PoseResult]:
+    radii, dnorms = report.gains.spectral_radii, report.gains.discrete_norms
+    out = []
+    for i, p in enumerate(problem.plants):
+        out.append(PoseResult(
+            q=p.q.tolist(), z_c=p.z_c.tolist(), hinf_norm=float(report.hinf_norms[i]), label=p.label,
+            lmi_max_eig=None if max_eigs is None else float(max_eigs[i]), cond_Jc=p.cond_Jc,
+            spectral_radius=None if radii is None else float(radii[i]),
+            discrete_hinf_norm=None if dnorms is None else float(dnorms[i]),
+        ))
+    return out
+
+
+def _spec_margin(spec: HinfSpec) -> float:
+    return DEFAULT_MARGIN if spec.synthesis.margin is None else float(spec.synthesis.margin)
+
+
+def _result(spec: HinfSpec, base_dir: Path | None, problem: Problem, design: HinfDesign, report,
+            timing: dict) -> HinfResult:
+    """The result document of a design and its verification report (used by solve and verify)."""
+    k_units, b_units = problem.units
+    dnorms = report.gains.discrete_norms
+    return HinfResult(
+        name=spec.name, structure=design.structure, objective=design.objective,
+        labels=problem.labels, units={"k": k_units, "b": b_units},
+        k=None if design.k is None else design.k.tolist(),
+        b=None if design.b is None else design.b.tolist(),
+        K=design.K.tolist(), gamma=float(design.gamma), gamma_requested=spec.gamma,
+        status=design.status, solver=design.solver,
+        poses=_pose_results(problem, report, design.lmi_max_eig),
+        worst_hinf_norm=float(np.max(report.hinf_norms)),
+        timing=timing,
+        spec=spec.model_dump(mode="json"), spec_dir=None if base_dir is None else str(base_dir),
+        # The margin the spec asks for (a re-solve against round-off may have used a larger one).
+        Q=design.Q.tolist(), L=design.L.tolist(), margin=_spec_margin(spec),
+        active_limits=list(design.active_limits), n_solves=design.n_solves,
+        verification=report.to_dict(), control_rate=spec.synthesis.control_rate,
+        worst_discrete_hinf_norm=None if dnorms is None else float(np.max(dnorms)),
+        warnings=spec_warnings(spec, problem),
+    )
+
+
+def solve(spec: HinfSpec | dict, base_dir: Path | None = None, *, solver: str | None = None) -> HinfResult:
+    """Solve an H∞ impedance task and verify the answer independently.
+
+    Parameters
+    ----------
+    spec : HinfSpec or dict
+        The task (see `impedance_synth.methods.schema`).
+    base_dir : Path, optional
+        Folder that relative paths in the spec (a URDF) are relative to.
+    solver : str, optional
+        Overrides ``synthesis.solver``.
+
+    Raises
+    ------
+    SpecError, SingularPoseError
+        Bad spec or singular pose (exit code 2 in the CLI).
+    InfeasibleError, SolverFailedError
+        No design (exit code 1 in the CLI); an infeasible one says what binds.
+
+    Notes
+    -----
+    With ``synthesis.control_rate`` the design is the sampled-data LMI 2 at that rate
+    (:func:`impedance_synth.design.hinf.synthesize` with ``sample_time``): γ bounds the
+    ℓ2 gain of the zero-order-hold loop at every pose, and the verification checks its
+    stability and gain independently.
+    """
+    t0 = time.perf_counter()
+    if isinstance(spec, dict):
+        spec = parse_spec(spec)
+    problem = build_problem(spec, base_dir)
+    for w in spec_warnings(spec, problem):
+        warnings.warn(w, UserWarning, stacklevel=2)
+    syn = spec.synthesis
+    objective = "min_gamma" if spec.gamma == "minimize" else syn.objective
+    kwargs = {}
+    if syn.margin is not None:
+        kwargs["margin"] = syn.margin
+    design = synthesize(
+        problem.plants, spec.gamma, structure=syn.structure, objective=objective,
+        limits=gain_limits_of(spec, problem.h_c.dim), solver=solver or syn.solver,
+        sample_time=sample_time_of(syn.control_rate), **kwargs,
+    )
+    t_verify = time.perf_counter()
+    report = verify_design(problem.plants, design)
+    t1 = time.perf_counter()
+    timing = {"total_s": t1 - t0, "solver_s": design.solve_time, "setup_s": design.setup_time,
+              "verify_s": t1 - t_verify, "n_solves": design.n_solves}
+    return _result(spec, base_dir, problem, design, report, timing)
+
+
+def solve_file(path: str | Path, *, solver: str | None = None) -> HinfResult:
+    """`solve` for a YAML spec file."""
+    spec, base_dir = load_spec(path)
+    return solve(spec, base_dir, solver=solver)
+
+
+#: Fields of a result that verify does not recompute: provenance, not claims about the gains.
+#: ``timing`` holds wall-clock seconds of the run that made the file; ``solver`` and
+#: ``n_solves`` say how it was found (they are checked to be a known solver and a count);
+#: ``spec_dir`` says where the spec's relative paths point (it is an input: verify uses it).
+PROVENANCE = frozenset({"timing", "solver", "n_solves", "spec_dir"})
+
+#: Statuses of a solve that returned a design.
+_SOLVED_STATUSES = ("optimal", "optimal_inaccurate")
+
+#: Keys of a hand-written gains file (``verify my_gains.yaml``).
+_GAINS_FILE_KEYS = frozenset({"method", "name", "description", "spec", "spec_dir", "gains", "gamma"})
+
+#: Relative tolerance of the stored gains against ``L Q⁻¹`` recomputed from the certificate
+#: (the same operations on the same numbers: exact on one machine).
+GAINS_RTOL = 1e-8
+
+
+def _field(doc: dict, key: str, where: str = "result"):
+    if key not in doc:
+        raise SpecError(f"{where}: missing field {key!r}")
+    return doc[key]
+
+
+def _check_provenance(doc: dict) -> None:
+    solver = doc.get("solver")
+    if solver not in SOLVERS:
+        raise SpecError(f"result: solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
+    for where, n in (("n_solves", doc.get("n_solves")), ("timing.n_solves", (doc.get("timing") or {}).get("n_solves"))):
+        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+            raise SpecError(f"result: {where} must be a whole number >= 1, got {n!r}")
+    timing = doc.get("timing")
+    want = {"total_s", "solver_s", "setup_s", "verify_s", "n_solves"}
+    if not isinstance(timing, dict) or set(timing) != want:
+        raise SpecError(f"result: timing must have exactly the fields {', '.join(sorted(want))}")
+    for key in want - {"n_solves"}:
+        v = timing[key]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not v >= 0:
+            raise SpecError(f"result: timing.{key} must be a number of seconds >= 0, got {v!r}")
+    if doc.get("spec_dir") is not None and not isinstance(doc["spec_dir"], str):
+        raise SpecError("result: spec_dir must be a folder path or null")
+
+
+def _design_from_doc(doc: dict, spec: HinfSpec, problem: Problem) -> tuple[HinfDesign, HinfDesign]:
+    """The design a result document's certificate (Q, L, γ, margin) states, and its stored K.
+
+    The structure, objective, limits and rate come from the spec, never from the file;
+    the derived numbers (K = L Q⁻¹, k, b, the LMI's eigenvalues, the active limits) are
+    recomputed from the certificate.  Returns ``(recomputed, stored)``: the second is the
+    first with the stored ``gains.K``, for the verification's claim K = L Q⁻¹.
+    """
+    N = problem.h_c.dim
+    gains, cert = _field(doc, "gains"), _field(doc, "certificate")
+    if not isinstance(gains, dict) or not isinstance(cert, dict):
+        raise SpecError("result: gains and certificate must be mappings")
+    Q = _matrix("certificate.Q", _field(cert, "Q", "result certificate"), (2 * N, 2 * N))
+    L = _matrix("certificate.L", _field(cert, "L", "result certificate"), (N, 2 * N))
+    K = _matrix("gains.K", _field(gains, "K", "result gains"), (N, 2 * N))
+    gamma = doc.get("gamma")
+    if isinstance(gamma, bool) or not isinstance(gamma, (int, float)) or not (math.isfinite(gamma) and gamma > 0):
+        raise SpecError(f"result: gamma must be the certified bound, a positive number, got {gamma!r}")
+    margin = cert.get("margin")
+    if isinstance(margin, bool) or not isinstance(margin, (int, float)) or not margin >= 0:
+        raise SpecError(f"result: certificate.margin must be a number >= 0, got {margin!r}")
+    status = doc.get("status")
+    syn = spec.synthesis
+    objective = "min_gamma" if spec.gamma == "minimize" else syn.objective
+    design = certificate_design(
+        problem.plants, structure=syn.structure, objective=objective, Q=Q, L=L, gamma=float(gamma),
+        gamma_requested=None if spec.gamma == "minimize" else float(spec.gamma),
+        status=status if status in _SOLVED_STATUSES else "optimal", solver=str(doc.get("solver")),
+        margin=float(margin), limits=gain_limits_of(spec, N), sample_time=sample_time_of(syn.control_rate),
+        n_solves=int(doc.get("n_solves", 1)),
+    )
+    return design, replace(design, K=K)
+
+
+def _matrix(name: str, value, shape) -> np.ndarray:
+    try:
+        return as_matrix(name, value, shape)
+    except (DimensionError, InputError) as e:
+        raise SpecError(f"result: {e}") from None
+
+
+def _tolerances(design: HinfDesign, problem: Problem, report) -> dict:
+    """Per-field tolerances of the comparison (see impedance_synth.core.documents)."""
+    h = design.sample_time
+    mscale = max(float(np.max(np.abs(lmi_matrix(P, design.gamma, design.Q, design.L, sample_time=h))))
+                 for P in problem.plants)
+    eig_atol = 1e-12 * mscale  # round-off of an eigenvalue of M̄
+    kscale = float(np.max(np.abs(report.certificate.K))) if np.all(np.isfinite(report.certificate.K)) else 1.0
+    fscale = max([c.freq_scale for c in report.gains.passivity] or [0.0])
+    return {
+        "gains": (GAINS_RTOL, GAINS_RTOL * kscale),
+        "verification.certificate.K": (GAINS_RTOL, GAINS_RTOL * kscale),
+        "verification.gains.K": (GAINS_RTOL, GAINS_RTOL * kscale),
+        "poses[].lmi_max_eig": (RTOL, eig_atol),
+        "verification.certificate.max_eig": (RTOL, eig_atol),
+        "verification.gains.passivity[].freq_min_eig": (RTOL, 1e-9 * fscale),
+    }
+
+
+def verify(doc: dict, *, gamma: float | None = None):
+    """Re-check a result document against plants rebuilt from its ``spec``.
+
+    A full result (with ``certificate``) is checked in two ways:
+
+    1. **Every stored number is recomputed** from the spec and the certificate (Q, L, γ):
+       the gains k, b, K = L Q⁻¹, the poses' z_c, condition numbers, H∞ norms and LMI
+       eigenvalues (and, with a control rate, spectral radii and sampled norms), the worst
+       norms, the active limits, the warnings and the whole ``verification`` block.  The
+       structure, objective, γ asked for, limits and rate are read from the spec, never from
+       the file; for a numeric ``spec.gamma`` the certified γ must equal it.  Any field that
+       differs, or that verify does not produce, rejects the file (`SpecError`, naming the
+       field).  Only the provenance fields `PROVENANCE` are not recomputed; they are checked
+       for form.
+    2. **The claims** of :func:`impedance_synth.analysis.certificates.verify_design` on that
+       certificate: the LMI re-assembled at every pose, the structure of LMI 2, K = L Q⁻¹, the
+       true norms against γ, passivity and, with a rate, the sampled loop's stability and ℓ2
+       gain.  Also: the certificate meets the margin it states (to half of it: the solver
+       meets it to its tolerance).
+
+    A hand-written gains file (``spec``, ``gains: {k, b}``, ``gamma``) is checked by the
+    claims of :func:`impedance_synth.analysis.certificates.verify_gains`; other fields are
+    rejected.
+
+    Parameters
+    ----------
+    doc : dict
+        The result document.
+    gamma : float, optional
+        Check the L2 gain against this γ instead of the file's (after the file itself has
+        been re-checked).
+
+    Returns
+    -------
+    report
+        The analysis report (``passed``, ``claims``, ``hinf_norms``).
+
+    Raises
+    ------
+    SpecError
+        A malformed file, or one that disagrees with its recomputation.
+    """
+    if not isinstance(doc, dict):
+        raise SpecError("result: expected a mapping of fields")
+    for key in ("spec", "gains"):
+        if key not in doc:
+            raise SpecError(f"result: missing field {key!r} (a result needs spec, gains and gamma)")
+    if doc.get("method", "hinf") != "hinf":
+        raise SpecError(f"result: method must be 'hinf', got {doc.get('method')!r}")
+    spec = parse_spec(doc["spec"], source="result spec")
+    base = doc.get("spec_dir")
+    problem = build_problem(spec, Path(base) if base else None)
+    if doc.get("certificate") is None:
+        return _verify_gains_file(doc, problem, gamma, sample_time_of(spec.synthesis.control_rate))
+    _check_provenance(doc)
+    recomputed, design = _design_from_doc(doc, spec, problem)
+    report = verify_design(problem.plants, design)
+    # The document the certificate implies: gains L Q⁻¹ (not the stored K), the report recomputed.
+    expected = _result(spec, Path(base) if base else None, problem, recomputed, report, doc["timing"]).to_dict()
+    mismatches = compare_documents(doc, expected, skip=PROVENANCE, tolerances=_tolerances(design, problem, report))
+    if mismatches:
+        raise SpecError("result disagrees with its recomputation from the spec and certificate: "
+                        + mismatch_text(mismatches))
+    worst_eig = float(np.max(report.certificate.max_eig))
+    report.claims.append(Claim(
+        "certificate meets its stated margin", bool(worst_eig <= -0.5 * design.margin),
+        f"max λ_max(M̄) = {worst_eig:.6g} vs −margin = {-design.margin:.6g} (met to half the margin)"))
+    report.passed = all(c.holds for c in report.claims if c.required)
+    if gamma is not None:
+        return verify_design(problem.plants, replace(design, gamma=float(gamma)))
+    return report
+
+
+def _verify_gains_file(doc: dict, problem: Problem, gamma, h):
+    unknown = sorted(set(doc) - _GAINS_FILE_KEYS)
+    if unknown:
+        raise SpecError(f"result: field(s) {', '.join(unknown)} are not recomputed by verify; a file without a "
+                        "certificate holds only spec, gains (k, b) and gamma")
+    gains = doc["gains"]
+    if not isinstance(gains, dict) or set(gains) - {"k", "b"} or gains.get("k") is None or gains.get("b") is None:
+        raise SpecError("result: gains must hold exactly k and b when no certificate (Q, L) is given")
+    g = gamma if gamma is not None else doc.get("gamma")
+    if g is None or isinstance(g, (str, bool)):
+        raise SpecError("result: field 'gamma' must be the number to check the L2 gain against")
+    N = problem.h_c.dim
+    k = expand("gains.k", gains["k"], N)
+    b = expand("gains.b", gains["b"], N)
+    return verify_gains(problem.plants, k, b, float(g), sample_time=h)
+
+
+def print_result(result: HinfResult, console) -> None:
+    """Print a `HinfResult` as tables (the CLI's output for ``method: hinf``)."""
+    from impedance_synth.methods.hinf.report import print_hinf_result
+
+    print_hinf_result(result, console)

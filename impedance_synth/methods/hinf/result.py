@@ -1,0 +1,120 @@
+"""Result of an H∞ impedance design and its JSON form.
+
+The JSON keys ``method``, ``name``, ``gains.k``, ``gains.b``, ``gamma``,
+``status``, ``solver``, ``poses`` (each ``q``, ``z_c``, ``hinf_norm``),
+``worst_hinf_norm``, ``timing`` (``total_s``, ``solver_s``) and ``spec`` are a
+contract: other tools read them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+from impedance_synth.core.jsonio import plain
+
+__all__ = ["PoseResult", "HinfResult"]
+
+
+@dataclass
+class PoseResult:
+    """What the design achieves at one pose q_i*."""
+
+    q: list[float]
+    z_c: list[float]
+    hinf_norm: float
+    label: str = ""
+    lmi_max_eig: float | None = None
+    cond_Jc: float | None = None
+    #: With a control rate: spectral radius of the zero-order-hold closed loop (< 1: stable).
+    spectral_radius: float | None = None
+    #: With a control rate: ℓ2 gain of the sampled closed loop from F_d to y.
+    discrete_hinf_norm: float | None = None
+
+
+@dataclass
+class HinfResult:
+    """An H∞ impedance design with its certificates and provenance.
+
+    Attributes
+    ----------
+    name : str
+    k, b : list of float or None
+        Stiffness and damping per operation-space coordinate (units in
+        ``units``); None for the full-state-feedback reference (LMI 1).
+    K : list of lists
+        The state feedback K = L Q⁻¹, shape (N, 2N).
+    gamma : float
+        The L2-gain bound certified by the LMI (8).
+    worst_hinf_norm : float
+        Largest true closed-loop H∞ norm F_d → y over the poses (continuous time).
+    control_rate : float or None
+        Rate (Hz) of the zero-order-hold controller that γ is certified for; None: continuous.
+    worst_discrete_hinf_norm : float or None
+        With a rate: the largest ℓ2 gain of the sampled loops, the number γ bounds.
+    """
+
+    name: str
+    structure: str
+    objective: str
+    labels: list[str]
+    units: dict[str, list[str]]
+    k: list[float] | None
+    b: list[float] | None
+    K: list[list[float]]
+    gamma: float
+    gamma_requested: Any
+    status: str
+    solver: str
+    poses: list[PoseResult]
+    worst_hinf_norm: float
+    timing: dict[str, float]
+    spec: dict
+    spec_dir: str | None = None
+    Q: list[list[float]] | None = None
+    L: list[list[float]] | None = None
+    margin: float | None = None
+    active_limits: list[str] = field(default_factory=list)
+    n_solves: int = 1
+    verification: dict | None = None
+    method: str = "hinf"
+    #: Rate of the digital controller the certificate is for, Hz; None: continuous time.
+    control_rate: float | None = None
+    #: Largest sampled ℓ2 gain over the poses (with a control rate).
+    worst_discrete_hinf_norm: float | None = None
+    #: Warnings about the spec (e.g. one scalar gain limit over coordinates of different units).
+    warnings: list[str] = field(default_factory=list)
+
+    @property
+    def passed(self) -> bool:
+        """True if the independent verification found every claim to hold."""
+        return bool((self.verification or {}).get("passed", False))
+
+    def to_dict(self) -> dict:
+        """The JSON document (contract keys first)."""
+        d = {
+            "method": self.method,
+            "name": self.name,
+            "gains": {"k": self.k, "b": self.b, "K": self.K},
+            "gamma": self.gamma,
+            "status": self.status,
+            "solver": self.solver,
+            "poses": [asdict(p) for p in self.poses],
+            "worst_hinf_norm": self.worst_hinf_norm,
+            "control_rate": self.control_rate,
+            "worst_discrete_hinf_norm": self.worst_discrete_hinf_norm,
+            "timing": self.timing,
+            "spec": self.spec,
+            "spec_dir": self.spec_dir,
+            "structure": self.structure,
+            "objective": self.objective,
+            "gamma_requested": self.gamma_requested,
+            "labels": self.labels,
+            "units": self.units,
+            "certificate": {"Q": self.Q, "L": self.L, "margin": self.margin},
+            "active_limits": self.active_limits,
+            "n_solves": self.n_solves,
+            "warnings": self.warnings,
+            "verification": self.verification,
+        }
+        return plain(d)

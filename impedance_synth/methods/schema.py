@@ -1,0 +1,283 @@
+"""The YAML task specification, as pydantic models.
+
+A spec for the H∞ design (Larby & Forni) reads::
+
+    name: larby_two_link_gamma10
+    method: hinf
+    robot: {name: planar_2link, l1: 1.0, l2: 1.0, m1: 3.0, m2: 3.0}
+    operation_space:                 # z_c = h_c(q): where springs and dampers act
+      - {type: frame_position, frame: ee, axes: [x, y]}
+    disturbance:                     # z_d = h_d(q): where F_d acts; weights (5)
+      at: same                       # or a list of components like operation_space
+      W1: [1.0, 10.0]                # diagonal, or a full matrix
+      W2: [0.01, 0.1]
+    poses:                           # q_i*, rad; expressions such as pi/2 + 1.0
+      - [-1.0, pi/2 + 1.0]
+    gamma: 10.0                      # or: minimize (needs synthesis.gain_limits)
+    synthesis: {structure: diagonal, solver: CVXOPT}
+
+Joints are numbered from 1, as in the papers, or named.  Every error names
+the field that is wrong (`SpecError`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any, Literal, Union
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from impedance_synth.core.errors import InputError, SpecError
+from impedance_synth.core.expr import ExpressionError, evaluate
+
+__all__ = ["HinfSpec", "RobotSpec", "StrictModel", "Num", "load_spec", "parse_spec", "spec_error_from_validation", "validate_spec",
+           "read_yaml"]
+
+#: A number or an expression string (`impedance_synth.core.expr.evaluate`).
+Num = Union[float, str]
+
+
+class StrictModel(BaseModel):
+    """Base of every spec schema: unknown fields are errors."""
+
+    model_config = ConfigDict(extra="forbid")
+
+
+class PointFrame(StrictModel):
+    """An extra frame fixed on a link: ``name`` at ``xyz`` (m) in frame ``parent``."""
+
+    name: str
+    parent: str
+    xyz: list[float] = Field(min_length=3, max_length=3)
+
+
+class RobotSpec(StrictModel):
+    """Which robot: ``planar_2link``, ``panda``, ``iiwa14`` or ``urdf``.
+
+    ``planar_2link`` takes ``l1, l2`` (m), ``m1, m2`` (kg), ``mass_distribution``
+    (``point`` | ``rod``) and ``plane`` (``vertical`` | ``horizontal``);
+    ``urdf`` takes ``urdf`` (a path, relative to the spec file) and optional
+    ``locked_joints``.  Any robot takes ``frames``: extra points on links.
+    """
+
+    name: Literal["planar_2link", "panda", "iiwa14", "urdf"]
+    l1: float | None = None
+    l2: float | None = None
+    m1: float | None = None
+    m2: float | None = None
+    mass_distribution: Literal["point", "rod"] | None = None
+    plane: Literal["vertical", "horizontal"] | None = None
+    urdf: str | None = None
+    #: A robot of the installed example-robot-data package, by name (see ``EXAMPLE_ROBOTS``) or
+    #: by its path below the package's ``robots`` folder; resolved on this machine, so the spec
+    #: is portable.
+    example_robot_data: str | None = None
+    locked_joints: dict[str, float] | None = None
+    frames: list[PointFrame] = Field(default_factory=list)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _shorthand(cls, v: Any) -> Any:
+        if isinstance(v, str):
+            return {"name": v}
+        if isinstance(v, dict) and "name" not in v and ("urdf" in v or "example_robot_data" in v):
+            return {"name": "urdf", **v}
+        return v
+
+    @model_validator(mode="after")
+    def _fields_fit_robot(self) -> "RobotSpec":
+        planar = ("l1", "l2", "m1", "m2", "mass_distribution", "plane")
+        if self.name != "planar_2link":
+            given = [f for f in planar if getattr(self, f) is not None]
+            if given:
+                raise InputError(f"{', '.join(given)} apply only to planar_2link, not to {self.name}")
+        if self.name == "urdf" and not (self.urdf or self.example_robot_data):
+            raise InputError("robot 'urdf' needs the field urdf: PATH (or example_robot_data: NAME)")
+        if self.urdf and self.example_robot_data:
+            raise InputError("give either urdf: PATH or example_robot_data: NAME, not both")
+        if self.name != "urdf" and (self.urdf or self.locked_joints or self.example_robot_data):
+            raise InputError(f"urdf and locked_joints apply only to robot 'urdf', not to {self.name}")
+        return self
+
+
+class FramePositionSpec(StrictModel):
+    type: Literal["frame_position"]
+    frame: str
+    axes: list[Literal["x", "y", "z"]] = Field(default_factory=lambda: ["x", "y", "z"], min_length=1, max_length=3)
+
+
+class FrameHeightSpec(StrictModel):
+    type: Literal["frame_height"]
+    frame: str
+
+
+class JointsSpec(StrictModel):
+    type: Literal["joints"]
+    joints: list[Union[int, str]] = Field(min_length=1)
+
+
+Component = Annotated[Union[FramePositionSpec, FrameHeightSpec, JointsSpec], Field(discriminator="type")]
+
+
+class DisturbanceSpec(StrictModel):
+    """Where F_d acts (z_d = h_d(q)) and the weights W1, W2 of eq. (5)."""
+
+    at: Union[Literal["same"], list[Component]] = "same"
+    W1: Union[float, list[float], list[list[float]]]
+    W2: Union[float, list[float], list[list[float]]]
+
+
+class GainLimitsSpec(StrictModel):
+    """Bounds on the gains in physical units (N/m, N·s/m, or N·m/rad, N·m·s/rad per coordinate)."""
+
+    k_max: Union[float, list[float], None] = None
+    b_max: Union[float, list[float], None] = None
+    k_min: Union[float, list[float], None] = None
+    b_min: Union[float, list[float], None] = None
+    norm_max: float | None = Field(default=None, gt=0)
+
+    @field_validator("k_max", "b_max", "k_min", "b_min")
+    @classmethod
+    def _positive(cls, v):
+        vals = v if isinstance(v, list) else [v] if v is not None else []
+        if any(not (x >= 0) for x in vals):
+            raise InputError("gain limits must be non-negative numbers")
+        return v
+
+
+class SynthesisSpec(StrictModel):
+    """Options of the LMI synthesis (Larby & Forni, LMI 1 and LMI 2)."""
+
+    structure: Literal["diagonal", "full"] = "diagonal"
+    objective: Literal["feasibility", "compliant"] = "feasibility"
+    solver: str | None = None
+    margin: float | None = Field(default=None, gt=0)
+    gain_limits: GainLimitsSpec | None = None
+    max_jacobian_condition: float = Field(default=1e8, gt=1)
+    #: Rate of the digital controller, Hz (F_c held over each period, zero-order hold); None:
+    #: a continuous-time controller, certified as such (verify then says so as a warning).
+    control_rate: float | None = Field(default=None, gt=0)
+
+
+class HinfSpec(StrictModel):
+    """A complete H∞ impedance-synthesis task (``method: hinf``)."""
+
+    name: str = Field(min_length=1, pattern=r"^[A-Za-z0-9_.\-]+$")
+    method: Literal["hinf"] = "hinf"
+    description: str = ""
+    robot: RobotSpec
+    operation_space: list[Component] = Field(min_length=1)
+    disturbance: DisturbanceSpec
+    poses: list[list[float]] = Field(min_length=1)
+    pose_labels: list[str] | None = None
+    gamma: Union[Literal["minimize"], float]
+    synthesis: SynthesisSpec = Field(default_factory=SynthesisSpec)
+    #: Disturbance-response scenario; validated by the simulation layer, not here.
+    simulation: dict[str, Any] | None = None
+
+    @field_validator("poses", mode="before")
+    @classmethod
+    def _evaluate_poses(cls, v):
+        if not isinstance(v, list):
+            raise InputError("poses must be a list of joint vectors")
+        out = []
+        for i, q in enumerate(v):
+            if not isinstance(q, list):
+                raise InputError(f"pose {i + 1} must be a list of joint values, got {q!r}")
+            try:
+                out.append([evaluate(x) for x in q])
+            except ExpressionError as e:
+                raise InputError(f"pose {i + 1}: {e}") from None
+        return out
+
+    @field_validator("gamma", mode="before")
+    @classmethod
+    def _gamma(cls, v):
+        if isinstance(v, str) and v.strip() == "minimize":
+            return "minimize"
+        try:
+            g = evaluate(v)
+        except ExpressionError as e:
+            raise InputError(f"gamma must be a positive number or 'minimize': {e}") from None
+        if g <= 0:
+            raise InputError(f"gamma must be positive, got {g}")
+        return g
+
+    @model_validator(mode="after")
+    def _consistent(self) -> "HinfSpec":
+        if self.pose_labels is not None and len(self.pose_labels) != len(self.poses):
+            raise InputError(f"pose_labels: has {len(self.pose_labels)} entries for {len(self.poses)} poses")
+        if self.gamma == "minimize" and self.synthesis.objective == "compliant":
+            raise InputError("synthesis.objective: 'compliant' needs a numeric gamma, not 'minimize'")
+        if self.gamma == "minimize" and self.synthesis.gain_limits is None and self.synthesis.control_rate is None:
+            raise InputError(
+                "gamma: minimize needs synthesis.gain_limits or synthesis.control_rate (in continuous time, "
+                "without limits on the gains the infimum of gamma is 0, approached with infinite stiffness "
+                "and damping)"
+            )
+        return self
+
+
+def spec_error_from_validation(e: ValidationError, source: str = "spec") -> SpecError:
+    """Turn a pydantic error into a `SpecError` naming each wrong field."""
+    lines = []
+    for err in e.errors():
+        loc = ""
+        for part in err["loc"]:
+            if isinstance(part, int):
+                loc += f"[{part + 1}]"  # list entries are numbered from 1, like poses and joints
+            elif part in ("frame_position", "frame_height", "joints") and loc.endswith("]"):
+                continue  # the discriminator tag adds nothing for the reader
+            else:
+                loc += f".{part}" if loc else str(part)
+        msg = err["msg"].removeprefix("Value error, ")
+        if err["type"] == "extra_forbidden":
+            msg = "unknown field"
+        elif err["type"] == "missing":
+            msg = "missing field"
+        lines.append(f"{loc}: {msg}" if loc else msg)
+    return SpecError(f"invalid {source}:\n  " + "\n  ".join(lines))
+
+
+def validate_spec(model, data: Any, method: str, source: str = "spec", *, to_error=None):
+    """Validate ``data`` (a dict from YAML or JSON) as a spec of ``method`` with pydantic ``model``.
+
+    ``method`` is the expected ``method:`` field (a missing field counts as ``hinf``);
+    ``to_error`` turns a pydantic error into a `SpecError` (default
+    `spec_error_from_validation`).  Used by every method module.
+    """
+    if not isinstance(data, dict):
+        raise SpecError(f"invalid {source}: expected a mapping of fields, got {type(data).__name__}")
+    given = data.get("method", "hinf")
+    if given != method:
+        raise SpecError(f"invalid {source}:\n  method: unknown method {given!r}; expected {method!r}")
+    try:
+        return model.model_validate(data)
+    except ValidationError as e:
+        raise (to_error or spec_error_from_validation)(e, source) from None
+
+
+def read_yaml(path: str | Path, what: str = "spec") -> tuple[Any, Path]:
+    """Read a YAML file (a ``what``, for messages); return its content and its folder."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as e:
+        raise SpecError(f"cannot read {what} {str(path)!r}: {e.strerror}") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        raise SpecError(f"{path.name}: not valid YAML: {e}") from None
+    return data, path.resolve().parent
+
+
+def parse_spec(data: Any, source: str = "spec") -> HinfSpec:
+    """Validate a ``method: hinf`` spec given as a dict (already loaded from YAML or JSON)."""
+    return validate_spec(HinfSpec, data, "hinf", source)
+
+
+def load_spec(path: str | Path) -> tuple[HinfSpec, Path]:
+    """Read and validate a YAML spec; return it with the folder it is relative to."""
+    data, base = read_yaml(path)
+    return parse_spec(data, source=Path(path).name), base
