@@ -10,10 +10,10 @@ from impedance_synth.design.modal import (
     cartesian_element_study,
     modal_analysis,
     mode_of_pair,
-    state_matrix,
     study_modes,
 )
 from impedance_synth.core.errors import DimensionError
+from impedance_synth.opspace.plant import state_matrix
 from saldarriaga_reference import C_C, J_PAPER, K_C, M_PAPER
 
 

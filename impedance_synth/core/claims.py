@@ -1,14 +1,16 @@
-"""A claim of a verification report: what was checked, whether it holds, and the numbers.
+"""Claims and reports: what was checked, whether it holds, and the numbers.
 
 Kept apart from the numerical checks so that light layers (the simulation's trajectory
-checks) can report claims without importing the solvers.
+checks) can report claims without importing the solvers.  Every verification of every
+method answers a `Report` (or a subclass with more fields): its ``passed`` is computed from its
+claims, never stored beside them.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
-__all__ = ["Claim"]
+__all__ = ["Claim", "Report"]
 
 
 @dataclass
@@ -34,3 +36,38 @@ class Claim:
 
 def _all_hold(claims: list[Claim]) -> bool:
     return all(c.holds for c in claims if c.required)
+
+
+@dataclass
+class Report:
+    """A verification: its claims, and ``passed`` when every required claim holds.
+
+    Attributes
+    ----------
+    claims : list of Claim
+    """
+
+    claims: list[Claim] = field(default_factory=list)
+
+    @property
+    def passed(self) -> bool:
+        return _all_hold(self.claims)
+
+    @property
+    def failed(self) -> list[Claim]:
+        """The required claims that do not hold."""
+        return [c for c in self.claims if c.required and not c.holds]
+
+    def claim(self, name: str) -> Claim:
+        """The claim called ``name``; `KeyError` listing the names otherwise."""
+        for c in self.claims:
+            if c.name == name:
+                return c
+        raise KeyError(f"no claim {name!r}; the claims are: {', '.join(c.name for c in self.claims)}")
+
+    def to_dict(self) -> dict:
+        return {"passed": self.passed, "claims": [c.to_dict() for c in self.claims]}
+
+    def __str__(self) -> str:
+        return "\n".join(str(c) for c in self.claims)
+

@@ -52,7 +52,6 @@ __all__ = [
     "Mode",
     "ModalAnalysis",
     "ModalStudy",
-    "state_matrix",
     "modal_analysis",
     "mode_of_pair",
     "track_modes",
@@ -196,28 +195,6 @@ def _check_system(M, K, C) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     K = as_matrix("K", K, (n, n))
     C = as_matrix("C", C, (n, n))
     return M, K, C
-
-
-def state_matrix(M, K, C) -> np.ndarray:
-    """A = [[0, I], [-M⁻¹K, -M⁻¹C]], Saldarriaga et al. eq. (23).
-
-    Parameters
-    ----------
-    M : array_like, shape (n, n)
-        Inertia, kg·m² (symmetric positive definite).
-    K : array_like, shape (n, n)
-        Joint stiffness, N·m/rad (need not be symmetric: K_B and K_G are not).
-    C : array_like, shape (n, n)
-        Joint damping, N·m·s/rad.
-
-    Returns
-    -------
-    ndarray, shape (2n, 2n)
-        For the state z = (q, q̇).
-    """
-    M, K, C = _check_system(M, K, C)
-    n = M.shape[0]
-    return np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
 
 
 def mode_of_pair(l1: complex, l2: complex, zero_tol: float = 0.0) -> tuple[str, float, float]:

@@ -110,6 +110,7 @@ from impedance_synth.design.modal import ModalAnalysis, modal_analysis
 from impedance_synth.core.errors import DimensionError, InputError, SingularPoseError, SpecError, UnknownFrameError
 from impedance_synth.core.jsonio import plain
 from impedance_synth.core.expr import numbers
+from impedance_synth.methods.common import matrix_of
 from impedance_synth.methods.schema import Component, Num, RobotSpec, StrictModel, read_yaml, validate_spec
 
 __all__ = ["DampingSpec", "DampingResult", "Claim", "VerifyReport", "parse_spec", "load_spec", "build_model",
@@ -127,26 +128,6 @@ CLUSTER_RTOL = 1e-4
 FD_STEP = 1e-6
 #: Relative rank tolerance of the zero (null-space) modes of a redundant task in a finite-difference A.
 FD_RANK_RTOL = 1e-7
-
-
-# --------------------------------------------------------------------------- numbers
-def matrix_of(field_name: str, value, n: int, *, mention_scalar: bool = False) -> np.ndarray:
-    """A spec matrix: a full n×n list of lists, a diagonal (list of n), or one number (× I).
-
-    ``mention_scalar`` lists "one number" among the accepted forms in the error message.
-    """
-    a = np.asarray(value, dtype=float)
-    if a.ndim == 0:
-        return float(a) * np.eye(n)
-    if a.ndim == 1:
-        if a.size != n:
-            forms = "one number, a diagonal" if mention_scalar else "a diagonal"
-            raise SpecError(f"{field_name}: expected {forms} of {n} numbers or an {n}×{n} matrix, "
-                            f"got {a.size} numbers")
-        return np.diag(a)
-    if a.shape != (n, n):
-        raise SpecError(f"{field_name}: expected an {n}×{n} matrix, got shape {a.shape[0]}×{a.shape[1]}")
-    return a
 
 
 MatrixIn = Union[float, str, list[Num], list[list[Num]]]

@@ -81,7 +81,7 @@ from impedance_synth.core.errors import DimensionError, InputError, SpecError, U
 from impedance_synth.core.jsonio import plain
 from impedance_synth.robots.flexible import FlexibleJointRobot, point_mass
 from impedance_synth.robots.robot import Robot
-from impedance_synth.methods.damping import matrix_of
+from impedance_synth.methods.common import matrix_of
 from impedance_synth.core.expr import ExpressionError, evaluate, numbers
 from impedance_synth.methods.schema import RobotSpec, StrictModel, read_yaml, spec_error_from_validation, validate_spec
 

@@ -10,10 +10,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from impedance_synth.core.validate import as_matrix
+from impedance_synth.core.validate import as_matrix, check_spd
 from impedance_synth.core.errors import DimensionError
 
-__all__ = ["LinearPlant"]
+__all__ = ["LinearPlant", "state_matrix"]
 
 
 @dataclass(frozen=True)
@@ -68,3 +68,30 @@ class LinearPlant:
     def n_outputs(self) -> int:
         """Number p of weighted outputs y."""
         return self.C.shape[0]
+
+
+def state_matrix(M, K, C) -> np.ndarray:
+    """A = [[0, I], [-M⁻¹K, -M⁻¹C]] of ``M q̈ + C q̇ + K q = 0``, Saldarriaga et al. eq. (23).
+
+    The one place this matrix is written: the designs, the checks, the modal analysis and the
+    simulation's references all take it from here.
+
+    Parameters
+    ----------
+    M : array_like, shape (n, n)
+        Inertia, kg·m² (symmetric positive definite).
+    K : array_like, shape (n, n)
+        Joint stiffness, N·m/rad (need not be symmetric: K_B and K_G are not).
+    C : array_like, shape (n, n)
+        Joint damping, N·m·s/rad.
+
+    Returns
+    -------
+    ndarray, shape (2n, 2n)
+        For the state z = (q, q̇).
+    """
+    M = check_spd("M", M)
+    n = M.shape[0]
+    K = as_matrix("K", K, (n, n))
+    C = as_matrix("C", C, (n, n))
+    return np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
