@@ -11,10 +11,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from impedance_synth.plotting.hinf import plot_sigma  # noqa: E402
+import impedance_synth as isx  # noqa: E402
 from impedance_synth.methods.build import build_problem  # noqa: E402
-from impedance_synth.methods.hinf import solve_file  # noqa: E402
-from impedance_synth.methods.schema import load_spec  # noqa: E402
+from impedance_synth.plotting.hinf import plot_sigma  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -22,13 +21,12 @@ ROOT = Path(__file__).resolve().parent.parent
 def main() -> Path:
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.6), sharey=True)
     for ax, name in zip(axes, ["larby_two_link_gamma10", "larby_two_link_gamma0p1"]):
-        path = ROOT / "problems" / f"{name}.yaml"
-        result = solve_file(path)
-        spec, base = load_spec(path)
-        plants = build_problem(spec, base).plants
+        problem = isx.load(ROOT / "problems" / f"{name}.yaml")
+        result = problem.solve()
+        plants = build_problem(problem.spec, problem.base_dir).plants
         k = np.round(result.k, 1).tolist()
         b = np.round(result.b, 1).tolist()
-        plot_sigma(plants, result.K, result.gamma, ax=ax, title=f"γ = {spec.gamma:g}: k = {k}, b = {b}")
+        plot_sigma(plants, result.K, result.gamma, ax=ax, title=f"γ = {problem.spec.gamma:g}: k = {k}, b = {b}")
     fig.tight_layout()
     out = ROOT / "docs" / "two_link_sigma.png"
     fig.savefig(out, dpi=110)

@@ -16,13 +16,10 @@ from impedance_synth.analysis.admittance import (
     admittance_1dof,
     admittance_error,
     desired_admittance,
-    frequency_test,
-    kyp_test,
-    passivity_map,
     passivity_margin,
     passivity_region,
-    positive_real,
 )
+from impedance_synth.analysis.positive_real import frequency_test, kyp_test, positive_real
 from impedance_synth.design.flexible import (
     closed_loop_model,
     gains_from_shaped,
@@ -31,6 +28,7 @@ from impedance_synth.design.flexible import (
 )
 from impedance_synth.core.errors import DimensionError
 from impedance_synth.plotting.flexible import poles_zeros
+from impedance_synth.workflows.studies import passivity_map
 
 #: §IV-A: M = J = 3 kg, K = 1e6 N/m, D = 1 N·s/m, K_φ = 100 N/m, D_φ = 10 N·s/m.
 M, J, K, D = 3.0, 3.0, 1e6, 1.0

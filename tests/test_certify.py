@@ -1,4 +1,4 @@
-"""Workspace certification: regions, sampling, IK, the checks at every pose, resume, cutting planes."""
+"""Workspace certification: regions, sampling, the checks at every pose, resume, cutting planes."""
 
 import csv
 import json
@@ -17,6 +17,7 @@ from impedance_synth.core.errors import SpecError
 from impedance_synth.opspace import linearize
 from impedance_synth.opspace.batch import linearize_batch
 from impedance_synth.robots import iiwa14, planar_2link
+from impedance_synth.robots.ik import IK_TOL
 from impedance_synth.methods.build import build_problem
 from impedance_synth.methods.hinf import solve, verify
 from impedance_synth.methods.schema import load_spec, parse_spec
@@ -119,20 +120,6 @@ def test_sampling_is_seeded_and_in_the_box():
     assert cz.sample_region(r, 401, grid=True).shape == (441, 2)  # ⌈√401⌉ = 21 per axis
 
 
-def test_ik_reaches_targets_within_limits():
-    robot = iiwa14()
-    q_ref = np.array([0, 0.5, 0, -1.5708, 0, -0.5, 0])
-    rng = np.random.default_rng(1)
-    for target in robot.frame_position(q_ref, "iiwa_link_ee") + rng.uniform(-0.15, 0.15, (10, 3)):
-        q, err, ok = cz.solve_ik(robot, "iiwa_link_ee", target, q_ref)
-        assert ok and err <= cz.IK_TOL
-        np.testing.assert_allclose(robot.frame_position(q, "iiwa_link_ee"), target, atol=cz.IK_TOL)
-        assert np.all(q >= robot.lower_limits) and np.all(q <= robot.upper_limits)
-    # beyond reach (the arm is about 1.3 m long): reported, with the distance left
-    q, err, ok = cz.solve_ik(robot, "iiwa_link_ee", [2.0, 0.0, 0.4], q_ref, restarts=1)
-    assert not ok and err > 0.5
-
-
 # ------------------------------------------------------------------------------------ checks
 
 
@@ -212,10 +199,10 @@ def test_ee_region_and_unreachable_targets(client, tmp_path, two_link_10):
     for r in rep.records:
         reach = np.hypot(*r["target"][:2])
         if r["status"] == "ik_failed":
-            assert reach > 2.0 - 1e-6 and r["ik_error"] > cz.IK_TOL
+            assert reach > 2.0 - 1e-6 and r["ik_error"] > IK_TOL
         else:
             assert reach < 2.0
-            np.testing.assert_allclose(robot.frame_position(r["q"], "ee"), r["target"], atol=cz.IK_TOL)
+            np.testing.assert_allclose(robot.frame_position(r["q"], "ee"), r["target"], atol=IK_TOL)
     assert 0 < rep.counts["ik_failed"] < 40
 
 

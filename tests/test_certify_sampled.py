@@ -24,6 +24,7 @@ from impedance_synth.opspace.batch import linearize_batch
 from impedance_synth.methods.build import build_problem
 from impedance_synth.methods.hinf import solve, solve_file
 from impedance_synth.methods.schema import load_spec, parse_spec
+from impedance_synth.plotting.certify import plot_region_map
 
 ROOT = Path(__file__).resolve().parent.parent
 UR5 = ROOT / "problems" / "ur5_position_wrist_1khz.yaml"
@@ -276,5 +277,5 @@ def test_two_link_with_a_rate_and_a_map(client, tmp_path):
         assert r["spectral_radius"] == pytest.approx(_rho_reference(doc, r["q"], 1 / 500.0), rel=RTOL_BATCHED)
         assert r["discrete_norm"] <= doc["gamma"]
     assert (tmp_path / "larby_two_link_gamma10.certify.png").stat().st_size > 0
-    ax = cz.plot_region_map(rep)
+    ax = plot_region_map(rep)
     assert "sampled ℓ2 gain at 500 Hz" in ax.figure.axes[-1].get_ylabel()

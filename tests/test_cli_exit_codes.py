@@ -173,3 +173,43 @@ def test_hinf_tables_print_labels_and_poses_literally():
     # poses are numbered from 1
     rows = [line for line in text.splitlines() if "[nan, inf]" in line]
     assert [r.split("│")[1].strip() for r in rows] == ["1", "2"]
+
+
+@pytest.fixture(scope="module")
+def two_link_result(tmp_path_factory):
+    out = tmp_path_factory.mktemp("result")
+    res = run("solve", TWO_LINK, "-o", out, "-q")
+    assert res.exit_code == 0, res.output
+    import json
+
+    return json.loads((out / "larby_two_link_gamma10.json").read_text())
+
+
+@pytest.mark.parametrize("change, words", [
+    (lambda d: d["gains"].update(k=["a", "b"]), "simulation.gains.k: expected numbers"),
+    (lambda d: d["gains"].update(k=[[1.0, 2.0]]), "simulation.gains.k: expected 2 numbers, got shape (1, 2)"),
+    (lambda d: d.update(gains="x"), "gains must be a mapping"),
+    (lambda d: d.update(gamma="big"), "gamma must be a positive number"),
+    (lambda d: d.update(spec_dir=5), "spec_dir must be a folder"),
+    (lambda d: d.update(spec="nope"), "expected a mapping of fields"),
+    (lambda d: d.update(method="flexible"), "cannot be simulated"),
+])
+def test_a_wrong_result_to_simulate_exits_2_naming_the_field(two_link_result, tmp_path, change, words):
+    """Whatever a result file holds, simulating it is an error of the package (exit 2), never a bug."""
+    import copy
+    import json
+
+    doc = copy.deepcopy(two_link_result)
+    change(doc)
+    path = tmp_path / "tampered.json"
+    path.write_text(json.dumps(doc))
+    res = run("simulate", path, "-o", tmp_path / "out", "--no-plots", "--duration", "0.2")
+    assert res.exit_code == 2, res.output
+    assert words in res.output and BUG_LINE not in res.output
+
+
+def test_a_method_that_is_not_a_string_exits_2(tmp_path):
+    path = tmp_path / "m.json"
+    path.write_text('{"method": [1], "spec": {}}')
+    res = run("verify", path)
+    assert res.exit_code == 2 and "method must be a string" in res.output, res.output

@@ -62,7 +62,7 @@ def test_table_1_cases(results, case):
     """Each case's q*, ξ and K as Table 1 gives them; the closed loop checked independently."""
     r = results[case]
     q, xi, K = TABLE_1[case]
-    np.testing.assert_allclose(r.q_star, np.full(7, q), rtol=1e-15)
+    np.testing.assert_allclose(r.poses[0]["q"], np.full(7, q), rtol=1e-15)
     np.testing.assert_allclose(r.xi, np.broadcast_to(xi, (7,)), rtol=1e-15)
     if K is not None:
         np.testing.assert_allclose(r.K, K, rtol=1e-14)
@@ -124,6 +124,26 @@ def test_damping_contract_keys(results):
     assert all({"zeta", "omega_n"} <= set(m) for m in doc["modes"])
     np.testing.assert_allclose([m["zeta"] for m in doc["modes"]], np.sqrt(2) / 2, atol=1e-7)
     assert doc["verification"]["passed"] is True
+    assert doc["poses"] == [{"q": [0.25] * 7}] and "q_star" not in doc       # one field name for the pose
+
+
+def test_results_share_the_base_and_report_claims(results, modal_result):
+    """Both results are `methods.base.Result`s: passed from their claims, a `Report`, the method name."""
+    from impedance_synth.core.claims import Report
+    from impedance_synth.methods.base import Result
+
+    for r, method in ((results["C1"], "damping"), (modal_result, "modal")):
+        assert isinstance(r, Result) and r.method == method == r.to_dict()["method"]
+        assert isinstance(r.report, Report) and r.report.passed is r.passed is True
+        assert r.to_dict()["verification"] == r.report.to_dict()
+    assert isinstance(spec_damping.verify(json.loads(json.dumps(results["C1"].to_dict()))), Report)
+
+
+@pytest.mark.parametrize("module, problem", [("damping", "coleman_panda_C1"), ("modal", "saldarriaga_panda_modal")])
+def test_solve_file_rejects_an_option_it_does_not_take(module, problem):
+    module = spec_damping if module == "damping" else spec_modal
+    with pytest.raises(SpecError, match=r"solve_file of method .(damping|modal).: unknown option\(s\) solver; it takes no option"):
+        module.solve_file(PROBLEMS / f"{problem}.yaml", solver="MOSEK")
 
 
 def test_explicit_inertia_spec():
@@ -151,6 +171,7 @@ def test_modal_contract_keys_and_table(modal_result):
     assert st["element"] == [[3, 5]] and st["matrix"] == "C_C" and len(st["values"]) == 81
     assert np.array(st["zeta"], dtype=float).shape == (7, 81)
     assert any("positive definiteness" in f for f in st["flags"])
+    assert doc["poses"] == [] and "q" not in doc                         # explicit M and J: no pose
 
 
 def test_modal_spec_with_a_robot_wrench_and_velocity():

@@ -22,7 +22,7 @@ from impedance_synth.sim.flexible import (
     FlexibleController,
     StepTorque,
     gravity_compensation,
-    simulate,
+    simulate_flexible,
     simulate_shaped,
     simulate_target,
 )
@@ -236,7 +236,7 @@ def test_storage_never_increases_without_input(two_link_arm, damped):
     """Proposition 2 (ii): with τ_e = τ_u = 0 the storage H_NCL (41) never increases (is conserved for D = 0)."""
     arm = two_link_arm if damped else FlexibleJointRobot(two_link_arm.link, two_link_arm.J, two_link_arm.K, 0.0)
     ctrl = FlexibleController(arm, 0.5 * arm.J, 1.5 * arm.K, outer_loop=False)
-    r = simulate(arm, ctrl, 0.4, q0=[0.3, 0.5], theta0=[0.32, 0.45], qd0=[0.5, -1.0], thetad0=[0.0, 0.5],
+    r = simulate_flexible(arm, ctrl, 0.4, q0=[0.3, 0.5], theta0=[0.32, 0.45], qd0=[0.5, -1.0], thetad0=[0.0, 0.5],
                  rtol=1e-10, atol=1e-12, n_samples=801)
     H = r.storage
     if damped:
@@ -251,7 +251,7 @@ def test_physical_arm_and_closed_loop_40_have_the_same_trajectories(two_link_arm
     arm = two_link_arm
     ctrl = FlexibleController(arm, 0.4 * arm.J, 2.0 * arm.K, K_phi=[200.0, 100.0], D_phi=[20.0, 10.0], q_d=[0.3, 0.6])
     tau = StepTorque(2, 1, 5.0, 0.05)
-    r1 = simulate(arm, ctrl, 0.3, tau_e=tau, rtol=1e-10, atol=1e-12)
+    r1 = simulate_flexible(arm, ctrl, 0.3, tau_e=tau, rtol=1e-10, atol=1e-12)
     r2 = simulate_shaped(arm, ctrl, 0.3, tau_e=tau, rtol=1e-10, atol=1e-12)
     assert np.max(np.abs(r1.q - r1.q[0])) > 1e-3  # the step moved the arm
     np.testing.assert_allclose(r1.q, r2.q, atol=1e-9)
@@ -266,7 +266,7 @@ def test_gravity_compensation_holds_the_pose(two_link_arm):
     _, qbar = gravity_compensation(arm, K_e, ctrl.phi_d)
     np.testing.assert_allclose(K_e @ (ctrl.phi_d - qbar), arm.gravity(qbar), atol=1e-9)
     np.testing.assert_allclose(qbar, [0.3, 0.6], atol=1e-10)
-    r = simulate(arm, ctrl, 0.2, rtol=1e-10, atol=1e-12, n_samples=21)
+    r = simulate_flexible(arm, ctrl, 0.2, rtol=1e-10, atol=1e-12, n_samples=21)
     assert np.max(np.abs(r.q - [0.3, 0.6])) < 1e-9
 
 
@@ -293,7 +293,7 @@ def test_equilibrium_under_load_matches_statics(two_link_arm):
     q0, phi0 = x[:2], x[2:]
     theta0 = np.linalg.solve(arm.K, K_e @ phi0 - (K_e - arm.K) @ q0)     # (42) inverted
     assert np.max(np.abs(q0 - q_d)) > 1e-3                                # the load moved it
-    r = simulate(arm, ctrl, 0.2, tau_e=tau_e, q0=q0, theta0=theta0, rtol=1e-10, atol=1e-12, n_samples=11)
+    r = simulate_flexible(arm, ctrl, 0.2, tau_e=tau_e, q0=q0, theta0=theta0, rtol=1e-10, atol=1e-12, n_samples=11)
     assert np.max(np.abs(r.q - q0)) < 1e-8
     assert np.max(np.abs(r.phi - phi0)) < 1e-8
 

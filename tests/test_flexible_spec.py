@@ -11,6 +11,7 @@ from typer.testing import CliRunner
 from impedance_synth.cli.app import app
 from impedance_synth.core.errors import SpecError
 from impedance_synth.methods import flexible as fx
+from impedance_synth.methods.flexible import method as fx_method
 from impedance_synth.methods.registry import method_module
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -37,7 +38,8 @@ def solved(tmp_path_factory):
 
 
 def test_method_registered():
-    assert method_module("flexible") is fx
+    assert method_module("flexible") is fx_method
+    assert fx_method.solve is fx.solve and fx_method.verify is fx.verify
 
 
 def test_cli_solve_writes_the_contract_keys(solved):
@@ -142,9 +144,11 @@ def test_non_passive_design_exits_1(tmp_path):
     assert "unstable" in doc["time_response"]["skipped"]
 
 
-def test_solve_file_ignores_unknown_options():
-    r = fx.solve_file(ONE_DOF, solver=None, simulate=False, colour="red")
+def test_solve_file_rejects_unknown_options():
+    r = fx.solve_file(ONE_DOF, solver=None, simulate=False)
     assert r.passed and r.name == "donaire_1dof" and r.time_response is None
+    with pytest.raises(SpecError, match=r"solve_file of method 'flexible': unknown option\(s\) colour"):
+        fx.solve_file(ONE_DOF, simulate=False, colour="red")
 
 
 def test_shaped_design_and_relative_factors():
@@ -185,4 +189,4 @@ def test_seven_dof_time_response_short():
     runs = {x["label"]: x for x in r.time_response["runs"]}
     assert runs["design"]["max_error"] < 0.8 * runs["J_e = 1 J"]["max_error"]
     # the static deflection 10/K_θ = 0.01 rad is reached within the spring K_e = 2K in series
-    assert abs(runs["design"]["q_final"] - r.pose[1] - 0.01) < 1e-3
+    assert abs(runs["design"]["q_final"] - r.poses[0].q[1] - 0.01) < 1e-3

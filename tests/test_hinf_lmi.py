@@ -13,16 +13,18 @@ from impedance_synth.analysis.certificates import (
     check_lmi_certificate,
     verify_design,
 )
-from impedance_synth.design import hinf as hinf_lmi
 from impedance_synth.design.hinf import (
     COMPLIANT_RTOL,
     DEFAULT_SOLVER,
+    SOLVERS,
     GainLimits,
     HinfDesign,
     lmi_gamma,
     lmi_matrix,
     synthesize,
 )
+from impedance_synth.design.hinf.limits import Bounds
+from impedance_synth.design.hinf.sdp import build_sdp
 from impedance_synth.opspace.plant import LinearPlant
 from impedance_synth.core.errors import DimensionError, InfeasibleError, SolverFailedError
 from two_link_reference import POSES, W1, W2, plant_from, two_link_lambda, two_link_plants
@@ -239,8 +241,8 @@ def test_compliant_with_limits_scales_them(plants):
 
 
 def test_compliant_problem_is_dpp(plants):
-    bounds = hinf_lmi._Bounds.resolve(None, 2)
-    sdp = hinf_lmi._build(plants, "diagonal", 1.0, bounds, 1e-6, compliant_ref=(np.ones(2), np.ones(2)))
+    bounds = Bounds.resolve(None, 2)
+    sdp = build_sdp(plants, "diagonal", 1.0, bounds, 1e-6, compliant_ref=(np.ones(2), np.ones(2)))
     assert isinstance(sdp.scale, cp.Parameter) and sdp.problem.is_dcp(dpp=True)
 
 
@@ -306,7 +308,7 @@ def test_mosek_fixed_gamma(plants):
 
 
 def test_default_solver_is_a_known_one():
-    assert DEFAULT_SOLVER in hinf_lmi.SOLVERS and DEFAULT_SOLVER in cp.installed_solvers()
+    assert DEFAULT_SOLVER in SOLVERS and DEFAULT_SOLVER in cp.installed_solvers()
 
 
 # ------------------------------------------------------------------------------------------

@@ -16,7 +16,7 @@ from typer.testing import CliRunner
 
 from impedance_synth.analysis.sampled import discrete_hinf_norm, open_loop_zoh, spectral_radius
 from impedance_synth.cli.app import app
-from impedance_synth.design.hinf import GainLimits, synthesize
+from impedance_synth.design.hinf import synthesize
 from impedance_synth.design.sampled import zoh
 from impedance_synth.core.errors import InfeasibleError
 from impedance_synth.methods.build import build_problem

@@ -197,12 +197,13 @@ def test_task_space_damping_design_has_its_modes_on_the_arm(tmp_path):
 
 def test_online_task_damping_keeps_the_ratios_at_every_pose(tmp_path):
     """simulation.online for a task-space design: D_x(q) from Λ(q) gives ζ = ξ at every pose."""
-    from impedance_synth.workflows.scenario import _damping_parts, load_design, parse_simulation
+    from impedance_synth.workflows.scenario_designs import damping_parts, load_design
+    from impedance_synth.workflows.scenario_spec import parse_simulation
 
     spec = tmp_path / "task.yaml"
     spec.write_text(yaml.safe_dump(TASK_2LINK))
     design = load_design(spec)
-    robot, c, _ = _damping_parts(design, parse_simulation({"online": True}))
+    robot, c, _ = damping_parts(design, parse_simulation({"online": True}))
     assert isinstance(c, TaskPotential) and c.online
     K = np.array([[400.0, 50.0], [50.0, 900.0]])
     h = c.h_c

@@ -21,6 +21,8 @@ from impedance_synth.cli.app import app
 from impedance_synth.core.errors import SpecError
 from impedance_synth.methods import damping as spec_damping
 from impedance_synth.methods import modal as spec_modal
+from impedance_synth.methods.damping.method import damping_mismatches
+from impedance_synth.methods.modal.method import modal_mismatches
 
 ROOT = Path(__file__).resolve().parent.parent
 PROBLEMS = ROOT / "problems"
@@ -151,8 +153,7 @@ def test_round_off_in_the_inputs_is_not_a_disagreement(docs, problem):
     spec[key] = (np.asarray(spec[key]) * (1 + 1e-15 * rng.standard_normal(len(spec[key])))).tolist()
     other = as_json(module.solve(spec, Path(doc["spec_dir"])))
     other["spec"] = doc["spec"]
-    mismatches = (spec_damping._damping_mismatches if module is spec_damping else spec_modal._modal_mismatches)(
-        doc, other)
+    mismatches = (damping_mismatches if module is spec_damping else modal_mismatches)(doc, other)
     assert [str(m) for m in mismatches if not m.path.startswith("verification.claims")] == []
 
 

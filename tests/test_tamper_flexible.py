@@ -104,6 +104,8 @@ def test_passivity_margin_edit_is_named(solved):
     (lambda d: d.pop("cases"), r"cases: missing"),
     (lambda d: d["cases"].pop(), r"cases: 8 entries stored, 9 recomputed"),
     (lambda d: d["spec"]["design"].update(K_F=0.8), r"K_F\[1\]\[1\]: stored 0\.9, recomputed 0\.8"),
+    (lambda d: d["poses"][0]["q"].__setitem__(0, 0.5), r"poses\[1\]\.q\[1\]: stored 0\.5, recomputed 0"),
+    (lambda d: d.update(pose=d.pop("poses")[0]["q"]), r"pose: a field that verify does not produce"),
 ])
 def test_malformed_or_disagreeing_documents_name_the_field(solved, edit, match):
     doc = copy.deepcopy(solved("1dof")[0])

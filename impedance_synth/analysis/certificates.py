@@ -1,32 +1,37 @@
 """Independent re-checks of H∞ designs (Larby & Forni): never take a solver's word alone.
 
-* :func:`hinf_norm` — closed-loop H∞ norm from ``F_d`` to ``y`` at a pose, by python-control
-  (slycot's ``ab13dd``); :func:`hinf_norm_hamiltonian` — the same by a Boyd–Balakrishnan
-  level-set iteration on a Hamiltonian matrix, in numpy only, as a second opinion.
+Everything is re-assembled from the paper's definitions, never taken from the synthesis code:
+
 * :func:`check_lmi_certificate` — re-assembles ``M̄`` of eq. (8) from the returned ``Q, L``
-  and checks its eigenvalues, the sparsity of LMI 2 and the signs of Lemma 1.
+  (:mod:`impedance_synth.analysis.lmi`) and checks its eigenvalues, the sparsity of LMI 2 and
+  the signs of Lemma 1.
 * :func:`is_positive_real` — passivity of the linearised closed loop at the co-located port
-  ``F_d → ż_d``, by a KYP LMI and on a frequency grid.
-* :func:`verify_gains`, :func:`verify_design` — reports that gather all of the above, with
-  the LMI bound γ and the true worst-case norm side by side.
+  ``F_d → ż_d`` (Theorem 1), by the positive-real test of
+  :mod:`impedance_synth.analysis.positive_real` (frequency grid and KYP LMI), with Theorem 1's
+  storage function tried first as the KYP certificate.
+* :func:`verify_gains`, :func:`verify_design` — reports that gather these and the closed-loop
+  H∞ norms (:mod:`impedance_synth.analysis.hinf_norm`), with the LMI bound γ and the true
+  worst-case norm side by side.
+
+The report types are in :mod:`impedance_synth.analysis.reports` and importable from here.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 
-import cvxpy as cp
 import numpy as np
 
-from impedance_synth.core.validate import as_matrix
-from impedance_synth.design.hinf import HinfDesign, lmi_gamma, lmi_matrix
-from impedance_synth.opspace.plant import LinearPlant
-from impedance_synth.core.errors import DimensionError, InputError, InputTypeError
-from impedance_synth.core.claims import Claim, _all_hold
 from impedance_synth.analysis.hinf_norm import _check_K, hinf_norm
-from impedance_synth.analysis.sampled import discrete_hinf_norm, sampled_lmi_matrix, spectral_radius
+from impedance_synth.analysis.lmi import gain_matrix, lmi_gamma, lmi_matrix
+from impedance_synth.analysis.positive_real import frequency_test, kyp_residual, kyp_test, split_realization
+from impedance_synth.analysis.reports import DesignReport, GainReport, LmiCertificateCheck, PassivityCheck
+from impedance_synth.analysis.sampled import discrete_hinf_norm, spectral_radius
+from impedance_synth.core.claims import Claim, _all_hold
+from impedance_synth.core.errors import DimensionError, InputError, InputTypeError
+from impedance_synth.core.validate import as_matrix
+from impedance_synth.opspace.plant import LinearPlant
 
 __all__ = [
     "Claim",
@@ -49,250 +54,15 @@ STRUCTURE_RTOL = 1e-9
 GAIN_DIAG_RTOL = 1e-8
 #: Passivity is checked for ``G + δI`` with ``δ = PASSIVITY_RTOL · max_ω ‖G(jω)‖₂``.
 PASSIVITY_RTOL = 1e-6
-#: Violation of the KYP LMI allowed in the numpy re-check, relative to ``‖P‖‖A‖``.
-KYP_RTOL = 1e-9
+#: Violation of the KYP LMI allowed for Theorem 1's storage ``blkdiag(K1, Λ)`` (exact, so only
+#: round-off), relative to ``‖P‖·max(‖A‖, ‖B‖) + ‖C‖``.
+STORAGE_RTOL = 1e-9
 #: Relative tolerance of ``‖K_design − L Q⁻¹‖`` in :func:`verify_design`.
 CONSISTENCY_RTOL = 1e-8
 #: Relative slack of "true norm ≤ smallest γ certified by Q, L" (accuracy of the norm).
 NORM_VS_LMI_RTOL = 1e-6
-
-
-# --------------------------------------------------------------------------------------------
-# Result types
-# --------------------------------------------------------------------------------------------
-
-
-def _jsonable(v):
-    """Plain Python types for JSON (floats stay floats, inf and nan included)."""
-    if isinstance(v, np.ndarray):
-        return v.tolist()
-    if isinstance(v, (np.floating, np.integer, np.bool_)):
-        return v.item()
-    if isinstance(v, list):
-        return [_jsonable(x) for x in v]
-    return v
-
-
-def _claims_text(title: str, claims: list[Claim]) -> str:
-    return "\n".join([title] + [f"  {c}" for c in claims])
-
-
-@dataclass
-class LmiCertificateCheck:
-    """Outcome of :func:`check_lmi_certificate`.
-
-    Attributes
-    ----------
-    passed : bool
-        Every claim holds.
-    claims : list of Claim
-    max_eig : ndarray, shape (n_poses,)
-        Largest eigenvalue of ``M̄(P_i, γ, Q, L)`` per pose (must be < 0).
-    min_eig_Q : float
-        Smallest eigenvalue of Q (must be > 0).
-    gamma : float
-        The γ that was checked.
-    gamma_lmi : float
-        Smallest γ that these ``Q, L`` certify (``max_i`` of :func:`lmi_gamma`).
-    K : ndarray, shape (N, 2N)
-        ``L Q⁻¹``, recomputed.
-    k, b : ndarray, shape (N,), or None
-        Diagonals of K1 and K2 (structure "diagonal").
-    offdiag_rel : float or None
-        Largest off-diagonal entry of K1, K2 relative to the largest diagonal entry.
-    """
-
-    passed: bool
-    claims: list[Claim]
-    max_eig: np.ndarray
-    min_eig_Q: float
-    gamma: float
-    gamma_lmi: float
-    K: np.ndarray
-    k: np.ndarray | None = None
-    b: np.ndarray | None = None
-    offdiag_rel: float | None = None
-
-    def summary(self) -> str:
-        return _claims_text(f"LMI certificate at γ = {self.gamma:.6g}: {'passed' if self.passed else 'FAILED'}",
-                            self.claims)
-
-    def to_dict(self) -> dict:
-        """JSON-ready dict (lists and floats)."""
-        return {
-            "passed": self.passed, "claims": [c.to_dict() for c in self.claims],
-            "max_eig": _jsonable(self.max_eig), "min_eig_Q": self.min_eig_Q, "gamma": self.gamma,
-            "gamma_lmi": self.gamma_lmi, "K": _jsonable(self.K), "k": _jsonable(self.k), "b": _jsonable(self.b),
-            "offdiag_rel": self.offdiag_rel,
-        }
-
-
-@dataclass
-class PassivityCheck:
-    """Outcome of :func:`is_positive_real` at one pose.
-
-    Attributes
-    ----------
-    passive : bool
-        Both verdicts hold (frequency domain and, if run, KYP).
-    stable : bool
-        All closed-loop poles in the open left half-plane.
-    frequency : bool
-        Stable and ``λ_min(G(jω) + G(jω)ᴴ) ≥ −2δ`` on the grid.
-    kyp : bool or None
-        A KYP certificate P was found and re-checked; ``None`` if not run.
-    freq_min_eig : float
-        ``min_ω λ_min(G(jω) + G(jω)ᴴ)`` on the grid, in (m/s)/N (or rad/s per N·m).
-    omega_at_min : float
-        Frequency of that minimum, rad/s.
-    freq_scale : float
-        ``max_ω ‖G(jω)‖₂`` on the grid, same units as ``freq_min_eig``.
-    delta : float
-        The shift δ of both verdicts (``G + δI`` is checked), same units.
-    kyp_status : str
-        cvxpy status of the KYP feasibility problem ("optimal", "infeasible", "solver_error",
-        "not_run").
-    P : ndarray, shape (2N, 2N), or None
-        The KYP storage matrix, ``V = xᵀ P x``.
-    """
-
-    passive: bool
-    stable: bool
-    frequency: bool
-    kyp: bool | None
-    freq_min_eig: float
-    omega_at_min: float
-    freq_scale: float
-    delta: float = 0.0
-    kyp_status: str = "not_run"
-    P: np.ndarray | None = None
-
-    def to_dict(self) -> dict:
-        """JSON-ready dict, without the matrix P."""
-        return {
-            "passive": self.passive, "stable": self.stable, "frequency": self.frequency, "kyp": self.kyp,
-            "freq_min_eig": self.freq_min_eig, "omega_at_min": self.omega_at_min, "freq_scale": self.freq_scale,
-            "delta": self.delta, "kyp_status": self.kyp_status,
-        }
-
-
-class _PerPoseNorms:
-    """``hinf_norms``: the per-pose H∞ norms of a report (its ``norms``)."""
-
-    norms: np.ndarray
-
-    @property
-    def hinf_norms(self) -> np.ndarray:
-        return self.norms
-
-
-@dataclass
-class GainReport(_PerPoseNorms):
-    """Outcome of :func:`verify_gains`.
-
-    Attributes
-    ----------
-    passed : bool
-        Every claim holds.
-    claims : list of Claim
-    norms : ndarray, shape (n_poses,)
-        Closed-loop H∞ norm from ``F_d`` to ``y`` per pose (inf if unstable).
-    worst_norm : float
-        ``max(norms)``: the true worst-case L2 gain of the linearisations.
-    gamma : float or None
-        The bound that was checked (the LMI bound for a design).
-    labels : list of str
-    K : ndarray, shape (N, 2N)
-    passivity : list of PassivityCheck
-        One per pose.
-    sample_time : float or None
-        Sample time h (s) of the zero-order-hold controller that was checked, if any.
-    spectral_radii : ndarray, shape (n_poses,), or None
-        Spectral radius of the sampled closed loop per pose (< 1: stable at that rate).
-    discrete_norms : ndarray, shape (n_poses,), or None
-        ℓ2 gain of the sampled closed loop per pose (inf if unstable at that rate).
-    """
-
-    passed: bool
-    claims: list[Claim]
-    norms: np.ndarray
-    worst_norm: float
-    gamma: float | None
-    labels: list[str]
-    K: np.ndarray
-    passivity: list[PassivityCheck] = field(default_factory=list)
-    sample_time: float | None = None
-    spectral_radii: np.ndarray | None = None
-    discrete_norms: np.ndarray | None = None
-
-    def summary(self) -> str:
-        g = "—" if self.gamma is None else f"{self.gamma:.6g}"
-        verdict = "passed" if self.passed else "FAILED"
-        head = f"gains: γ bound {g}, true worst-case H∞ norm {self.worst_norm:.6g}: {verdict}"
-        rows = [f"  {lab or i}: ‖·‖∞ = {nrm:.6g}" for i, (lab, nrm) in enumerate(zip(self.labels, self.norms))]
-        return "\n".join([_claims_text(head, self.claims)] + rows)
-
-    def to_dict(self) -> dict:
-        """JSON-ready dict (lists and floats; inf marks an unstable pose)."""
-        d = {
-            "passed": self.passed, "claims": [c.to_dict() for c in self.claims], "gamma": self.gamma,
-            "worst_norm": self.worst_norm, "hinf_norms": _jsonable(self.norms), "labels": list(self.labels),
-            "K": _jsonable(self.K), "passivity": [c.to_dict() for c in self.passivity],
-        }
-        if self.sample_time is not None:
-            d.update(sample_time=self.sample_time, spectral_radii=_jsonable(self.spectral_radii),
-                     discrete_norms=_jsonable(self.discrete_norms))
-        return d
-
-
-@dataclass
-class DesignReport(_PerPoseNorms):
-    """Outcome of :func:`verify_design`: certificate re-check plus the gains' true norms.
-
-    Attributes
-    ----------
-    passed : bool
-        Every claim holds.
-    claims : list of Claim
-        Certificate claims, then gain claims.
-    gamma : float
-        The LMI bound of the design.
-    gamma_lmi : float
-        Smallest γ that the design's ``Q, L`` certify.
-    worst_norm : float
-        True worst-case closed-loop H∞ norm over the poses (``≤ gamma_lmi`` for a valid
-        certificate; usually well below, LMI 2 being conservative).
-    norms : ndarray, shape (n_poses,)
-    certificate : LmiCertificateCheck
-    gains : GainReport
-    """
-
-    passed: bool
-    claims: list[Claim]
-    gamma: float
-    gamma_lmi: float
-    worst_norm: float
-    norms: np.ndarray
-    certificate: LmiCertificateCheck
-    gains: GainReport
-
-    def summary(self) -> str:
-        head = (f"design: LMI bound γ = {self.gamma:.6g} (Q, L certify down to {self.gamma_lmi:.6g}), "
-                f"true worst-case H∞ norm {self.worst_norm:.6g}: {'passed' if self.passed else 'FAILED'}")
-        return _claims_text(head, self.claims)
-
-    def to_dict(self) -> dict:
-        """JSON-ready dict (lists and floats)."""
-        return {
-            "passed": self.passed, "claims": [c.to_dict() for c in self.claims], "gamma": self.gamma,
-            "gamma_lmi": self.gamma_lmi, "worst_norm": self.worst_norm, "hinf_norms": _jsonable(self.norms),
-            "certificate": self.certificate.to_dict(), "gains": self.gains.to_dict(),
-        }
-
-
-# --------------------------------------------------------------------------------------------
-# Norms
-# --------------------------------------------------------------------------------------------
+#: Attributes :func:`verify_design` reads from a design (a :class:`~impedance_synth.design.hinf.HinfDesign`).
+DESIGN_ATTRIBUTES = ("gamma", "Q", "L", "K", "structure")
 
 
 # --------------------------------------------------------------------------------------------
@@ -334,7 +104,7 @@ def check_lmi_certificate(
         the solver's tolerance.
     sample_time : float, optional
         Sample time h (s) of a zero-order-hold controller: M̄ is then the sampled-data LMI
-        (:func:`impedance_synth.analysis.sampled.sampled_lmi_matrix`, assembled from
+        (:func:`impedance_synth.analysis.lmi.lmi_matrix` with a sample time, assembled from
         python-control's discretisation).
 
     Returns
@@ -367,7 +137,7 @@ def check_lmi_certificate(
     ok = True
     worst = 0
     for i, P in enumerate(plants):
-        M = lmi_matrix(P, g, Qs, L) if sample_time is None else sampled_lmi_matrix(P, g, Qs, L, sample_time)
+        M = lmi_matrix(P, g, Qs, L, sample_time=sample_time)
         M = 0.5 * (M + M.T)
         lam = np.linalg.eigvalsh(M)
         max_eig[i] = lam[-1]
@@ -384,15 +154,8 @@ def check_lmi_certificate(
     name = "M̄(P_i, γ, Q, L) ≺ 0 at every pose" if sample_time is None else (
         "sampled-data M̄_d(P_i, γ, Q, L) ≺ 0 at every pose")
     claims.append(Claim(name, ok, f"max λ_max = {max_eig[worst]:.6g} at {lab} (γ = {g:.6g}, margin {margin:g})"))
-    if sample_time is None:
-        gamma_lmi = max(lmi_gamma(P, Qs, L) for P in plants)
-    else:
-        gamma_lmi = max(_sampled_gamma(P, Qs, L, sample_time) for P in plants)
-
-    try:
-        K = np.linalg.solve(Qs, L.T).T
-    except np.linalg.LinAlgError:
-        K = np.full((n, 2 * n), np.nan)
+    gamma_lmi = max(lmi_gamma(P, Qs, L, sample_time=sample_time) for P in plants)
+    K = gain_matrix(Qs, L)
     k = b = None
     offdiag_rel = None
     if structure == "diagonal":
@@ -429,21 +192,6 @@ def check_lmi_certificate(
     )
 
 
-def _sampled_gamma(plant: LinearPlant, Q: np.ndarray, L: np.ndarray, h: float) -> float:
-    """Smallest γ with ``−M_d(γ) ≺ 0``: ``M_d = [[W, G], [Gᵀ, γI]]`` is positive definite iff
-    ``W ≻ 0`` and ``γ > λ_max(Gᵀ W⁻¹ G)`` (Schur complement); inf when W is not definite."""
-    n2 = Q.shape[0]
-    M1 = -sampled_lmi_matrix(plant, 1.0, Q, L, h)
-    W = M1[: 2 * n2, : 2 * n2]
-    G = M1[: 2 * n2, 2 * n2:]
-    try:
-        U = np.linalg.cholesky(0.5 * (W + W.T))
-    except np.linalg.LinAlgError:
-        return math.inf
-    Y = np.linalg.solve(U, G)
-    return float(np.linalg.norm(Y, 2) ** 2)
-
-
 # --------------------------------------------------------------------------------------------
 # Passivity
 # --------------------------------------------------------------------------------------------
@@ -469,55 +217,21 @@ def _port(plant: LinearPlant) -> tuple[np.ndarray, np.ndarray]:
     Cp = np.hstack([np.zeros((plant.n_inputs, n)), T])
     return Cp, plant.B2
 
+def _physical_storage(plant: LinearPlant, K: np.ndarray) -> np.ndarray | None:
+    """Theorem 1's storage ``½ z̃ᵀ K1 z̃ + ½ żᵀ Λ ż = ½ xᵀ P x``: ``P = blkdiag(K1, Λ)``.
 
-def _kyp(A: np.ndarray, B: np.ndarray, C: np.ndarray, delta: float, solver: str):
-    """KYP LMI of ``G + δI``: find P ⪰ 0 with [[AᵀP + PA, PB − Cᵀ], [BᵀP − C, −2δI]] ⪯ 0.
-
-    Returns (verdict, cvxpy status, P).  The P found is re-checked with numpy: the KYP matrix
-    may exceed 0 by at most ``KYP_RTOL`` relative to ``‖P‖‖A‖``, and P by as much below 0.
-    """
-    nx, m = B.shape
-    P = cp.Variable((nx, nx), symmetric=True)
-    kyp = cp.bmat([[A.T @ P + P @ A, P @ B - C.T], [B.T @ P - C, -2.0 * delta * np.eye(m)]])
-    prob = cp.Problem(cp.Minimize(0), [P >> 0, kyp << 0])
-    try:
-        prob.solve(solver=solver)
-    except cp.error.SolverError:
-        return False, "solver_error", None
-    if prob.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or P.value is None:
-        return False, str(prob.status), None
-    Pv = 0.5 * (P.value + P.value.T)
-    Mv = np.block([[A.T @ Pv + Pv @ A, Pv @ B - C.T], [B.T @ Pv - C, -2.0 * delta * np.eye(m)]])
-    scale = max(float(np.linalg.norm(Pv, 2)) * float(np.linalg.norm(A, 2)), float(np.linalg.norm(C, 2)))
-    ok = np.linalg.eigvalsh(Mv)[-1] <= KYP_RTOL * scale and np.linalg.eigvalsh(Pv)[0] >= -KYP_RTOL * scale
-    return bool(ok), str(prob.status), Pv
-
-
-def _kyp_physical(plant: LinearPlant, K: np.ndarray, A: np.ndarray, B: np.ndarray, C: np.ndarray):
-    """KYP certificate from the physical storage of Theorem 1, checked with numpy.
-
-    For ``K = [K1 K2]`` with K1, K2 symmetric, the storage ``½ z̃ᵀ K1 z̃ + ½ żᵀ Λ ż`` is
-    ``½ xᵀ P x`` with ``P = blkdiag(K1, Λ)``; for the closed loop of eq. (7) it gives
-    ``AᵀP + PA = blkdiag(0, −2 K2)`` and ``P B = Cᵀ`` (KYP with D = 0).  The three conditions
-    are evaluated on the actual matrices (no solver), each within ``KYP_RTOL`` of its scale;
-    when one fails, :func:`is_positive_real` falls back to the KYP LMI in cvxpy.
-
-    Returns (verdict, status, P).
+    For ``K = [K1 K2]`` with K1, K2 symmetric, the closed loop of eq. (7) gives
+    ``AᵀP + PA = blkdiag(0, −2 K2)`` and ``P B = Cᵀ``: P satisfies the KYP LMI exactly when
+    K2 ⪰ 0 (Larby & Forni, proof of Theorem 1).  ``None`` when K1 or K2 is not symmetric.
     """
     n = plant.n
     K1, K2 = K[:, :n], K[:, n:]
-    if not (np.allclose(K1, K1.T, rtol=0, atol=KYP_RTOL * np.max(np.abs(K1)))
-            and np.allclose(K2, K2.T, rtol=0, atol=KYP_RTOL * max(np.max(np.abs(K2)), 1e-300))):
-        return False, "physical storage: K1, K2 not symmetric", None
+    for X in (K1, K2):
+        if not np.allclose(X, X.T, rtol=0, atol=STORAGE_RTOL * max(float(np.max(np.abs(X))), 1e-300)):
+            return None
     Lam = np.linalg.inv(plant.B1[n:])
-    P = np.block([[0.5 * (K1 + K1.T), np.zeros((n, n))], [np.zeros((n, n)), 0.5 * (Lam + Lam.T)]])
-    scale = float(np.linalg.norm(P, 2)) * float(np.linalg.norm(A, 2))
-    lam_P = np.linalg.eigvalsh(P)[0]
-    lam_D = np.linalg.eigvalsh(A.T @ P + P @ A)[-1]
-    dev = float(np.max(np.abs(P @ B - C.T)))
-    ok = lam_P > 0 and lam_D <= KYP_RTOL * scale and dev <= KYP_RTOL * max(float(np.max(np.abs(C))), 1e-300) * 10
-    status = "physical storage blkdiag(K1, Λ)" if ok else "physical storage rejected"
-    return bool(ok), status, P if ok else None
+    Z = np.zeros((n, n))
+    return np.block([[0.5 * (K1 + K1.T), Z], [Z, 0.5 * (Lam + Lam.T)]])
 
 
 def is_positive_real(
@@ -527,7 +241,7 @@ def is_positive_real(
     omega: np.ndarray | None = None,
     n_omega: int = 400,
     kyp: bool = True,
-    solver: str = "CVXOPT",
+    solver: str | None = "CVXOPT",
     physical: bool = True,
 ) -> PassivityCheck:
     """Passivity of the linearised closed loop at the co-located port ``F_d → ż_d``.
@@ -540,13 +254,16 @@ def is_positive_real(
     G is positive real but not strictly (``G(0) = 0`` and ``G(∞) = 0`` for a velocity port),
     so its KYP LMI has no interior and interior-point solvers fail on it.  Both verdicts are
     therefore stated for ``G + δI`` with ``δ = PASSIVITY_RTOL · max_ω ‖G(jω)‖₂``, i.e.
-    "passive up to δ":
+    "passive up to δ", and both come from :mod:`impedance_synth.analysis.positive_real`:
 
-    * KYP: first the physical storage ``P = blkdiag(K1, Λ)`` of Theorem 1, checked with numpy
-      (:func:`_kyp_physical`; exact for symmetric K1, K2); otherwise find ``P ⪰ 0`` with ``[[AᵀP + PA, PB − Cᵀ], [BᵀP − C, −2δI]] ⪯ 0`` (the KYP LMI
-      with ``D = δI``, strictly feasible for a passive G) in cvxpy, then re-check P with numpy;
-    * frequency domain: closed loop stable and ``λ_min(G(jω) + G(jω)ᴴ) ≥ −2δ`` on a
-      logarithmic grid.
+    * frequency domain: closed loop stable and
+      :func:`~impedance_synth.analysis.positive_real.frequency_test` passed
+      (``λ_min(G(jω) + G(jω)ᴴ) ≥ −2δ`` on a logarithmic grid refined at the poles and at the
+      crossings of the passivity Hamiltonian);
+    * KYP: first the physical storage ``P = blkdiag(K1, Λ)`` of Theorem 1, re-checked with
+      :func:`~impedance_synth.analysis.positive_real.kyp_residual` (exact for symmetric K1, K2,
+      so within ``STORAGE_RTOL``); otherwise the KYP LMI of
+      :func:`~impedance_synth.analysis.positive_real.kyp_test` in cvxpy, re-checked with numpy.
 
     Parameters
     ----------
@@ -555,14 +272,15 @@ def is_positive_real(
     K : array_like, shape (N, 2N)
         State feedback.
     omega : array_like, optional
-        Frequency grid, rad/s.  Default: ``n_omega`` points from 1e-3 × the slowest to 1e3 ×
-        the fastest closed-loop pole modulus.
+        Extra frequencies of the grid, rad/s.  The base grid has ``n_omega`` points from
+        1e-3 × the slowest to 1e3 × the fastest pole modulus of G.
     n_omega : int
-        Size of the default grid.
+        Size of the base grid.
     kyp : bool
-        Also run the KYP LMI.
-    solver : str
-        cvxpy solver of the KYP LMI (CVXOPT was the most reliable on it).
+        Also find a KYP certificate.
+    solver : str or None
+        cvxpy solver of the KYP LMI (CVXOPT was the most reliable on it; None: CLARABEL, then
+        CVXOPT).
     physical : bool
         Try the physical storage of Theorem 1 before the KYP LMI (False: LMI only).
 
@@ -573,35 +291,26 @@ def is_positive_real(
     K = _check_K(plant, K)
     Cp, B = _port(plant)
     A = plant.A - plant.B1 @ K
-    poles = np.linalg.eigvals(A)
-    stable = bool(np.all(poles.real < 0.0))
-    if omega is None:
-        mags = np.abs(poles)
-        mags = mags[mags > 0]
-        lo = 1e-3 * (float(np.min(mags)) if mags.size else 1.0)
-        hi = 1e3 * (float(np.max(mags)) if mags.size else 1.0)
-        omega = np.logspace(np.log10(lo), np.log10(hi), int(n_omega))
-    omega = np.asarray(omega, dtype=float).ravel()
-    nx = A.shape[0]
-    # G(jω) = Cp (jωI − A)⁻¹ B on the whole grid at once (batched solve, eigvalsh and svd).
-    G = Cp @ np.linalg.solve(1j * omega[:, None, None] * np.eye(nx) - A, np.broadcast_to(B, (omega.size,) + B.shape))
-    lam = np.linalg.eigvalsh(G + np.conj(np.swapaxes(G, 1, 2)))[:, 0]
-    i_min = int(np.argmin(lam))
-    fmin, wmin = float(lam[i_min]), float(omega[i_min])
-    fscale = float(np.max(np.linalg.norm(G, 2, axis=(1, 2))))
-    delta = PASSIVITY_RTOL * max(fscale, np.finfo(float).tiny)
-    frequency = stable and fmin >= -2.0 * delta
+    stable = bool(np.all(np.linalg.eigvals(A).real < 0.0))
+    sp = split_realization((A, B, Cp))
+    ft = frequency_test(None, omega=omega, n_omega=n_omega, rtol=PASSIVITY_RTOL, realization=sp)
+    delta = ft.delta
+    frequency = stable and ft.passive
     kyp_ok, kyp_status, P = (None, "not_run", None)
     if kyp:
         kyp_ok = False
-        if physical:
-            kyp_ok, kyp_status, P = _kyp_physical(plant, K, A, B, Cp)
+        storage = _physical_storage(plant, K) if physical else None
+        if storage is not None:
+            max_eig, min_eig_P = kyp_residual(A, B, Cp, 2.0 * delta * np.eye(B.shape[1]), storage, floor=0.0)
+            if max_eig <= STORAGE_RTOL and min_eig_P > 0.0:
+                kyp_ok, kyp_status, P = True, "physical storage blkdiag(K1, Λ)", storage
         if not kyp_ok:
-            kyp_ok, kyp_status, P = _kyp(A, B, Cp, delta, solver)
+            kt = kyp_test(None, rtol=PASSIVITY_RTOL, solver=solver, realization=sp)
+            kyp_ok, kyp_status, P = kt.passive, kt.status, kt.P if kt.passive else None
     passive = frequency and (kyp_ok is None or kyp_ok)
     return PassivityCheck(
-        passive=bool(passive), stable=stable, frequency=bool(frequency), kyp=kyp_ok, freq_min_eig=fmin,
-        omega_at_min=wmin, freq_scale=fscale, delta=delta, kyp_status=kyp_status, P=P,
+        passive=bool(passive), stable=stable, frequency=bool(frequency), kyp=kyp_ok, freq_min_eig=2.0 * ft.min_eig,
+        omega_at_min=ft.omega_at_min, freq_scale=ft.peak, delta=delta, kyp_status=kyp_status, P=P,
     )
 
 
@@ -762,9 +471,9 @@ def verify_gains(
 
 
 def verify_design(
-    plants: Sequence[LinearPlant] | LinearPlant, design: HinfDesign, *, kyp: bool = True
+    plants: Sequence[LinearPlant] | LinearPlant, design, *, kyp: bool = True
 ) -> DesignReport:
-    """Re-check an :class:`~impedance_synth.design.hinf.HinfDesign` from its numbers.
+    """Re-check an H∞ design (an :class:`~impedance_synth.design.hinf.HinfDesign`) from its numbers.
 
     Runs :func:`check_lmi_certificate` on ``(design.gamma, design.Q, design.L)`` with margin 0,
     checks that ``design.K`` equals ``L Q⁻¹``, computes the true H∞ norm at every pose and
@@ -775,7 +484,11 @@ def verify_design(
     ----------
     plants : sequence of LinearPlant
         The linearisations the design was made for (or others, to test robustness).
-    design : HinfDesign
+    design : object
+        Any object with the attributes of :data:`DESIGN_ATTRIBUTES` (``gamma``; ``Q``, shape
+        (2N, 2N); ``L``, shape (N, 2N); ``K``, shape (N, 2N); ``structure``, "diagonal" or
+        "full") and optionally ``sample_time`` (s, None for a continuous-time controller),
+        such as a :class:`~impedance_synth.design.hinf.HinfDesign`; read by name, not by type.
     kyp : bool
         Run the KYP LMI at every pose.
 
@@ -784,9 +497,11 @@ def verify_design(
     DesignReport
     """
     plants = _check_plants(plants)
-    if not isinstance(design, HinfDesign):
-        raise InputTypeError(f"design must be a HinfDesign, got {type(design).__name__}")
-    h = design.sample_time
+    missing = [a for a in DESIGN_ATTRIBUTES if not hasattr(design, a)]
+    if missing:
+        raise InputTypeError(f"design must be an H∞ design with attributes {', '.join(DESIGN_ATTRIBUTES)} "
+                             f"(a HinfDesign), got {type(design).__name__} without {', '.join(missing)}")
+    h = getattr(design, "sample_time", None)
     cert = check_lmi_certificate(plants, design.gamma, design.Q, design.L, design.structure, margin=0.0,
                                  sample_time=h)
     K = np.asarray(design.K, dtype=float)

@@ -64,6 +64,11 @@ def fail(message: str, code: int) -> NoReturn:
     raise typer.Exit(code)
 
 
+def warn(message: str) -> None:
+    """Print ``warning: message`` on stderr (literally: brackets in it are not rich markup)."""
+    err.print(f"[bold yellow]warning:[/] {escape(message)}", highlight=False, markup=True)
+
+
 def _type_name(e: BaseException) -> str:
     cls = type(e)
     return cls.__qualname__ if cls.__module__ == "builtins" else f"{cls.__module__}.{cls.__qualname__}"

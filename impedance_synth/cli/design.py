@@ -10,6 +10,7 @@ import typer
 from rich.markup import escape
 
 from impedance_synth.cli.common import console, fail
+from impedance_synth.cli.tables import literal, new_table, text
 from impedance_synth.core.errors import SpecError
 
 _COMMANDS: list = []
@@ -47,7 +48,7 @@ def solve(
     path = write_json(out / f"{result.name}.json", result.to_dict())
     if not quiet:
         module.print_result(result, console)
-    console.print(f"wrote {escape(str(path))}")
+    literal(console, f"wrote {path}")
     if not result.passed:
         fail("the independent verification of the design failed (see the claims in the result)", 1)
 
@@ -63,7 +64,10 @@ def verify(
     from impedance_synth.methods.registry import method_module
 
     doc = read_json(result)
-    module = method_module(doc.get("method", "hinf"))
+    method = doc.get("method", "hinf")
+    if not isinstance(method, str):
+        raise SpecError(f"{result.name}: method must be a string, got {method!r}")
+    module = method_module(method)
     if not hasattr(module, "verify"):
         raise SpecError(f"method {doc.get('method')!r} has no verify; its checks run in solve")
     report = module.verify(doc, **({} if gamma is None else {"gamma": gamma}))
@@ -81,7 +85,7 @@ def demo(solver: Optional[str] = typer.Option(None, help="LMI solver (default: t
         module, result = _solve(path, {"solver": solver})
     module.print_result(result, console)
     k, b = PAPER_TWO_LINK_GAMMA10
-    console.print(f"paper (Larby & Forni §V-A, γ = 10): k = {k} N/m, b = {b} N·s/m — one feasible point among many")
+    literal(console, f"paper (Larby & Forni §V-A, γ = 10): k = {k} N/m, b = {b} N·s/m — one feasible point among many")
     if not result.passed:
         fail("the independent verification of the design failed", 1)
 
@@ -90,20 +94,15 @@ def demo(solver: Optional[str] = typer.Option(None, help="LMI solver (default: t
 def problems() -> None:
     """List the problems shipped with the package (the papers' examples)."""
     import yaml
-    from rich.table import Table
 
-    t = Table(title="problems (impedance_synth/problems; ./problems in a clone)")
-    t.add_column("file")
-    t.add_column("method")
-    t.add_column("description")
+    t = new_table("problems (impedance_synth/problems; ./problems in a clone)", ("file", "method", "description"),
+                  left={"file", "method", "description"})
     root = importlib.resources.files("impedance_synth") / "problems"
     for f in sorted(root.iterdir(), key=lambda p: p.name):
         if f.name.endswith(".yaml"):
             doc = yaml.safe_load(f.read_text())
-            t.add_row(escape(f.name), escape(str(doc.get("method", "hinf"))), escape(str(doc.get("description", ""))))
+            t.add_row(text(f.name), text(doc.get("method", "hinf")), text(doc.get("description", "")))
     console.print(t)
-
-
 
 
 def register(app: typer.Typer) -> None:

@@ -20,26 +20,14 @@ names the one used.
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Optional
 
 import typer
-from rich.markup import escape
+
+from impedance_synth.cli.tables import cell, fmt as _fmt, literal, new_table, pct, text, verdict
 
 __all__ = ["register"]
-
-
-def _fmt(x, digits: int = 4) -> str:
-    if x is None:
-        return "—"
-    if isinstance(x, float) and not math.isfinite(x):
-        return "—"
-    return f"{x:.{digits}g}"
-
-
-def _pct(x) -> str:
-    return "—" if x is None else _fmt(100 * x, 3)
 
 
 def _overrides(duration, control_rate, physics_dt, integrator, damping, xi, online) -> dict:
@@ -52,7 +40,7 @@ def _overrides(duration, control_rate, physics_dt, integrator, damping, xi, onli
 
 
 def _scenario(path: Optional[Path]) -> dict:
-    from impedance_synth.workflows.scenario import load_scenario
+    from impedance_synth.workflows.scenario_spec import load_scenario
 
     return {} if path is None else load_scenario(path)
 
@@ -94,9 +82,7 @@ def _tag(c) -> str:
         return "[yellow]none[/]"
     if not c.holds and c.detail.startswith("not measured"):
         return "[yellow]not measured[/]"
-    if c.required:
-        return "[green]ok[/]" if c.holds else "[red]FAIL[/]"
-    return "info: yes" if c.holds else "info: no"
+    return verdict(c.holds, c.required)
 
 
 def excitation_warning(res) -> Optional[str]:
@@ -109,55 +95,49 @@ def excitation_warning(res) -> Optional[str]:
 
 def print_sim(res, console) -> None:
     """The checks and the per-coordinate metrics of one run, as rich tables."""
-    from rich.table import Table
-
-    t = Table(title=escape(f"simulation {res.name}"))
+    t = new_table(f"simulation {res.name}", ())
     t.add_column("check")
     t.add_column("result")
     t.add_column("detail", overflow="fold")
     for c in res.checks:
-        t.add_row(escape(c.name), _tag(c), escape(c.detail))
+        t.add_row(text(c.name), _tag(c), text(c.detail))
     console.print(t)
     m = res.metrics.get("coordinates", {})
     if m:
-        t2 = Table(title=f"response ({m['which']} − reference)")
-        for col in ("coordinate", "peak", "rms", "overshoot %", "settling s", "final"):
-            t2.add_column(col, justify="right" if col != "coordinate" else "left")
+        t2 = new_table(f"response ({m['which']} − reference)",
+                       ("coordinate", "peak", "rms", "overshoot %", "settling s", "final"), left={"coordinate"})
         for i, lab in enumerate(m["labels"]):
-            t2.add_row(escape(lab), _fmt(m["peak"][i]), _fmt(m["rms"][i]), _pct(m["overshoot"][i]),
-                       _fmt(m["settling_time"][i], 3), _fmt(m["final_deviation"][i]))
+            t2.add_row(text(lab), cell(m["peak"][i]), cell(m["rms"][i]), pct(m["overshoot"][i]),
+                       cell(m["settling_time"][i], 3), cell(m["final_deviation"][i]))
         console.print(t2)
     g = res.metrics.get("l2_gain")
     if g and g.get("measured") is None:
-        console.print(f"L2 gain ‖y‖₂/‖F_d‖₂ {g.get('not_measured', 'not measured')}   "
-                      f"linear H∞ norm at q* {_fmt(g['hinf_norm'])}   γ {_fmt(g['gamma'])}")
+        literal(console, f"L2 gain ‖y‖₂/‖F_d‖₂ {g.get('not_measured', 'not measured')}   "
+                         f"linear H∞ norm at q* {_fmt(g['hinf_norm'])}   γ {_fmt(g['gamma'])}")
     elif g:
-        console.print(f"L2 gain ‖y‖₂/‖F_d‖₂ = {_fmt(g['measured'])}   linear prediction {_fmt(g['linear_prediction'])}"
-                      f"   linear H∞ norm at q* {_fmt(g['hinf_norm'])}   γ {_fmt(g['gamma'])}")
-    console.print(f"peak torque {_fmt(res.metrics['peak_torque']['max'])} N·m;  "
-                  f"simulated {res.t[-1]:.3g} s in {res.wall_time:.3g} s of wall time")
+        literal(console, f"L2 gain ‖y‖₂/‖F_d‖₂ = {_fmt(g['measured'])}   linear prediction "
+                         f"{_fmt(g['linear_prediction'])}   linear H∞ norm at q* {_fmt(g['hinf_norm'])}   "
+                         f"γ {_fmt(g['gamma'])}")
+    literal(console, f"peak torque {_fmt(res.metrics['peak_torque']['max'])} N·m;  "
+                     f"simulated {res.t[-1]:.3g} s in {res.wall_time:.3g} s of wall time")
 
 
 def _compare_table(results, console) -> None:
-    from rich.table import Table
-
-    t = Table(title="comparison on one disturbance")
-    for col in ("design", "coordinate", "peak", "rms", "overshoot %", "settling s"):
-        t.add_column(col, justify="left" if col in ("design", "coordinate") else "right")
+    t = new_table("comparison on one disturbance", ("design", "coordinate", "peak", "rms", "overshoot %",
+                                                    "settling s"), left={"design", "coordinate"})
     for r in results:
         m = r.metrics["coordinates"]
         for i, lab in enumerate(m["labels"]):
-            t.add_row(escape(r.name) if i == 0 else "", escape(lab), _fmt(m["peak"][i]), _fmt(m["rms"][i]),
-                      _pct(m["overshoot"][i]), _fmt(m["settling_time"][i], 3))
+            t.add_row(text(r.name) if i == 0 else "", text(lab), cell(m["peak"][i]), cell(m["rms"][i]),
+                      pct(m["overshoot"][i]), cell(m["settling_time"][i], 3))
     console.print(t)
-    t2 = Table()
-    for col in ("design", "L2 gain", "linear H∞", "γ", "peak torque N·m", "energy balance", "passed"):
-        t2.add_column(col, justify="left" if col == "design" else "right")
+    t2 = new_table(None, ("design", "L2 gain", "linear H∞", "γ", "peak torque N·m", "energy balance", "passed"),
+                   left={"design"})
     for r in results:
         g = r.metrics.get("l2_gain") or {}
         e = next((c for c in r.checks if c.name.startswith("energy balance")), None)
-        t2.add_row(escape(r.name), _fmt(g.get("measured")), _fmt(g.get("hinf_norm")), _fmt(g.get("gamma")),
-                   _fmt(r.metrics["peak_torque"]["max"]), "—" if e is None else ("ok" if e.holds else "FAIL"),
+        t2.add_row(text(r.name), cell(g.get("measured")), cell(g.get("hinf_norm")), cell(g.get("gamma")),
+                   cell(r.metrics["peak_torque"]["max"]), "—" if e is None else ("ok" if e.holds else "FAIL"),
                    ("yes" if r.excited else "yes, [yellow]not excited[/]") if r.passed else "[red]no[/]")
     console.print(t2)
 
@@ -169,7 +149,7 @@ _VARIANT_FIELD = {"hinf": "damping", "modal": "mapping"}
 
 def register(app: typer.Typer) -> None:
     """Add the ``simulate`` and ``compare`` commands to the CLI ``app``."""
-    from impedance_synth.cli.common import console, err, fail  # every command of the app runs inside cli.guarded
+    from impedance_synth.cli.common import console, fail, warn  # every command of the app runs inside cli.guarded
 
     @app.command()
     def simulate(
@@ -204,13 +184,13 @@ def register(app: typer.Typer) -> None:
         paths = res.save(out, plots=plots)
         if not quiet:
             for line in setup_lines(res, scenario):
-                console.print(line, highlight=False, markup=False)
+                literal(console, line)
             print_sim(res, console)
         warning = excitation_warning(res)
         if warning:
-            err.print(f"[bold yellow]warning:[/] {warning}", highlight=False)
+            warn(warning)
         for p in paths.values():
-            console.print(f"wrote {p}", markup=False)
+            literal(console, f"wrote {p}")
         if not res.passed:
             failed = ", ".join(c.name for c in res.checks if c.required and not c.holds)
             fail(f"a check on the trajectory fails: {failed}", 1)
@@ -237,7 +217,8 @@ def register(app: typer.Typer) -> None:
 
         wanted = [v.strip() for v in variants.split(",") if v.strip()]
 
-        from impedance_synth.workflows.scenario import load_design, run_design
+        from impedance_synth.workflows.scenario import run_design
+        from impedance_synth.workflows.scenario_designs import load_design
 
         known = {v for vs in _VARIANTS.values() for v in vs} | {"design"}
         bad = [v for v in wanted if v not in known]
@@ -268,14 +249,14 @@ def register(app: typer.Typer) -> None:
             for line in setup_lines(r, scenario):
                 if line not in shown:
                     shown.add(line)
-                    console.print(f"{r.name}: {line}", highlight=False, markup=False)
+                    literal(console, f"{r.name}: {line}")
         _compare_table(results, console)
         for r in results:
             warning = excitation_warning(r)
             if warning:
-                err.print(f"[bold yellow]warning:[/] {warning}", highlight=False)
+                warn(warning)
         doc = {"kind": "comparison", "runs": [r.to_dict() for r in results]}
-        console.print(f"wrote {write_json(out / 'compare.json', doc)}", markup=False)
+        literal(console, f"wrote {write_json(out / 'compare.json', doc)}")
         if plots:
             import matplotlib.pyplot as plt
 
@@ -286,7 +267,7 @@ def register(app: typer.Typer) -> None:
                 p = out / "compare.png"
                 fig.savefig(p, dpi=110)
                 plt.close(fig)
-                console.print(f"wrote {p}", markup=False)
+                literal(console, f"wrote {p}")
             else:
                 console.print("the designs have different coordinates: no overlaid plot")
         if not all(r.passed for r in results):

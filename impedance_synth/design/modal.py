@@ -46,6 +46,7 @@ from scipy.optimize import linear_sum_assignment
 from impedance_synth.core.validate import as_matrix, as_vector, check_spd
 from impedance_synth.core.errors import DimensionError, InputError
 from impedance_synth.design.mapping import cartesian_to_joint
+from impedance_synth.opspace.plant import state_matrix
 
 __all__ = [
     "KINDS",
@@ -277,12 +278,13 @@ def _continuation_owners(Mr, Kr, Cr, lam_end: np.ndarray, max_steps: int = 5000)
     caller then falls back to a sorted pairing and says so).
     """
     m = Mr.shape[0]
-    MiK = np.linalg.solve(Mr, Kr)
-    MiC = np.linalg.solve(Mr, Cr)
-    Z, I = np.zeros((m, m)), np.eye(m)
+    A1 = state_matrix(Mr, Kr, Cr)
+    MiK = -A1[m:, :m]
+    As = A1.copy()
 
     def eig(s):
-        return np.linalg.eigvals(np.block([[Z, I], [-MiK, -s * MiC]]))
+        As[m:, m:] = s * A1[m:, m:]  # A(s): the damping block -M⁻¹C scaled by s
+        return np.linalg.eigvals(As)
 
     mu = np.linalg.eigvals(MiK)
     r = np.sqrt(-mu.astype(complex))
@@ -403,7 +405,7 @@ def modal_analysis(M, K, C, *, zero_tol: float | None = None, rank_rtol: float =
     """
     M, K, C = _check_system(M, K, C)
     n = M.shape[0]
-    A = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
+    A = state_matrix(M, K, C)
     N = _null_space(np.vstack([K, C, K.T, C.T]), rank_rtol)
     if N.shape[1]:
         # V: basis of the complement of N that is M-orthogonal to it (Nᵀ M V = 0)
@@ -416,7 +418,7 @@ def modal_analysis(M, K, C, *, zero_tol: float | None = None, rank_rtol: float =
     if r:
         Mr, Kr, Cr = V.T @ M @ V, V.T @ K @ V, V.T @ C @ V
         Mr = 0.5 * (Mr + Mr.T)
-        Ar = np.block([[np.zeros((r, r)), np.eye(r)], [-np.linalg.solve(Mr, Kr), -np.linalg.solve(Mr, Cr)]])
+        Ar = state_matrix(Mr, Kr, Cr)
         lam, X = np.linalg.eig(Ar)
         tol = zero_tol if zero_tol is not None else 1e-6 * max(1.0, float(np.max(np.abs(lam))))
         pairs, pairing = _pair_roots(Mr, Kr, Cr, lam, tol)

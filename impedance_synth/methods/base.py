@@ -12,8 +12,17 @@ from pathlib import Path
 from typing import Any, ClassVar, Protocol, runtime_checkable
 
 from impedance_synth.core.claims import Claim, Report, _all_hold
+from impedance_synth.core.errors import SpecError
 
-__all__ = ["Method", "Result"]
+__all__ = ["Method", "Result", "check_options"]
+
+
+def check_options(method: str, options: dict, allowed, *, what: str = "solve_file") -> None:
+    """`SpecError` naming the options of ``options`` that are not in ``allowed`` (never ignored)."""
+    unknown = sorted(set(options) - set(allowed))
+    if unknown:
+        takes = f"takes {', '.join(sorted(allowed))}" if allowed else "takes no option"
+        raise SpecError(f"{what} of method {method!r}: unknown option(s) {', '.join(unknown)}; it {takes}")
 
 
 @runtime_checkable
@@ -43,8 +52,8 @@ class Method(Protocol):
 class Result:
     """Base of every method's result.
 
-    Subclasses are dataclasses with at least ``name`` and the claims of their own
-    verification, and define `claims` and `to_dict`; they set `method`.
+    Subclasses are dataclasses with at least ``name``, ``poses`` and the claims of their own
+    verification, and define `claims`, `to_dict` and `plot`; they set `method`.
     """
 
     #: The ``method:`` of the spec this result solves.
@@ -65,6 +74,10 @@ class Result:
         return Report(list(self.claims))
 
     def to_dict(self) -> dict:
+        raise NotImplementedError
+
+    def plot(self, *args, **kwargs):
+        """A figure of the design (the method's plotting module); answers its axes."""
         raise NotImplementedError
 
     def write(self, path: str | Path) -> Path:

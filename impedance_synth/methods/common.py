@@ -1,28 +1,337 @@
-"""What the method modules share: readers of spec values and helpers of their verification."""
+"""What the method modules share: readers of spec values and helpers of their verification.
+
+* Spec readers: `matrix_of` (a number, a diagonal or a matrix, `SpecError` naming the field),
+  `RangeSpec` (``num`` values from ``start`` to ``stop``), `MatrixIn` (the schema type of a
+  matrix field), `no_options` (``verify`` of a method that takes no option).
+* Verification helpers: a stored document is recomputed from its ``spec``
+  (`recomputed_document`) and compared field by field with the tolerances of its matrices and
+  modes (`matrix_tolerances`, `compare_modes`, `settle_kind`); a document without a spec may
+  hold only the fields its independent claims check (`reject_unchecked`).
+"""
 
 from __future__ import annotations
 
+import copy
+import json
+import math
+import re
+from collections import OrderedDict
+from pathlib import Path
+from typing import Any, Union
+
 import numpy as np
+from pydantic import Field, field_validator
 
-from impedance_synth.core.errors import SpecError
+from impedance_synth.core.claims import Claim, Report
+from impedance_synth.core.documents import RTOL, Mismatch, compare_documents, mismatch_text
+from impedance_synth.core.errors import DimensionError, InputError, SpecError
+from impedance_synth.core.expr import numbers
+from impedance_synth.core.validate import as_square
+from impedance_synth.methods.schema import Num, StrictModel
 
-__all__ = ["matrix_of"]
+__all__ = ["matrix_of", "MatrixIn", "RangeSpec", "no_options", "doc_array", "rel_diff",
+           "spd_detail", "recomputed_document", "matrix_tolerances", "settle_kind", "mode_tolerances",
+           "compare_modes", "in_document_order", "disagreement_error", "design_checks_claim",
+           "only_checked_fields", "reject_unchecked", "PROVENANCE", "REBUILD_RTOL", "MATRIX_ATOL_REL",
+           "ROOT_ATOL_REL", "CRITICAL_BAND", "KIND_TOL", "RECOMPUTED_CACHE_SIZE"]
+
+#: The schema type of a spec matrix: one number (× I), a diagonal, or a full matrix; expressions allowed.
+MatrixIn = Union[float, str, list[Num], list[list[Num]]]
 
 
+# --------------------------------------------------------------------------- spec readers
 def matrix_of(field_name: str, value, n: int, *, mention_scalar: bool = False) -> np.ndarray:
     """A spec matrix: a full n×n list of lists, a diagonal (list of n), or one number (× I).
 
-    ``mention_scalar`` lists "one number" among the accepted forms in the error message.
+    The forms are read by `impedance_synth.core.validate.as_square`; this adds the spec's
+    messages, which name the field and the expected sizes (`SpecError`).
+
+    Parameters
+    ----------
+    field_name : str
+        The field, e.g. ``"K_C"`` or ``"potential.terms[1].K"``.
+    value : float, list of float, or list of lists
+    n : int
+        Expected size.
+    mention_scalar : bool
+        List "one number" among the accepted forms in the error message.
+
+    Returns
+    -------
+    ndarray, shape (n, n)
     """
-    a = np.asarray(value, dtype=float)
-    if a.ndim == 0:
-        return float(a) * np.eye(n)
-    if a.ndim == 1:
-        if a.size != n:
-            forms = "one number, a diagonal" if mention_scalar else "a diagonal"
-            raise SpecError(f"{field_name}: expected {forms} of {n} numbers or an {n}×{n} matrix, "
-                            f"got {a.size} numbers")
-        return np.diag(a)
-    if a.shape != (n, n):
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise SpecError(f"{field_name}: expected one number, a diagonal of {n} numbers or an {n}×{n} matrix, "
+                        f"got {value!r}") from None
+    if a.ndim == 1 and a.size != n:
+        forms = "one number, a diagonal" if mention_scalar else "a diagonal"
+        raise SpecError(f"{field_name}: expected {forms} of {n} numbers or an {n}×{n} matrix, got {a.size} numbers")
+    if a.ndim == 2 and a.shape != (n, n):
         raise SpecError(f"{field_name}: expected an {n}×{n} matrix, got shape {a.shape[0]}×{a.shape[1]}")
+    try:
+        return as_square(field_name, a, n)
+    except (InputError, DimensionError) as e:
+        raise SpecError(f"{field_name}: {e}") from None
+
+
+class RangeSpec(StrictModel):
+    """``num`` evenly spaced values from ``start`` to ``stop`` (both included); each may be an expression.
+
+    The one reader of ``{start, stop, num}`` in specs: a study's values (``method: modal``) and a
+    swept parameter's ``linspace`` (`impedance_synth.workflows.sweep`).  A user of it that needs
+    more (at least two values, positive ends) checks that itself.
+    """
+
+    start: float
+    stop: float
+    num: int = Field(ge=1, le=1_000_000)
+
+    @field_validator("start", "stop", mode="before")
+    @classmethod
+    def _num(cls, v, info):
+        return numbers(v, info.field_name)
+
+    def points(self) -> np.ndarray:
+        """The values, shape (num,)."""
+        return np.linspace(self.start, self.stop, self.num)
+
+
+def no_options(options: dict, method: str) -> None:
+    """`SpecError` if a ``verify`` option (e.g. ``gamma`` of ``method: hinf``) is given (not None) for ``method``."""
+    given = sorted(k for k, v in options.items() if v is not None)
+    if given:
+        raise SpecError(f"verify: option {', '.join(given)} does not apply to method {method!r}")
+
+
+# --------------------------------------------------------------------------- stored documents
+def doc_array(doc: dict, key: str, shape: tuple, *, where: str = "result") -> np.ndarray:
+    """``doc[key]`` as a finite float array of ``shape`` (None in ``shape``: any size); `SpecError` otherwise."""
+    if not isinstance(doc, dict) or doc.get(key) is None:
+        raise SpecError(f"{where}: missing field {key!r}")
+    try:
+        a = np.asarray(doc[key], dtype=float)
+    except (TypeError, ValueError):
+        raise SpecError(f"{where}: {key} must be " + ("a list of numbers" if len(shape) == 1 else
+                                                     "a matrix of numbers (list of lists)")) from None
+    if a.ndim != len(shape) or any(s is not None and s != t for s, t in zip(shape, a.shape)):
+        want = "×".join("m" if s is None else str(s) for s in shape)
+        raise SpecError(f"{where}: {key}: expected shape {want}, got {'×'.join(map(str, a.shape)) or 'a number'}")
+    if not np.all(np.isfinite(a)):
+        raise SpecError(f"{where}: {key} must hold finite numbers")
     return a
+
+
+def rel_diff(a: np.ndarray, b: np.ndarray) -> float:
+    """max |a - b| / max(1, max |b|) (inf for different shapes)."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if a.shape != b.shape:
+        return float("inf")
+    return float(np.max(np.abs(a - b), initial=0.0) / max(1.0, float(np.max(np.abs(b), initial=0.0))))
+
+
+def spd_detail(name: str, X: np.ndarray) -> tuple[bool, str]:
+    """Whether X is symmetric (to 1e-12) positive definite, and the numbers behind it."""
+    asym = rel_diff(X, X.T)
+    lam = np.linalg.eigvalsh(0.5 * (X + X.T))
+    ok = asym <= 1e-12 and lam[0] > 0
+    return bool(ok), f"{name}: max |{name} - {name}ᵀ| / max |{name}| = {asym:.2e}, smallest eigenvalue {lam[0]:.6g}"
+
+
+# --------------------------------------------------------------------------- the recomputation
+#: Fields of a result that are not claims and are not compared with the recomputation.
+#: ``timing``: the wall-clock times of the run that wrote the file; no recomputation repeats them.
+#: ``spec_dir``: an input beside ``spec``, not a claim: the folder the spec's relative paths (a
+#: ``urdf``) resolve from.  verify rebuilds from it: where it matters, a wrong folder changes or
+#: breaks the rebuild and is caught; where it does not (a named robot), no number depends on it.
+PROVENANCE = ("timing", "spec_dir")
+#: Stored matrices vs the same matrices rebuilt from the stored spec, relative to the largest entry.
+REBUILD_RTOL = 1e-9
+#: Entries of a stored matrix are compared with an absolute tolerance of this times the matrix's
+#: largest |entry| (beside `RTOL`): an entry that is zero up to round-off (K_q[5][7] ≈ 1e-14 beside
+#: entries of 10⁴) carries the round-off of the largest entries, not of its own size.
+MATRIX_ATOL_REL = 1e-12
+#: A critically damped mode (ξ = 1) or one of a cluster of equal modes is a multiple root of A: its
+#: roots split by about the square root of A's error (≈ 1e-5 of ω_n for A by central differences).
+#: Its eigenvalues (and, in a cluster, its ζ and ω_n) get this absolute tolerance, times ω_n for
+#: eigenvalues and ω_n.  The ζ and ω_n of a critically damped mode alone come from the sum and the
+#: product of its two roots, which are as accurate as A: they keep `RTOL`.
+ROOT_ATOL_REL = 1e-4
+#: |ζ - 1| below which a mode's roots count as a double root (for `ROOT_ATOL_REL`).
+CRITICAL_BAND = 1e-3
+#: |ζ - 1| below which a mode may be called underdamped or overdamped (both are right).
+KIND_TOL = 1e-6
+#: Recomputed documents kept, by spec: repeated checks of results of one spec solve it once.
+RECOMPUTED_CACHE_SIZE = 8
+
+_OSCILLATORY = ("underdamped", "overdamped")
+_recomputed: OrderedDict[str, dict] = OrderedDict()
+
+
+def recomputed_document(doc: dict, method: str, parse, solve_spec) -> dict:
+    """The document a fresh solve of the stored ``spec`` (with ``spec_dir``) writes, in JSON form.
+
+    Parameters
+    ----------
+    doc : dict
+        A result document with a ``spec``.
+    method : str
+        Its method (part of the cache key).
+    parse, solve_spec : callable
+        The method's ``parse_spec(data, source)`` and ``solve(spec, base_dir)``.
+
+    Returns
+    -------
+    dict
+        ``solve(...).to_dict()`` after a JSON round trip.  Kept for the last
+        `RECOMPUTED_CACHE_SIZE` specs (not for a ``urdf`` robot, whose file may change);
+        the caller must not modify it.
+
+    Raises
+    ------
+    SpecError
+        The stored spec is not valid or cannot be solved (the message names the field).
+    """
+    base = doc.get("spec_dir")
+    if base is not None and not isinstance(base, str):
+        raise SpecError(f"result: spec_dir must be a folder (a string) or null, got {base!r}")
+    spec = parse(doc["spec"], source="result spec")
+    robot = getattr(spec, "robot", None)
+    cacheable = robot is None or robot.name != "urdf"
+    key = json.dumps([method, doc["spec"], base], sort_keys=True, default=str)
+    if cacheable and key in _recomputed:
+        _recomputed.move_to_end(key)
+        return _recomputed[key]
+    try:
+        result = solve_spec(spec, None if base is None else Path(base))
+    except SpecError as e:
+        raise SpecError(f"result spec: {e}") from None
+    rec = json.loads(json.dumps(result.to_dict()))
+    if cacheable:
+        _recomputed[key] = rec
+        while len(_recomputed) > RECOMPUTED_CACHE_SIZE:
+            _recomputed.popitem(last=False)
+    return rec
+
+
+def matrix_tolerances(doc: dict, paths) -> dict[str, tuple[float, float]]:
+    """(`RTOL`, `MATRIX_ATOL_REL` · max |X|) for each array field ``paths`` (dotted) of ``doc``."""
+    out = {}
+    for path in paths:
+        node = doc
+        for key in path.split("."):
+            node = node.get(key) if isinstance(node, dict) else None
+        try:
+            a = np.asarray(node, dtype=float)
+        except (TypeError, ValueError):
+            continue
+        if a.size and np.all(np.isfinite(a)):
+            out[path] = (RTOL, MATRIX_ATOL_REL * float(np.max(np.abs(a))))
+    return out
+
+
+def settle_kind(stored: Any, recomputed: Any, zeta=None) -> None:
+    """Where the recomputed ζ is within `KIND_TOL` of 1, take its kind into ``stored`` (a copy).
+
+    ``stored`` and ``recomputed`` are modes (dicts with ``kind`` and ``zeta``), or with ``zeta``
+    given, lists of kinds beside the recomputed ζ.  A critically damped mode is underdamped or
+    overdamped by round-off: either name is right, every number of it is still compared.
+    """
+    if zeta is not None:
+        if isinstance(stored, list) and isinstance(recomputed, list) and len(stored) == len(recomputed):
+            for k, (a, b, z) in enumerate(zip(stored, recomputed, zeta)):
+                if a in _OSCILLATORY and b in _OSCILLATORY and _is_num(z) and abs(z - 1.0) <= KIND_TOL:
+                    stored[k] = b
+        return
+    if isinstance(stored, dict) and isinstance(recomputed, dict):
+        z = recomputed.get("zeta")
+        if stored.get("kind") in _OSCILLATORY and recomputed.get("kind") in _OSCILLATORY and _is_num(z) \
+                and abs(z - 1.0) <= KIND_TOL:
+            stored["kind"] = recomputed["kind"]
+
+
+def _is_num(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def mode_tolerances(path: str, mode: dict, clustered: bool = False) -> dict[str, tuple[float, float]]:
+    """Tolerances of one recomputed mode at ``path`` (normalised, e.g. ``modes[]``), see `ROOT_ATOL_REL`."""
+    w = mode.get("omega_n") if isinstance(mode, dict) else None
+    z = mode.get("zeta") if isinstance(mode, dict) else None
+    if not _is_num(w):
+        return {}
+    double = clustered or (_is_num(z) and abs(z - 1.0) <= CRITICAL_BAND)
+    lam = np.asarray(mode.get("eigenvalues") or [[0.0, 0.0]], dtype=float)
+    out = {f"{path}.eigenvalues": (RTOL, (ROOT_ATOL_REL * w) if double
+                                   else MATRIX_ATOL_REL * float(np.max(np.abs(lam))))}
+    if clustered:
+        out[f"{path}.zeta"] = (RTOL, ROOT_ATOL_REL)
+        out[f"{path}.omega_n"] = (RTOL, ROOT_ATOL_REL * w)
+    return out
+
+
+def compare_modes(stored: Any, recomputed: list, path: str, clustered=()) -> list[Mismatch]:
+    """A stored list of modes against the recomputed one, each mode with its own `mode_tolerances`."""
+    if not isinstance(stored, list) or len(stored) != len(recomputed):
+        return compare_documents(stored, recomputed, path=path)
+    out = []
+    for i, (a, b) in enumerate(zip(stored, recomputed)):
+        a = copy.deepcopy(a)
+        settle_kind(a, b)
+        tol = mode_tolerances(re.sub(r"\[\d+\]", "[]", path) + "[]", b, i in clustered)
+        out += compare_documents(a, b, path=f"{path}[{i + 1}]", tolerances=tol)
+    return out
+
+
+def in_document_order(mismatches: list[Mismatch], doc: dict) -> list[Mismatch]:
+    """``mismatches`` sorted by the position of their top-level field in ``doc`` (stable within one)."""
+    order = {k: i for i, k in enumerate(doc)}
+    return sorted(mismatches, key=lambda m: order.get(re.split(r"[.\[]", m.path, maxsplit=1)[0], len(order)))
+
+
+def disagreement_error(mismatches: list[Mismatch], report: Report) -> SpecError:
+    """The `SpecError` for a document that differs from its recomputation (fields named)."""
+    failing = [c.name for c in report.failed]
+    return SpecError("result disagrees with its spec: " + mismatch_text(mismatches)
+                     + (f" (independent checks that fail as well: {', '.join(failing)})" if failing else ""))
+
+
+def design_checks_claim(recomputed: dict) -> Claim:
+    """The design's own checks, rerun by the recomputation: a claim of the report."""
+    ver = recomputed.get("verification") or {}
+    claims = ver.get("claims") or []
+    failing = [c["name"] for c in claims if c.get("required", True) and not c.get("holds")]
+    return Claim("the design's own checks, rerun from the spec", bool(ver.get("passed")) and not failing,
+                 f"{len(claims)} checks of the solve recomputed ({', '.join(c['name'] for c in claims)}): "
+                 + (f"failing: {', '.join(failing)}" if failing else "every required one holds")
+                 + "; every stored field agrees with the recomputed document")
+
+
+def only_checked_fields(doc: dict, allowed: dict, where: str = "") -> list[str]:
+    """Fields of ``doc`` outside ``allowed`` (a tree of names; None: a leaf, a dict: its fields,
+    applied to each entry of a list), as paths."""
+    extra = []
+    for key, value in doc.items():
+        path = f"{where}.{key}" if where else key
+        if key not in allowed:
+            extra.append(path)
+            continue
+        sub = allowed[key]
+        if sub is None:
+            continue
+        items = value if isinstance(value, list) else [value]
+        for i, item in enumerate(items):
+            if isinstance(item, dict):
+                extra += only_checked_fields(item, sub, f"{path}[{i + 1}]" if isinstance(value, list) else path)
+    return extra
+
+
+def reject_unchecked(doc: dict, allowed: dict) -> None:
+    """`SpecError` if a document without ``spec`` holds a field that no independent claim checks."""
+    extra = only_checked_fields({k: v for k, v in doc.items() if not (k in ("spec", "spec_dir") and v is None)},
+                                allowed)
+    if extra:
+        shown = ", ".join(extra[:6]) + (f" and {len(extra) - 6} more" if len(extra) > 6 else "")
+        raise SpecError(f"result: no spec, and {shown} cannot be checked without one: verify needs the spec the "
+                        f"result was made from (a hand-written result may hold only {', '.join(allowed)})")

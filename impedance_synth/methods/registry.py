@@ -1,16 +1,13 @@
 """Which module solves which ``method:`` of a spec.
 
-Each method module provides
+Each method module has the functions of `impedance_synth.methods.base.Method`: ``parse_spec``,
+``load_spec``, ``solve``, ``solve_file(path, **options)`` (raising `SpecError` for a bad spec or
+an option it does not take, `InfeasibleError` or `SolverFailedError`), ``verify(doc, **options)``
+(a `Report`: ``passed`` from its claims) and ``print_result(result, console)``.  Its result
+derives from `impedance_synth.methods.base.Result`.  ``tests/test_methods_shape.py`` holds every
+registered module to this.
 
-* ``solve_file(path, **options) -> result`` — read, validate and solve a YAML spec,
-  raising `SpecError` (bad spec), `InfeasibleError` or `SolverFailedError`;
-* ``print_result(result, console)`` — a readable table (rich);
-* optionally ``verify(doc, **options) -> report`` — re-check a result document,
-  the report having ``passed`` and ``claims`` (each ``name``, ``holds``, ``detail``).
-
-A result has ``name``, ``to_dict()`` (the JSON document) and ``passed`` (its own
-independent verification).  Modules are imported only when their method is used,
-so the CLI starts fast.
+Modules are imported only when their method is used, so the CLI starts fast.
 """
 
 from __future__ import annotations
@@ -18,7 +15,6 @@ from __future__ import annotations
 import importlib
 from pathlib import Path
 from types import ModuleType
-
 
 from impedance_synth.core.errors import SpecError
 
@@ -29,7 +25,7 @@ METHODS: dict[str, str] = {
     "hinf": "impedance_synth.methods.hinf.method",
     "damping": "impedance_synth.methods.damping",
     "modal": "impedance_synth.methods.modal",
-    "flexible": "impedance_synth.methods.flexible",
+    "flexible": "impedance_synth.methods.flexible.method",
 }
 
 

@@ -24,9 +24,9 @@ def _items(systems) -> list[tuple[str, object]]:
 
 
 def _ss(sys):
-    from impedance_synth.analysis.admittance import _as_statespace
+    from impedance_synth.analysis.positive_real import as_statespace
 
-    return _as_statespace(sys)
+    return as_statespace(sys)
 
 
 def frequency_response(sys, omega) -> np.ndarray:
@@ -141,7 +141,7 @@ def plot_passivity_region(M: float, J: float, *, K_F=(-2.0, 2.0), K_G=(-2.0, 5.0
     K_F, K_G : (float, float)
         Axis ranges.
     grid : (K_F values, K_G values, bool array of shape (len(K_G), len(K_F))), optional
-        A numerical verdict (:func:`impedance_synth.analysis.admittance.passivity_map`) drawn as dots.
+        A numerical verdict (:func:`impedance_synth.workflows.studies.passivity_map`) drawn as dots.
     points : sequence of (K_F, K_G), optional
         Designs to mark.
     """

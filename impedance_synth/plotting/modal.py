@@ -15,6 +15,8 @@ import math
 
 import numpy as np
 
+from impedance_synth.opspace.plant import state_matrix
+
 __all__ = ["plot_damping_poles", "plot_poles", "plot_study"]
 
 #: Shading of values where some mode is in the open right half plane.
@@ -149,10 +151,7 @@ def plot_damping_poles(result, *, ax=None, title: str | None = None):
         _, ax = plt.subplots(figsize=(6.4, 4.4))
     modes = result.modes()
     lam = np.array([complex(*e) for m in modes for e in m["eigenvalues"]])
-    M, K, D_other = np.asarray(result.M), np.asarray(result.K), np.asarray(result.comparison["D"])
-    n = M.shape[0]
-    A_other = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(M, K), -np.linalg.solve(M, D_other)]])
-    lam_other = np.linalg.eigvals(A_other)
+    lam_other = np.linalg.eigvals(state_matrix(result.M, result.K, result.comparison["D"]))
     reach = 1.05 * max(float(np.max(np.abs(lam))), float(np.max(np.abs(lam_other))))
     for k, xi in enumerate(sorted({float(x) for x in result.xi})):
         if xi < 1.0:

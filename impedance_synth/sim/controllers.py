@@ -37,6 +37,7 @@ import pinocchio as pin
 from impedance_synth.core.validate import as_matrix, as_vector, check_spd
 from impedance_synth.core.errors import DimensionError, InputError, SpecError
 from impedance_synth.opspace.maps import AXES, FrameHeight, FramePosition, JointCoordinates, Stack, TaskMap
+from impedance_synth.robots.ik import damped_least_squares
 from impedance_synth.robots.robot import Robot
 
 __all__ = [
@@ -742,7 +743,8 @@ def circle_reference(
     ik_gain, null_gain : float
         k_ik, k_null, 1/s.
     damping : float
-        λ² of the damped pseudo-inverse Jᵀ(JJᵀ + λ²I)⁻¹.
+        λ² of the damped pseudo-inverse J⁺ = Jᵀ(JJᵀ + λ²I)⁻¹
+        (`impedance_synth.robots.ik.damped_least_squares`).
 
     Returns
     -------
@@ -786,7 +788,7 @@ def circle_reference(
         J = pin.getFrameJacobian(model, data, fid, _LWA)
         oMf = data.oMf[fid]
         err = np.concatenate([x_d - oMf.translation, pin.log3(R0 @ oMf.rotation.T)])
-        Jp = J.T @ np.linalg.solve(J @ J.T + damping * np.eye(6), np.eye(6))
+        Jp = damped_least_squares(J, np.eye(6), damping)  # J⁺, shape (n, 6)
         qd = Jp @ (np.concatenate([v_d, np.zeros(3)]) + ik_gain * err) - (I - Jp @ J) @ (null_gain * (q - q0))
         qs[i], qds[i], xs[i] = q, qd, x_d
         q = q + dt * qd

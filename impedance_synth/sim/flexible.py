@@ -8,7 +8,7 @@ closed loop with::
     τ_u = −K_φ (φ − φ_d) − D_φ φ̇ + ḡ(φ)                                          (44)
 
 with K_F(q), K_G(q) from (13)–(14) at the current M(q) and φ from (42).  The closed loop is then
-the flexible-joint robot ``(J_e, K_e, D_e)`` driven by τ_u (40), which :func:`simulate` can also
+the flexible-joint robot ``(J_e, K_e, D_e)`` driven by τ_u (40), which :func:`simulate_flexible` can also
 integrate directly (:func:`shaped_robot`) to check that both give the same trajectories.  The
 target (45), ``M(q) q̈ + (C(q, q̇) + D_θ) q̇ + K_θ (q − q_d) = τ_e``, is :func:`simulate_target`.
 
@@ -50,7 +50,7 @@ __all__ = [
     "FlexibleSimResult",
     "TargetSimResult",
     "shaped_robot",
-    "simulate",
+    "simulate_flexible",
     "simulate_shaped",
     "simulate_target",
     "gravity_compensation",
@@ -354,7 +354,7 @@ def _integrate(rhs, x0, t_final, breaks, t_eval, method, rtol, atol, max_step):
     return np.concatenate(ts), np.vstack(xs), "; ".join(sorted(set(msgs)))
 
 
-def simulate(arm: FlexibleJointRobot, controller: FlexibleController | None, t_final: float, *,
+def simulate_flexible(arm: FlexibleJointRobot, controller: FlexibleController | None, t_final: float, *,
              tau_e=None, motor_torque: Callable | None = None, q0=None, theta0=None, qd0=None, thetad0=None,
              n_samples: int = 501, method: str = "RK45", rtol: float = 1e-8, atol: float = 1e-10,
              max_step: float = np.inf, label: str = "", storage_Ke=None, storage_Je=None) -> FlexibleSimResult:
@@ -393,7 +393,7 @@ def simulate(arm: FlexibleJointRobot, controller: FlexibleController | None, t_f
     if not (math.isfinite(t_final) and t_final > 0):
         raise InputError(f"t_final must be a positive number of seconds, got {t_final!r}")
     if controller is None and motor_torque is None:
-        raise InputError("simulate needs a controller or a motor_torque function")
+        raise InputError("simulate_flexible needs a controller or a motor_torque function")
     fe, breaks = _tau_e_fn(tau_e, n)
     if controller is not None:
         qa, tha = controller.initial_state()
@@ -451,7 +451,7 @@ def simulate_shaped(arm: FlexibleJointRobot, controller: FlexibleController, t_f
                     **options) -> FlexibleSimResult:
     """Integrate the closed loop (40) directly: the robot ``(J_e, K_e, D_e)`` driven by τ_u (44) alone.
 
-    Proposition 2 says this is the same motion as `simulate` of the physical arm under (39):
+    Proposition 2 says this is the same motion as `simulate_flexible` of the physical arm under (39):
     the links' q(t) agree and the shaped robot's motor position is φ(t) of (42).  Starts at the
     controller's equilibrium (φ(0) from (42)) unless ``q0``/``theta0`` are given in ``options``
     (``theta0`` is then φ(0)).
@@ -465,7 +465,7 @@ def simulate_shaped(arm: FlexibleJointRobot, controller: FlexibleController, t_f
     t_final : float
         s.
     tau_e, options
-        As in :func:`simulate`.
+        As in :func:`simulate_flexible`.
     """
     shaped = shaped_robot(arm, controller.J_e, controller.K_e)
     if "q0" not in options and "theta0" not in options:
@@ -476,7 +476,7 @@ def simulate_shaped(arm: FlexibleJointRobot, controller: FlexibleController, t_f
         return controller.tau_u(phi, phid)
 
     label = options.pop("label", "closed loop (40)")
-    return simulate(shaped, None, t_final, tau_e=tau_e, motor_torque=motor_torque, storage_Je=controller.J_e,
+    return simulate_flexible(shaped, None, t_final, tau_e=tau_e, motor_torque=motor_torque, storage_Je=controller.J_e,
                     storage_Ke=controller.K_e, label=label, **options)
 
 
@@ -500,7 +500,7 @@ def simulate_target(robot: Robot, K_theta, D_theta, q_d, t_final: float, *, tau_
         Rest position, rad.
     t_final : float
         s.
-    tau_e : as in :func:`simulate`
+    tau_e : as in :func:`simulate_flexible`
     """
     n = robot.n
     Kt = check_spd("K_theta", as_square("K_theta", K_theta, n))

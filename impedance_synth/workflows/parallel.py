@@ -23,7 +23,9 @@ from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
 from impedance_synth.core.errors import InputError
+from impedance_synth.core.jsonio import plain
 
 __all__ = [
     "dask_client", "dask_client_check", "LazyClient", "run_tasks", "TaskFailure", "RunSummary",
@@ -294,28 +296,6 @@ class RunLockedError(RuntimeError):
     """Another process is writing the same record file."""
 
 
-def _jsonable(x: Any) -> Any:
-    """numpy and non-finite floats → JSON (NaN and ±inf as None, like the result files)."""
-    import math
-
-    import numpy as np
-
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist())
-    if isinstance(x, (bool, np.bool_)):
-        return bool(x)
-    if isinstance(x, (int, np.integer)):
-        return int(x)
-    if isinstance(x, (float, np.floating)):
-        f = float(x)
-        return f if math.isfinite(f) else None
-    return x
-
-
 class RecordLog:
     """An append-only JSON-lines file of finished work, one complete line per record.
 
@@ -376,7 +356,7 @@ class RecordLog:
 
         if self._lock is None:
             raise RuntimeError("RecordLog.append outside its 'with' block")
-        line = json.dumps(_jsonable(record), ensure_ascii=False, allow_nan=False) + "\n"
+        line = json.dumps(plain(record), ensure_ascii=False, allow_nan=False) + "\n"
         with open(self.path, "a", encoding="utf-8") as f:
             f.write(line)
             f.flush()
@@ -410,5 +390,5 @@ def stable_key(obj: Any, length: int = 16) -> str:
     import hashlib
     import json
 
-    text = json.dumps(_jsonable(obj), sort_keys=True, separators=(",", ":"), ensure_ascii=True, allow_nan=False)
+    text = json.dumps(plain(obj), sort_keys=True, separators=(",", ":"), ensure_ascii=True, allow_nan=False)
     return hashlib.sha256(text.encode()).hexdigest()[:length]

@@ -70,13 +70,15 @@ import yaml
 from pydantic import Field, ValidationError, field_validator, model_validator
 
 from impedance_synth.core.errors import InfeasibleError, InputError, SingularPoseError, SolverFailedError, SpecError
-from impedance_synth.workflows.parallel import LazyClient, RecordLog, run_tasks, stable_key
 from impedance_synth.core.expr import ExpressionError, evaluate
+from impedance_synth.core.jsonio import atomic_write, write_json
 from impedance_synth.methods.schema import StrictModel
+from impedance_synth.plotting.sweep import plot_sweep
+from impedance_synth.workflows.parallel import LazyClient, RecordLog, run_tasks, stable_key
 
 __all__ = [
     "SweepSpec", "SweepPoint", "SweepResult", "load_sweep", "split_sweep", "sweep_points",
-    "parse_path", "get_path", "set_path", "run_sweep", "solve_point", "write_table", "plot_sweep",
+    "parse_path", "get_path", "set_path", "run_sweep", "solve_point", "solve_spec", "write_table",
     "POINT_STATUSES",
 ]
 
@@ -210,8 +212,12 @@ class _Logspace(StrictModel):
         return _number(v)
 
 
-class RangeSpec(StrictModel):
-    """Values of one swept parameter: exactly one of ``values``, ``linspace``, ``logspace``."""
+class SweepRange(StrictModel):
+    """Values of one swept parameter: exactly one of ``values``, ``linspace``, ``logspace``.
+
+    A superset of `impedance_synth.methods.common.RangeSpec` (which is ``start, stop, num``
+    only, evenly spaced, num ≥ 2): here also listed values, geometric spacing and num = 1.
+    """
 
     values: list[Any] | None = Field(default=None, min_length=1)
     linspace: _Linspace | None = None
@@ -228,7 +234,7 @@ class RangeSpec(StrictModel):
         return v
 
     @model_validator(mode="after")
-    def _one(self) -> "RangeSpec":
+    def _one(self) -> "SweepRange":
         given = [f for f in ("values", "linspace", "logspace") if getattr(self, f) is not None]
         if len(given) != 1:
             raise InputError("give exactly one of values, linspace, logspace"
@@ -255,7 +261,7 @@ class SweepSpec(StrictModel):
 
     name: str | None = Field(default=None, pattern=_NAME.pattern)
     mode: Literal["grid", "zip"] = "grid"
-    parameters: dict[str, RangeSpec] = Field(min_length=1)
+    parameters: dict[str, SweepRange] = Field(min_length=1)
 
     @field_validator("parameters", mode="before")
     @classmethod
@@ -381,12 +387,26 @@ def sweep_points(base: dict, sweep: SweepSpec, *, validate: Callable[[dict], Any
 # --------------------------------------------------------------------------------------------
 
 
-def _call_solve(module, spec: dict, base_dir: str | None):
-    """Solve a spec dict through a method module.
+def solve_spec(module, spec: dict, base_dir: str | None):
+    """Solve a spec dict through a method module (used by the sweep and by certify's re-synthesis).
 
     ``module.solve(spec, base_dir)`` when the module has it (the H∞ method does);
-    otherwise the spec is written to a temporary YAML file beside the original spec
-    (so that relative paths in it still resolve) and given to ``module.solve_file``.
+    otherwise the spec is written to a scratch YAML file with a unique name beside the
+    original spec (so that relative paths in it still resolve), given to
+    ``module.solve_file`` and removed (an input, not a result: no atomic write needed).
+
+    Parameters
+    ----------
+    module : module
+        A method module (`impedance_synth.methods.registry.method_module`).
+    spec : dict
+        The spec, as the method's schema reads it.
+    base_dir : str or None
+        Folder that relative paths of the spec are relative to.
+
+    Returns
+    -------
+    impedance_synth.methods.base.Result
     """
     base = Path(base_dir) if base_dir else None
     if callable(getattr(module, "solve", None)):
@@ -425,7 +445,7 @@ def solve_point(method: str, spec: dict, base_dir: str | None = None) -> dict:
         warnings.simplefilter("always")
         try:
             module = method_module(method)
-            result = _call_solve(module, spec, base_dir)
+            result = solve_spec(module, spec, base_dir)
             doc = result.to_dict()
             passed = bool(result.passed)
             out.update(status="solved", passed=passed, doc=doc, reason="" if passed else _failed_claims(doc))
@@ -530,20 +550,6 @@ def _row(record: dict, paths: list[str]) -> dict:
     return row
 
 
-def _write_atomic(path: Path, text: str) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", newline="") as f:
-            f.write(text)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
-
-
 def write_table(path: str | Path, rows: list[dict]) -> Path:
     """Write rows (dicts) as CSV, atomically; columns in order of first appearance."""
     cols: list[str] = []
@@ -556,93 +562,7 @@ def write_table(path: str | Path, rows: list[dict]) -> Path:
     w.writeheader()
     for r in rows:
         w.writerow({c: ("" if r.get(c) is None else r.get(c)) for c in cols})
-    return _write_atomic(Path(path), buf.getvalue())
-
-
-def _slug(text: str) -> str:
-    return re.sub(r"[^A-Za-z0-9]+", "_", text).strip("_") or "parameter"
-
-
-def plot_sweep(result: SweepResult, sweep: SweepSpec, out_dir: str | Path | None = None) -> list[Path]:
-    """Trade-off curves: gains, γ bound and true worst H∞ norm against each numeric parameter.
-
-    One PNG per parameter whose values are all numbers, ``<name>.<parameter>.png``;
-    with several parameters (grid), one curve per combination of the others (up to 6).
-    Points that were not solved are marked with red crosses on the bottom axis.
-
-    Returns
-    -------
-    list of Path
-    """
-    from matplotlib.figure import Figure
-
-    out_dir = Path(out_dir or result.out_dir)
-    rows = result.rows()
-    paths = list(sweep.parameters)
-    written = []
-    for p in paths:
-        xs = [r[p] for r in rows]
-        if not xs or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in xs):
-            continue
-        others = [q for q in paths if q != p]
-        groups: dict[tuple, list[dict]] = {}
-        for r in rows:
-            groups.setdefault(tuple(str(r[q]) for q in others), []).append(r)
-        if len(groups) > 6:
-            continue
-        gain_cols = [c for c in rows[0] if c.startswith(("k[", "b["))] if rows else []
-        for r in rows:
-            for c in r:
-                if c.startswith(("k[", "b[")) and c not in gain_cols:
-                    gain_cols.append(c)
-        fig = Figure(figsize=(7.0, 7.5), layout="constrained")
-        axs = fig.subplots(3, 1, sharex=True)
-        logx = sweep.parameters[p].kind == "logspace" or (min(xs) > 0 and max(xs) / min(xs) >= 100)
-        for g, grp in groups.items():
-            grp = sorted(grp, key=lambda r: r[p])
-            ok = [r for r in grp if r["status"] == "solved"]
-            tag = (" (" + ", ".join(f"{q}={v}" for q, v in zip(others, g)) + ")") if others else ""
-            x = [r[p] for r in ok]
-            for ax, prefix in ((axs[0], "k["), (axs[1], "b[")):
-                for c in gain_cols:
-                    if c.startswith(prefix):
-                        ax.plot(x, [r.get(c) for r in ok], marker="o", ms=3, label=c + tag)
-            if any("result.worst_hinf_norm" in r for r in ok):
-                axs[2].plot(x, [r.get("result.worst_hinf_norm") for r in ok], marker="o", ms=3,
-                            label="true worst H∞ norm" + tag)
-            if any("result.gamma" in r for r in ok):
-                axs[2].plot(x, [r.get("result.gamma") for r in ok], ls="--", label="γ bound (LMI)" + tag)
-            bad = [r[p] for r in grp if r["status"] != "solved"]
-            if bad:
-                axs[2].plot(bad, [0.0] * len(bad), "rx", transform=axs[2].get_xaxis_transform(),
-                            clip_on=False, label="not solved" + tag)
-        axs[0].set_ylabel("stiffness k")
-        axs[1].set_ylabel("damping b")
-        axs[2].set_ylabel("L2 gain F_d → y")
-        axs[2].set_xlabel(p)
-        for ax in axs:
-            if logx:
-                ax.set_xscale("log")
-            ys = [y for line in ax.get_lines() if not line.get_label().startswith("not solved")
-                  for y in np.asarray(line.get_ydata(), dtype=float)]
-            if ys and min(ys) > 0:
-                ax.set_yscale("log")
-            ax.grid(True, which="both", alpha=0.3)
-            if ax.has_data():
-                ax.legend(fontsize="x-small", ncols=2)
-        fig.suptitle(f"{result.name}: trade-off against {p}")
-        target = out_dir / f"{result.name}.{_slug(p)}.png"
-        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".png", dir=out_dir)
-        os.close(fd)
-        try:
-            fig.savefig(tmp, dpi=110)
-            os.chmod(tmp, 0o644)
-            os.replace(tmp, target)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
-        written.append(target)
-    return written
+    return atomic_write(Path(path), buf.getvalue())
 
 
 def run_sweep(
@@ -725,8 +645,6 @@ def run_sweep(
                 "finished_at": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
             }
             if out["doc"] is not None:
-                from impedance_synth.core.jsonio import write_json
-
                 path = write_json(docs_dir / f"{key}.json", out["doc"])
                 rec["result_file"] = str(path.relative_to(out_dir))
             log.append(rec)

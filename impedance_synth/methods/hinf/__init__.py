@@ -5,7 +5,9 @@
 * `report` prints it.
 """
 
-from impedance_synth.methods.hinf.method import (PROVENANCE, gain_limits_of, print_result, solve, solve_file,
-                                                verify)
+from impedance_synth.methods.hinf.method import (PROVENANCE, gain_limits_of, load_spec, parse_spec, print_result,
+                                                solve, solve_file, verify)
+from impedance_synth.methods.hinf.result import HinfResult, PoseResult
 
-__all__ = ["PROVENANCE", "gain_limits_of", "print_result", "solve", "solve_file", "verify"]
+__all__ = ["PROVENANCE", "HinfResult", "PoseResult", "gain_limits_of", "load_spec", "parse_spec", "print_result",
+           "solve", "solve_file", "verify"]

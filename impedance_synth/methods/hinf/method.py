@@ -1,7 +1,7 @@
 """Spec → design → independent verification → result, and re-verification of a result.
 
 This is the one place that joins the layers: build the plants from the spec
-(robots, opspace), synthesise (design.hinf_lmi), re-check with the analysis
+(robots, opspace), synthesise (design.hinf), re-check with the analysis
 module, and assemble a `HinfResult`.  The CLI and the notebooks call it.
 """
 
@@ -22,11 +22,12 @@ from impedance_synth.core.validate import as_matrix
 from impedance_synth.design.hinf import DEFAULT_MARGIN, SOLVERS, GainLimits, HinfDesign, certificate_design, lmi_matrix, synthesize
 from impedance_synth.design.sampled import sample_time_of
 from impedance_synth.core.errors import DimensionError, InputError, SpecError
+from impedance_synth.methods.base import check_options
 from impedance_synth.methods.hinf.result import HinfResult, PoseResult
 from impedance_synth.methods.build import Problem, build_problem, expand
 from impedance_synth.methods.schema import HinfSpec, load_spec, parse_spec
 
-__all__ = ["solve", "solve_file", "verify", "gain_limits_of", "print_result"]
+__all__ = ["gain_limits_of", "load_spec", "parse_spec", "print_result", "solve", "solve_file", "verify"]
 
 
 def gain_limits_of(spec: HinfSpec, n: int) -> GainLimits | None:
@@ -146,10 +147,15 @@ def solve(spec: HinfSpec | dict, base_dir: Path | None = None, *, solver: str | 
     return _result(spec, base_dir, problem, design, report, timing)
 
 
-def solve_file(path: str | Path, *, solver: str | None = None) -> HinfResult:
-    """`solve` for a YAML spec file."""
+#: The options of `solve_file` (those of `solve`).
+SOLVE_OPTIONS = ("solver",)
+
+
+def solve_file(path: str | Path, **options) -> HinfResult:
+    """`solve` for a YAML spec file; an option other than ``solver`` is a `SpecError`."""
+    check_options("hinf", options, SOLVE_OPTIONS)
     spec, base_dir = load_spec(path)
-    return solve(spec, base_dir, solver=solver)
+    return solve(spec, base_dir, **options)
 
 
 #: Fields of a result that verify does not recompute: provenance, not claims about the gains.

@@ -9,9 +9,12 @@ contract: other tools read them.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
-from typing import Any
+from pathlib import Path
+from typing import Any, ClassVar
 
+from impedance_synth.core.claims import Claim
 from impedance_synth.core.jsonio import plain
+from impedance_synth.methods.base import Result
 
 __all__ = ["PoseResult", "HinfResult"]
 
@@ -33,7 +36,7 @@ class PoseResult:
 
 
 @dataclass
-class HinfResult:
+class HinfResult(Result):
     """An H∞ impedance design with its certificates and provenance.
 
     Attributes
@@ -52,7 +55,12 @@ class HinfResult:
         Rate (Hz) of the zero-order-hold controller that γ is certified for; None: continuous.
     worst_discrete_hinf_norm : float or None
         With a rate: the largest ℓ2 gain of the sampled loops, the number γ bounds.
+    verification : dict or None
+        The independent verification as the file stores it (``passed``, ``claims``, the
+        certificate and gain checks); `claims` and `passed` are read from its claims.
     """
+
+    method: ClassVar[str] = "hinf"
 
     name: str
     structure: str
@@ -77,7 +85,6 @@ class HinfResult:
     active_limits: list[str] = field(default_factory=list)
     n_solves: int = 1
     verification: dict | None = None
-    method: str = "hinf"
     #: Rate of the digital controller the certificate is for, Hz; None: continuous time.
     control_rate: float | None = None
     #: Largest sampled ℓ2 gain over the poses (with a control rate).
@@ -86,9 +93,9 @@ class HinfResult:
     warnings: list[str] = field(default_factory=list)
 
     @property
-    def passed(self) -> bool:
-        """True if the independent verification found every claim to hold."""
-        return bool((self.verification or {}).get("passed", False))
+    def claims(self) -> list[Claim]:
+        """The claims of the independent verification (none without one)."""
+        return [Claim(**c) for c in (self.verification or {}).get("claims", [])]
 
     def to_dict(self) -> dict:
         """The JSON document (contract keys first)."""
@@ -118,3 +125,20 @@ class HinfResult:
             "verification": self.verification,
         }
         return plain(d)
+
+    def plot(self, ax=None, *, omega=None):
+        """σ_max of the closed loop F_d → y at every pose with the bound γ
+        (`impedance_synth.plotting.hinf.plot_sigma`; the plants rebuilt from the stored spec).
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
+        from impedance_synth.methods.build import build_problem
+        from impedance_synth.methods.schema import parse_spec
+        from impedance_synth.plotting.hinf import plot_sigma
+
+        problem = build_problem(parse_spec(self.spec, source="result spec"),
+                                Path(self.spec_dir) if self.spec_dir else None)
+        return plot_sigma(problem.plants, self.K, self.gamma, omega=omega, ax=ax,
+                          title=f"{self.name}: closed loop F_d → y per pose")

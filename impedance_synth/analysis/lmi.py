@@ -1,0 +1,144 @@
+"""LMI 1 / LMI 2 of Larby & Forni re-assembled from the paper's definitions, in numpy.
+
+The checks of :mod:`impedance_synth.analysis.certificates` evaluate a returned certificate
+``(γ, Q, L)`` with these functions, never with the synthesis code that produced it:
+
+* :func:`lmi_matrix` — ``M̄(P_i, γ, Q, L)`` of eq. (8) (continuous time), or the sampled-data
+  counterpart ``−M_d`` of :func:`impedance_synth.analysis.sampled.sampled_lmi_matrix` (a
+  zero-order-hold controller at period h);
+* :func:`lmi_gamma` — the smallest γ that given ``Q, L`` certify at one linearisation, by the
+  Schur complement of the γ blocks;
+* :func:`gain_matrix` — ``K = L Q⁻¹ = L P`` of eq. (7c), with ``P = Q⁻¹`` of eq. (9), so that
+  ``[K1 K2] = [L1 L2] P`` is eq. (10).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from impedance_synth.analysis.sampled import sampled_lmi_matrix
+from impedance_synth.core.errors import InputError
+from impedance_synth.core.validate import as_matrix
+from impedance_synth.opspace.plant import LinearPlant
+
+__all__ = ["lmi_matrix", "lmi_gamma", "gain_matrix"]
+
+
+def _check(plant: LinearPlant, Q, L) -> tuple[np.ndarray, np.ndarray]:
+    n = plant.n
+    return as_matrix("Q", Q, (2 * n, 2 * n)), as_matrix("L", L, (n, 2 * n))
+
+
+def _gamma(gamma) -> float:
+    try:
+        g = float(gamma)
+    except (TypeError, ValueError) as e:
+        raise InputError(f"gamma must be a positive finite number, got {gamma!r}") from e
+    if not (math.isfinite(g) and g > 0.0):
+        raise InputError(f"gamma must be a positive finite number, got {gamma!r}")
+    return g
+
+
+def lmi_matrix(plant: LinearPlant, gamma: float, Q, L, *, sample_time: float | None = None) -> np.ndarray:
+    """``M̄(P_i, γ, Q, L)`` of Larby & Forni, eq. (8); ``≺ 0`` certifies ``‖F_d → y‖∞ < γ``.
+
+    Parameters
+    ----------
+    plant : LinearPlant
+        The linearisation ``P_i`` of eq. (7): N coordinates, m disturbance inputs, p outputs.
+    gamma : float
+        The bound γ > 0.
+    Q : array_like, shape (2N, 2N)
+        LMI variable (symmetric; used as given).
+    L : array_like, shape (N, 2N)
+        LMI variable.
+    sample_time : float, optional
+        Sample time h (s) of a zero-order-hold controller: the matrix is then ``−M_d`` of
+        :func:`impedance_synth.analysis.sampled.sampled_lmi_matrix` (the discrete bounded-real
+        inequality, assembled from python-control's discretisation).
+
+    Returns
+    -------
+    ndarray, shape (2N + m + p, 2N + m + p), or (4N + m + p, 4N + m + p) with a sample time
+        ``[[Q Aᵢᵀ − Lᵀ B1ᵢᵀ + Aᵢ Q − B1ᵢ L, B2ᵢ, Q Cᵢᵀ], [B2ᵢᵀ, −γI, 0], [Cᵢ Q, 0, −γI]]``.
+
+    References
+    ----------
+    Larby & Forni, eq. (8), LMI 1 and LMI 2.
+    """
+    g = _gamma(gamma)
+    Q, L = _check(plant, Q, L)
+    if sample_time is not None:
+        return sampled_lmi_matrix(plant, g, Q, L, sample_time)
+    m, p = plant.n_inputs, plant.n_outputs
+    top_left = Q @ plant.A.T - L.T @ plant.B1.T + plant.A @ Q - plant.B1 @ L
+    CQ = plant.C @ Q
+    return np.block(
+        [
+            [top_left, plant.B2, CQ.T],
+            [plant.B2.T, -g * np.eye(m), np.zeros((m, p))],
+            [CQ, np.zeros((p, m)), -g * np.eye(p)],
+        ]
+    )
+
+
+def lmi_gamma(plant: LinearPlant, Q, L, *, sample_time: float | None = None) -> float:
+    """Smallest γ with ``M̄(P_i, γ, Q, L) ≺ 0`` (an infimum, not attained).
+
+    ``M̄ = [[X, G], [Gᵀ, −γI]]`` (the two γ blocks together) is negative definite iff ``X ≺ 0``
+    and ``γ > λ_max(Gᵀ (−X)⁻¹ G)`` (Schur complement).  Continuous time: X is the top-left
+    block of eq. (8) and ``G = [B2ᵢ, Q Cᵢᵀ]``; with a sample time the same holds for
+    ``−M_d = −[[W, G], [Gᵀ, γI]]`` with ``−X = W``.
+
+    Parameters
+    ----------
+    plant : LinearPlant
+        Linearisation, eq. (7).
+    Q : array_like, shape (2N, 2N)
+        Symmetrised before use.
+    L : array_like, shape (N, 2N)
+    sample_time : float, optional
+        Sample time h (s) of a zero-order-hold controller.
+
+    Returns
+    -------
+    float
+        ``λ_max(Gᵀ (−X)⁻¹ G)``, or ``inf`` when ``X`` is not negative definite.
+    """
+    Q, L = _check(plant, Q, L)
+    Qs = 0.5 * (Q + Q.T)
+    # The γ-free part: M̄ at γ = 1 plus the identity on the γ blocks.
+    M1 = lmi_matrix(plant, 1.0, Qs, L, sample_time=sample_time)
+    k = M1.shape[0] - plant.n_inputs - plant.n_outputs
+    negX = -0.5 * (M1[:k, :k] + M1[:k, :k].T)
+    G = M1[:k, k:]
+    try:
+        U = np.linalg.cholesky(negX)  # −X = U Uᵀ
+    except np.linalg.LinAlgError:
+        return math.inf
+    Y = np.linalg.solve(U, G)  # Gᵀ (−X)⁻¹ G = Yᵀ Y
+    return float(np.linalg.norm(Y, 2) ** 2)
+
+
+def gain_matrix(Q, L) -> np.ndarray:
+    """``K = L Q⁻¹`` (eq. (7c)) by a linear solve, or NaN when Q is singular.
+
+    Parameters
+    ----------
+    Q : array_like, shape (2N, 2N)
+        Symmetric; ``P = Q⁻¹`` is eq. (9).
+    L : array_like, shape (N, 2N)
+
+    Returns
+    -------
+    ndarray, shape (N, 2N)
+        ``[K1 K2] = [L1 P11 + L2 P12ᵀ, L1 P12 + L2 P22]`` (eq. (10)).
+    """
+    Q = np.asarray(Q, dtype=float)
+    L = np.asarray(L, dtype=float)
+    try:
+        return np.linalg.solve(Q, L.T).T
+    except np.linalg.LinAlgError:
+        return np.full(L.shape, np.nan)

@@ -1,0 +1,746 @@
+"""Positive realness of a square transfer matrix: one frequency-domain test and one KYP LMI.
+
+The single implementation of passivity by the positive-real lemma.  Both users build a
+state-space model of their port and call it: the flexible-joint admittance ``τ_e → q̇``
+(:mod:`impedance_synth.analysis.admittance`, Donaire et al.) and the co-located port
+``F_d → ż_d`` of an H∞ design (:func:`impedance_synth.analysis.certificates.is_positive_real`,
+Larby & Forni Theorem 1).
+
+* :func:`positive_real` — is Y positive real?  Two independent verdicts on the same minimal
+  realization: a frequency-domain test (:func:`frequency_test`) and a KYP LMI in cvxpy
+  (:func:`kyp_test`).  Both handle poles at s = 0, other poles and zeros on the imaginary axis
+  (lossless parts), and poles in the right half-plane.
+* :func:`kyp_residual` — the numpy re-check of a storage matrix P against the KYP LMI, for the
+  P a solver returned or one known in closed form (a physical storage function).
+
+How imaginary-axis poles are handled
+------------------------------------
+A rational matrix Y is positive real (PR) iff it is analytic in Re s > 0, its poles on the
+imaginary axis are simple with Hermitian positive semidefinite residues, and
+``Y(jω) + Y(jω)ᴴ ⪰ 0`` at every other ω.  After a minimal realization, the state space is split
+(ordered real Schur form and a Sylvester equation) into an imaginary-axis part ``Y_L`` and the
+rest ``Y_S``; ``Y = Y_L + Y_S`` and, with Hermitian residues, ``Y_L(jω) + Y_L(jω)ᴴ = 0``, so Y
+is PR iff Y_L is (residues) and Y_S is.  The pole at s = 0 of Donaire et al. (31) has the
+residue ``(M + J_e)⁻¹`` for one DoF: it is negative exactly when the shaped inertia has made
+the total mass negative, which is how (31) fails at K_F + K_G < −1.
+
+Y is never strictly PR in these uses (``Y(j∞) = 0``), so a strict LMI has no interior.  Both
+verdicts are stated for ``Y_S + δI`` with ``δ = rtol · max_ω ‖Y_S(jω)‖₂`` (or rtol times the
+typical ‖Y(jω)‖ near the characteristic frequency when Y_S = 0): "positive real up to δ".  The
+imaginary-axis part is tested exactly (residues; equality constraints in the LMI).  The
+frequency test samples a logarithmic grid refined at every pole and at every crossing frequency
+of the passivity Hamiltonian of ``Y_S + δI`` (the frequencies where ``Y_S + Y_Sᴴ + 2δI`` is
+singular), so narrow resonances (K = 10⁶ N/m against D = 1 N·s/m) are not missed.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, field
+
+import control
+import cvxpy as cp
+import numpy as np
+import scipy.linalg as sla
+
+from impedance_synth.core.claims import Claim
+from impedance_synth.core.errors import DimensionError, InputTypeError
+from impedance_synth.core.validate import as_matrix
+
+__all__ = [
+    "PositiveRealCheck",
+    "FrequencyTest",
+    "KypTest",
+    "as_statespace",
+    "square_system",
+    "frequency_test",
+    "kyp_test",
+    "kyp_residual",
+    "positive_real",
+    "split_realization",
+    "SplitRealization",
+]
+
+#: Relative size of the shift δ: both verdicts are for ``Y_S + δI``, ``δ = PR_RTOL · scale``.
+PR_RTOL = 1e-7
+#: A pole λ ≠ 0 is on the imaginary axis if ``|Re λ| ≤ AXIS_RTOL · |λ|`` (plus a round-off floor).
+AXIS_RTOL = 1e-9
+#: Round-off floor of the imaginary-axis test, times ``eps · ‖A‖`` of the balanced realization.
+AXIS_FLOOR = 1e4
+#: Residues count as Hermitian PSD down to ``−RESIDUE_RTOL · (residue scale)``.
+RESIDUE_RTOL = 1e-10
+#: Violation of the KYP LMI allowed in the numpy re-check, relative to the LMI's data.
+KYP_RTOL = 1e-7
+#: cvxpy solvers of the KYP LMI, tried in this order until one returns a usable status.
+DEFAULT_SOLVERS = ("CLARABEL", "CVXOPT")
+
+
+# --------------------------------------------------------------------------------------------
+# Systems
+# --------------------------------------------------------------------------------------------
+
+
+def as_statespace(sys) -> control.StateSpace:
+    """A python-control StateSpace from a model, a StateSpace, a TransferFunction or (A, B, C, D).
+
+    Parameters
+    ----------
+    sys : control.StateSpace, control.TransferFunction, object with A, B, C, or (A, B, C[, D])
+        A model with attributes A, B, C (e.g. a port-Hamiltonian model) gets ``D = 0``.
+
+    Returns
+    -------
+    control.StateSpace
+    """
+    if isinstance(sys, control.StateSpace):
+        return sys
+    if isinstance(sys, control.TransferFunction):
+        return control.ss(sys)
+    if hasattr(sys, "A") and hasattr(sys, "B") and hasattr(sys, "C"):
+        A, B, C = np.asarray(sys.A, float), np.asarray(sys.B, float), np.asarray(sys.C, float)
+        return control.ss(A, B, C, np.zeros((C.shape[0], B.shape[1])))
+    if isinstance(sys, (tuple, list)) and len(sys) in (3, 4):
+        A = as_matrix("A", sys[0])
+        B = as_matrix("B", sys[1], (A.shape[0], None))
+        C = as_matrix("C", sys[2], (None, A.shape[0]))
+        D = np.zeros((C.shape[0], B.shape[1])) if len(sys) == 3 else as_matrix("D", sys[3], (C.shape[0], B.shape[1]))
+        return control.ss(A, B, C, D)
+    raise InputTypeError(f"expected a StateSpace, TransferFunction, model with A, B, C, or (A, B, C[, D]); got {type(sys).__name__}")
+
+
+def square_system(sys) -> control.StateSpace:
+    """:func:`as_statespace` of a square transfer matrix (as many outputs as inputs).
+
+    Raises
+    ------
+    DimensionError
+        When the numbers of inputs and outputs differ.
+    """
+    ss = as_statespace(sys)
+    if ss.ninputs != ss.noutputs:
+        raise DimensionError(f"an admittance is square: got {ss.noutputs} outputs for {ss.ninputs} inputs")
+    return ss
+
+
+# --------------------------------------------------------------------------------------------
+# Realization: minimal, balanced, split at the imaginary axis
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass
+class SplitRealization:
+    """``Y = C_L (sI − A_L)⁻¹ B_L + C_S (sI − A_S)⁻¹ B_S + D`` (scaled by 1/scale)."""
+
+    A_L: np.ndarray
+    B_L: np.ndarray
+    C_L: np.ndarray
+    A_S: np.ndarray
+    B_S: np.ndarray
+    C_S: np.ndarray
+    D: np.ndarray
+    scale: float
+    n_minimal: int
+    poles: np.ndarray
+    rhp: int
+    axis_poles: np.ndarray
+    wc: float = 1.0
+    rest_scale: float = 1.0
+
+    @property
+    def delta_unit(self) -> float:
+        """The size δ is relative to, in the scaled units: the peak of Y_S, or 1 if Y_S = 0."""
+        return self.rest_scale if self.rest_scale > 0 else 1.0
+
+
+def _minimal(sys: control.StateSpace) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    A, B, C, D = (np.asarray(x, dtype=float) for x in (sys.A, sys.B, sys.C, sys.D))
+    if A.shape[0] == 0:
+        return A, B, C, D
+    # diagonal scaling first: the joint stiffness (1e6) and the masses (1) differ by decades
+    _, (s, _perm) = sla.matrix_balance(A, permute=False, separate=True)
+    A, B, C = A * (1.0 / s)[:, None] * s[None, :], B / s[:, None], C * s[None, :]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        red = control.minreal(control.ss(A, B, C, D), verbose=False)
+    A, B, C = (np.asarray(x, dtype=float) for x in (red.A, red.B, red.C))
+    if A.shape[0]:
+        _, (s, _perm) = sla.matrix_balance(A, permute=False, separate=True)
+        A, B, C = A * (1.0 / s)[:, None] * s[None, :], B / s[:, None], C * s[None, :]
+    return A, B, C, D
+
+
+def _on_axis(lam: np.ndarray, normA: float) -> np.ndarray:
+    floor = AXIS_FLOOR * np.finfo(float).eps * max(normA, 1.0)
+    return np.abs(lam.real) <= AXIS_RTOL * np.abs(lam) + floor
+
+
+def _balance_stable(A, B, C):
+    """Square-root balanced realization of a Hurwitz (A, B, C); falls back to the input."""
+    if A.shape[0] == 0:
+        return A, B, C
+    try:
+        Wc = sla.solve_continuous_lyapunov(A, -B @ B.T)
+        Wo = sla.solve_continuous_lyapunov(A.T, -C.T @ C)
+
+        def sqrtm_psd(W):
+            lam, V = np.linalg.eigh(0.5 * (W + W.T))
+            lam = np.clip(lam, lam.max() * 1e-15 if lam.max() > 0 else 0.0, None)
+            return V * np.sqrt(lam)
+
+        Lc, Lo = sqrtm_psd(Wc), sqrtm_psd(Wo)
+        U, sig, Vt = np.linalg.svd(Lo.T @ Lc)
+        if sig[-1] <= sig[0] * 1e-13:
+            return A, B, C
+        T = Lc @ Vt.T / np.sqrt(sig)
+        Ti = (U / np.sqrt(sig)).T @ Lo.T
+        if not np.all(np.isfinite(T)) or np.linalg.norm(Ti @ T - np.eye(A.shape[0])) > 1e-6:
+            return A, B, C
+        return Ti @ A @ T, Ti @ B, C @ T
+    except (np.linalg.LinAlgError, ValueError):
+        return A, B, C
+
+
+def _lossless_canonical(A, B, C):
+    """Real modal form of the imaginary-axis part, with its eigenvalues put exactly on the axis.
+
+    Each simple pole at 0 becomes a 1×1 block ``[0]``, each pair ±jω a block
+    ``[[0, ω], [−ω, 0]]``; each block is scaled so that its rows of B and columns of C have the
+    same norm.  If the part is not diagonalizable (a Jordan block: a multiple pole, not positive
+    real) the Schur block is returned with its diagonal zeroed.
+    """
+    nL = A.shape[0]
+    if nL == 0:
+        return A, B, C
+    lam, V = np.linalg.eig(A)
+    if np.linalg.cond(V) > 1e10:
+        A = A.copy()
+        A[np.diag_indices(nL)] = 0.0
+        return A, B, C
+    tol = 1e-7 * max(float(np.max(np.abs(lam))), 1.0)
+    cols, blocks = [], []
+    for i in np.argsort(np.abs(lam.imag)):
+        w = float(lam[i].imag)
+        if w < -tol:
+            continue
+        v = V[:, i]
+        if abs(w) <= tol:
+            v = v * np.exp(-1j * np.angle(v[np.argmax(np.abs(v))]))  # make it real
+            cols.append(v.real[:, None])
+            blocks.append(np.zeros((1, 1)))
+        else:
+            cols.append(np.column_stack([v.real, v.imag]))
+            blocks.append(np.array([[0.0, w], [-w, 0.0]]))
+    T = np.hstack(cols)
+    if T.shape != (nL, nL) or np.linalg.cond(T) > 1e10:
+        A = A.copy()
+        A[np.diag_indices(nL)] = 0.0
+        return A, B, C
+    Bn, Cn = np.linalg.solve(T, B), C @ T
+    k = 0
+    for blk in blocks:
+        m = blk.shape[0]
+        nb, nc = np.linalg.norm(Bn[k:k + m]), np.linalg.norm(Cn[:, k:k + m])
+        if nb > 0 and nc > 0:
+            t = math.sqrt(nc / nb)
+            Bn[k:k + m] /= t
+            Cn[:, k:k + m] *= t
+        k += m
+    return sla.block_diag(*blocks), Bn, Cn
+
+
+def split_realization(sys) -> SplitRealization:
+    """Minimal, balanced realization of a square Y split into its imaginary-axis part and the rest.
+
+    Computed once and passed as ``realization=`` to :func:`frequency_test` and
+    :func:`kyp_test` when both are run on the same Y (see the module notes).
+    """
+    sys = square_system(sys)
+    A, B, C, D = _minimal(sys)
+    nx, m = A.shape[0], B.shape[1]
+    if nx == 0:
+        scale = max(float(np.linalg.norm(D, 2)), np.finfo(float).tiny)
+        e = np.zeros((0, 0))
+        return SplitRealization(e, np.zeros((0, m)), np.zeros((m, 0)), e, np.zeros((0, m)), np.zeros((m, 0)), D / scale,
+                      scale, 0, np.zeros(0, complex), 0, np.zeros(0, complex), 1.0)
+    normA = float(np.linalg.norm(A, 2))
+    lam = np.linalg.eigvals(A)
+    axis = _on_axis(lam, normA)
+    rhp = int(np.sum((lam.real > 0) & ~axis))
+
+    def select(re, im):
+        z = complex(re, im)
+        return bool(_on_axis(np.array([z]), normA)[0])
+
+    T, Zs, sdim = sla.schur(A, output="real", sort=select)
+    nL = int(sdim)
+    T11, T12, T22 = T[:nL, :nL], T[:nL, nL:], T[nL:, nL:]
+    X = sla.solve_sylvester(T11, -T22, -T12) if nL and nL < nx else np.zeros((nL, nx - nL))
+    S = np.block([[np.eye(nL), X], [np.zeros((nx - nL, nL)), np.eye(nx - nL)]])
+    Si = np.block([[np.eye(nL), -X], [np.zeros((nx - nL, nL)), np.eye(nx - nL)]])
+    Bt = Si @ Zs.T @ B
+    Ct = C @ Zs @ S
+    A_L, B_L, C_L = _lossless_canonical(T11, Bt[:nL], Ct[:, :nL])
+    A_S, B_S, C_S = T22, Bt[nL:], Ct[:, nL:]
+    if rhp == 0:
+        A_S, B_S, C_S = _balance_stable(A_S, B_S, C_S)
+    # scale: the peak of the rest, and the typical size of Y within a decade of the
+    # characteristic frequency (geometric mean, on points that avoid the axis poles)
+    mags = np.abs(lam)
+    mags = mags[mags > 1e-8 * float(np.max(mags))] if mags.size and np.max(mags) > 0 else mags[:0]
+    wc = float(np.exp(np.mean(np.log(mags)))) if mags.size else 1.0
+    grid = np.logspace(np.log10(wc) - 4, np.log10(wc) + 4, 81)
+    peak = 0.0
+    if rhp == 0:
+        for w in list(grid) + list(np.abs(lam[~axis].imag)) + list(np.abs(lam[~axis])):
+            if w > 0:
+                peak = max(peak, float(np.linalg.norm(_eval(A_S, B_S, C_S, D, w), 2)))
+    near = wc * np.logspace(-1, 1, 21) * 1.0137
+    typical = [float(np.linalg.norm(_eval(A, B, C, D, w), 2)) for w in near
+               if np.min(np.abs(lam - 1j * w)) > 1e-3 * w]
+    typical = [t for t in typical if t > 0 and np.isfinite(t)]
+    full_c = float(np.exp(np.mean(np.log(typical)))) if typical else 0.0
+    scale = max(peak, full_c, float(np.linalg.norm(D, 2)), np.finfo(float).tiny)
+    rest = max(peak, float(np.linalg.norm(D, 2))) / scale
+    return SplitRealization(A_L, B_L, C_L / scale, A_S, B_S, C_S / scale, D / scale, scale, nx, lam, rhp, lam[axis], wc, rest)
+
+
+def _eval(A, B, C, D, w: float) -> np.ndarray:
+    if A.shape[0] == 0:
+        return D.astype(complex)
+    return C @ np.linalg.solve(1j * w * np.eye(A.shape[0]) - A, B) + D
+
+
+def _eval_grid(A, B, C, D, omega: np.ndarray) -> np.ndarray:
+    """``C (jωI − A)⁻¹ B + D`` at every ω of ``omega`` at once, shape (len(omega), p, m)."""
+    if A.shape[0] == 0:
+        return np.broadcast_to(D.astype(complex), (omega.size,) + D.shape).copy()
+    n = A.shape[0]
+    X = np.linalg.solve(1j * omega[:, None, None] * np.eye(n) - A, np.broadcast_to(B, (omega.size,) + B.shape))
+    return C @ X + D
+
+
+# --------------------------------------------------------------------------------------------
+# Frequency-domain test
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass
+class FrequencyTest:
+    """Outcome of :func:`frequency_test` (quantities in the units of Y unless said).
+
+    Attributes
+    ----------
+    passive : bool
+        No pole in Re s > 0, imaginary-axis poles simple with Hermitian PSD residues, and
+        ``λ_min(Y_S(jω) + Y_S(jω)ᴴ) ≥ −2δ`` at every sampled ω.
+    rhp_poles : int
+        Poles of the minimal realization in Re s > 0.
+    axis_poles : ndarray
+        Imaginary-axis poles (ω ≥ 0 of each conjugate pair), rad/s.
+    residue_min_eig : float
+        Smallest eigenvalue of the Hermitian parts of their residues (inf if none).
+    simple : bool
+        The imaginary-axis poles are simple (no Jordan blocks).
+    residues_ok : bool
+        Simple, with Hermitian PSD residues (down to ``−RESIDUE_RTOL · scale · ω_c``, ω_c the
+        geometric mean of the pole moduli).
+    min_eig : float
+        ``min_ω λ_min(Y_S(jω) + Y_S(jω)ᴴ) / 2``: the worst real part of the rest of Y.
+    omega_at_min : float
+        Where, rad/s.
+    delta : float
+        The shift δ (units of Y).
+    scale : float
+        The scale δ is relative to.
+    n_frequencies : int
+        Size of the refined grid.
+    peak : float
+        ``max_ω ‖Y_S(jω)‖₂`` on the refined grid (units of Y; not in :meth:`to_dict`).
+    """
+
+    passive: bool
+    rhp_poles: int
+    axis_poles: np.ndarray
+    residue_min_eig: float
+    simple: bool
+    residues_ok: bool
+    min_eig: float
+    omega_at_min: float
+    delta: float
+    scale: float
+    n_frequencies: int
+    peak: float = math.nan
+
+    def to_dict(self) -> dict:
+        return {"passive": self.passive, "rhp_poles": self.rhp_poles,
+                "axis_poles": [float(w) for w in self.axis_poles], "residue_min_eig": self.residue_min_eig,
+                "simple": self.simple, "residues_ok": self.residues_ok, "min_eig": self.min_eig, "omega_at_min": self.omega_at_min,
+                "delta": self.delta, "scale": self.scale, "n_frequencies": self.n_frequencies}
+
+
+def _residues(sp: SplitRealization) -> tuple[np.ndarray, float, bool]:
+    """Imaginary-axis poles (ω ≥ 0), smallest Hermitian-part eigenvalue of their residues, simple?"""
+    nL = sp.A_L.shape[0]
+    if nL == 0:
+        return np.zeros(0), math.inf, True
+    lam, V = np.linalg.eig(sp.A_L)
+    if np.linalg.cond(V) > 1e10:
+        return np.abs(lam.imag), -math.inf, False
+    W = np.linalg.inv(V)
+    lam_scale = max(float(np.max(np.abs(lam))), 1.0)
+    tol = 1e-7 * lam_scale
+    done = np.zeros(nL, bool)
+    omegas, worst = [], math.inf
+    res_scale = 0.0
+    groups = []
+    for i in range(nL):
+        if done[i]:
+            continue
+        idx = np.where(np.abs(lam - lam[i]) <= tol)[0]
+        done[idx] = True
+        R = sp.C_L @ V[:, idx] @ W[idx, :] @ sp.B_L
+        groups.append((lam[i], R))
+        res_scale = max(res_scale, float(np.linalg.norm(R, 2)))
+    for li, R in groups:
+        if li.imag < -tol:
+            continue  # the conjugate's residue is the conjugate
+        omegas.append(abs(li.imag))
+        Hm = 0.5 * (R + R.conj().T)
+        asym = float(np.linalg.norm(R - R.conj().T, 2))
+        e = float(np.linalg.eigvalsh(Hm)[0])
+        if asym > 1e-6 * max(res_scale, 1e-300):
+            e = min(e, -asym)  # a non-Hermitian residue is not PR
+        worst = min(worst, e)
+    return np.array(sorted(omegas)), worst, True
+
+
+def _hamiltonian_frequencies(A, B, C, D, delta) -> np.ndarray:
+    """Frequencies where ``Y_S + Y_Sᴴ + 2δI`` may be singular: imaginary eigenvalues of its Hamiltonian."""
+    nx, m = A.shape[0], B.shape[1]
+    if nx == 0:
+        return np.zeros(0)
+    R = D + D.T + 2.0 * delta * np.eye(m)
+    try:
+        Ri = np.linalg.inv(R)
+    except np.linalg.LinAlgError:
+        return np.zeros(0)
+    H = np.block([[A - B @ Ri @ C, -B @ Ri @ B.T], [C.T @ Ri @ C, -A.T + C.T @ Ri @ B.T]])
+    ev = np.linalg.eigvals(H)
+    close = np.abs(ev.real) <= 1e-6 * np.abs(ev) + 1e-9 * np.linalg.norm(H, 1)
+    return np.unique(np.abs(ev[close].imag))
+
+
+def frequency_test(sys, *, omega=None, n_omega: int = 400, rtol: float = PR_RTOL, realization=None) -> FrequencyTest:
+    """Frequency-domain positive-realness test of a square transfer matrix Y.
+
+    Parameters
+    ----------
+    sys : control.StateSpace, control.TransferFunction, model with A, B, C, or (A, B, C[, D])
+        The admittance (any realization; a minimal one is computed).
+    omega : array_like, optional
+        Extra frequencies to sample, rad/s.
+    n_omega : int
+        Size of the base logarithmic grid (1e-3 × the slowest to 1e3 × the fastest pole).
+    rtol : float
+        δ relative to the scale (see the module notes).
+    realization : SplitRealization, optional
+        :func:`split_realization` of ``sys``, if already computed (``sys`` is then not read).
+
+    Returns
+    -------
+    FrequencyTest
+    """
+    sp = realization or split_realization(sys)
+    delta = rtol * sp.delta_unit  # in the scaled units of sp
+    omegas, res_min, simple = _residues(sp)
+    A, B, C, D = sp.A_S, sp.B_S, sp.C_S, sp.D
+    lam = sp.poles
+    mags = np.abs(lam)
+    mags = mags[mags > 1e-8 * float(np.max(mags))] if mags.size and np.max(mags) > 0 else mags[:0]
+    lo = 1e-3 * (float(mags.min()) if mags.size else 1.0)
+    hi = 1e3 * (float(mags.max()) if mags.size else 1.0)
+    grid = [np.logspace(np.log10(lo), np.log10(hi), int(n_omega))]
+    if A.shape[0]:
+        ls = np.linalg.eigvals(A)
+        for l in ls:
+            w0, bw = abs(l.imag), max(abs(l.real), 1e-12 * max(abs(l), 1.0))
+            grid.append(np.clip(w0 + bw * np.array([-2.0, -1.0, -0.5, 0.0, 0.5, 1.0, 2.0]), 0.0, None))
+            grid.append([abs(l)])
+        cross = _hamiltonian_frequencies(A, B, C, D, delta)
+        if cross.size:
+            pts = np.sort(np.concatenate([cross, [0.0, hi]]))
+            grid.append(cross)
+            grid.append(0.5 * (pts[:-1] + pts[1:]))
+    if omega is not None:
+        grid.append(np.asarray(omega, dtype=float).ravel())
+    w_all = np.unique(np.concatenate([np.asarray(g, dtype=float).ravel() for g in grid]))
+    w_all = w_all[np.isfinite(w_all) & (w_all >= 0)]
+    try:
+        G = _eval_grid(A, B, C, D, w_all)
+    except np.linalg.LinAlgError:  # a right-half-plane pole of the rest exactly on a grid point
+        G = np.full((w_all.size,) + D.shape, np.nan, complex)
+    peak = float(np.max(np.linalg.norm(G, 2, axis=(1, 2)))) if w_all.size else 0.0
+    fmin, wmin = math.inf, math.nan
+    if sp.rhp == 0 and w_all.size:
+        lam_min = np.linalg.eigvalsh(0.5 * (G + np.conj(np.swapaxes(G, 1, 2))))[:, 0]
+        i_min = int(np.argmin(lam_min))
+        fmin, wmin = float(lam_min[i_min]), float(w_all[i_min])
+    elif sp.rhp:
+        fmin = -math.inf
+    # residues are in units of (Y / scale)·rad/s: compare with the characteristic frequency
+    res_ok = bool(simple and (omegas.size == 0 or res_min >= -RESIDUE_RTOL * sp.wc))
+    passive = sp.rhp == 0 and res_ok and fmin >= -delta
+    return FrequencyTest(
+        passive=bool(passive), rhp_poles=sp.rhp, axis_poles=omegas, residue_min_eig=float(res_min) * sp.scale,
+        simple=simple, residues_ok=res_ok, min_eig=float(fmin) * sp.scale, omega_at_min=wmin, delta=delta * sp.scale, scale=sp.scale,
+        n_frequencies=int(w_all.size), peak=peak * sp.scale,
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# KYP LMI
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass
+class KypTest:
+    """Outcome of :func:`kyp_test`.
+
+    Attributes
+    ----------
+    passive : bool
+        A storage ``V = xᵀPx``, ``P ⪰ 0``, satisfying the KYP LMI of ``Y_S + δI`` (and its
+        equalities on the imaginary-axis part) was found by cvxpy and re-checked with numpy.
+    status : str
+        cvxpy status ("optimal", "infeasible", …, or "solver_error").
+    solver : str
+    max_eig : float
+        Largest eigenvalue of the re-assembled KYP matrix, relative to its data (≤ KYP_RTOL).
+    min_eig_P : float
+        Smallest eigenvalue of P, relative to ‖P‖.
+    equality_residual : float
+        ``‖A_LᵀP_L + P_LA_L‖ + ‖P_LB_L − C_Lᵀ‖`` relative to ‖P_L‖‖A_L‖ + ‖C_L‖.
+    P : ndarray or None
+        ``blkdiag(P_L, P_S)`` in the split, balanced coordinates of the scaled Y.
+    """
+
+    passive: bool
+    status: str
+    solver: str
+    max_eig: float = math.nan
+    min_eig_P: float = math.nan
+    equality_residual: float = math.nan
+    P: np.ndarray | None = None
+
+    def to_dict(self) -> dict:
+        return {"passive": self.passive, "status": self.status, "solver": self.solver, "max_eig": self.max_eig,
+                "min_eig_P": self.min_eig_P, "equality_residual": self.equality_residual}
+
+
+def kyp_test(sys, *, rtol: float = PR_RTOL, solver: str | None = None, realization=None) -> KypTest:
+    """KYP (positive-real lemma) LMI for Y in cvxpy, with a numpy re-check.
+
+    On the split realization (imaginary-axis part L, rest S, see the module notes), find
+    ``P = blkdiag(P_L, P_S)`` with::
+
+        A_Lᵀ P_L + P_L A_L = 0,   P_L B_L = C_Lᵀ,   P_L ⪰ 0             (lossless part)
+        [[A_Sᵀ P_S + P_S A_S, P_S B_S − C_Sᵀ], [B_Sᵀ P_S − C_S, −(D + Dᵀ) − 2δI]] ⪯ 0,   P_S ⪰ 0,
+
+    the KYP LMI of ``Y + δI``; feasibility means ``xᵀPx`` is a storage function, i.e. Y is
+    positive real up to δ.  Then the full LMI is re-assembled with numpy from the returned P.
+
+    Parameters
+    ----------
+    sys : as for :func:`frequency_test`
+    rtol : float
+        δ relative to the scale.
+    solver : str, optional
+        cvxpy solver; by default CLARABEL, then CVXOPT when it gives no re-checked certificate (Clarabel
+        stops with a numerical error on some near-boundary designs that CVXOPT solves).
+    realization : SplitRealization, optional
+        :func:`split_realization` of ``sys``, if already computed (``sys`` is then not read).
+
+    Returns
+    -------
+    KypTest
+    """
+    sp = realization or split_realization(sys)
+    solvers = (solver,) if solver else DEFAULT_SOLVERS
+    delta = rtol * sp.delta_unit
+    m = sp.D.shape[0]
+    nL, nS = sp.A_L.shape[0], sp.A_S.shape[0]
+    cons = []
+    PL = PS = None
+    if nL:
+        PL = cp.Variable((nL, nL), symmetric=True)
+        cons += [sp.A_L.T @ PL + PL @ sp.A_L == 0, PL @ sp.B_L == sp.C_L.T, PL >> 0]
+    Dsum = sp.D + sp.D.T + 2.0 * delta * np.eye(m)
+    if nS:
+        PS = cp.Variable((nS, nS), symmetric=True)
+        lmi = cp.bmat([[sp.A_S.T @ PS + PS @ sp.A_S, PS @ sp.B_S - sp.C_S.T],
+                       [sp.B_S.T @ PS - sp.C_S, -Dsum]])
+        cons += [0.5 * (lmi + lmi.T) << 0, PS >> 0]
+    elif np.linalg.eigvalsh(0.5 * Dsum)[0] < 0:
+        return KypTest(False, "infeasible", solvers[0])
+    if not cons:
+        return KypTest(True, "optimal", solvers[0], 0.0, 0.0, 0.0, np.zeros((0, 0)))
+    prob = cp.Problem(cp.Minimize(0), cons)
+    first = None
+    for name in solvers:
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                prob.solve(solver=name)
+            status = str(prob.status)
+        except cp.error.SolverError:
+            status = "solver_error"
+        if status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
+            result = _recheck(sp, PL, PS, Dsum, status, name)
+            if result.passive:
+                return result
+        else:
+            result = KypTest(False, status, name)
+        first = first or result
+    return first
+
+
+def kyp_residual(A, B, C, Dsum, P, *, floor: float = 1.0) -> tuple[float, float]:
+    """The KYP LMI of a storage matrix P, re-assembled with numpy.
+
+    ``[[AᵀP + PA, PB − Cᵀ], [BᵀP − C, −Dsum]] ⪯ 0`` with ``P ⪰ 0`` proves that ``xᵀPx`` is a
+    storage function of ``(A, B, C, D)`` for ``Dsum = D + Dᵀ`` (positive-real lemma); use
+    ``Dsum = D + Dᵀ + 2δI`` for "positive real up to δ".
+
+    Parameters
+    ----------
+    A : ndarray, shape (n, n)
+    B : ndarray, shape (n, m)
+    C : ndarray, shape (m, n)
+    Dsum : ndarray, shape (m, m)
+    P : ndarray, shape (n, n)
+        Symmetric candidate (symmetrised before use).
+    floor : float
+        Floor of ``‖A‖`` and ``‖B‖`` and additive constant of the data scale (1 in the scaled
+        units of :func:`kyp_test`; 0 for a realization in physical units).
+
+    Returns
+    -------
+    max_eig : float
+        Largest eigenvalue of the KYP matrix over ``‖P‖·max(‖A‖, ‖B‖, floor) + ‖C‖ + floor``.
+    min_eig_P : float
+        Smallest eigenvalue of P over ‖P‖ (0 for an empty P).
+    """
+    P = 0.5 * (P + P.T)
+    Mk = np.block([[A.T @ P + P @ A, P @ B - C.T], [B.T @ P - C, -Dsum]])
+    nP = max(float(np.linalg.norm(P, 2)), 1e-300) if P.size else 1e-300
+    nA = float(np.linalg.norm(A, 2)) if A.size else 0.0
+    nB = float(np.linalg.norm(B, 2)) if B.size else 0.0
+    nC = float(np.linalg.norm(C, 2)) if C.size else 0.0
+    data = max(nP * max(nA, nB, floor) + nC + floor, 1e-300)
+    max_eig = float(np.linalg.eigvalsh(0.5 * (Mk + Mk.T))[-1]) / data
+    min_eig_P = float(np.linalg.eigvalsh(P)[0]) / nP if P.size else 0.0
+    return max_eig, min_eig_P
+
+
+def _recheck(sp: SplitRealization, PL, PS, Dsum, status: str, solver: str) -> KypTest:
+    """Re-assemble the KYP LMI with numpy from the solver's P (a proof only if this passes)."""
+    nL = sp.A_L.shape[0]
+    Pl = np.zeros((0, 0)) if PL is None else 0.5 * (PL.value + PL.value.T)
+    Ps = np.zeros((0, 0)) if PS is None else 0.5 * (PS.value + PS.value.T)
+    P = sla.block_diag(Pl, Ps)
+    A = sla.block_diag(sp.A_L, sp.A_S)
+    B = np.vstack([sp.B_L, sp.B_S])
+    C = np.hstack([sp.C_L, sp.C_S])
+    max_eig, min_eig_P = kyp_residual(A, B, C, Dsum, P)
+    eq = 0.0
+    if nL:
+        eq = (float(np.linalg.norm(sp.A_L.T @ Pl + Pl @ sp.A_L)) + float(np.linalg.norm(Pl @ sp.B_L - sp.C_L.T))) / (
+            max(float(np.linalg.norm(Pl, 2)), 1e-300) * max(float(np.linalg.norm(sp.A_L, 2)), 1.0)
+            + float(np.linalg.norm(sp.C_L, 2)))
+    ok = max_eig <= KYP_RTOL and min_eig_P >= -KYP_RTOL and eq <= 1e-6
+    return KypTest(bool(ok), status, solver, max_eig, min_eig_P, eq, P)
+
+
+# --------------------------------------------------------------------------------------------
+# Both, with claims
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass
+class PositiveRealCheck:
+    """Outcome of :func:`positive_real`.
+
+    Attributes
+    ----------
+    passive : bool
+        The frequency-domain verdict, confirmed by the KYP LMI when it was run.
+    frequency : FrequencyTest
+    kyp : KypTest or None
+    agree : bool or None
+        Both verdicts are the same (None when the KYP LMI was not run).
+    n_states : int
+        Order of the minimal realization.
+    poles : ndarray
+        Poles of the minimal realization, 1/s.
+    claims : list of Claim
+    """
+
+    passive: bool
+    frequency: FrequencyTest
+    kyp: KypTest | None
+    agree: bool | None
+    n_states: int
+    poles: np.ndarray
+    claims: list[Claim] = field(default_factory=list)
+
+    def to_dict(self) -> dict:
+        return {"passive": self.passive, "agree": self.agree, "n_states": self.n_states,
+                "frequency": self.frequency.to_dict(), "kyp": None if self.kyp is None else self.kyp.to_dict(),
+                "claims": [c.to_dict() for c in self.claims]}
+
+
+def positive_real(sys, *, kyp: bool = True, solver: str | None = None, n_omega: int = 400,
+                  rtol: float = PR_RTOL) -> PositiveRealCheck:
+    """Is the admittance Y positive real (the port passive)?  Frequency test and KYP LMI.
+
+    Parameters
+    ----------
+    sys : control.StateSpace, control.TransferFunction, PortHamiltonianModel or (A, B, C[, D])
+        Square transfer matrix, e.g. ``admittance(closed_loop_model(design))``.
+    kyp : bool
+        Also solve the KYP LMI (cvxpy) and compare.
+    solver : str, optional
+        cvxpy solver of the KYP LMI.
+    n_omega : int
+        Base grid of the frequency test.
+    rtol : float
+        δ relative to the scale: both verdicts are for ``Y + δI``.
+
+    Returns
+    -------
+    PositiveRealCheck
+        Claims: no right-half-plane pole; imaginary-axis poles simple with PSD residues;
+        Re Y ⪰ −δ on the axis; KYP certificate found (if run); the two verdicts agree.
+    """
+    sp = split_realization(square_system(sys))
+    ft = frequency_test(None, n_omega=n_omega, rtol=rtol, realization=sp)
+    kt = kyp_test(None, rtol=rtol, solver=solver, realization=sp) if kyp else None
+    agree = None if kt is None else bool(kt.passive == ft.passive)
+    claims = [
+        Claim("no pole in Re s > 0", ft.rhp_poles == 0, f"{ft.rhp_poles} pole(s) in the right half-plane"),
+        Claim("imaginary-axis poles simple, residues ⪰ 0", ft.residues_ok,
+              "none" if not ft.axis_poles.size else
+              f"at ω = {', '.join(f'{w:.4g}' for w in ft.axis_poles)} rad/s, min residue eigenvalue {ft.residue_min_eig:.4g}"),
+        Claim("Y(jω) + Y(jω)ᴴ ⪰ −2δ on the axis", bool(ft.min_eig >= -ft.delta),
+              f"min ½λ_min = {ft.min_eig:.4g} at ω = {ft.omega_at_min:.4g} rad/s (δ = {ft.delta:.3g}, "
+              f"{ft.n_frequencies} frequencies)"),
+    ]
+    if kt is not None:
+        claims.append(Claim("KYP certificate P ⪰ 0 (cvxpy, re-checked)", kt.passive,
+                            f"status {kt.status} ({kt.solver}), max eig {kt.max_eig:.3g}, min eig P {kt.min_eig_P:.3g}"))
+        claims.append(Claim("frequency test and KYP LMI agree", bool(agree),
+                            f"frequency {'passive' if ft.passive else 'not passive'}, "
+                            f"KYP {'passive' if kt.passive else 'not passive'}"))
+    passive = ft.passive and (kt is None or kt.passive)
+    return PositiveRealCheck(bool(passive), ft, kt, agree, sp.n_minimal, sp.poles, claims)

@@ -1,0 +1,244 @@
+"""Report types of the H∞ re-checks (Larby & Forni): what :mod:`impedance_synth.analysis.certificates` returns.
+
+* :class:`LmiCertificateCheck` — the LMI certificate ``(γ, Q, L)`` re-assembled and judged;
+* :class:`PassivityCheck` — passivity of the co-located port at one pose;
+* :class:`GainReport`, :class:`DesignReport` — all claims on a set of gains or a design.
+
+Each has ``to_dict``: JSON-ready values through :func:`impedance_synth.core.jsonio.plain` with
+``keep_nonfinite=True``: numbers stay floats, inf and nan included (the norm of an unstable
+pose is inf); a result file written by :func:`~impedance_synth.core.jsonio.write_json` holds
+None for them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from impedance_synth.core.claims import Claim
+from impedance_synth.core.jsonio import plain
+
+__all__ = ["LmiCertificateCheck", "PassivityCheck", "GainReport", "DesignReport"]
+
+
+def _claims_text(title: str, claims: list[Claim]) -> str:
+    return "\n".join([title] + [f"  {c}" for c in claims])
+
+
+@dataclass
+class LmiCertificateCheck:
+    """Outcome of :func:`check_lmi_certificate`.
+
+    Attributes
+    ----------
+    passed : bool
+        Every claim holds.
+    claims : list of Claim
+    max_eig : ndarray, shape (n_poses,)
+        Largest eigenvalue of ``M̄(P_i, γ, Q, L)`` per pose (must be < 0).
+    min_eig_Q : float
+        Smallest eigenvalue of Q (must be > 0).
+    gamma : float
+        The γ that was checked.
+    gamma_lmi : float
+        Smallest γ that these ``Q, L`` certify (``max_i`` of :func:`lmi_gamma`).
+    K : ndarray, shape (N, 2N)
+        ``L Q⁻¹``, recomputed.
+    k, b : ndarray, shape (N,), or None
+        Diagonals of K1 and K2 (structure "diagonal").
+    offdiag_rel : float or None
+        Largest off-diagonal entry of K1, K2 relative to the largest diagonal entry.
+    """
+
+    passed: bool
+    claims: list[Claim]
+    max_eig: np.ndarray
+    min_eig_Q: float
+    gamma: float
+    gamma_lmi: float
+    K: np.ndarray
+    k: np.ndarray | None = None
+    b: np.ndarray | None = None
+    offdiag_rel: float | None = None
+
+    def summary(self) -> str:
+        return _claims_text(f"LMI certificate at γ = {self.gamma:.6g}: {'passed' if self.passed else 'FAILED'}",
+                            self.claims)
+
+    def to_dict(self) -> dict:
+        """JSON-ready dict (lists and floats)."""
+        return plain({
+            "passed": self.passed, "claims": [c.to_dict() for c in self.claims],
+            "max_eig": self.max_eig, "min_eig_Q": self.min_eig_Q, "gamma": self.gamma,
+            "gamma_lmi": self.gamma_lmi, "K": self.K, "k": self.k, "b": self.b,
+            "offdiag_rel": self.offdiag_rel,
+        }, keep_nonfinite=True)
+
+
+@dataclass
+class PassivityCheck:
+    """Outcome of :func:`is_positive_real` at one pose.
+
+    Attributes
+    ----------
+    passive : bool
+        Both verdicts hold (frequency domain and, if run, KYP).
+    stable : bool
+        All closed-loop poles in the open left half-plane.
+    frequency : bool
+        Stable and :func:`impedance_synth.analysis.positive_real.frequency_test` passed:
+        ``λ_min(G(jω) + G(jω)ᴴ) ≥ −2δ`` on its refined grid.
+    kyp : bool or None
+        A KYP certificate P was found and re-checked; ``None`` if not run.
+    freq_min_eig : float
+        ``min_ω λ_min(G(jω) + G(jω)ᴴ)`` on the grid, in (m/s)/N (or rad/s per N·m); ``−inf``
+        when G has a pole in the right half-plane.
+    omega_at_min : float
+        Frequency of that minimum, rad/s.
+    freq_scale : float
+        ``max_ω ‖G(jω)‖₂`` on the grid, same units as ``freq_min_eig``.
+    delta : float
+        The shift δ of both verdicts (``G + δI`` is checked), same units.
+    kyp_status : str
+        "physical storage blkdiag(K1, Λ)" when Theorem 1's storage passed the KYP re-check,
+        otherwise the cvxpy status of the KYP LMI ("optimal", "infeasible", "solver_error"),
+        or "not_run".
+    P : ndarray or None
+        The KYP storage matrix, ``V = xᵀ P x``: ``blkdiag(K1, Λ)``, shape (2N, 2N), in the
+        plant's coordinates, or the LMI's P in the minimal balanced coordinates of
+        :func:`impedance_synth.analysis.positive_real.kyp_test`.
+    """
+
+    passive: bool
+    stable: bool
+    frequency: bool
+    kyp: bool | None
+    freq_min_eig: float
+    omega_at_min: float
+    freq_scale: float
+    delta: float = 0.0
+    kyp_status: str = "not_run"
+    P: np.ndarray | None = None
+
+    def to_dict(self) -> dict:
+        """JSON-ready dict, without the matrix P."""
+        return plain({
+            "passive": self.passive, "stable": self.stable, "frequency": self.frequency, "kyp": self.kyp,
+            "freq_min_eig": self.freq_min_eig, "omega_at_min": self.omega_at_min, "freq_scale": self.freq_scale,
+            "delta": self.delta, "kyp_status": self.kyp_status,
+        }, keep_nonfinite=True)
+
+
+class _PerPoseNorms:
+    """``hinf_norms``: the per-pose H∞ norms of a report (its ``norms``)."""
+
+    norms: np.ndarray
+
+    @property
+    def hinf_norms(self) -> np.ndarray:
+        return self.norms
+
+
+@dataclass
+class GainReport(_PerPoseNorms):
+    """Outcome of :func:`verify_gains`.
+
+    Attributes
+    ----------
+    passed : bool
+        Every claim holds.
+    claims : list of Claim
+    norms : ndarray, shape (n_poses,)
+        Closed-loop H∞ norm from ``F_d`` to ``y`` per pose (inf if unstable).
+    worst_norm : float
+        ``max(norms)``: the true worst-case L2 gain of the linearisations.
+    gamma : float or None
+        The bound that was checked (the LMI bound for a design).
+    labels : list of str
+    K : ndarray, shape (N, 2N)
+    passivity : list of PassivityCheck
+        One per pose.
+    sample_time : float or None
+        Sample time h (s) of the zero-order-hold controller that was checked, if any.
+    spectral_radii : ndarray, shape (n_poses,), or None
+        Spectral radius of the sampled closed loop per pose (< 1: stable at that rate).
+    discrete_norms : ndarray, shape (n_poses,), or None
+        ℓ2 gain of the sampled closed loop per pose (inf if unstable at that rate).
+    """
+
+    passed: bool
+    claims: list[Claim]
+    norms: np.ndarray
+    worst_norm: float
+    gamma: float | None
+    labels: list[str]
+    K: np.ndarray
+    passivity: list[PassivityCheck] = field(default_factory=list)
+    sample_time: float | None = None
+    spectral_radii: np.ndarray | None = None
+    discrete_norms: np.ndarray | None = None
+
+    def summary(self) -> str:
+        g = "—" if self.gamma is None else f"{self.gamma:.6g}"
+        verdict = "passed" if self.passed else "FAILED"
+        head = f"gains: γ bound {g}, true worst-case H∞ norm {self.worst_norm:.6g}: {verdict}"
+        rows = [f"  {lab or i}: ‖·‖∞ = {nrm:.6g}" for i, (lab, nrm) in enumerate(zip(self.labels, self.norms))]
+        return "\n".join([_claims_text(head, self.claims)] + rows)
+
+    def to_dict(self) -> dict:
+        """JSON-ready dict (lists and floats; inf marks an unstable pose)."""
+        d = {
+            "passed": self.passed, "claims": [c.to_dict() for c in self.claims], "gamma": self.gamma,
+            "worst_norm": self.worst_norm, "hinf_norms": self.norms, "labels": list(self.labels),
+            "K": self.K, "passivity": [c.to_dict() for c in self.passivity],
+        }
+        if self.sample_time is not None:
+            d.update(sample_time=self.sample_time, spectral_radii=self.spectral_radii,
+                     discrete_norms=self.discrete_norms)
+        return plain(d, keep_nonfinite=True)
+
+
+@dataclass
+class DesignReport(_PerPoseNorms):
+    """Outcome of :func:`verify_design`: certificate re-check plus the gains' true norms.
+
+    Attributes
+    ----------
+    passed : bool
+        Every claim holds.
+    claims : list of Claim
+        Certificate claims, then gain claims.
+    gamma : float
+        The LMI bound of the design.
+    gamma_lmi : float
+        Smallest γ that the design's ``Q, L`` certify.
+    worst_norm : float
+        True worst-case closed-loop H∞ norm over the poses (``≤ gamma_lmi`` for a valid
+        certificate; usually well below, LMI 2 being conservative).
+    norms : ndarray, shape (n_poses,)
+    certificate : LmiCertificateCheck
+    gains : GainReport
+    """
+
+    passed: bool
+    claims: list[Claim]
+    gamma: float
+    gamma_lmi: float
+    worst_norm: float
+    norms: np.ndarray
+    certificate: LmiCertificateCheck
+    gains: GainReport
+
+    def summary(self) -> str:
+        head = (f"design: LMI bound γ = {self.gamma:.6g} (Q, L certify down to {self.gamma_lmi:.6g}), "
+                f"true worst-case H∞ norm {self.worst_norm:.6g}: {'passed' if self.passed else 'FAILED'}")
+        return _claims_text(head, self.claims)
+
+    def to_dict(self) -> dict:
+        """JSON-ready dict (lists and floats)."""
+        return plain({
+            "passed": self.passed, "claims": [c.to_dict() for c in self.claims], "gamma": self.gamma,
+            "gamma_lmi": self.gamma_lmi, "worst_norm": self.worst_norm, "hinf_norms": self.norms,
+            "certificate": self.certificate.to_dict(), "gains": self.gains.to_dict(),
+        }, keep_nonfinite=True)

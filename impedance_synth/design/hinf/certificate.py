@@ -1,0 +1,213 @@
+"""`HinfDesign`: the gains, the LMI certificate (Q, L, γ) and how it was found.
+
+`make_design` derives every number of a design from its certificate (K = L Q⁻¹, k, b, the
+re-assembled M̄'s largest eigenvalues, the smallest γ the certificate proves, the limits met);
+the solve paths and `certificate_design` (a stored certificate) both go through it, so a
+result file can be compared with its recomputation field by field.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from impedance_synth.core.errors import DimensionError, InputError, InputTypeError
+from impedance_synth.core.validate import as_matrix
+from impedance_synth.design.hinf.limits import ACTIVE_RTOL, Bounds, GainLimits, active_limits
+from impedance_synth.design.hinf.lmi import lmi_gamma, max_eigs
+from impedance_synth.opspace.plant import LinearPlant
+
+__all__ = ["HinfDesign", "certificate_design", "check_plants", "gains_of", "make_design"]
+
+
+@dataclass
+class HinfDesign:
+    """Outcome of :func:`impedance_synth.design.hinf.synthesize`: the gains, the LMI certificate and how it was found.
+
+    Attributes
+    ----------
+    structure : str
+        "diagonal" (LMI 2) or "full" (LMI 1).
+    objective : str
+        "feasibility", "min_gamma" or "compliant".
+    K : ndarray, shape (N, 2N)
+        State feedback ``K = L Q⁻¹`` (eq. (7c)), ``F_c = -K [z_c - z*; ż_c]``.
+    k, b : ndarray, shape (N,), or None
+        Stiffness ``diag(K1)`` (N/m or N·m/rad) and damping ``diag(K2)`` (N·s/m or N·m·s/rad)
+        for structure "diagonal"; ``None`` for "full".
+    gamma : float
+        The certified LMI bound: the γ in the final LMI (8) that was solved.
+    gamma_requested : float or None
+        The γ asked for; ``None`` for objective "min_gamma".
+    Q : ndarray, shape (2N, 2N)
+        LMI variable, ``Q = P⁻¹`` of the storage function ``xᵀ P x`` (proof of Theorem 1).
+    L : ndarray, shape (N, 2N)
+        LMI variable ``L = K Q``.
+    status : str
+        cvxpy status of the final solve ("optimal", "optimal_inaccurate").
+    solver : str
+        Solver name.
+    solve_time : float
+        Seconds inside the solver, summed over all solves (cvxpy's
+        ``solver_stats.solve_time``; wall time of ``Problem.solve`` minus compilation when the
+        solver does not report it).
+    setup_time : float
+        Seconds spent building the cvxpy problem and compiling it, summed over all solves.
+    margin : float
+        The absolute margin ε of the strict inequalities.
+    active_limits : list of str
+        Gain limits met within ``ACTIVE_RTOL`` (relative), e.g. ``"k_max[1]"`` with
+        coordinates numbered from 1, or ``"norm_max"``.
+    n_solves : int
+        Number of SDPs solved (1 unless the bisection of objective "compliant").
+    n_poses : int
+        Number of linearisations in the LMI.
+    labels : list of str
+        The plants' labels.
+    lmi_max_eig : ndarray, shape (n_poses,)
+        Largest eigenvalue of ``M̄(P_i, gamma, Q, L)`` re-assembled with numpy; negative
+        when the returned numbers certify the bound.
+    gamma_lmi : float
+        Smallest γ that the returned ``Q, L`` certify (by Schur complement, :func:`lmi_gamma`);
+        ``gamma_lmi < gamma`` for a certified design.
+    scale : float or None
+        Objective "compliant": the compliance scale s, ``k_j ≤ s k_ref_j`` and
+        ``b_j ≤ s b_ref_j``; ``None`` otherwise.
+    limits : GainLimits or None
+        The limits that were imposed.
+    sample_time : float or None
+        Sample time h (s) of the zero-order-hold controller the certificate is for; None for
+        a continuous-time controller.
+    """
+
+    structure: str
+    objective: str
+    K: np.ndarray
+    k: np.ndarray | None
+    b: np.ndarray | None
+    gamma: float
+    gamma_requested: float | None
+    Q: np.ndarray
+    L: np.ndarray
+    status: str
+    solver: str
+    solve_time: float
+    setup_time: float
+    margin: float
+    active_limits: list[str] = field(default_factory=list)
+    n_solves: int = 1
+    n_poses: int = 0
+    labels: list[str] = field(default_factory=list)
+    lmi_max_eig: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    gamma_lmi: float = math.nan
+    scale: float | None = None
+    limits: GainLimits | None = None
+    sample_time: float | None = None
+
+    @property
+    def certified(self) -> bool:
+        """True if every re-assembled ``M̄`` is negative definite at ``gamma``."""
+        return bool(self.lmi_max_eig.size) and bool(np.all(self.lmi_max_eig < 0.0))
+
+    def summary(self) -> str:
+        """A few lines for a terminal."""
+        lines = [
+            f"H∞ design ({self.structure}, {self.objective}) with {self.solver}: status {self.status}",
+            f"  γ = {self.gamma:.6g} (requested {self.gamma_requested}), "
+            f"certified by Q, L down to {self.gamma_lmi:.6g}",
+        ]
+        if self.k is not None:
+            lines.append(f"  k = {np.array2string(self.k, precision=4)}")
+            lines.append(f"  b = {np.array2string(self.b, precision=4)}")
+        else:
+            lines.append(f"  ‖K‖₂ = {np.linalg.norm(self.K, 2):.6g}")
+        if self.active_limits:
+            lines.append(f"  active limits: {', '.join(self.active_limits)}")
+        lines.append(
+            f"  {self.n_solves} solve(s): {self.solve_time:.3f} s in solver, {self.setup_time:.3f} s setup; "
+            f"max eig M̄ = {np.max(self.lmi_max_eig):.3g}"
+        )
+        return "\n".join(lines)
+
+
+def check_plants(plants) -> list[LinearPlant]:
+    if isinstance(plants, LinearPlant):
+        plants = [plants]
+    try:
+        plants = list(plants)
+    except TypeError as e:
+        raise InputTypeError(f"plants must be a sequence of LinearPlant, got {type(plants).__name__}") from e
+    if not plants:
+        raise InputError("plants must hold at least one LinearPlant, got an empty sequence")
+    for i, P in enumerate(plants):
+        if not isinstance(P, LinearPlant):
+            raise InputTypeError(f"plants[{i}] must be a LinearPlant, got {type(P).__name__}")
+    ref = plants[0]
+    dims0 = (ref.n, ref.n_inputs, ref.n_outputs)
+    for i, P in enumerate(plants[1:], start=1):
+        dims = (P.n, P.n_inputs, P.n_outputs)
+        if dims != dims0:
+            raise DimensionError(
+                f"Incompatible dimensions of plants[{i}] ({P.label or 'unlabelled'}): expected (N, m, p) = "
+                f"{dims0} as plants[0], got {dims}"
+            )
+    return plants
+
+
+def gains_of(Q: np.ndarray, L: np.ndarray) -> np.ndarray:
+    """K = L Q⁻¹, by a linear solve (Q symmetric)."""
+    return np.linalg.solve(Q, L.T).T
+
+
+def certificate_design(plants, *, structure: str, objective: str, Q, L, gamma: float, gamma_requested,
+                       status: str, solver: str, margin: float, limits: GainLimits | None = None,
+                       sample_time: float | None = None, n_solves: int = 1) -> HinfDesign:
+    """The `HinfDesign` a stored certificate (Q, L, γ) states, its derived numbers recomputed.
+
+    ``K = L Q⁻¹``, k, b, the re-assembled M̄'s largest eigenvalues, ``gamma_lmi`` and the active
+    limits are computed exactly as :func:`impedance_synth.design.hinf.synthesize` computes them for its answer, so a result
+    file can be compared with them field by field.  Timings are NaN (not known).
+    """
+    plants = check_plants(plants)
+    Q = as_matrix("Q", Q, (2 * plants[0].n, 2 * plants[0].n))
+    L = as_matrix("L", L, (plants[0].n, 2 * plants[0].n))
+    bounds = Bounds.resolve(limits, plants[0].n)
+    return make_design(plants, structure, objective, Q, L, float(gamma), gamma_requested, status, solver, math.nan,
+                   math.nan, float(margin), bounds, limits, n_solves=n_solves, sample_time=sample_time)
+
+
+def make_design(plants, structure, obj, Q, L, g, g_req, status, solver, solve_time, setup_time, margin, bounds,
+            limits, *, n_solves, scale=None, sample_time=None) -> HinfDesign:
+    K = gains_of(Q, L)
+    n = plants[0].n
+    if structure == "diagonal":
+        k, b = np.diag(K[:, :n]).copy(), np.diag(K[:, n:]).copy()
+    else:
+        k = b = None
+    return HinfDesign(
+        structure=structure,
+        objective=obj,
+        K=K,
+        k=k,
+        b=b,
+        gamma=g,
+        gamma_requested=g_req,
+        Q=Q,
+        L=L,
+        status=status,
+        solver=solver,
+        solve_time=solve_time,
+        setup_time=setup_time,
+        margin=margin,
+        active_limits=active_limits(k, b, Q, L, bounds, ACTIVE_RTOL),
+        n_solves=n_solves,
+        n_poses=len(plants),
+        labels=[P.label for P in plants],
+        lmi_max_eig=max_eigs(plants, g, Q, L, sample_time),
+        gamma_lmi=max(lmi_gamma(P, Q, L, sample_time=sample_time) for P in plants),
+        scale=scale,
+        limits=limits,
+        sample_time=sample_time,
+    )

@@ -1,0 +1,54 @@
+"""Why no design meets a requested γ: the smallest γ reachable, and what binds there."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from impedance_synth.core.errors import InfeasibleError, SolverFailedError
+from impedance_synth.design.hinf.limits import Bounds
+from impedance_synth.design.hinf.lmi import max_eigs
+from impedance_synth.design.hinf.solve import min_gamma, rate_text
+
+__all__ = ["DIAGNOSIS_POSES", "diagnose"]
+
+
+#: How many poses an infeasibility diagnosis names.
+DIAGNOSIS_POSES = 3
+
+
+def diagnose(plants, structure, gamma, bounds: Bounds, margin, solver, options, h) -> dict:
+    """Why no design meets ``gamma``: what binds at the smallest γ reachable (see synthesize).
+
+    Relaxing γ is the natural relaxation of the problem: γ* = min γ under the same structure,
+    limits and rate.  If it exists, γ* > γ is the best γ achievable; at its optimum (Q*, L*),
+    the poses whose M̄ evaluated at the requested γ has the largest eigenvalue are those that
+    bind most, and the limits the gains sit on are the ones that keep γ from going lower.  If
+    even min γ is infeasible, no gains within the limits make every pose's (sampled) loop
+    satisfy the LMI at any γ.  Without limits in continuous time the relaxation is unbounded
+    (γ → 0 with infinite gains) and nothing is reported.
+    """
+    out: dict = {"best_gamma": None, "worst_poses": [], "active_limits": [], "limits_alone": False, "text": ""}
+    bounded = bounds.norm_max is not None or (structure == "diagonal" and bounds.k_max is not None)
+    if not bounded and h is None:
+        return out
+    try:
+        best = min_gamma(plants, structure, bounds, None, margin, solver, options, h, start=gamma)
+    except InfeasibleError:
+        out["limits_alone"] = True
+        out["text"] = ("Even with γ free no gains within the limits satisfy the LMI at every pose"
+                       + (" at this rate" if h is not None else "") + ": relax the gain limits"
+                       + (" or raise the control rate" if h is not None else "") + ".")
+        return out
+    except SolverFailedError:
+        return out
+    out["best_gamma"] = float(best.gamma)
+    lam = max_eigs(plants, gamma, best.Q, best.L, h)
+    order = [int(i) for i in np.argsort(-lam)[:DIAGNOSIS_POSES]]
+    out["worst_poses"] = [{"pose": i + 1, "label": plants[i].label, "max_eig": float(lam[i])} for i in order]
+    out["active_limits"] = list(best.active_limits)
+    poses = ", ".join(f"pose {w['pose']}" + (f" ({w['label']})" if w["label"] else "") + f" λ_max {w['max_eig']:.3g}"
+                      for w in out["worst_poses"])
+    lim = f"; limits active there: {', '.join(best.active_limits)}" if best.active_limits else ""
+    out["text"] = (f"The best γ achievable with these limits{rate_text(h)} is {best.gamma:.6g}; at that design "
+                   f"the LMI at γ = {gamma:g} is violated most at {poses}{lim}.")
+    return out

@@ -1,0 +1,233 @@
+"""The matrix M̄ of Larby & Forni's LMI (8) and its sampled-data counterpart, written once.
+
+`lmi_blocks` describes the blocks of the matrix that must be negative definite, in operations
+that numpy arrays and cvxpy expressions share (``@``, ``.T``, ``+``, scalar ``*``); numpy
+assembles it (`lmi_matrix`, for the re-checks) and cvxpy constrains it (`lmi_constraints`, in
+the SDP) from that one description.  Also here: the smallest γ a given (Q, L) certifies
+(`lmi_gamma`), and the round-off-robust certification test of a returned answer.
+"""
+
+from __future__ import annotations
+
+import math
+
+import cvxpy as cp
+import numpy as np
+
+from impedance_synth.core.errors import InputError, InputTypeError
+from impedance_synth.core.validate import as_matrix
+from impedance_synth.design.sampled import zoh
+from impedance_synth.opspace.plant import LinearPlant
+
+__all__ = ["CERTIFICATE_RTOL", "DEFAULT_MARGIN", "certified_robustly", "check_gamma", "jacobi_scaled",
+           "lmi_blocks", "lmi_constraints", "lmi_gamma", "lmi_matrix", "max_eigs", "robust_margin"]
+
+
+#: Absolute margin ε that turns the strict LMIs into non-strict ones (see :func:`impedance_synth.design.hinf.synthesize`).
+DEFAULT_MARGIN = 1e-6
+
+
+#: A returned certificate must satisfy λ_max(S M̄_i S) ≤ −CERTIFICATE_RTOL·‖S M̄_i S‖₂ at every
+#: pose, with the Jacobi scaling S = diag(|M̄_ii|)^(−1/2).  The congruence keeps definiteness
+#: exactly (M̄ ≺ 0 ⇔ S M̄ S ≺ 0) and puts every block on one scale, so the test is not fooled
+#: by the size of Q and L: with stiff gains ‖M̄‖ reaches 1e7 at 7 DoF, where the absolute
+#: margin ε = 1e-6 is below the round-off of M̄ itself, while the scaled eigenvalue stays near
+#: −1e-6 relative.  The independent check uses a 1e-12 floor on the same scaled matrix.  When the
+#: test fails, the SDP is solved again with the margin 2·CERTIFICATE_RTOL·max‖M̄_i‖ on the M̄
+#: blocks (this costs some γ, so it is the exception).
+CERTIFICATE_RTOL = 1e-10
+
+
+def _check_QL(plant: LinearPlant, Q, L) -> tuple[np.ndarray, np.ndarray]:
+    n = plant.n
+    Q = as_matrix("Q", Q, (2 * n, 2 * n))
+    L = as_matrix("L", L, (n, 2 * n))
+    return Q, L
+
+
+def check_gamma(gamma) -> float:
+    if isinstance(gamma, bool) or not isinstance(gamma, (int, float, np.integer, np.floating)):
+        raise InputTypeError(f"gamma must be a number, got {gamma!r}")
+    g = float(gamma)
+    if not math.isfinite(g) or g <= 0.0:
+        raise InputError(f"gamma must be a positive finite number, got {g!r}")
+    return g
+
+
+def lmi_matrix(plant: LinearPlant, gamma: float, Q, L, *, sample_time: float | None = None) -> np.ndarray:
+    """Assemble ``M̄(P, γ, Q, L)`` of Larby & Forni, eq. (8), with numpy.
+
+    Parameters
+    ----------
+    plant : LinearPlant
+        Linearisation ``P`` (eq. (7)) with N coordinates, m disturbance inputs, p outputs.
+    gamma : float
+        Bound γ > 0 on the L2 gain from ``F_d`` to ``y``.
+    Q : array_like, shape (2N, 2N)
+        Symmetric LMI variable.
+    L : array_like, shape (N, 2N)
+        LMI variable.
+    sample_time : float, optional
+        Sample time h (s) of a controller that holds ``F_c`` over each period (zero-order
+        hold).  Given, the matrix is the sampled-data counterpart of (8): the discrete
+        bounded-real inequality of the ZOH plant (see Notes).
+
+    Returns
+    -------
+    ndarray, shape (2N + m + p, 2N + m + p), or (4N + m + p, 4N + m + p) with a sample time
+        Continuous time: ``[[Q Aᵀ − Lᵀ B1ᵀ + A Q − B1 L, B2, Q Cᵀ], [B2ᵀ, −γI, 0], [C Q, 0, −γI]]``;
+        with a sample time: ``−M_d`` (below).  In both cases ``≺ 0`` certifies the bound;
+        symmetric when Q is.
+
+    Notes
+    -----
+    With ``(Φ, Γ1, Γ2)`` the ZOH discretisation of (A, B1, B2) at h (the disturbance held
+    over each period too, :func:`impedance_synth.design.sampled.zoh`), the closed loop
+    ``x_{k+1} = (Φ − Γ1 K) x_k + Γ2 F_d,k``, ``y_k = C x_k`` with ``K = L Q⁻¹`` is stable
+    with ℓ2 gain below γ if (discrete bounded-real lemma, congruence with ``Q = P⁻¹``)
+
+        M_d = [[Q, ΦQ − Γ1L, Γ2, 0], [(ΦQ − Γ1L)ᵀ, Q, 0, QCᵀ], [Γ2ᵀ, 0, γI, 0], [0, CQ, 0, γI]] ≻ 0.
+
+    It is affine in (Q, L, γ) like (8), so LMI 2's structure (diagonal Q11, Q12, Q22, L1,
+    L2 with Q12 ≺ 0, L ≻ 0) gives ``K = [diag(k) diag(b)]`` with k, b > 0 exactly as in
+    Lemma 1, and the gain limits carry over unchanged.
+    """
+    g = check_gamma(gamma)
+    Q, L = _check_QL(plant, Q, L)
+    return np.block(lmi_blocks(plant, g, Q, L, sample_time=sample_time))
+
+
+def lmi_blocks(plant: LinearPlant, gamma, Q, L, *, sample_time: float | None = None, AQ=None) -> list[list]:
+    """The blocks of the matrix that must be negative definite, for numpy or cvxpy operands.
+
+    Parameters
+    ----------
+    plant : LinearPlant
+        Linearisation ``P`` (eq. (7)), N coordinates, m disturbance inputs, p outputs.
+    gamma : float or cvxpy expression
+        γ (a variable when γ is minimised).
+    Q : ndarray or cvxpy expression, shape (2N, 2N)
+    L : ndarray or cvxpy expression, shape (N, 2N)
+    sample_time : float, optional
+        Sample time h (s) of a zero-order-hold controller: the blocks of ``−M_d`` (see
+        :func:`lmi_matrix`) instead of those of ``M̄`` (8).
+    AQ : ndarray or cvxpy expression, optional
+        ``plant.A @ Q`` when the caller already has it (continuous time; poses of eq. (7)
+        share one A, so the SDP forms it once).
+
+    Returns
+    -------
+    list of list
+        Rows of blocks, for ``np.block`` or ``cvxpy.bmat``.
+    """
+    m, p = plant.n_inputs, plant.n_outputs
+    Z_mp = np.zeros((m, p))
+    CQ = plant.C @ Q
+    if sample_time is None:
+        S = (plant.A @ Q if AQ is None else AQ) - plant.B1 @ L
+        return [
+            [S + S.T, plant.B2, CQ.T],
+            [plant.B2.T, -gamma * np.eye(m), Z_mp],
+            [CQ, Z_mp.T, -gamma * np.eye(p)],
+        ]
+    d = zoh(plant, sample_time)
+    X = d.Phi @ Q - d.G1 @ L
+    n2 = d.Phi.shape[0]
+    return [
+        [-Q, -X, -d.G2, np.zeros((n2, p))],
+        [-X.T, -Q, np.zeros((n2, m)), -CQ.T],
+        [-d.G2.T, np.zeros((m, n2)), -gamma * np.eye(m), Z_mp],
+        [np.zeros((p, n2)), -CQ, Z_mp.T, -gamma * np.eye(p)],
+    ]
+
+
+def lmi_constraints(plants, Q, L, gamma, margin: float, *, sample_time: float | None = None) -> list[cp.Constraint]:
+    """``M̄(P_i, γ, Q, L) ⪯ −margin·I`` for every plant, as cvxpy constraints (`lmi_blocks`)."""
+    AQ_cache: dict[bytes, cp.Expression] = {}
+    cons = []
+    for P in plants:
+        AQ = None
+        if sample_time is None:
+            key = P.A.tobytes()
+            if key not in AQ_cache:
+                AQ_cache[key] = P.A @ Q
+            AQ = AQ_cache[key]
+        M = cp.bmat(lmi_blocks(P, gamma, Q, L, sample_time=sample_time, AQ=AQ))
+        cons.append(M << -float(margin) * np.eye(M.shape[0]))
+    return cons
+
+
+def lmi_gamma(plant: LinearPlant, Q, L, *, sample_time: float | None = None) -> float:
+    """Smallest γ for which given ``Q, L`` satisfy ``M̄(P, γ, Q, L) ≺ 0`` (eq. (8)).
+
+    With ``X = Q Aᵀ − Lᵀ B1ᵀ + A Q − B1 L`` and ``G = [B2, Q Cᵀ]``, the Schur complement of the
+    ``−γI`` block gives ``M̄ ≺ 0  ⇔  X ≺ 0  and  γ > λ_max(Gᵀ (−X)⁻¹ G)``, so the returned value
+    is the infimum (not attained) of the certified γ.  With a sample time the same holds for
+    ``M_d`` of :func:`lmi_matrix` with ``−X`` replaced by ``W = [[Q, ΦQ − Γ1L], [·ᵀ, Q]]`` and
+    ``G = [[Γ2, 0], [0, QCᵀ]]``.
+
+    Parameters
+    ----------
+    plant : LinearPlant
+        Linearisation, eq. (7).
+    Q : array_like, shape (2N, 2N)
+    L : array_like, shape (N, 2N)
+    sample_time : float, optional
+        Sample time h (s) of a zero-order-hold controller.
+
+    Returns
+    -------
+    float
+        ``λ_max(Gᵀ (−X)⁻¹ G)``, or ``inf`` when ``X`` is not negative definite.
+    """
+    Q, L = _check_QL(plant, Q, L)
+    if sample_time is not None:
+        d = zoh(plant, sample_time)
+        X = d.Phi @ Q - d.G1 @ L
+        Qs = 0.5 * (Q + Q.T)
+        W = np.block([[Qs, X], [X.T, Qs]])
+        n2, m, p = Q.shape[0], plant.n_inputs, plant.n_outputs
+        G = np.block([[d.G2, np.zeros((n2, p))], [np.zeros((n2, m)), Qs @ plant.C.T]])
+        negX = W
+    else:
+        S = plant.A @ Q - plant.B1 @ L
+        X = 0.5 * ((S + S.T) + (S + S.T).T)
+        negX = -X
+        G = np.hstack([plant.B2, Q @ plant.C.T])
+    try:
+        U = np.linalg.cholesky(negX)  # -X = U Uᵀ
+    except np.linalg.LinAlgError:
+        return math.inf
+    Y = np.linalg.solve(U, G)  # Gᵀ(−X)⁻¹G = YᵀY
+    return float(np.linalg.norm(Y, 2) ** 2)
+
+
+def max_eigs(plants, gamma, Q, L, sample_time=None) -> np.ndarray:
+    out = np.empty(len(plants))
+    for i, P in enumerate(plants):
+        M = lmi_matrix(P, gamma, Q, L, sample_time=sample_time)
+        out[i] = np.linalg.eigvalsh(0.5 * (M + M.T))[-1]
+    return out
+
+
+def jacobi_scaled(M: np.ndarray) -> np.ndarray:
+    """``S M S`` with ``S = diag(|M_ii|)^(−1/2)`` (entries with a zero diagonal left unscaled)."""
+    d = np.sqrt(np.abs(np.diag(M)))
+    d[d == 0.0] = 1.0
+    return M / np.outer(d, d)
+
+
+def certified_robustly(plants, gamma, Q, L, sample_time=None) -> bool:
+    """λ_max(S M̄_i S) ≤ −CERTIFICATE_RTOL·‖S M̄_i S‖₂ at every pose (see CERTIFICATE_RTOL)."""
+    for P in plants:
+        Ms = jacobi_scaled(lmi_matrix(P, gamma, Q, L, sample_time=sample_time))
+        lam = np.linalg.eigvalsh(0.5 * (Ms + Ms.T))
+        if lam[-1] > -CERTIFICATE_RTOL * float(np.max(np.abs(lam))):
+            return False
+    return True
+
+
+def robust_margin(plants, gamma, Q, L, sample_time=None) -> float:
+    """An absolute margin large against round-off at this scale: CERTIFICATE_RTOL·max_i ‖M̄_i‖₂."""
+    return CERTIFICATE_RTOL * max(
+        float(np.linalg.norm(lmi_matrix(P, gamma, Q, L, sample_time=sample_time), 2)) for P in plants)

@@ -1,0 +1,230 @@
+"""The independent checks of a stored ``method: damping`` result (the second opinion of `verify`).
+
+They read the stored matrices and modes and recompute what they claim with numpy alone (the
+eigenvalues of the first-order matrix, definiteness, the task-space relations); with a stored
+spec they also rebuild M(q*) (or Λ(q*)), J, K and ξ from it.  None uses the design's formulas.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from impedance_synth.core.claims import Claim, Report
+from impedance_synth.core.errors import SpecError
+from impedance_synth.methods.common import REBUILD_RTOL, doc_array, rel_diff, spd_detail
+from impedance_synth.methods.damping.model import build_system, design_of
+from impedance_synth.methods.damping.schema import DampingSpec, parse_spec
+from impedance_synth.methods.damping.tolerances import GROUP_TOL, MODES_TOL, TASK_EIG_RTOL, ZETA_TOL
+from impedance_synth.opspace.plant import state_matrix
+
+__all__ = ["independent_checks", "SPECLESS_FIELDS"]
+
+#: The fields a ``method: damping`` document without a spec may hold: each is checked by a claim
+#: of `independent_checks` (``name`` is a label; ``approach`` and ``space`` say which claims apply).
+SPECLESS_FIELDS = {"method": None, "name": None, "approach": None, "space": None, "M": None, "K": None,
+                   "D": None, "xi": None, "modes": {"zeta": None, "omega_n": None},
+                   "task": {"J": None, "M_q": None, "K_q": None, "D_q": None}}
+
+def independent_checks(doc: dict) -> Report:
+    """Re-check a ``method: damping`` result from its stored matrices (and spec), without the design.
+
+    Independently of the design:
+
+    * M and K (the Hessian 𝒦 of V_d) are symmetric positive definite, and so is D;
+    * the eigenvalues of the first-order state matrix A = [[0, I], [-M⁻¹K, -M⁻¹D]]
+      (numpy) are the roots of the stored modes (ζ_i, ω_n,i), and their damping
+      ratios equal the stored ξ_i within `ZETA_TOL` (not claimed by the naive design);
+    * every eigenvalue lies in the open left half plane;
+    * in task space: M is Λ = (J M_q⁻¹ Jᵀ)⁻¹ of the stored J and M_q, the stored
+      joint matrices are JᵀKJ and JᵀDJ, and the joint-space loop (M_q, JᵀKJ, JᵀDJ)
+      has the task-space eigenvalues plus n - m zero modes;
+    * with a stored ``spec``: M(q*) (or Λ(q*)), J, K and ξ rebuilt from it (the robot
+      model, the pose, the potential's Hessian) equal the stored ones within `REBUILD_RTOL`.
+
+    These are the second opinion of `verify`, which also compares every field with
+    the recomputed document.
+
+    Raises
+    ------
+    SpecError
+        The document is malformed (a missing field or a matrix of the wrong shape).
+    """
+    if not isinstance(doc, dict) or doc.get("method") != "damping":
+        raise SpecError("result: method must be 'damping'")
+    M = doc_array(doc, "M", (None, None))
+    n = M.shape[0]
+    if M.shape != (n, n):
+        raise SpecError(f"result: M: expected a square matrix, got {M.shape[0]}×{M.shape[1]}")
+    K = doc_array(doc, "K", (n, n))
+    D = doc_array(doc, "D", (n, n))
+    xi = doc_array(doc, "xi", (n,))
+    zeta, omega = _stored_modes(doc, n)
+    spec = None
+    if doc.get("spec") is not None:
+        spec = parse_spec(doc["spec"], source="result spec")
+    approach = spec.approach if spec is not None else doc.get("approach", "proposed")
+    if approach not in ("proposed", "naive", "inertia_shaped"):
+        raise SpecError(f"result: approach must be proposed, naive or inertia_shaped, got {approach!r}")
+    space = spec.space if spec is not None else doc.get("space", "joint")
+    if space not in ("joint", "task"):
+        raise SpecError(f"result: space must be joint or task, got {space!r}")
+
+    claims = []
+    ok_m, det_m = spd_detail("M", M)
+    ok_k, det_k = spd_detail("K", K)
+    claims.append(Claim("M and K symmetric positive definite", ok_m and ok_k, f"{det_m}; {det_k}"))
+    ok_d, det_d = spd_detail("D", D)
+    claims.append(Claim("D symmetric positive definite", ok_d, det_d))
+    exact = approach != "naive"
+    if ok_m:
+        lam = np.linalg.eigvals(state_matrix(M, K, D))
+        if np.all(np.isfinite(zeta)) and np.all(omega > 0):
+            modes_err, xi_err = _modes_vs_eigenvalues(lam, zeta, omega, xi)
+            bad = ""
+        else:
+            modes_err = xi_err = float("inf")
+            bad = "; a stored mode has no damping ratio or a non-positive ω_n"
+        claims.append(Claim("stored modes are the modes of (M, K, D)", modes_err <= MODES_TOL,
+                            f"eigenvalues of A = [[0, I], [-M⁻¹K, -M⁻¹D]] (numpy) vs the roots of the stored "
+                            f"(ζ, ω_n): max error {modes_err:.2e} (≤ {MODES_TOL:g}){bad}"))
+        claims.append(Claim("damping ratios" if exact else "damping ratios (not claimed: the naive design assumes M = I)",
+                            xi_err <= ZETA_TOL,
+                            f"ζ of the eigenvalues of A vs the stored ξ, mode by mode (clusters of equal modes by "
+                            f"their sum and product): max |ζ - ξ| = {xi_err:.2e} (≤ {ZETA_TOL:g})", required=exact))
+        max_re = float(np.max(lam.real))
+        claims.append(Claim("stable", max_re < 0.0, f"largest real part of the eigenvalues of A {max_re:.6g} 1/s"))
+    if space == "task":
+        claims += _verify_task(doc, M, K, D)
+    if spec is not None:
+        claims += _verify_against_spec(doc, spec, M, K, xi)
+    return Report(claims)
+
+
+def _verify_task(doc: dict, M: np.ndarray, K: np.ndarray, D: np.ndarray) -> list[Claim]:
+    """Task space: Λ from the stored J and M_q, the joint matrices, the joint loop's eigenvalues."""
+    task = doc.get("task")
+    if not isinstance(task, dict):
+        raise SpecError("result: space task needs the field 'task' (J, M_q, K_q, D_q)")
+    m = M.shape[0]
+    J = doc_array(task, "J", (m, None), where="result task")
+    n_q = J.shape[1]
+    M_q = doc_array(task, "M_q", (n_q, n_q), where="result task")
+    K_q = doc_array(task, "K_q", (n_q, n_q), where="result task")
+    D_q = doc_array(task, "D_q", (n_q, n_q), where="result task")
+    claims = []
+    ok_mq, det = spd_detail("M_q", M_q)
+    if not ok_mq:
+        return [Claim("M_q symmetric positive definite", False, det)]
+    G = J @ np.linalg.solve(M_q, J.T)
+    try:
+        Lam = np.linalg.inv(G)
+        err = rel_diff(M, Lam)
+    except np.linalg.LinAlgError:
+        err = float("inf")
+    claims.append(Claim("Λ = (J M_q⁻¹ Jᵀ)⁻¹", err <= REBUILD_RTOL,
+                        f"stored M vs the inertia of the task seen through J: relative difference {err:.2e}"))
+    err = max(rel_diff(K_q, J.T @ K @ J), rel_diff(D_q, J.T @ D @ J))
+    claims.append(Claim("joint matrices Jᵀ K J, Jᵀ D J", err <= REBUILD_RTOL,
+                        f"stored K_q, D_q vs Jᵀ K J, Jᵀ D J: relative difference {err:.2e}"))
+    lam_x = np.linalg.eigvals(state_matrix(M, K, D)) if spd_detail("M", M)[0] else None
+    if lam_x is not None:
+        A_q = state_matrix(M_q, K_q, D_q)
+        lam_q = np.linalg.eigvals(A_q)
+        cost = np.abs(lam_x[:, None] - lam_q[None, :])
+        r, c = linear_sum_assignment(cost)
+        scale = max(1.0, float(np.max(np.abs(lam_x))))
+        err = float(np.max(cost[r, c])) / scale
+        rest = np.delete(lam_q, c)
+        zero_tol = 10 * math.sqrt(np.finfo(float).eps * np.linalg.norm(A_q, 2))
+        worst_zero = float(np.max(np.abs(rest), initial=0.0))
+        claims.append(Claim("joint-space loop has the task modes", err <= TASK_EIG_RTOL and worst_zero <= zero_tol,
+                            f"eigenvalues of [[0, I], [-M_q⁻¹K_q, -M_q⁻¹D_q]] vs the task-space ones: max relative "
+                            f"difference {err:.2e} (≤ {TASK_EIG_RTOL:g}); the other {rest.size} (the redundancy, "
+                            f"n - m = {n_q - m} zero modes) within {worst_zero:.2e} of 0 (≤ {zero_tol:.2e})"))
+    return claims
+
+
+def _verify_against_spec(doc: dict, spec: DampingSpec, M: np.ndarray, K: np.ndarray, xi: np.ndarray) -> list[Claim]:
+    """Rebuild M(q*) (or Λ(q*)), J, K and ξ from the stored spec and compare with the stored ones."""
+    base = doc.get("spec_dir")
+    model = build_system(spec, Path(base) if base else None)
+    K_spec = design_of(spec, model).K
+    where = f"{model.robot.name} at q*" if model.robot is not None else "the spec's M"
+    what = "M(q*)" if model.space == "joint" else "Λ(q*)"
+    claims = [
+        Claim(f"M is {what} of the spec", rel_diff(M, model.M) <= REBUILD_RTOL,
+              f"stored M vs {what} rebuilt from {where}: relative difference {rel_diff(M, model.M):.2e}"),
+        Claim("K is the spec's stiffness", rel_diff(K, K_spec) <= REBUILD_RTOL,
+              f"stored K vs the {model.source} of the spec"
+              + (" (the Hessian of V_d at q*)" if model.source == "potential" else "")
+              + f": relative difference {rel_diff(K, K_spec):.2e}"),
+        Claim("ξ is the spec's", rel_diff(xi, model.xi) == 0.0, f"stored ξ {xi.tolist()}, spec {model.xi.tolist()}"),
+    ]
+    if model.space == "task":
+        task = doc.get("task") or {}
+        J = doc_array(task, "J", (model.n, None), where="result task")
+        M_q = doc_array(task, "M_q", (J.shape[1], J.shape[1]), where="result task")
+        err = max(rel_diff(J, model.J), rel_diff(M_q, model.M_q))
+        claims.append(Claim("J and M_q of the spec", err <= REBUILD_RTOL,
+                            f"stored J, M_q vs J(q*), M(q*) rebuilt from {where}: relative difference {err:.2e}"))
+    return claims
+
+
+def _modes_vs_eigenvalues(lam: np.ndarray, zeta: np.ndarray, omega: np.ndarray, xi: np.ndarray):
+    """Stored (ζ_i, ω_n,i) against the eigenvalues ``lam`` of A: (modes error, |ζ - ξ| error).
+
+    Each stored mode stands for the roots ω(-ζ ± √(ζ² - 1)) of λ² + 2ζωλ + ω²; the
+    eigenvalues of A are assigned to these roots one to one (Hungarian), and each
+    cluster of modes (equal ξ, ζ and ω_n within `GROUP_TOL`; usually one mode) is
+    compared through the sum and the product of its assigned eigenvalues, which are
+    as accurate as A even where a multiple root splits: ω̄ = |Π λ|^(1/2k),
+    ζ̄ = -Σ Re λ / (2k ω̄).
+    """
+    n = zeta.size
+    expected = np.empty(2 * n, dtype=complex)
+    for i in range(n):
+        d = np.sqrt(complex(zeta[i] ** 2 - 1.0))
+        expected[2 * i], expected[2 * i + 1] = omega[i] * (-zeta[i] + d), omega[i] * (-zeta[i] - d)
+    cost = np.abs(expected[:, None] - lam[None, :])
+    r, c = linear_sum_assignment(cost)
+    assigned = np.empty(2 * n, dtype=complex)
+    assigned[r] = lam[c]
+    modes_err = xi_err = 0.0
+    left = list(range(n))
+    while left:
+        i = left[0]
+        group = [j for j in left if xi[j] == xi[i] and abs(zeta[j] - zeta[i]) <= GROUP_TOL
+                 and abs(omega[j] - omega[i]) <= GROUP_TOL * omega[i]]
+        left = [j for j in left if j not in group]
+        k = len(group)
+        roots = np.concatenate([assigned[2 * j:2 * j + 2] for j in group])
+        if np.any(roots == 0):
+            return float("inf"), float("inf")
+        w_a = float(np.exp(np.sum(np.log(np.abs(roots))) / (2 * k)))
+        z_a = float(-np.sum(roots.real) / (2 * k * w_a))
+        w_s = float(np.exp(np.mean(np.log(omega[group]))))
+        z_s = float(np.sum(zeta[group] * omega[group]) / (k * w_s))
+        modes_err = max(modes_err, abs(z_a - z_s), abs(w_a - w_s) / w_s)
+        xi_err = max(xi_err, abs(z_a - xi[i]))
+    return modes_err, xi_err
+
+
+def _stored_modes(doc: dict, n: int) -> tuple[np.ndarray, np.ndarray]:
+    modes = doc.get("modes")
+    if not isinstance(modes, list) or len(modes) != n or not all(isinstance(m, dict) for m in modes):
+        raise SpecError(f"result: modes must be a list of {n} modes (each with zeta and omega_n)")
+    zeta, omega = np.empty(n), np.empty(n)
+    for i, m in enumerate(modes):
+        for key, out in (("zeta", zeta), ("omega_n", omega)):
+            v = m.get(key, "missing")
+            if v is None:
+                out[i] = np.nan  # no damping ratio: the check fails, the file is well formed
+            elif isinstance(v, (int, float)) and not isinstance(v, bool):
+                out[i] = float(v)
+            else:
+                raise SpecError(f"result: modes[{i + 1}].{key} must be a number, got {v!r}")
+    return zeta, omega

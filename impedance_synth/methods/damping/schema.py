@@ -1,0 +1,142 @@
+"""The ``method: damping`` spec (Coleman, Franzese & Borja), as pydantic models.
+
+See `impedance_synth.methods.damping` for the fields; every number may be an expression.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any, Literal, Union
+
+from pydantic import Field, field_validator, model_validator
+
+from impedance_synth.core.errors import InputError
+from impedance_synth.core.expr import numbers
+from impedance_synth.methods.common import MatrixIn
+from impedance_synth.methods.schema import Component, Num, RobotSpec, StrictModel, read_yaml, validate_spec
+
+__all__ = ["QuadraticTerm", "LogCoshTerm", "PowerTerm", "PotentialSpec", "DampingSpec", "parse_spec", "load_spec"]
+
+
+class QuadraticTerm(StrictModel):
+    """½ q̃ᵀ K q̃ (Coleman et al. eq. 7)."""
+
+    type: Literal["quadratic"]
+    K: MatrixIn
+
+    @field_validator("K", mode="before")
+    @classmethod
+    def _num(cls, v):
+        return numbers(v, "K")
+
+
+class LogCoshTerm(StrictModel):
+    """Σ α_i ln cosh(β q̃_i) (the saturating spring of case C11)."""
+
+    type: Literal["log_cosh"]
+    alpha: Union[Num, list[Num]]
+    beta: Num = 10.0
+
+    @field_validator("alpha", "beta", mode="before")
+    @classmethod
+    def _num(cls, v, info):
+        return numbers(v, info.field_name)
+
+
+class PowerTerm(StrictModel):
+    """c q̃_j^p on one joint (the ¼ q̃_2⁴ of case C11)."""
+
+    type: Literal["power"]
+    joint: Union[int, str]
+    coefficient: Num
+    exponent: int = 4
+
+    @field_validator("coefficient", mode="before")
+    @classmethod
+    def _num(cls, v):
+        return numbers(v, "coefficient")
+
+
+Term = Annotated[Union[QuadraticTerm, LogCoshTerm, PowerTerm], Field(discriminator="type")]
+
+
+class PotentialSpec(StrictModel):
+    """V_d as a sum of terms in q̃ = q - q*."""
+
+    terms: list[Term] = Field(min_length=1)
+
+
+class DampingSpec(StrictModel):
+    """A damping-ratio design task (``method: damping``)."""
+
+    name: str = Field(min_length=1, pattern=r"^[A-Za-z0-9_.\-]+$")
+    method: Literal["damping"] = "damping"
+    description: str = ""
+    robot: RobotSpec | None = None
+    q_star: Union[Num, list[Num], None] = None
+    M: list[list[Num]] | None = None
+    K: MatrixIn | None = None
+    potential: PotentialSpec | None = None
+    sigma_K: Union[Num, list[Num], None] = None
+    xi: Union[Num, list[Num]]
+    approach: Literal["proposed", "naive", "inertia_shaped"] = "proposed"
+    #: ``joint``: design with M(q*); ``task``: with Λ(q*) = (J M⁻¹ Jᵀ)⁻¹ of ``task`` (or ``J``), Remark 2.
+    space: Literal["joint", "task"] = "joint"
+    #: Task coordinates x = h(q) (operation-space components, as in ``method: hinf``); with a robot.
+    task: list[Component] | None = None
+    #: Explicit task Jacobian J(q*), m×n; with an explicit M.
+    J: list[list[Num]] | None = None
+    #: Time-domain scenario; validated by the simulation layer, not here.
+    simulation: dict[str, Any] | None = None
+
+    @field_validator("q_star", "M", "K", "sigma_K", "J", mode="before")
+    @classmethod
+    def _num(cls, v, info):
+        return None if v is None else numbers(v, info.field_name)
+
+    @field_validator("xi", mode="before")
+    @classmethod
+    def _xi(cls, v):
+        x = numbers(v, "xi")
+        vals = x if isinstance(x, list) else [x]
+        if not vals:
+            raise InputError("expected one damping ratio or one per mode")
+        if any(not (val > 0) for val in vals):
+            raise InputError(f"damping ratios must be positive, got {x}")
+        return x
+
+    @model_validator(mode="after")
+    def _consistent(self) -> DampingSpec:
+        if (self.robot is None) == (self.M is None):
+            raise InputError("give either robot (with q_star) or an explicit inertia M, not both or neither")
+        if self.robot is not None and self.q_star is None:
+            raise InputError("q_star: missing field (the pose at which M(q*) is evaluated, rad)")
+        given = [f for f in ("K", "potential", "sigma_K") if getattr(self, f) is not None]
+        if len(given) != 1:
+            raise InputError("give exactly one of K, potential or sigma_K"
+                             + (f" (got {', '.join(given)})" if given else ""))
+        if (self.approach == "inertia_shaped") != (self.sigma_K is not None):
+            raise InputError("approach: inertia_shaped goes with sigma_K (K = φ⁻¹ Σ_K φ⁻ᵀ), and sigma_K "
+                             "with approach: inertia_shaped")
+        if self.space == "joint":
+            given = [f for f in ("task", "J") if getattr(self, f) is not None]
+            if given:
+                raise InputError(f"{' and '.join(given)} apply only to space: task")
+        elif self.robot is not None:
+            if self.task is None or self.J is not None:
+                raise InputError("space: task with a robot needs task (the task coordinates, e.g. "
+                                 "[{type: frame_position, frame: ..., axes: [x, y, z]}]) and no J")
+        elif self.J is None or self.task is not None:
+            raise InputError("space: task with an explicit M needs J (the task Jacobian at q*, m×n) and no task")
+        return self
+
+
+def parse_spec(data: Any, source: str = "spec") -> DampingSpec:
+    """Validate a ``method: damping`` spec given as a dict."""
+    return validate_spec(DampingSpec, data, "damping", source)
+
+
+def load_spec(path: str | Path) -> tuple[DampingSpec, Path]:
+    """Read and validate a YAML spec; return it with its folder."""
+    data, base = read_yaml(path)
+    return parse_spec(data, source=Path(path).name), base

@@ -1,0 +1,180 @@
+"""The ``method: flexible`` spec (see `impedance_synth.methods.flexible` for an example)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any, Literal, Union
+
+from pydantic import Discriminator, Field, Tag, ValidationError, field_validator, model_validator
+
+from impedance_synth.core.errors import InputError, SpecError
+from impedance_synth.core.expr import numbers
+from impedance_synth.methods.schema import RobotSpec, StrictModel, read_yaml, spec_error_from_validation, validate_spec
+
+__all__ = ["AnalysisSpec", "DesignSpec", "FlexibleRobotSpec", "FlexibleSpec", "OuterLoopSpec", "PointMassLink",
+           "TargetSpec", "load_spec", "parse_spec"]
+
+
+MatrixIn = Union[float, list[float], list[list[float]]]
+
+
+class PointMassLink(StrictModel):
+    """A single prismatic joint moving a mass horizontally (the constant M of §IV-A)."""
+
+    name: Literal["point_mass"]
+    mass: float
+
+    @field_validator("mass", mode="before")
+    @classmethod
+    def _mass(cls, v):
+        m = numbers(v, "mass")
+        if not (isinstance(m, float) and m > 0):
+            raise InputError(f"mass must be a positive number (kg), got {v!r}")
+        return m
+
+
+def _link_tag(v: Any) -> str:
+    if isinstance(v, PointMassLink) or v == "point_mass" or (isinstance(v, dict) and v.get("name") == "point_mass"):
+        return "point_mass"
+    return "rigid"
+
+
+LinkSpec = Annotated[
+    Annotated[PointMassLink, Tag("point_mass")] | Annotated[RobotSpec, Tag("rigid")],
+    Discriminator(_link_tag),
+]
+
+
+class FlexibleRobotSpec(StrictModel):
+    """The link side and the joints: motor inertia J, stiffness K, damping D (SI)."""
+
+    link: LinkSpec
+    J: MatrixIn
+    K: MatrixIn
+    D: MatrixIn = 0.0
+
+    @field_validator("link", mode="before")
+    @classmethod
+    def _link_string(cls, v):
+        return {"name": "point_mass", "mass": None} if v == "point_mass" else v
+
+    @field_validator("J", "K", "D", mode="before")
+    @classmethod
+    def _num(cls, v, info):
+        return numbers(v, info.field_name)
+
+
+class DesignSpec(StrictModel):
+    """Either the gains (K_F, K_G) of law (11) or the shaped (J_e, K_e) of Proposition 1."""
+
+    K_F: MatrixIn | None = None
+    K_G: MatrixIn | None = None
+    J_e: MatrixIn | None = None
+    K_e: MatrixIn | None = None
+    J_e_over_J: float | None = Field(default=None, gt=0)
+    K_e_over_K: float | None = Field(default=None, gt=0)
+
+    @field_validator("K_F", "K_G", "J_e", "K_e", "J_e_over_J", "K_e_over_K", mode="before")
+    @classmethod
+    def _num(cls, v, info):
+        return None if v is None else numbers(v, info.field_name)
+
+    @model_validator(mode="after")
+    def _one_kind(self) -> DesignSpec:
+        gains = self.K_F is not None or self.K_G is not None
+        shaped = [f for f in ("J_e", "K_e", "J_e_over_J", "K_e_over_K") if getattr(self, f) is not None]
+        if gains and shaped:
+            raise InputError(f"give either the gains K_F, K_G or the shaped matrices, not both (got K_F/K_G and "
+                             f"{', '.join(shaped)})")
+        if gains:
+            if self.K_F is None:
+                raise InputError("K_F: missing field (K_G without K_F)")
+            return self
+        if (self.J_e is None) == (self.J_e_over_J is None):
+            raise InputError("give exactly one of J_e and J_e_over_J (or the gains K_F, K_G)")
+        if (self.K_e is None) == (self.K_e_over_K is None):
+            raise InputError("give exactly one of K_e and K_e_over_K (or the gains K_F, K_G)")
+        return self
+
+    @property
+    def kind(self) -> str:
+        return "gains" if self.K_F is not None else "shaped"
+
+
+class OuterLoopSpec(StrictModel):
+    """The outer loop (44): ``τ_u = −K_φ(φ − φ_d) − D_φ φ̇ + ḡ(φ)``."""
+
+    K_phi: MatrixIn = 0.0
+    D_phi: MatrixIn = 0.0
+    gravity_compensation: bool = True
+
+    @field_validator("K_phi", "D_phi", mode="before")
+    @classmethod
+    def _num(cls, v, info):
+        return numbers(v, info.field_name)
+
+
+class TargetSpec(StrictModel):
+    """Target dynamics ``M_d q̈ + D_d q̇ + K_d q = τ_e`` (3)–(4), or (45) when M_d is left out."""
+
+    M_d: MatrixIn | None = None
+    D_d: MatrixIn
+    K_d: MatrixIn
+
+    @field_validator("M_d", "D_d", "K_d", mode="before")
+    @classmethod
+    def _num(cls, v, info):
+        return None if v is None else numbers(v, info.field_name)
+
+
+class AnalysisSpec(StrictModel):
+    """Options of the positive-realness test."""
+
+    kyp: bool = True
+    solver: str | None = None
+    n_omega: int = Field(default=400, ge=50, le=20000)
+
+
+class FlexibleSpec(StrictModel):
+    """A flexible-joint design task (``method: flexible``)."""
+
+    name: str = Field(min_length=1, pattern=r"^[A-Za-z0-9_.\-]+$")
+    method: Literal["flexible"] = "flexible"
+    description: str = ""
+    robot: FlexibleRobotSpec
+    pose: list[float] | None = None
+    gravity: bool = True
+    design: DesignSpec
+    outer_loop: OuterLoopSpec | None = None
+    target: TargetSpec | None = None
+    cases: list[DesignSpec] = Field(default_factory=list)
+    analysis: AnalysisSpec = Field(default_factory=AnalysisSpec)
+    #: Time-response scenario (t_final, step, J_e_over_J, ...); read by `solve`, not validated here.
+    simulation: dict[str, Any] | None = None
+
+    @field_validator("pose", mode="before")
+    @classmethod
+    def _pose(cls, v):
+        if v is None:
+            return None
+        if not isinstance(v, list):
+            raise InputError("pose must be a list of joint values (rad or m)")
+        return numbers(v, "pose")
+
+
+def _spec_error(e: ValidationError, source: str) -> SpecError:
+    msg = str(spec_error_from_validation(e, source))
+    for tag in ("point_mass", "rigid"):
+        msg = msg.replace(f"link.{tag}.", "link.").replace(f"link.{tag}:", "link:")
+    return SpecError(msg)
+
+
+def parse_spec(data: Any, source: str = "spec") -> FlexibleSpec:
+    """Validate a ``method: flexible`` spec given as a dict."""
+    return validate_spec(FlexibleSpec, data, "flexible", source, to_error=_spec_error)
+
+
+def load_spec(path: str | Path) -> tuple[FlexibleSpec, Path]:
+    """Read and validate a YAML spec; return it with its folder."""
+    data, base = read_yaml(path)
+    return parse_spec(data, source=Path(path).name), base

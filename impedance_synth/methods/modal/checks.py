@@ -1,0 +1,291 @@
+"""The independent checks of a stored ``method: modal`` result (the second opinion of `verify`).
+
+They read the stored matrices, modes and study and recompute what they claim with numpy alone
+(the eigenvalues of the full 2n×2n A (23), the mapping (18)–(19)); with a stored spec they also
+rebuild M, J, K_C, C_C, K_G and J̇ from it.  None uses the modal analysis code.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from impedance_synth.core.claims import Claim, Report
+from impedance_synth.core.errors import SpecError
+from impedance_synth.methods.common import KIND_TOL, REBUILD_RTOL, doc_array, matrix_of, rel_diff
+from impedance_synth.methods.modal.model import build_system
+from impedance_synth.methods.modal.schema import parse_spec
+from impedance_synth.methods.modal.tolerances import EIG_RTOL, MODE_TOL, STUDY_RTOL
+from impedance_synth.opspace.plant import state_matrix
+
+__all__ = ["independent_checks", "eig_tol", "SPECLESS_FIELDS", "SPECLESS_MAPPING", "SPECLESS_STUDY"]
+
+#: The fields a ``method: modal`` document without a spec may hold: each is checked by a claim of
+#: `independent_checks` (``name`` is a label).  J, K_C, C_C, K_G go together (the mapping claim);
+#: K_B goes with J_dot (K_B = JᵀC_C J̇).
+SPECLESS_FIELDS = {"method": None, "name": None, "M": None, "K_q": None, "C_q": None,
+                   "modes": {"kind": None, "zeta": None, "omega_n": None, "eigenvalues": None}}
+SPECLESS_MAPPING = {"J": None, "K_C": None, "C_C": None, "K_G": None}
+SPECLESS_STUDY = {"study": {"matrix": None, "element": None, "values": None, "zeta": None, "omega_n": None,
+                             "kind": None, "stable": None, "positive_definite": None}}
+
+
+def independent_checks(doc: dict) -> Report:
+    """Re-check a ``method: modal`` result from its stored matrices (and spec), without the modal analysis.
+
+    Independently of the modal analysis that produced it:
+
+    * the eigenvalues of A = [[0, I], [-M⁻¹K_q, -M⁻¹C_q]] (numpy, the full 2n×2n
+      matrix, no null-space reduction) are the stored modes' eigenvalues, one to one;
+    * each stored mode's ζ, ω_n and kind follow from the recomputed eigenvalues it
+      is matched to (ζ and ω_n from the sum and product of the pair; which two real
+      roots form an overdamped mode is the document's pairing);
+    * with J, K_C and C_C stored: K_q = JᵀK_C J + K_G + K_B and C_q = JᵀC_C J (18)–(19);
+    * with a study: at every value the stored ζ_i, ω_n,i, kinds are the eigenvalues of
+      A rebuilt with the element(s) set to that value, and ``stable`` and
+      ``positive_definite`` are recomputed;
+    * with a stored ``spec``: M, J (from the robot at q, or as given), K_C, C_C, K_G
+      and J̇ rebuilt from it equal the stored ones within `REBUILD_RTOL`.
+
+    These are the second opinion of `verify`, which also compares every field with
+    the recomputed document.
+
+    Raises
+    ------
+    SpecError
+        The document is malformed (a missing field or a matrix of the wrong shape).
+    """
+    if not isinstance(doc, dict) or doc.get("method") != "modal":
+        raise SpecError("result: method must be 'modal'")
+    M = doc_array(doc, "M", (None, None))
+    n = M.shape[0]
+    if M.shape != (n, n):
+        raise SpecError(f"result: M: expected a square matrix, got {M.shape[0]}×{M.shape[1]}")
+    K_q = doc_array(doc, "K_q", (n, n))
+    C_q = doc_array(doc, "C_q", (n, n))
+    modes = _stored_mode_list(doc, n)
+    spec = parse_spec(doc["spec"], source="result spec") if doc.get("spec") is not None else None
+
+    claims = []
+    lam_M = np.linalg.eigvalsh(0.5 * (M + M.T))
+    ok_m = rel_diff(M, M.T) <= 1e-12 and lam_M[0] > 0
+    claims.append(Claim("M symmetric positive definite", bool(ok_m), f"smallest eigenvalue {lam_M[0]:.6g} kg·m²"))
+    if ok_m:
+        claims += _verify_modes(M, K_q, C_q, modes)
+    mats = {}
+    if all(doc.get(k) is not None for k in ("J", "K_C", "C_C")):
+        J = doc_array(doc, "J", (None, n))
+        m = J.shape[0]
+        mats = {"J": J, "K_C": doc_array(doc, "K_C", (m, m)), "C_C": doc_array(doc, "C_C", (m, m))}
+        for key in ("K_G", "K_B"):
+            mats[key] = doc_array(doc, key, (n, n)) if doc.get(key) is not None else np.zeros((n, n))
+        mats["J_dot"] = doc_array(doc, "J_dot", (m, n)) if doc.get("J_dot") is not None else None
+        K_ref = J.T @ mats["K_C"] @ J + mats["K_G"] + mats["K_B"]
+        err = max(rel_diff(K_q, K_ref), rel_diff(C_q, J.T @ mats["C_C"] @ J))
+        claims.append(Claim("mapping (18)–(19)", err <= REBUILD_RTOL,
+                            f"stored K_q, C_q vs JᵀK_C J + K_G + K_B, JᵀC_C J: relative difference {err:.2e}"))
+        if mats["J_dot"] is not None:
+            err = rel_diff(mats["K_B"], J.T @ mats["C_C"] @ mats["J_dot"])
+            claims.append(Claim("K_B = JᵀC_C J̇", err <= REBUILD_RTOL, f"relative difference {err:.2e}"))
+    if doc.get("study") is not None:
+        if not mats:
+            raise SpecError("result: a study needs J, K_C and C_C to be re-checked")
+        if ok_m:
+            claims += _verify_study(doc["study"], M, mats)
+    if spec is not None:
+        base = doc.get("spec_dir")
+        _, M_s, J_s, Jdot_s, K_G_s = build_system(spec, Path(base) if base else None)
+        m_s = J_s.shape[0]
+        pairs = [("M", M, M_s), ("J", mats.get("J"), J_s),
+                 ("K_C", mats.get("K_C"), matrix_of("K_C", spec.K_C, m_s)),
+                 ("C_C", mats.get("C_C"), matrix_of("C_C", spec.C_C, m_s)),
+                 ("K_G", mats.get("K_G"), np.zeros((n, n)) if K_G_s is None else K_G_s)]
+        if Jdot_s is not None:
+            pairs.append(("J_dot", mats.get("J_dot"), Jdot_s))
+        errs = {k: (float("inf") if a is None else rel_diff(a, b)) for k, a, b in pairs}
+        where = f"{spec.robot.name} at q" if spec.robot is not None else "the spec's matrices"
+        claims.append(Claim("matrices of the spec", max(errs.values()) <= REBUILD_RTOL,
+                            f"stored vs rebuilt from {where}: "
+                            + ", ".join(f"{k} {e:.2e}" for k, e in errs.items())))
+    return Report(claims)
+
+
+def _verify_modes(M: np.ndarray, K_q: np.ndarray, C_q: np.ndarray, modes: list[dict]) -> list[Claim]:
+    """Stored modes against numpy's eigenvalues of the full A (23)."""
+    n = M.shape[0]
+    A = state_matrix(M, K_q, C_q)
+    lam = np.linalg.eigvals(A)
+    stored = np.concatenate([md["eigenvalues"] for md in modes])
+    cost = np.abs(stored[:, None] - lam[None, :])
+    r, c = linear_sum_assignment(cost)
+    err = float(np.max(cost[r, c]))
+    tol = eig_tol(A, lam, EIG_RTOL)
+    claims = [Claim("eigenvalues of A (23)", err <= tol,
+                    f"stored eigenvalues vs numpy's eigenvalues of the full 2n×2n A, one to one: max |Δλ| = "
+                    f"{err:.2e} 1/s (≤ {tol:.2e})")]
+    mine = np.empty(2 * n, dtype=complex)
+    mine[r] = lam[c]
+    zeta_err = omega_err = 0.0
+    wrong = []
+    for i, md in enumerate(modes):
+        a, b = mine[2 * i], mine[2 * i + 1]
+        if md["kind"] == "zero":
+            if max(abs(a), abs(b)) > tol or md["omega_n"] != 0.0 or md["zeta"] is not None:
+                wrong.append(f"mode {i + 1} is not a zero mode")
+            continue
+        z, w = _pair_values(a, b)
+        if max(abs(a), abs(b)) <= tol:
+            wrong.append(f"mode {i + 1} is a zero mode")
+            continue
+        omega_err = max(omega_err, abs(md["omega_n"] - w) / w)
+        if md["zeta"] is None or not math.isfinite(z):
+            if (md["zeta"] is None) != (not math.isfinite(z)):
+                wrong.append(f"mode {i + 1}: ζ {md['zeta']} vs {z:.6g}")
+            continue
+        zeta_err = max(zeta_err, abs(md["zeta"] - z))
+        if abs(abs(z) - 1.0) > KIND_TOL and md["kind"] != ("underdamped" if abs(z) < 1.0 else "overdamped"):
+            wrong.append(f"mode {i + 1}: kind {md['kind']} but ζ = {z:.6g}")
+    ok = zeta_err <= MODE_TOL and omega_err <= MODE_TOL and not wrong
+    claims.append(Claim("ζ, ω_n and kind of each mode", ok,
+                        f"from the sum and product of the recomputed eigenvalues of each mode: max |Δζ| = "
+                        f"{zeta_err:.2e}, max |Δω_n| / ω_n = {omega_err:.2e} (≤ {MODE_TOL:g})"
+                        + ("; " + "; ".join(wrong) if wrong else "")))
+    return claims
+
+
+def _study_elements(st: dict, m: int) -> list[tuple[int, int]]:
+    el = st.get("element")
+    if not isinstance(el, list) or not el or not all(
+            isinstance(e, list) and len(e) == 2 and all(isinstance(x, int) and 1 <= x <= m for x in e) for e in el):
+        raise SpecError(f"result: study.element must be a list of [row, col] pairs numbered 1..{m}")
+    return [(e[0] - 1, e[1] - 1) for e in el]
+
+
+def _verify_study(st: dict, M: np.ndarray, mats: dict) -> list[Claim]:
+    """Every value of a study: the stored modes are the eigenvalues of A(v); stable, positive definite."""
+    if not isinstance(st, dict):
+        raise SpecError("result: study must be an object (matrix, element, values, zeta, omega_n, kind, ...)")
+    J = mats["J"]
+    m, n = J.shape
+    matrix = st.get("matrix")
+    if matrix not in ("C_C", "K_C"):
+        raise SpecError(f"result: study.matrix must be C_C or K_C, got {matrix!r}")
+    elements = _study_elements(st, m)
+    values = doc_array(st, "values", (None,), where="result study")
+    nv = values.size
+    omega = doc_array(st, "omega_n", (n, nv), where="result study")
+    z_raw = st.get("zeta")
+    if not isinstance(z_raw, list) or len(z_raw) != n or not all(isinstance(r, list) and len(r) == nv for r in z_raw):
+        raise SpecError(f"result: study.zeta must be {n} lists of {nv} numbers (null for zero modes)")
+    try:
+        zeta = np.array([[np.nan if z is None else float(z) for z in row] for row in z_raw])
+    except (TypeError, ValueError):
+        raise SpecError("result: study.zeta must hold numbers (null for zero modes)") from None
+    kinds = st.get("kind")
+    if not isinstance(kinds, list) or len(kinds) != n or not all(
+            isinstance(r, list) and len(r) == nv and all(k in ("underdamped", "overdamped", "zero") for k in r)
+            for r in kinds):
+        raise SpecError(f"result: study.kind must be {n} lists of {nv} kinds")
+    flags = {}
+    for key in ("stable", "positive_definite"):
+        v = st.get(key)
+        if not isinstance(v, list) or len(v) != nv or not all(isinstance(x, bool) for x in v):
+            raise SpecError(f"result: study.{key} must be a list of {nv} booleans")
+        flags[key] = v
+    if matrix == "C_C" and np.any(mats["K_B"]) and mats["J_dot"] is None:
+        return [Claim("study", False, "K_B(v) = JᵀC_C(v)J̇ cannot be rebuilt without J_dot", required=False)]
+    worst, bad_values, skipped = 0.0, [], 0
+    stable_wrong, pd_wrong = [], []
+    for k, v in enumerate(values):
+        X = (mats["C_C"] if matrix == "C_C" else mats["K_C"]).copy()
+        for i, j in elements:
+            X[i, j] = v
+        K_C, C_C = (mats["K_C"], X) if matrix == "C_C" else (X, mats["C_C"])
+        K_B = np.zeros((n, n)) if mats["J_dot"] is None else J.T @ C_C @ mats["J_dot"]
+        if mats["J_dot"] is None and matrix == "K_C":
+            K_B = mats["K_B"]
+        K_q = J.T @ K_C @ J + mats["K_G"] + K_B
+        C_q = J.T @ C_C @ J
+        A = state_matrix(M, K_q, C_q)
+        lam = np.linalg.eigvals(A)
+        tol = eig_tol(A, lam, STUDY_RTOL)
+        expected, ok = [], True
+        for i in range(n):
+            if kinds[i][k] == "zero":
+                expected += [0.0, 0.0]
+            elif not math.isfinite(zeta[i, k]):
+                ok = False  # a saddle (real roots of opposite signs): ζ undefined, roots not recoverable
+                break
+            else:
+                d = np.sqrt(complex(zeta[i, k] ** 2 - 1.0))
+                expected += [omega[i, k] * (-zeta[i, k] + d), omega[i, k] * (-zeta[i, k] - d)]
+        if not ok:
+            skipped += 1
+            continue
+        expected = np.array(expected, dtype=complex)
+        cost = np.abs(expected[:, None] - lam[None, :])
+        r, c = linear_sum_assignment(cost)
+        err = float(np.max(cost[r, c]))
+        worst = max(worst, err / tol)
+        if err > tol:
+            bad_values.append(f"{v:.6g}")
+        for i in range(n):
+            if kinds[i][k] != "zero" and abs(abs(zeta[i, k]) - 1.0) > KIND_TOL and \
+                    kinds[i][k] != ("underdamped" if abs(zeta[i, k]) < 1.0 else "overdamped"):
+                bad_values.append(f"{v:.6g} (kind of mode {i + 1})")
+        live = lam[np.abs(lam) > tol]
+        max_re = float(np.max(live.real / np.abs(live), initial=-np.inf))
+        if abs(max_re) > 1e-9 and flags["stable"][k] != (max_re < 0):
+            stable_wrong.append(f"{v:.6g}")
+        sym = np.linalg.eigvalsh(0.5 * (X + X.T))[0]
+        if abs(sym) > 1e-12 * max(1.0, float(np.max(np.abs(X)))) and flags["positive_definite"][k] != (sym > 0):
+            pd_wrong.append(f"{v:.6g}")
+    claims = [Claim("study: modes at every value", not bad_values and skipped < nv,
+                    f"roots of the stored (ζ_i, ω_n,i) vs the eigenvalues of A with {matrix} element(s) = v, "
+                    f"{nv - skipped} of {nv} values: worst error {worst:.2e} of its tolerance "
+                    f"({STUDY_RTOL:g} · max |λ|)"
+                    + (f"; wrong at {', '.join(bad_values[:5])}" if bad_values else "")
+                    + (f"; {skipped} value(s) with a saddle mode not checked" if skipped else "")),
+              Claim("study: stable and positive definite", not stable_wrong and not pd_wrong,
+                    "recomputed per value (largest Re λ of the non-zero eigenvalues; smallest eigenvalue of the "
+                    f"symmetric part of {matrix})"
+                    + (f"; stable wrong at {', '.join(stable_wrong[:5])}" if stable_wrong else "")
+                    + (f"; positive definite wrong at {', '.join(pd_wrong[:5])}" if pd_wrong else ""))]
+    return claims
+
+
+def eig_tol(A: np.ndarray, lam: np.ndarray, rtol: float) -> float:
+    """Tolerance for eigenvalues of A: rtol · max(1, max |λ|), and a defective zero's √(ε‖A‖)."""
+    return max(rtol * max(1.0, float(np.max(np.abs(lam), initial=0.0))),
+               10 * math.sqrt(np.finfo(float).eps * np.linalg.norm(A, 2)))
+
+
+def _stored_mode_list(doc: dict, n: int) -> list[dict]:
+    modes = doc.get("modes")
+    if not isinstance(modes, list) or len(modes) != n or not all(isinstance(m, dict) for m in modes):
+        raise SpecError(f"result: modes must be a list of {n} modes (each with kind, zeta, omega_n, eigenvalues)")
+    out = []
+    for i, m in enumerate(modes, start=1):
+        kind = m.get("kind")
+        if kind not in ("underdamped", "overdamped", "zero"):
+            raise SpecError(f"result: modes[{i}].kind must be underdamped, overdamped or zero, got {kind!r}")
+        lam = doc_array(m, "eigenvalues", (2, 2), where=f"result modes[{i}]")
+        z, w = m.get("zeta"), m.get("omega_n")
+        if z is not None and (isinstance(z, bool) or not isinstance(z, (int, float))):
+            raise SpecError(f"result: modes[{i}].zeta must be a number or null, got {z!r}")
+        if isinstance(w, bool) or not isinstance(w, (int, float)):
+            raise SpecError(f"result: modes[{i}].omega_n must be a number, got {w!r}")
+        out.append({"kind": kind, "zeta": None if z is None else float(z), "omega_n": float(w),
+                    "eigenvalues": lam[:, 0] + 1j * lam[:, 1]})
+    return out
+
+
+def _pair_values(a: complex, b: complex) -> tuple[float, float]:
+    """ζ and ω_n of (λ - a)(λ - b) = λ² + 2ζω_nλ + ω_n² from its coefficients."""
+    p = float((a * b).real)
+    w = math.sqrt(abs(p))
+    z = float(-(a + b).real / (2 * w)) if p > 0 else float("nan")
+    return z, w

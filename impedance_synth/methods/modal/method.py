@@ -1,0 +1,215 @@
+"""``method: modal`` as a method module: solve a spec, solve a file, verify a stored result.
+
+`solve` maps K_C, C_C to joint space (Saldarriaga et al. (17)–(19)), analyses the modes of
+A (23), runs the study and checks them; `verify` recomputes a stored document and compares
+every field, beside the independent claims of `checks.independent_checks`.
+"""
+
+from __future__ import annotations
+
+import copy
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from impedance_synth.core.claims import Claim, Report
+from impedance_synth.core.documents import compare_documents
+from impedance_synth.core.errors import SpecError
+from impedance_synth.design.mapping import cartesian_to_joint, joint_to_cartesian
+from impedance_synth.design.modal import ModalAnalysis, cartesian_element_study, modal_analysis
+from impedance_synth.methods.base import check_options
+from impedance_synth.methods.common import (
+    PROVENANCE,
+    compare_modes,
+    design_checks_claim,
+    disagreement_error,
+    in_document_order,
+    matrix_of,
+    matrix_tolerances,
+    no_options,
+    recomputed_document,
+    reject_unchecked,
+    settle_kind,
+)
+from impedance_synth.methods.modal.checks import (
+    SPECLESS_FIELDS,
+    SPECLESS_MAPPING,
+    SPECLESS_STUDY,
+    eig_tol,
+    independent_checks,
+)
+from impedance_synth.methods.modal.model import build_system, study_elements
+from impedance_synth.methods.modal.result import ModalResult
+from impedance_synth.methods.modal.schema import ModalSpec, load_spec, parse_spec
+from impedance_synth.methods.modal.tolerances import EIG_RTOL, ROUND_TRIP_RTOL
+
+__all__ = ["solve", "solve_file", "verify", "modal_mismatches"]
+
+
+# --------------------------------------------------------------------------- solve
+def _eig_check(an: ModalAnalysis) -> tuple[bool, float]:
+    """Mode eigenvalues vs numpy's eigenvalues of the full A (23), matched one to one."""
+    lam_full = np.linalg.eigvals(an.A)
+    lam = an.eigenvalues
+    cost = np.abs(lam[:, None] - lam_full[None, :])
+    r, c = linear_sum_assignment(cost)
+    err = float(np.max(cost[r, c])) if lam.size else 0.0
+    # a defective zero eigenvalue (ZP mode) is computed by numpy only to ~√ε·‖A‖
+    tol = eig_tol(an.A, lam_full, EIG_RTOL)
+    return err <= tol, err
+
+
+def solve(spec: ModalSpec | dict, base_dir: Path | None = None, **options) -> ModalResult:
+    """Map K_C, C_C to joint space, analyse the modes, run the study.
+
+    Parameters
+    ----------
+    spec : ModalSpec or dict
+        A validated spec, or a mapping to validate (`parse_spec`).
+    base_dir : Path, optional
+        The folder a ``urdf`` path of the spec is relative to.
+    **options
+        None: the method takes no option (`SpecError` naming one given).
+
+    Returns
+    -------
+    ModalResult
+
+    Raises
+    ------
+    SpecError
+        A field is wrong (the message names it).
+    """
+    check_options("modal", options, (), what="solve")
+    t0 = time.perf_counter()
+    if isinstance(spec, dict):
+        spec = parse_spec(spec)
+    robot, M, J, Jdot, K_G = build_system(spec, base_dir)
+    n = M.shape[0]
+    m = J.shape[0]
+    K_C = matrix_of("K_C", spec.K_C, m)
+    C_C = matrix_of("C_C", spec.C_C, m)
+    imp = cartesian_to_joint(J, K_C, C_C, Jdot=Jdot, K_G=K_G)
+    an = modal_analysis(M, imp.K_q, imp.C_q, zero_tol=spec.zero_tol)
+
+    study = elements = None
+    if spec.study is not None:
+        elements = study_elements(spec.study, m)
+        values = spec.study.value_array()
+        study = cartesian_element_study(M, J, K_C, C_C, elements, values, matrix=spec.study.matrix,
+                                        Jdot=Jdot, K_G=K_G, zero_tol=spec.zero_tol)
+
+    # independent checks
+    ok_eig, eig_err = _eig_check(an)
+    claims = [Claim("eigenvalues of A (23)", ok_eig,
+                    f"modes vs numpy's eigenvalues of the full 2n×2n A, matched one to one: max |Δλ| = {eig_err:.2e} 1/s")]
+    worst = 0.0
+    for md in an.modes:
+        if md.kind == "underdamped":
+            l0 = md.eigenvalues[0]
+            worst = max(worst, abs(-l0.real / abs(l0) - md.zeta), abs(abs(l0) - md.omega_n) / abs(l0))
+    claims.append(Claim("ζ and ω_n of each underdamped pair", worst <= 1e-9,
+                        f"ζ = -Re λ/|λ|, ω_n = |λ| recomputed: max difference {worst:.2e}"))
+    rank_J = int(np.linalg.matrix_rank(J))
+    exact_zp = not np.any(imp.K_G) and not np.any(imp.K_B)
+    claims.append(Claim("ZP modes = redundancy", an.n_zero == n - rank_J,
+                        f"{an.n_zero} zero mode(s); n - rank J = {n} - {rank_J} = {n - rank_J}"
+                        + ("" if exact_zp else " (K_G or K_B present: ZP modes need not stay at zero)"),
+                        required=exact_zp))
+    if rank_J == min(m, n) and m <= n:
+        K_back, C_back = joint_to_cartesian(J, imp.K_q, imp.C_q, K_G=imp.K_G, K_B=imp.K_B)
+        rt = max(float(np.max(np.abs(K_back - K_C))) / max(1.0, float(np.max(np.abs(K_C)))),
+                 float(np.max(np.abs(C_back - C_C))) / max(1.0, float(np.max(np.abs(C_C)))))
+        claims.append(Claim("mapping round trip", rt <= ROUND_TRIP_RTOL,
+                            f"(Jᵀ)*(K_q - K_G - K_B)J* and (Jᵀ)*C_q J* give back K_C, C_C (eqs 20–21): "
+                            f"relative error {rt:.2e}"))
+    t1 = time.perf_counter()
+    return ModalResult(
+        name=spec.name, M=M, J=J, K_C=K_C, C_C=C_C, impedance=imp, analysis=an, mapping=spec.mapping,
+        study=study, study_matrix=None if spec.study is None else spec.study.matrix, study_elements=elements,
+        checks=claims, spec=spec.model_dump(mode="json"), robot=None if robot is None else robot.name,
+        poses=[] if spec.q is None else [{"q": [float(v) for v in spec.q]}], frame=spec.frame,
+        timing={"total_s": t1 - t0}, J_dot=Jdot, spec_dir=None if base_dir is None else str(base_dir),
+    )
+
+
+def solve_file(path: str | Path, **options) -> ModalResult:
+    """`solve` for a YAML spec file; ``method: modal`` takes no options (`SpecError` naming any given)."""
+    check_options("modal", options, ())
+    spec, base_dir = load_spec(path)
+    return solve(spec, base_dir)
+
+
+# --------------------------------------------------------------------------- verify
+#: Array fields of a modal document compared with `MATRIX_ATOL_REL` (see `matrix_tolerances`).
+_MODAL_ARRAYS = ("M", "J", "J_dot", "K_C", "C_C", "K_J", "K_G", "K_B", "K_q", "C_q")
+
+
+
+
+def verify(doc: dict, **options) -> Report:
+    """Re-check a ``method: modal`` result: every stored field, and independent claims.
+
+    Two opinions, both required:
+
+    1. The whole document is recomputed from its stored ``spec`` (and ``spec_dir``) by
+       `solve` (the mapping (17)–(19) is closed-form; the modal analysis and the study
+       are eigenvalue problems) and compared field by field (`compare_documents`) with
+       the stored one: every field but `PROVENANCE` (the wall-clock ``timing``, and
+       ``spec_dir``, an input), the stored ``verification`` included.  Numbers agree
+       within `RTOL`, matrix entries also within `MATRIX_ATOL_REL` of the matrix's
+       largest entry, roots of a (nearly) critically damped mode within `ROOT_ATOL_REL`;
+       a mode within `KIND_TOL` of ζ = 1 may be stored as underdamped or overdamped.
+       A field that differs, is missing or is not recomputed rejects the file.  The
+       solve's own checks, rerun, are one claim of the report.
+    2. `independent_checks`: the stored matrices, modes and study re-checked without
+       the modal analysis code.
+
+    A document without ``spec`` (written by hand) is checked by the independent claims
+    alone, and may therefore hold only the fields they check (`SPECLESS_FIELDS`: M,
+    K_q, C_q and the modes; with J, K_C and C_C also K_G, J_dot and K_B, and a study).
+    Any other field rejects it, since nothing would check it.
+
+    Returns
+    -------
+    Report
+        ``passed`` if every required claim holds (exit 1 otherwise).
+
+    Raises
+    ------
+    SpecError
+        The document is malformed, holds a field that verify does not check, or differs
+        from its recomputation (the message names the fields, stored and recomputed values).
+    """
+    no_options(options, "modal")
+    if not isinstance(doc, dict) or doc.get("method") != "modal":
+        raise SpecError("result: method must be 'modal'")
+    if doc.get("spec") is None:
+        allowed = dict(SPECLESS_FIELDS)
+        if all(doc.get(k) is not None for k in ("J", "K_C", "C_C")):
+            allowed.update(SPECLESS_MAPPING, **SPECLESS_STUDY)
+            if doc.get("J_dot") is not None:
+                allowed.update(J_dot=None, K_B=None)
+        reject_unchecked(doc, allowed)
+        return independent_checks(doc)
+    report = independent_checks(doc)
+    rec = recomputed_document(doc, "modal", parse_spec, solve)
+    mismatches = modal_mismatches(doc, rec)
+    if mismatches:
+        raise disagreement_error(mismatches, report)
+    report.claims.append(design_checks_claim(rec))
+    return report
+
+
+def modal_mismatches(doc: dict, rec: dict) -> list:
+    """Fields of ``doc`` that differ from the recomputed ``rec`` (tolerances: see `verify`)."""
+    tol = matrix_tolerances(rec, _MODAL_ARRAYS)
+    stored = copy.deepcopy(doc)
+    st, rt = stored.get("study"), rec.get("study")
+    if isinstance(st, dict) and isinstance(rt, dict) and isinstance(st.get("kind"), list):
+        for a, b, z in zip(st["kind"], rt.get("kind") or [], rt.get("zeta") or []):
+            settle_kind(a, b, zeta=z)
+    out = compare_documents(stored, rec, skip=set(PROVENANCE) | {"modes"}, tolerances=tol)
+    return in_document_order(compare_modes(doc.get("modes"), rec["modes"], "modes") + out, rec)

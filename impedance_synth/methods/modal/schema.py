@@ -1,0 +1,117 @@
+"""The ``method: modal`` spec (Saldarriaga et al.), as pydantic models.
+
+See `impedance_synth.methods.modal` for the fields; every number may be an expression.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Literal, Union
+
+import numpy as np
+from pydantic import Field, field_validator, model_validator
+
+from impedance_synth.core.errors import InputError
+from impedance_synth.core.expr import numbers
+from impedance_synth.methods.common import MatrixIn, RangeSpec
+from impedance_synth.methods.schema import Num, RobotSpec, StrictModel, read_yaml, validate_spec
+
+__all__ = ["StudySpec", "ModalSpec", "parse_spec", "load_spec", "MAX_STUDY_VALUES"]
+
+#: Most values of a study (one modal analysis each).
+MAX_STUDY_VALUES = 100_000
+
+
+class StudySpec(StrictModel):
+    """A parameter study of elements of C_C or K_C (Saldarriaga et al. Fig. 7)."""
+
+    matrix: Literal["C_C", "K_C"] = "C_C"
+    element: list[Any] = Field(min_length=1)
+    values: Union[RangeSpec, list[Num]]
+
+    @field_validator("values", mode="before")
+    @classmethod
+    def _values(cls, v):
+        if isinstance(v, list):
+            if not v:
+                raise InputError("expected at least one value")
+            return numbers(v, "values")
+        return v
+
+    @field_validator("values")
+    @classmethod
+    def _range(cls, v):
+        if isinstance(v, RangeSpec) and not 2 <= v.num <= MAX_STUDY_VALUES:
+            raise InputError(f"num: expected 2 to {MAX_STUDY_VALUES} values, got {v.num}")
+        return v
+
+    def value_array(self) -> np.ndarray:
+        """The values of the study, shape (k,)."""
+        if isinstance(self.values, RangeSpec):
+            return self.values.points()
+        return np.asarray(self.values, dtype=float)
+
+
+class ModalSpec(StrictModel):
+    """A joint-based impedance task for modal analysis (``method: modal``)."""
+
+    name: str = Field(min_length=1, pattern=r"^[A-Za-z0-9_.\-]+$")
+    method: Literal["modal"] = "modal"
+    description: str = ""
+    robot: RobotSpec | None = None
+    q: list[Num] | None = None
+    frame: str | None = None
+    M: list[list[Num]] | None = None
+    J: list[list[Num]] | None = None
+    J_dot: list[list[Num]] | None = None
+    K_G: list[list[Num]] | None = None
+    K_C: MatrixIn
+    C_C: MatrixIn
+    wrench: list[Num] | None = None
+    qd: list[Num] | None = None
+    mapping: Literal["complete", "classical"] = "complete"
+    study: StudySpec | None = None
+    zero_tol: float | None = Field(default=None, gt=0)
+    #: Time-domain scenario; validated by the simulation layer, not here.
+    simulation: dict[str, Any] | None = None
+
+    @field_validator("q", "M", "J", "J_dot", "K_G", "K_C", "C_C", "wrench", "qd", mode="before")
+    @classmethod
+    def _num(cls, v, info):
+        return None if v is None else numbers(v, info.field_name)
+
+    @model_validator(mode="after")
+    def _consistent(self) -> ModalSpec:
+        explicit = self.M is not None or self.J is not None
+        if self.robot is not None and explicit:
+            raise InputError("give either robot (with q and frame) or explicit M and J, not both")
+        if self.robot is None:
+            if self.M is None or self.J is None:
+                raise InputError("give robot (with q and frame), or both M and J")
+            if self.wrench is not None:
+                raise InputError("wrench: K_G needs ∂J/∂q, i.e. a robot; with explicit matrices give K_G instead")
+            if self.qd is not None:
+                raise InputError("qd: K_B needs J̇(q, q̇), i.e. a robot; with explicit matrices give J_dot instead")
+        else:
+            missing = [f for f in ("q", "frame") if getattr(self, f) is None]
+            if missing:
+                raise InputError(f"robot needs {' and '.join(missing)} (the pose, rad, and the frame of the impedance)")
+            for f in ("J_dot", "K_G"):
+                if getattr(self, f) is not None:
+                    raise InputError(f"{f}: computed from the robot; give wrench or qd instead")
+        if self.mapping == "classical":
+            given = [f for f in ("wrench", "qd", "J_dot", "K_G") if getattr(self, f) is not None]
+            if given:
+                raise InputError(f"mapping: classical is JᵀK_C J only; remove {', '.join(given)} or use complete")
+        return self
+
+
+def parse_spec(data: Any, source: str = "spec") -> ModalSpec:
+    """Validate a ``method: modal`` spec given as a dict."""
+    return validate_spec(ModalSpec, data, "modal", source)
+
+
+def load_spec(path: str | Path) -> tuple[ModalSpec, Path]:
+    """Read and validate a YAML spec; return it with its folder."""
+    data, base = read_yaml(path)
+    return parse_spec(data, source=Path(path).name), base

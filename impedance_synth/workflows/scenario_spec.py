@@ -1,0 +1,186 @@
+"""The scenario of a simulation: the ``simulation:`` section of a spec, or a scenario file.
+
+A scenario reads (in a spec's ``simulation:`` section, or alone in a YAML file
+such as ``problems/scenarios/larby_fig4.yaml``)::
+
+    name: fig4                  # appended to the design's name in output files
+    duration: 10.0              # s (default 10 s; with the default disturbance, as long as it needs)
+    control_rate: 1000          # Hz; the controller's torque is held in between (default below)
+    physics_dt: 0.001           # s, must divide the control period (default: equal to it)
+    integrator: RK4             # RK4 | Euler | implicit | implicitfast
+    model_source: auto          # auto | pinocchio | urdf (see impedance_synth.sim.model)
+    pose: b                     # q* among the spec's poses: 1-based number or label (hinf)
+    q0: null                    # initial joints, rad (default q*); expressions allowed
+    disturbance:                # pulses of F_d, in the coordinates of the spec's z_d ...
+      - {value: [10, 0], start: 1.0, end: 4.0}
+      - {value: [0, 10], start: 4.0, end: 7.0}
+    #   ... or wrenches at a frame, world axes:  {frame: ee, force: [0, 5, 0], start: 1}
+    damping: design             # hinf: design | naive (b = 2ξ√k) | prescribed (Coleman Prop. 1 with Λ(q*))
+    xi: 1.0                     # damping ratio of the naive and prescribed damping
+    gains: {k: [...], b: [...]} # hinf: simulate these gains instead of the design's
+    online: false               # damping: recompute D(q) = design at the current pose every tick
+    reference:                  # modal: what the frame tracks; default {type: hold} (stay at q)
+      {type: circle, radius: 0.1, period: 4.333, plane: xy, ramp: 0.5}   # Saldarriaga §5
+    mapping: design             # modal: design (the spec's) | complete (with K_B) | classical
+A scenario says how to run a design (`impedance_synth.workflows.scenario`); which controller a
+design becomes is `impedance_synth.workflows.scenario_designs`.  Fields that only one method
+reads are refused for the others (`check_fields_apply`), never silently ignored.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Literal, Union
+
+from pydantic import Field, ValidationError, field_validator, model_validator
+
+from impedance_synth.core.errors import InputError, SpecError
+from impedance_synth.core.expr import numbers
+from impedance_synth.methods.schema import Num, StrictModel, read_yaml, spec_error_from_validation
+
+__all__ = ["PulseSpec", "GainsSpec", "ReferenceSpec", "SimulationSpec", "parse_simulation", "load_scenario",
+           "merge_scenarios", "check_fields_apply"]
+
+
+class PulseSpec(StrictModel):
+    """One pulse of the disturbance: F_d ``value`` (or a frame wrench) on [start, end)."""
+
+    value: list[Num] | None = None
+    frame: str | None = None
+    force: list[Num] | None = Field(default=None, min_length=3, max_length=3)
+    torque: list[Num] | None = Field(default=None, min_length=3, max_length=3)
+    start: Num = 0.0
+    end: Num | None = None
+
+    @field_validator("value", "force", "torque", "start", "end", mode="before")
+    @classmethod
+    def _numbers(cls, v, info):
+        return None if v is None else numbers(v, info.field_name)
+
+    @model_validator(mode="after")
+    def _one_kind(self) -> "PulseSpec":
+        if (self.value is None) == (self.frame is None):
+            raise InputError("give either value (F_d in the coordinates of z_d) or frame with force/torque")
+        if self.frame is not None and self.force is None and self.torque is None:
+            raise InputError(f"frame {self.frame!r}: give force and/or torque (3 numbers each, world axes)")
+        if self.value is not None and (self.force is not None or self.torque is not None):
+            raise InputError("force and torque go with frame, not with value")
+        if self.start < 0:
+            raise InputError(f"start must be >= 0 s, got {self.start}")
+        if self.end is not None and not self.end > self.start:
+            raise InputError(f"end ({self.end} s) must be after start ({self.start} s)")
+        return self
+
+
+class GainsSpec(StrictModel):
+    """Operation-space gains to simulate instead of the design's (N/m, N·s/m or per-coordinate units)."""
+
+    k: list[Num]
+    b: list[Num]
+
+    @field_validator("k", "b", mode="before")
+    @classmethod
+    def _numbers(cls, v, info):
+        return numbers(v, info.field_name)
+
+
+class ReferenceSpec(StrictModel):
+    """What the frame of a joint-based impedance (``method: modal``) tracks."""
+
+    type: Literal["hold", "circle"] = "hold"
+    radius: float = Field(default=0.1, gt=0)  # m
+    period: float = Field(default=13.0 / 3.0, gt=0)  # s per turn
+    plane: Literal["xy", "yz", "xz"] = "xy"
+    ramp: float = Field(default=0.5, ge=0)  # s of ease-in
+
+    @field_validator("radius", "period", "ramp", mode="before")
+    @classmethod
+    def _numbers(cls, v, info):
+        return numbers(v, info.field_name)
+
+
+class SimulationSpec(StrictModel):
+    """A disturbance-response scenario (see the module notes)."""
+
+    name: str | None = Field(default=None, pattern=r"^[A-Za-z0-9_.\-]+$")
+    description: str = ""
+    duration: float = Field(default=10.0, gt=0)
+    control_rate: float | None = Field(default=None, gt=0)  # Hz; None: see `resolve_control_rate`
+    physics_dt: float | None = Field(default=None, gt=0)
+    integrator: Literal["RK4", "Euler", "implicit", "implicitfast"] = "RK4"
+    model_source: Literal["auto", "pinocchio", "urdf"] = "auto"
+    pose: Union[int, str] = 1
+    q0: list[Num] | None = None
+    qd0: list[Num] | None = None
+    disturbance: list[PulseSpec] = Field(default_factory=list)
+    damping: Literal["design", "naive", "prescribed"] = "design"
+    xi: float = Field(default=1.0, gt=0)
+    gains: GainsSpec | None = None
+    online: bool = False
+    reference: ReferenceSpec | None = None
+    mapping: Literal["design", "complete", "classical"] = "design"
+
+    @field_validator("q0", "qd0", mode="before")
+    @classmethod
+    def _numbers(cls, v, info):
+        return None if v is None else numbers(v, info.field_name)
+
+    @model_validator(mode="after")
+    def _consistent(self) -> "SimulationSpec":
+        kinds = {"value" if p.value is not None else "frame" for p in self.disturbance}
+        if len(kinds) > 1:
+            raise InputError("disturbance: all pulses must be of one kind (value, or frame wrenches)")
+        frames = {p.frame for p in self.disturbance if p.frame is not None}
+        if len(frames) > 1:
+            raise InputError(f"disturbance: wrenches at one frame only, got {sorted(frames)}")
+        if self.gains is not None and self.damping != "design":
+            raise InputError("gains and damping: naive|prescribed exclude each other")
+        return self
+
+
+def parse_simulation(data: Any, source: str = "simulation") -> SimulationSpec:
+    """Validate a scenario given as a dict; `SpecError` naming each wrong field."""
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise SpecError(f"invalid {source}: expected a mapping of fields, got {type(data).__name__}")
+    try:
+        return SimulationSpec.model_validate(data)
+    except ValidationError as e:
+        raise spec_error_from_validation(e, source) from None
+
+
+def load_scenario(path: str | Path) -> dict:
+    """Read a scenario YAML file (a bare scenario, or a spec whose ``simulation:`` is taken)."""
+    path = Path(path)
+    doc, _ = read_yaml(path, what="scenario")
+    if doc is None:
+        return {}
+    if not isinstance(doc, dict):
+        raise SpecError(f"{path.name}: expected a mapping of fields, got {type(doc).__name__}")
+    if "simulation" in doc and "method" in doc:
+        doc = doc["simulation"] or {}
+    parse_simulation(doc, source=path.name)
+    return doc
+
+
+def merge_scenarios(*layers: dict | None) -> dict:
+    """Later layers override earlier ones, field by field (None layers are skipped)."""
+    out: dict = {}
+    for layer in layers:
+        if layer:
+            out.update({k: v for k, v in layer.items() if v is not None})
+    return out
+
+
+#: Scenario fields that only one method reads, with their defaults.
+_METHOD_FIELDS = {"damping": ("hinf", "design"), "gains": ("hinf", None), "pose": ("hinf", 1),
+                  "online": ("damping", False), "reference": ("modal", None), "mapping": ("modal", "design")}
+
+
+def check_fields_apply(sim: SimulationSpec, method: str) -> None:
+    """A scenario field set for another method is an error naming it (it would be silently ignored)."""
+    for f, (owner, default) in _METHOD_FIELDS.items():
+        if owner != method and getattr(sim, f) != default:
+            raise SpecError(f"simulation.{f} applies to method: {owner} designs, not to method: {method}")
+
