@@ -47,7 +47,8 @@ _WHERE: dict[str, str] = {
                      "SimulationError"), "impedance_synth.core.errors"),
     **dict.fromkeys(("Claim", "Report"), "impedance_synth.core.claims"),
     "Result": "impedance_synth.methods.base",
-    **dict.fromkeys(("SimResult", "GAIN_RTOL"), "impedance_synth.sim.runner"),
+    "SimResult": "impedance_synth.sim.result",
+    "GAIN_RTOL": "impedance_synth.sim.checks",
 }
 
 __all__ = sorted(_WHERE)

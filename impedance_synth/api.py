@@ -203,7 +203,7 @@ def simulate(design, scenario: str | Path | Mapping | None = None, *, run_name: 
 
     Returns
     -------
-    impedance_synth.sim.runner.SimResult
+    impedance_synth.sim.result.SimResult
         Trajectories, ``checks``, ``passed``, ``metrics``; ``save(folder)`` writes them.
     """
     from impedance_synth.workflows.scenario import run_design

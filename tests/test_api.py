@@ -63,13 +63,69 @@ def result():
 def test_solve_verify_write(result, tmp_path):
     assert isinstance(result, isx.Result) and result.passed
     report = result.verify()
-    assert report.passed and report.claims  # a Report: passed computed from the claims
+    assert isinstance(report, isx.Report) and report.passed and report.claims  # passed from the claims
     assert all(isinstance(c, isx.Claim) for c in report.claims)
     path = result.write(tmp_path)
     assert path == tmp_path / "larby_two_link_gamma10.json"
     assert json.loads(path.read_text())["gains"]["k"] == pytest.approx(result.k)
     stored = isx.verify(path)
     assert stored.passed and [c.name for c in stored.claims] == [c.name for c in report.claims]
+
+
+#: One small shipped problem per method (those of tests/test_methods_shape.py).
+SMALL = {
+    "hinf": "larby_two_link_gamma10.yaml",
+    "damping": "coleman_panda_C1.yaml",
+    "modal": "saldarriaga_panda_circle.yaml",
+    "flexible": "donaire_1dof.yaml",
+}
+
+
+@pytest.fixture(scope="module")
+def solved():
+    """``solved(method)``: its small problem solved once through the top-level API."""
+    cache = {}
+
+    def get(method: str):
+        if method not in cache:
+            cache[method] = isx.solve(PROBLEMS / SMALL[method])
+        return cache[method]
+
+    return get
+
+
+@pytest.mark.parametrize("method", sorted(SMALL))
+def test_every_method_verifies_to_a_report(solved, method):
+    """Every method's verification is a `Report` whose ``passed`` is computed from its claims."""
+    from impedance_synth.methods.registry import METHODS
+
+    assert set(SMALL) == set(METHODS)
+    result = solved(method)
+    assert result.method == method
+    for report in (result.verify(), isx.verify(result.to_dict())):
+        assert isinstance(report, isx.Report), type(report)
+        assert isinstance(type(report).passed, property)  # computed, never stored
+        assert report.passed == all(c.holds for c in report.claims if c.required)
+        assert report.passed, [str(c) for c in report.failed]
+
+
+@pytest.mark.parametrize("method", sorted(SMALL))
+def test_unknown_options_are_spec_errors_naming_them(solved, method):
+    with pytest.raises(isx.SpecError, match=r"unknown option\(s\) foo"):
+        isx.solve(PROBLEMS / SMALL[method], foo=1)
+    with pytest.raises(isx.SpecError, match=r"unknown option\(s\) foo"):
+        isx.load(PROBLEMS / SMALL[method]).solve(foo=1)
+    with pytest.raises(isx.SpecError, match="foo"):
+        isx.verify(solved(method).to_dict(), foo=1)
+
+
+def test_hinf_verify_gamma_option(result):
+    doc = result.to_dict()
+    report = isx.verify(doc, gamma=2 * result.gamma)
+    assert isinstance(report, isx.Report) and report.passed
+    for bad in ("ten", -1.0, 0, True, float("inf")):
+        with pytest.raises(isx.SpecError, match="gamma"):
+            isx.verify(doc, gamma=bad)
 
 
 def test_solver_option_is_passed_to_the_method():

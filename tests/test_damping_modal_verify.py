@@ -153,7 +153,7 @@ def test_cli_unreadable_files_and_options_exit_2(tmp_path, c1_doc):
     bad.write_text("{ not json")
     assert run("verify", bad).exit_code == 2
     res = run("verify", write(tmp_path, c1_doc), "--gamma", "3")
-    assert res.exit_code == 2 and "gamma does not apply to method 'damping'" in res.output
+    assert res.exit_code == 2 and "verify of method 'damping': unknown option(s) gamma" in res.output
 
 
 # --------------------------------------------------------------------------- the verifier itself

@@ -21,18 +21,20 @@ from impedance_synth.analysis.certificates import verify_gains
 from impedance_synth.methods.build import build_problem
 from impedance_synth.methods.hinf import solve_file
 from impedance_synth.methods.schema import load_spec
+from paths import PROBLEMS
+from two_link_reference import PAPER_GAINS
 
-# Larby & Forni §V-A (table after Fig. 3) and §V-B (table after Fig. 5): (k, b) per γ.
-PAPER_TWO_LINK = {10.0: ([35.38, 293.61], [31.2, 14.32]), 0.1: ([367.52, 1267.59], [82.57, 20.3])}
+# Larby & Forni §V-A (table after Fig. 3; in two_link_reference) and §V-B (table after Fig. 5): (k, b) per γ.
+
 PAPER_IIWA = {
     10.0: ([316.01, 50.4, 179.89, 1.55, 2.24, 22.38, 0.32], [522.8, 32.5, 264.57, 104.17, 0.35, 11.48, 0.04]),
     1.0: ([1746.61, 326.15, 1118.97, 1.2, 18.15, 135.98, 7.4], [1034.74, 76.36, 596.19, 77.54, 1.42, 26.6, 0.64]),
 }
 FILES = {
-    ("two_link", 10.0): "problems/larby_two_link_gamma10.yaml",
-    ("two_link", 0.1): "problems/larby_two_link_gamma0p1.yaml",
-    ("iiwa", 10.0): "problems/larby_iiwa14_gamma10.yaml",
-    ("iiwa", 1.0): "problems/larby_iiwa14_gamma1.yaml",
+    ("two_link", 10.0): PROBLEMS / "larby_two_link_gamma10.yaml",
+    ("two_link", 0.1): PROBLEMS / "larby_two_link_gamma0p1.yaml",
+    ("iiwa", 10.0): PROBLEMS / "larby_iiwa14_gamma10.yaml",
+    ("iiwa", 1.0): PROBLEMS / "larby_iiwa14_gamma1.yaml",
 }
 
 
@@ -55,7 +57,7 @@ def test_two_link_vertical_stiffer_than_horizontal(results):
         k = results[("two_link", g)].k
         assert k[1] > k[0], (g, k)
         # the paper's own tables show the same ordering
-        assert PAPER_TWO_LINK[g][0][1] > PAPER_TWO_LINK[g][0][0]
+        assert PAPER_GAINS[g][0][1] > PAPER_GAINS[g][0][0]
 
 
 @pytest.mark.parametrize("arm, big, small", [("two_link", 10.0, 0.1), ("iiwa", 10.0, 1.0)])
@@ -69,7 +71,7 @@ def test_smaller_gamma_gives_larger_gains(results, arm, big, small):
 def test_paper_gains_verified_on_our_models(arm, gamma):
     spec, base = load_spec(FILES[(arm, gamma)])
     problem = build_problem(spec, base)
-    k, b = (PAPER_TWO_LINK if arm == "two_link" else PAPER_IIWA)[gamma]
+    k, b = (PAPER_GAINS if arm == "two_link" else PAPER_IIWA)[gamma]
     report = verify_gains(problem.plants, k, b, gamma)
     assert report.passed, report.summary()
     # DESIGN note: LMI 2 is conservative, the true norm sits well below γ

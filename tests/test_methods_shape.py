@@ -2,8 +2,9 @@
 
 For each method: the module has the protocol's functions; solving one small shipped problem
 gives a `Result` whose ``passed`` is the verdict of its claims, whose document names the pose
-under ``poses[0].q``, and whose ``verify()`` passes; an option the method does not take is a
-`SpecError` naming it.
+under ``poses[0].q``, and whose ``verify()`` passes; an option the method does not take (of
+``solve``, ``solve_file`` or ``verify``) is a `SpecError` naming it, and so is a ``method`` that is
+not a registered name.
 """
 
 from __future__ import annotations
@@ -85,6 +86,27 @@ def test_result_verifies_from_its_document(solved, method):
 def test_solve_file_rejects_an_unknown_option(method):
     with pytest.raises(SpecError, match=r"unknown option\(s\) colour"):
         method_module(method).solve_file(PROBLEMS / SMALL[method], colour="red")
+
+
+@pytest.mark.parametrize("method", sorted(METHODS))
+def test_solve_and_verify_reject_an_unknown_option(solved, method):
+    module = method_module(method)
+    spec, base_dir = module.load_spec(PROBLEMS / SMALL[method])
+    with pytest.raises(SpecError, match=r"solve of method .*unknown option\(s\) colour"):
+        module.solve(spec, base_dir, colour="red")
+    with pytest.raises(SpecError, match="colour"):
+        module.verify(solved(method).to_dict(), colour="red")
+
+
+@pytest.mark.parametrize("method", [3, None, ["hinf"], b"hinf"])
+def test_method_module_of_a_non_string_names_the_field(method):
+    with pytest.raises(SpecError, match=r"^method: must be a string"):
+        method_module(method)
+
+
+def test_method_module_of_an_unknown_name_names_the_choices():
+    with pytest.raises(SpecError, match=r"^method: unknown method 'nonsense'; expected one of damping, flexible"):
+        method_module("nonsense")
 
 
 @pytest.mark.parametrize("method", ["hinf", "flexible"])

@@ -2,7 +2,7 @@
 
 The co-located port ``F_d → ż_d`` of an H∞ design (Larby & Forni Theorem 1, through
 ``certificates.is_positive_real``) and the flexible-joint admittance (Donaire et al., through
-``admittance.positive_real``) are judged by the same frequency test and KYP LMI of
+the flexible-joint method) are judged by the same frequency test and KYP LMI of
 ``impedance_synth.analysis.positive_real``; here both ends are checked against each other
 and against textbook positive-real functions with poles on the imaginary axis.
 """
@@ -19,8 +19,8 @@ from impedance_synth.analysis.positive_real import (
     kyp_residual,
     kyp_test,
     positive_real,
-    split_realization,
 )
+from impedance_synth.analysis.realization import split_realization
 from two_link_reference import POSES, W1, W2, plant_from, two_link_lambda
 
 #: Round-off of the KYP matrix of an exact storage, relative to its data.

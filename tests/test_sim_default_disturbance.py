@@ -21,7 +21,7 @@ from impedance_synth.cli.app import app
 from impedance_synth.core.errors import SpecError
 from impedance_synth.sim.disturbances import (DEFAULT_DEFLECTION, SETTLE_DECAY, default_pulses, slowest_decay_rate,
                                               static_compliance)
-from impedance_synth.sim.runner import MOVE_ATOL, NO_EXCITATION, segment_metrics
+from impedance_synth.sim.metrics import MOVE_ATOL, NO_EXCITATION, segment_metrics
 from impedance_synth.workflows.scenario import DEFAULT_CONTROL_RATE, run_design
 from impedance_synth.workflows.scenario_designs import load_design
 from impedance_synth.methods.build import build_problem

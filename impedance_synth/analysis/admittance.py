@@ -4,10 +4,9 @@
   model (n × n); :func:`admittance_1dof` — the same for one DoF as a rational function, eq. (31)
   when the outer loop (44) is off; :func:`desired_admittance` — the target (4);
   :func:`admittance_error` — how far Y is from it.
-* :func:`positive_real` — is Y positive real?  The test lives in
-  :mod:`impedance_synth.analysis.positive_real` (frequency test and KYP LMI, with the pole at
-  s = 0 of (31) and other imaginary-axis poles handled); it is importable from here, where the
-  flexible-joint method takes it from.
+* Is Y positive real?  That test is
+  :func:`impedance_synth.analysis.positive_real.positive_real` (frequency test and KYP LMI, with
+  the pole at s = 0 of (31) and other imaginary-axis poles handled).
 * :func:`passivity_margin` — how far a design is inside the passivity region, dimensionless;
   :func:`passivity_region` — the region in (K_F, K_G) for one DoF (the paper's −1 < K_F < J/M
   at K_G = 0).  The same region found by the numerical test on a grid is
@@ -22,7 +21,7 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
-from impedance_synth.analysis.positive_real import KYP_RTOL, as_statespace, positive_real, square_system
+from impedance_synth.analysis.realization import as_statespace, square_system
 from impedance_synth.core.errors import DimensionError, InputError
 from impedance_synth.core.validate import check_psd, check_spd
 from impedance_synth.opspace.plant import state_matrix
@@ -33,10 +32,8 @@ __all__ = [
     "admittance_1dof",
     "desired_admittance",
     "admittance_error",
-    "positive_real",
     "passivity_margin",
     "passivity_region",
-    "KYP_RTOL",
 ]
 
 

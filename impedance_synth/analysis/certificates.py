@@ -25,10 +25,11 @@ import numpy as np
 
 from impedance_synth.analysis.hinf_norm import _check_K, hinf_norm
 from impedance_synth.analysis.lmi import gain_matrix, lmi_gamma, lmi_matrix
-from impedance_synth.analysis.positive_real import frequency_test, kyp_residual, kyp_test, split_realization
+from impedance_synth.analysis.positive_real import frequency_test, kyp_residual, kyp_test
+from impedance_synth.analysis.realization import split_realization
 from impedance_synth.analysis.reports import DesignReport, GainReport, LmiCertificateCheck, PassivityCheck
 from impedance_synth.analysis.sampled import discrete_hinf_norm, spectral_radius
-from impedance_synth.core.claims import Claim, _all_hold
+from impedance_synth.core.claims import Claim
 from impedance_synth.core.errors import DimensionError, InputError, InputTypeError
 from impedance_synth.core.validate import as_matrix
 from impedance_synth.opspace.plant import LinearPlant
@@ -179,7 +180,6 @@ def check_lmi_certificate(
         claims.append(Claim("k > 0 and b > 0 (Lemma 1)", pos,
                             f"min k = {np.min(k):.6g}, min b = {np.min(b):.6g}"))
     return LmiCertificateCheck(
-        passed=_all_hold(claims),
         claims=claims,
         max_eig=max_eig,
         min_eig_Q=min_eig_Q,
@@ -409,7 +409,7 @@ def _check_norms(plants, K, gamma, *, passivity: bool, passivity_required: bool,
                             f"min λ_min(G + Gᴴ) on the grid = {fmin:.3g}{kyp_txt}"
                             + (f"; fails at {', '.join(bad)}" if bad else ""), required=passivity_required))
     return GainReport(
-        passed=_all_hold(claims), claims=claims, norms=norms, worst_norm=worst, gamma=gamma,
+        claims=claims, norms=norms, worst_norm=worst, gamma=gamma,
         labels=labels, K=K, passivity=checks, sample_time=sample_time, spectral_radii=radii,
         discrete_norms=dnorms,
     )
@@ -466,7 +466,6 @@ def verify_gains(
     K = np.hstack([np.diag(k), np.diag(b)])
     rep = _check_norms(plants, K, gamma, passivity=True, passivity_required=True, kyp=kyp, sample_time=sample_time)
     rep.claims = claims + rep.claims
-    rep.passed = _all_hold(rep.claims)
     return rep
 
 
@@ -520,6 +519,6 @@ def verify_design(
                         bool(worst <= cert.gamma_lmi * (1 + NORM_VS_LMI_RTOL)),
                         f"{worst:.6g} vs {cert.gamma_lmi:.6g}"))
     return DesignReport(
-        passed=_all_hold(claims), claims=claims, gamma=design.gamma, gamma_lmi=cert.gamma_lmi,
+        claims=claims, gamma=design.gamma, gamma_lmi=cert.gamma_lmi,
         worst_norm=gains.worst_norm, norms=gains.norms, certificate=cert, gains=gains,
     )

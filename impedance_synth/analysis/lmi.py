@@ -10,6 +10,11 @@ The checks of :mod:`impedance_synth.analysis.certificates` evaluate a returned c
   Schur complement of the γ blocks;
 * :func:`gain_matrix` — ``K = L Q⁻¹ = L P`` of eq. (7c), with ``P = Q⁻¹`` of eq. (9), so that
   ``[K1 K2] = [L1 L2] P`` is eq. (10).
+
+The same matrices are assembled by :mod:`impedance_synth.design.hinf.lmi` for the solver.  The
+repetition is deliberate: this module is the independent re-assembly that the check relies on,
+so it does not import the design (the analysis layer never does) and a mistake in one copy shows
+up as a failed claim rather than being shared by the design and its check.
 """
 
 from __future__ import annotations

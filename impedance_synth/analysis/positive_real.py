@@ -20,9 +20,10 @@ imaginary axis are simple with Hermitian positive semidefinite residues, and
 ``Y(jω) + Y(jω)ᴴ ⪰ 0`` at every other ω.  After a minimal realization, the state space is split
 (ordered real Schur form and a Sylvester equation) into an imaginary-axis part ``Y_L`` and the
 rest ``Y_S``; ``Y = Y_L + Y_S`` and, with Hermitian residues, ``Y_L(jω) + Y_L(jω)ᴴ = 0``, so Y
-is PR iff Y_L is (residues) and Y_S is.  The pole at s = 0 of Donaire et al. (31) has the
-residue ``(M + J_e)⁻¹`` for one DoF: it is negative exactly when the shaped inertia has made
-the total mass negative, which is how (31) fails at K_F + K_G < −1.
+is PR iff Y_L is (residues) and Y_S is.  The split is
+:func:`impedance_synth.analysis.realization.split_realization`.  The pole at s = 0 of Donaire et
+al. (31) has the residue ``(M + J_e)⁻¹`` for one DoF: it is negative exactly when the shaped
+inertia has made the total mass negative, which is how (31) fails at K_F + K_G < −1.
 
 Y is never strictly PR in these uses (``Y(j∞) = 0``), so a strict LMI has no interior.  Both
 verdicts are stated for ``Y_S + δI`` with ``δ = rtol · max_ω ‖Y_S(jω)‖₂`` (or rtol times the
@@ -39,285 +40,32 @@ import math
 import warnings
 from dataclasses import dataclass, field
 
-import control
 import cvxpy as cp
 import numpy as np
 import scipy.linalg as sla
 
+from impedance_synth.analysis.realization import (SplitRealization, frequency_response_grid, pole_moduli,
+                                                  split_realization)
 from impedance_synth.core.claims import Claim
-from impedance_synth.core.errors import DimensionError, InputTypeError
-from impedance_synth.core.validate import as_matrix
 
 __all__ = [
     "PositiveRealCheck",
     "FrequencyTest",
     "KypTest",
-    "as_statespace",
-    "square_system",
     "frequency_test",
     "kyp_test",
     "kyp_residual",
     "positive_real",
-    "split_realization",
-    "SplitRealization",
 ]
 
 #: Relative size of the shift δ: both verdicts are for ``Y_S + δI``, ``δ = PR_RTOL · scale``.
 PR_RTOL = 1e-7
-#: A pole λ ≠ 0 is on the imaginary axis if ``|Re λ| ≤ AXIS_RTOL · |λ|`` (plus a round-off floor).
-AXIS_RTOL = 1e-9
-#: Round-off floor of the imaginary-axis test, times ``eps · ‖A‖`` of the balanced realization.
-AXIS_FLOOR = 1e4
 #: Residues count as Hermitian PSD down to ``−RESIDUE_RTOL · (residue scale)``.
 RESIDUE_RTOL = 1e-10
 #: Violation of the KYP LMI allowed in the numpy re-check, relative to the LMI's data.
 KYP_RTOL = 1e-7
 #: cvxpy solvers of the KYP LMI, tried in this order until one returns a usable status.
 DEFAULT_SOLVERS = ("CLARABEL", "CVXOPT")
-
-
-# --------------------------------------------------------------------------------------------
-# Systems
-# --------------------------------------------------------------------------------------------
-
-
-def as_statespace(sys) -> control.StateSpace:
-    """A python-control StateSpace from a model, a StateSpace, a TransferFunction or (A, B, C, D).
-
-    Parameters
-    ----------
-    sys : control.StateSpace, control.TransferFunction, object with A, B, C, or (A, B, C[, D])
-        A model with attributes A, B, C (e.g. a port-Hamiltonian model) gets ``D = 0``.
-
-    Returns
-    -------
-    control.StateSpace
-    """
-    if isinstance(sys, control.StateSpace):
-        return sys
-    if isinstance(sys, control.TransferFunction):
-        return control.ss(sys)
-    if hasattr(sys, "A") and hasattr(sys, "B") and hasattr(sys, "C"):
-        A, B, C = np.asarray(sys.A, float), np.asarray(sys.B, float), np.asarray(sys.C, float)
-        return control.ss(A, B, C, np.zeros((C.shape[0], B.shape[1])))
-    if isinstance(sys, (tuple, list)) and len(sys) in (3, 4):
-        A = as_matrix("A", sys[0])
-        B = as_matrix("B", sys[1], (A.shape[0], None))
-        C = as_matrix("C", sys[2], (None, A.shape[0]))
-        D = np.zeros((C.shape[0], B.shape[1])) if len(sys) == 3 else as_matrix("D", sys[3], (C.shape[0], B.shape[1]))
-        return control.ss(A, B, C, D)
-    raise InputTypeError(f"expected a StateSpace, TransferFunction, model with A, B, C, or (A, B, C[, D]); got {type(sys).__name__}")
-
-
-def square_system(sys) -> control.StateSpace:
-    """:func:`as_statespace` of a square transfer matrix (as many outputs as inputs).
-
-    Raises
-    ------
-    DimensionError
-        When the numbers of inputs and outputs differ.
-    """
-    ss = as_statespace(sys)
-    if ss.ninputs != ss.noutputs:
-        raise DimensionError(f"an admittance is square: got {ss.noutputs} outputs for {ss.ninputs} inputs")
-    return ss
-
-
-# --------------------------------------------------------------------------------------------
-# Realization: minimal, balanced, split at the imaginary axis
-# --------------------------------------------------------------------------------------------
-
-
-@dataclass
-class SplitRealization:
-    """``Y = C_L (sI − A_L)⁻¹ B_L + C_S (sI − A_S)⁻¹ B_S + D`` (scaled by 1/scale)."""
-
-    A_L: np.ndarray
-    B_L: np.ndarray
-    C_L: np.ndarray
-    A_S: np.ndarray
-    B_S: np.ndarray
-    C_S: np.ndarray
-    D: np.ndarray
-    scale: float
-    n_minimal: int
-    poles: np.ndarray
-    rhp: int
-    axis_poles: np.ndarray
-    wc: float = 1.0
-    rest_scale: float = 1.0
-
-    @property
-    def delta_unit(self) -> float:
-        """The size δ is relative to, in the scaled units: the peak of Y_S, or 1 if Y_S = 0."""
-        return self.rest_scale if self.rest_scale > 0 else 1.0
-
-
-def _minimal(sys: control.StateSpace) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    A, B, C, D = (np.asarray(x, dtype=float) for x in (sys.A, sys.B, sys.C, sys.D))
-    if A.shape[0] == 0:
-        return A, B, C, D
-    # diagonal scaling first: the joint stiffness (1e6) and the masses (1) differ by decades
-    _, (s, _perm) = sla.matrix_balance(A, permute=False, separate=True)
-    A, B, C = A * (1.0 / s)[:, None] * s[None, :], B / s[:, None], C * s[None, :]
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        red = control.minreal(control.ss(A, B, C, D), verbose=False)
-    A, B, C = (np.asarray(x, dtype=float) for x in (red.A, red.B, red.C))
-    if A.shape[0]:
-        _, (s, _perm) = sla.matrix_balance(A, permute=False, separate=True)
-        A, B, C = A * (1.0 / s)[:, None] * s[None, :], B / s[:, None], C * s[None, :]
-    return A, B, C, D
-
-
-def _on_axis(lam: np.ndarray, normA: float) -> np.ndarray:
-    floor = AXIS_FLOOR * np.finfo(float).eps * max(normA, 1.0)
-    return np.abs(lam.real) <= AXIS_RTOL * np.abs(lam) + floor
-
-
-def _balance_stable(A, B, C):
-    """Square-root balanced realization of a Hurwitz (A, B, C); falls back to the input."""
-    if A.shape[0] == 0:
-        return A, B, C
-    try:
-        Wc = sla.solve_continuous_lyapunov(A, -B @ B.T)
-        Wo = sla.solve_continuous_lyapunov(A.T, -C.T @ C)
-
-        def sqrtm_psd(W):
-            lam, V = np.linalg.eigh(0.5 * (W + W.T))
-            lam = np.clip(lam, lam.max() * 1e-15 if lam.max() > 0 else 0.0, None)
-            return V * np.sqrt(lam)
-
-        Lc, Lo = sqrtm_psd(Wc), sqrtm_psd(Wo)
-        U, sig, Vt = np.linalg.svd(Lo.T @ Lc)
-        if sig[-1] <= sig[0] * 1e-13:
-            return A, B, C
-        T = Lc @ Vt.T / np.sqrt(sig)
-        Ti = (U / np.sqrt(sig)).T @ Lo.T
-        if not np.all(np.isfinite(T)) or np.linalg.norm(Ti @ T - np.eye(A.shape[0])) > 1e-6:
-            return A, B, C
-        return Ti @ A @ T, Ti @ B, C @ T
-    except (np.linalg.LinAlgError, ValueError):
-        return A, B, C
-
-
-def _lossless_canonical(A, B, C):
-    """Real modal form of the imaginary-axis part, with its eigenvalues put exactly on the axis.
-
-    Each simple pole at 0 becomes a 1×1 block ``[0]``, each pair ±jω a block
-    ``[[0, ω], [−ω, 0]]``; each block is scaled so that its rows of B and columns of C have the
-    same norm.  If the part is not diagonalizable (a Jordan block: a multiple pole, not positive
-    real) the Schur block is returned with its diagonal zeroed.
-    """
-    nL = A.shape[0]
-    if nL == 0:
-        return A, B, C
-    lam, V = np.linalg.eig(A)
-    if np.linalg.cond(V) > 1e10:
-        A = A.copy()
-        A[np.diag_indices(nL)] = 0.0
-        return A, B, C
-    tol = 1e-7 * max(float(np.max(np.abs(lam))), 1.0)
-    cols, blocks = [], []
-    for i in np.argsort(np.abs(lam.imag)):
-        w = float(lam[i].imag)
-        if w < -tol:
-            continue
-        v = V[:, i]
-        if abs(w) <= tol:
-            v = v * np.exp(-1j * np.angle(v[np.argmax(np.abs(v))]))  # make it real
-            cols.append(v.real[:, None])
-            blocks.append(np.zeros((1, 1)))
-        else:
-            cols.append(np.column_stack([v.real, v.imag]))
-            blocks.append(np.array([[0.0, w], [-w, 0.0]]))
-    T = np.hstack(cols)
-    if T.shape != (nL, nL) or np.linalg.cond(T) > 1e10:
-        A = A.copy()
-        A[np.diag_indices(nL)] = 0.0
-        return A, B, C
-    Bn, Cn = np.linalg.solve(T, B), C @ T
-    k = 0
-    for blk in blocks:
-        m = blk.shape[0]
-        nb, nc = np.linalg.norm(Bn[k:k + m]), np.linalg.norm(Cn[:, k:k + m])
-        if nb > 0 and nc > 0:
-            t = math.sqrt(nc / nb)
-            Bn[k:k + m] /= t
-            Cn[:, k:k + m] *= t
-        k += m
-    return sla.block_diag(*blocks), Bn, Cn
-
-
-def split_realization(sys) -> SplitRealization:
-    """Minimal, balanced realization of a square Y split into its imaginary-axis part and the rest.
-
-    Computed once and passed as ``realization=`` to :func:`frequency_test` and
-    :func:`kyp_test` when both are run on the same Y (see the module notes).
-    """
-    sys = square_system(sys)
-    A, B, C, D = _minimal(sys)
-    nx, m = A.shape[0], B.shape[1]
-    if nx == 0:
-        scale = max(float(np.linalg.norm(D, 2)), np.finfo(float).tiny)
-        e = np.zeros((0, 0))
-        return SplitRealization(e, np.zeros((0, m)), np.zeros((m, 0)), e, np.zeros((0, m)), np.zeros((m, 0)), D / scale,
-                      scale, 0, np.zeros(0, complex), 0, np.zeros(0, complex), 1.0)
-    normA = float(np.linalg.norm(A, 2))
-    lam = np.linalg.eigvals(A)
-    axis = _on_axis(lam, normA)
-    rhp = int(np.sum((lam.real > 0) & ~axis))
-
-    def select(re, im):
-        z = complex(re, im)
-        return bool(_on_axis(np.array([z]), normA)[0])
-
-    T, Zs, sdim = sla.schur(A, output="real", sort=select)
-    nL = int(sdim)
-    T11, T12, T22 = T[:nL, :nL], T[:nL, nL:], T[nL:, nL:]
-    X = sla.solve_sylvester(T11, -T22, -T12) if nL and nL < nx else np.zeros((nL, nx - nL))
-    S = np.block([[np.eye(nL), X], [np.zeros((nx - nL, nL)), np.eye(nx - nL)]])
-    Si = np.block([[np.eye(nL), -X], [np.zeros((nx - nL, nL)), np.eye(nx - nL)]])
-    Bt = Si @ Zs.T @ B
-    Ct = C @ Zs @ S
-    A_L, B_L, C_L = _lossless_canonical(T11, Bt[:nL], Ct[:, :nL])
-    A_S, B_S, C_S = T22, Bt[nL:], Ct[:, nL:]
-    if rhp == 0:
-        A_S, B_S, C_S = _balance_stable(A_S, B_S, C_S)
-    # scale: the peak of the rest, and the typical size of Y within a decade of the
-    # characteristic frequency (geometric mean, on points that avoid the axis poles)
-    mags = np.abs(lam)
-    mags = mags[mags > 1e-8 * float(np.max(mags))] if mags.size and np.max(mags) > 0 else mags[:0]
-    wc = float(np.exp(np.mean(np.log(mags)))) if mags.size else 1.0
-    grid = np.logspace(np.log10(wc) - 4, np.log10(wc) + 4, 81)
-    peak = 0.0
-    if rhp == 0:
-        for w in list(grid) + list(np.abs(lam[~axis].imag)) + list(np.abs(lam[~axis])):
-            if w > 0:
-                peak = max(peak, float(np.linalg.norm(_eval(A_S, B_S, C_S, D, w), 2)))
-    near = wc * np.logspace(-1, 1, 21) * 1.0137
-    typical = [float(np.linalg.norm(_eval(A, B, C, D, w), 2)) for w in near
-               if np.min(np.abs(lam - 1j * w)) > 1e-3 * w]
-    typical = [t for t in typical if t > 0 and np.isfinite(t)]
-    full_c = float(np.exp(np.mean(np.log(typical)))) if typical else 0.0
-    scale = max(peak, full_c, float(np.linalg.norm(D, 2)), np.finfo(float).tiny)
-    rest = max(peak, float(np.linalg.norm(D, 2))) / scale
-    return SplitRealization(A_L, B_L, C_L / scale, A_S, B_S, C_S / scale, D / scale, scale, nx, lam, rhp, lam[axis], wc, rest)
-
-
-def _eval(A, B, C, D, w: float) -> np.ndarray:
-    if A.shape[0] == 0:
-        return D.astype(complex)
-    return C @ np.linalg.solve(1j * w * np.eye(A.shape[0]) - A, B) + D
-
-
-def _eval_grid(A, B, C, D, omega: np.ndarray) -> np.ndarray:
-    """``C (jωI − A)⁻¹ B + D`` at every ω of ``omega`` at once, shape (len(omega), p, m)."""
-    if A.shape[0] == 0:
-        return np.broadcast_to(D.astype(complex), (omega.size,) + D.shape).copy()
-    n = A.shape[0]
-    X = np.linalg.solve(1j * omega[:, None, None] * np.eye(n) - A, np.broadcast_to(B, (omega.size,) + B.shape))
-    return C @ X + D
 
 
 # --------------------------------------------------------------------------------------------
@@ -445,7 +193,8 @@ def frequency_test(sys, *, omega=None, n_omega: int = 400, rtol: float = PR_RTOL
     rtol : float
         δ relative to the scale (see the module notes).
     realization : SplitRealization, optional
-        :func:`split_realization` of ``sys``, if already computed (``sys`` is then not read).
+        :func:`impedance_synth.analysis.realization.split_realization` of ``sys``, if already
+        computed (``sys`` is then not read).
 
     Returns
     -------
@@ -455,9 +204,7 @@ def frequency_test(sys, *, omega=None, n_omega: int = 400, rtol: float = PR_RTOL
     delta = rtol * sp.delta_unit  # in the scaled units of sp
     omegas, res_min, simple = _residues(sp)
     A, B, C, D = sp.A_S, sp.B_S, sp.C_S, sp.D
-    lam = sp.poles
-    mags = np.abs(lam)
-    mags = mags[mags > 1e-8 * float(np.max(mags))] if mags.size and np.max(mags) > 0 else mags[:0]
+    mags = pole_moduli(sp.poles)
     lo = 1e-3 * (float(mags.min()) if mags.size else 1.0)
     hi = 1e3 * (float(mags.max()) if mags.size else 1.0)
     grid = [np.logspace(np.log10(lo), np.log10(hi), int(n_omega))]
@@ -477,7 +224,7 @@ def frequency_test(sys, *, omega=None, n_omega: int = 400, rtol: float = PR_RTOL
     w_all = np.unique(np.concatenate([np.asarray(g, dtype=float).ravel() for g in grid]))
     w_all = w_all[np.isfinite(w_all) & (w_all >= 0)]
     try:
-        G = _eval_grid(A, B, C, D, w_all)
+        G = frequency_response_grid(A, B, C, D, w_all)
     except np.linalg.LinAlgError:  # a right-half-plane pole of the rest exactly on a grid point
         G = np.full((w_all.size,) + D.shape, np.nan, complex)
     peak = float(np.max(np.linalg.norm(G, 2, axis=(1, 2)))) if w_all.size else 0.0
@@ -559,7 +306,7 @@ def kyp_test(sys, *, rtol: float = PR_RTOL, solver: str | None = None, realizati
         cvxpy solver; by default CLARABEL, then CVXOPT when it gives no re-checked certificate (Clarabel
         stops with a numerical error on some near-boundary designs that CVXOPT solves).
     realization : SplitRealization, optional
-        :func:`split_realization` of ``sys``, if already computed (``sys`` is then not read).
+        As for :func:`frequency_test`.
 
     Returns
     -------
@@ -723,7 +470,7 @@ def positive_real(sys, *, kyp: bool = True, solver: str | None = None, n_omega: 
         Claims: no right-half-plane pole; imaginary-axis poles simple with PSD residues;
         Re Y ⪰ −δ on the axis; KYP certificate found (if run); the two verdicts agree.
     """
-    sp = split_realization(square_system(sys))
+    sp = split_realization(sys)
     ft = frequency_test(None, n_omega=n_omega, rtol=rtol, realization=sp)
     kt = kyp_test(None, rtol=rtol, solver=solver, realization=sp) if kyp else None
     agree = None if kt is None else bool(kt.passive == ft.passive)

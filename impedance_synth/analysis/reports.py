@@ -4,10 +4,11 @@
 * :class:`PassivityCheck` — passivity of the co-located port at one pose;
 * :class:`GainReport`, :class:`DesignReport` — all claims on a set of gains or a design.
 
-Each has ``to_dict``: JSON-ready values through :func:`impedance_synth.core.jsonio.plain` with
-``keep_nonfinite=True``: numbers stay floats, inf and nan included (the norm of an unstable
-pose is inf); a result file written by :func:`~impedance_synth.core.jsonio.write_json` holds
-None for them.
+The three with claims derive from :class:`impedance_synth.core.claims.Report`: their ``passed``
+is computed from the claims, never stored beside them.  Each has ``to_dict``: JSON-ready values
+through :func:`impedance_synth.core.jsonio.plain` with ``keep_nonfinite=True``: numbers stay
+floats, inf and nan included (the norm of an unstable pose is inf); a result file written by
+:func:`~impedance_synth.core.jsonio.write_json` holds None for them.
 """
 
 from __future__ import annotations
@@ -16,24 +17,29 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from impedance_synth.core.claims import Claim
+from impedance_synth.core.claims import Report
 from impedance_synth.core.jsonio import plain
 
 __all__ = ["LmiCertificateCheck", "PassivityCheck", "GainReport", "DesignReport"]
 
 
-def _claims_text(title: str, claims: list[Claim]) -> str:
-    return "\n".join([title] + [f"  {c}" for c in claims])
+class _ClaimsReport(Report):
+    """A `Report` whose ``summary`` is a head line with the verdict, then the claims, and whose
+    ``to_dict`` is the report's ``passed`` and ``claims`` followed by its own numbers."""
+
+    def _summary(self, head: str) -> str:
+        return "\n".join([f"{head}: {'passed' if self.passed else 'FAILED'}"] + [f"  {c}" for c in self.claims])
+
+    def _document(self, fields: dict) -> dict:
+        return plain({**Report.to_dict(self), **fields}, keep_nonfinite=True)
 
 
-@dataclass
-class LmiCertificateCheck:
-    """Outcome of :func:`check_lmi_certificate`.
+@dataclass(kw_only=True)
+class LmiCertificateCheck(_ClaimsReport):
+    """Outcome of :func:`check_lmi_certificate`; ``passed`` when every required claim holds.
 
     Attributes
     ----------
-    passed : bool
-        Every claim holds.
     claims : list of Claim
     max_eig : ndarray, shape (n_poses,)
         Largest eigenvalue of ``M̄(P_i, γ, Q, L)`` per pose (must be < 0).
@@ -51,8 +57,6 @@ class LmiCertificateCheck:
         Largest off-diagonal entry of K1, K2 relative to the largest diagonal entry.
     """
 
-    passed: bool
-    claims: list[Claim]
     max_eig: np.ndarray
     min_eig_Q: float
     gamma: float
@@ -63,17 +67,15 @@ class LmiCertificateCheck:
     offdiag_rel: float | None = None
 
     def summary(self) -> str:
-        return _claims_text(f"LMI certificate at γ = {self.gamma:.6g}: {'passed' if self.passed else 'FAILED'}",
-                            self.claims)
+        return self._summary(f"LMI certificate at γ = {self.gamma:.6g}")
 
     def to_dict(self) -> dict:
         """JSON-ready dict (lists and floats)."""
-        return plain({
-            "passed": self.passed, "claims": [c.to_dict() for c in self.claims],
+        return self._document({
             "max_eig": self.max_eig, "min_eig_Q": self.min_eig_Q, "gamma": self.gamma,
             "gamma_lmi": self.gamma_lmi, "K": self.K, "k": self.k, "b": self.b,
             "offdiag_rel": self.offdiag_rel,
-        }, keep_nonfinite=True)
+        })
 
 
 @dataclass
@@ -130,7 +132,7 @@ class PassivityCheck:
         }, keep_nonfinite=True)
 
 
-class _PerPoseNorms:
+class _PerPoseNorms(_ClaimsReport):
     """``hinf_norms``: the per-pose H∞ norms of a report (its ``norms``)."""
 
     norms: np.ndarray
@@ -140,14 +142,12 @@ class _PerPoseNorms:
         return self.norms
 
 
-@dataclass
+@dataclass(kw_only=True)
 class GainReport(_PerPoseNorms):
-    """Outcome of :func:`verify_gains`.
+    """Outcome of :func:`verify_gains`; ``passed`` when every required claim holds.
 
     Attributes
     ----------
-    passed : bool
-        Every claim holds.
     claims : list of Claim
     norms : ndarray, shape (n_poses,)
         Closed-loop H∞ norm from ``F_d`` to ``y`` per pose (inf if unstable).
@@ -167,8 +167,6 @@ class GainReport(_PerPoseNorms):
         ℓ2 gain of the sampled closed loop per pose (inf if unstable at that rate).
     """
 
-    passed: bool
-    claims: list[Claim]
     norms: np.ndarray
     worst_norm: float
     gamma: float | None
@@ -181,32 +179,30 @@ class GainReport(_PerPoseNorms):
 
     def summary(self) -> str:
         g = "—" if self.gamma is None else f"{self.gamma:.6g}"
-        verdict = "passed" if self.passed else "FAILED"
-        head = f"gains: γ bound {g}, true worst-case H∞ norm {self.worst_norm:.6g}: {verdict}"
+        head = f"gains: γ bound {g}, true worst-case H∞ norm {self.worst_norm:.6g}"
         rows = [f"  {lab or i}: ‖·‖∞ = {nrm:.6g}" for i, (lab, nrm) in enumerate(zip(self.labels, self.norms))]
-        return "\n".join([_claims_text(head, self.claims)] + rows)
+        return "\n".join([self._summary(head)] + rows)
 
     def to_dict(self) -> dict:
         """JSON-ready dict (lists and floats; inf marks an unstable pose)."""
         d = {
-            "passed": self.passed, "claims": [c.to_dict() for c in self.claims], "gamma": self.gamma,
+            "gamma": self.gamma,
             "worst_norm": self.worst_norm, "hinf_norms": self.norms, "labels": list(self.labels),
             "K": self.K, "passivity": [c.to_dict() for c in self.passivity],
         }
         if self.sample_time is not None:
             d.update(sample_time=self.sample_time, spectral_radii=self.spectral_radii,
                      discrete_norms=self.discrete_norms)
-        return plain(d, keep_nonfinite=True)
+        return self._document(d)
 
 
-@dataclass
+@dataclass(kw_only=True)
 class DesignReport(_PerPoseNorms):
-    """Outcome of :func:`verify_design`: certificate re-check plus the gains' true norms.
+    """Outcome of :func:`verify_design`: certificate re-check plus the gains' true norms;
+    ``passed`` when every required claim holds.
 
     Attributes
     ----------
-    passed : bool
-        Every claim holds.
     claims : list of Claim
         Certificate claims, then gain claims.
     gamma : float
@@ -221,8 +217,6 @@ class DesignReport(_PerPoseNorms):
     gains : GainReport
     """
 
-    passed: bool
-    claims: list[Claim]
     gamma: float
     gamma_lmi: float
     worst_norm: float
@@ -231,14 +225,12 @@ class DesignReport(_PerPoseNorms):
     gains: GainReport
 
     def summary(self) -> str:
-        head = (f"design: LMI bound γ = {self.gamma:.6g} (Q, L certify down to {self.gamma_lmi:.6g}), "
-                f"true worst-case H∞ norm {self.worst_norm:.6g}: {'passed' if self.passed else 'FAILED'}")
-        return _claims_text(head, self.claims)
+        return self._summary(f"design: LMI bound γ = {self.gamma:.6g} (Q, L certify down to "
+                             f"{self.gamma_lmi:.6g}), true worst-case H∞ norm {self.worst_norm:.6g}")
 
     def to_dict(self) -> dict:
         """JSON-ready dict (lists and floats)."""
-        return plain({
-            "passed": self.passed, "claims": [c.to_dict() for c in self.claims], "gamma": self.gamma,
-            "gamma_lmi": self.gamma_lmi, "worst_norm": self.worst_norm, "hinf_norms": self.norms,
-            "certificate": self.certificate.to_dict(), "gains": self.gains.to_dict(),
-        }, keep_nonfinite=True)
+        return self._document({
+            "gamma": self.gamma, "gamma_lmi": self.gamma_lmi, "worst_norm": self.worst_norm,
+            "hinf_norms": self.norms, "certificate": self.certificate.to_dict(), "gains": self.gains.to_dict(),
+        })

@@ -7,10 +7,9 @@ from pathlib import Path
 from typing import Optional
 
 import typer
-from rich.markup import escape
 
 from impedance_synth.cli.common import console, fail
-from impedance_synth.cli.tables import literal, new_table, text
+from impedance_synth.core.report import claims_verdict, literal, new_table, print_claims, text
 from impedance_synth.core.errors import SpecError
 
 _COMMANDS: list = []
@@ -59,7 +58,6 @@ def verify(
     gamma: Optional[float] = typer.Option(None, help="check the L2 gain against this γ instead of the file's"),
 ) -> None:
     """Re-check a result, or hand-written gains, against plants rebuilt from its spec."""
-    from impedance_synth.core.report import print_claims
     from impedance_synth.core.jsonio import read_json
     from impedance_synth.methods.registry import method_module
 
@@ -71,10 +69,10 @@ def verify(
     if not hasattr(module, "verify"):
         raise SpecError(f"method {doc.get('method')!r} has no verify; its checks run in solve")
     report = module.verify(doc, **({} if gamma is None else {"gamma": gamma}))
-    print_claims(report, console, title=f"verification of {escape(result.name)}")
+    print_claims(report, console, title=f"verification of {result.name}")
     if not report.passed:
         fail("a claim does not hold", 1)
-    console.print("[green]every claim holds[/]")
+    console.print(claims_verdict(True))
 
 
 @_command

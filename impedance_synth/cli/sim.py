@@ -25,7 +25,7 @@ from typing import Optional
 
 import typer
 
-from impedance_synth.cli.tables import cell, fmt as _fmt, literal, new_table, pct, text, verdict
+from impedance_synth.core.report import MISSING, cell, fmt, literal, new_table, pct, text, verdict
 
 __all__ = ["register"]
 
@@ -46,8 +46,8 @@ def _scenario(path: Optional[Path]) -> dict:
 
 
 def _interval(p) -> str:
-    end = "∞" if p["end"] is None else _fmt(p["end"], 3)
-    return f"[{_fmt(p['start'], 3)}, {end}) s"
+    end = "∞" if p["end"] is None else fmt(p["end"], 3)
+    return f"[{fmt(p['start'], 3)}, {end}) s"
 
 
 def setup_lines(res, scenario: Optional[Path] = None) -> list[str]:
@@ -61,8 +61,8 @@ def setup_lines(res, scenario: Optional[Path] = None) -> list[str]:
         parts = []
         for p in d["pulses"]:
             i = next(j for j, v in enumerate(p["value"]) if v != 0.0)
-            parts.append(f"{rec['labels'][i]} {_fmt(p['value'][i])} {units[i]} on {_interval(p)}")
-        defl = " / ".join(sorted({f"{_fmt(x)} {u}" for x, u in zip(rec["deflection"], rec["deflection_units"])}))
+            parts.append(f"{rec['labels'][i]} {fmt(p['value'][i])} {units[i]} on {_interval(p)}")
+        defl = " / ".join(sorted({f"{fmt(x)} {u}" for x, u in zip(rec["deflection"], rec["deflection_units"])}))
         sized = "" if rec.get("from") in (None, st.get("design", {}).get("name")) else f" (sized by {rec['from']})"
         lines.append(f"default disturbance (no -s/--scenario, no simulation.disturbance): one step per coordinate "
                      f"of {rec['coordinates']}, each a static deflection of {defl} under the design's stiffness"
@@ -73,7 +73,7 @@ def setup_lines(res, scenario: Optional[Path] = None) -> list[str]:
     src = st.get("control_rate_source", "default")
     if src == "scenario" and scenario is not None:
         src = f"scenario {scenario}"
-    lines.append(f"control rate {_fmt(st['control_rate_hz'])} Hz ({src})")
+    lines.append(f"control rate {fmt(st['control_rate_hz'])} Hz ({src})")
     return lines
 
 
@@ -113,12 +113,12 @@ def print_sim(res, console) -> None:
     g = res.metrics.get("l2_gain")
     if g and g.get("measured") is None:
         literal(console, f"L2 gain ‖y‖₂/‖F_d‖₂ {g.get('not_measured', 'not measured')}   "
-                         f"linear H∞ norm at q* {_fmt(g['hinf_norm'])}   γ {_fmt(g['gamma'])}")
+                         f"linear H∞ norm at q* {fmt(g['hinf_norm'])}   γ {fmt(g['gamma'])}")
     elif g:
-        literal(console, f"L2 gain ‖y‖₂/‖F_d‖₂ = {_fmt(g['measured'])}   linear prediction "
-                         f"{_fmt(g['linear_prediction'])}   linear H∞ norm at q* {_fmt(g['hinf_norm'])}   "
-                         f"γ {_fmt(g['gamma'])}")
-    literal(console, f"peak torque {_fmt(res.metrics['peak_torque']['max'])} N·m;  "
+        literal(console, f"L2 gain ‖y‖₂/‖F_d‖₂ = {fmt(g['measured'])}   linear prediction "
+                         f"{fmt(g['linear_prediction'])}   linear H∞ norm at q* {fmt(g['hinf_norm'])}   "
+                         f"γ {fmt(g['gamma'])}")
+    literal(console, f"peak torque {fmt(res.metrics['peak_torque']['max'])} N·m;  "
                      f"simulated {res.t[-1]:.3g} s in {res.wall_time:.3g} s of wall time")
 
 
@@ -137,7 +137,7 @@ def _compare_table(results, console) -> None:
         g = r.metrics.get("l2_gain") or {}
         e = next((c for c in r.checks if c.name.startswith("energy balance")), None)
         t2.add_row(text(r.name), cell(g.get("measured")), cell(g.get("hinf_norm")), cell(g.get("gamma")),
-                   cell(r.metrics["peak_torque"]["max"]), "—" if e is None else ("ok" if e.holds else "FAIL"),
+                   cell(r.metrics["peak_torque"]["max"]), MISSING if e is None else ("ok" if e.holds else "FAIL"),
                    ("yes" if r.excited else "yes, [yellow]not excited[/]") if r.passed else "[red]no[/]")
     console.print(t2)
 

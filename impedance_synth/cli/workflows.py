@@ -11,24 +11,12 @@ from pathlib import Path
 from typing import Optional
 
 import typer
-from rich.markup import escape
+
+from impedance_synth.core.report import cell, fmt, fmt_vec, holds_tag, literal, new_table, status_cell, text
 
 __all__ = ["register"]
 
 _MAX_ROWS = 40
-
-
-def _fmt(x, digits: int = 4) -> str:
-    if x is None:
-        return "—"
-    if isinstance(x, float):
-        return f"{x:.{digits}g}"
-    return str(x)
-
-
-def _cell(x, digits: int = 4) -> str:
-    """`_fmt` for a table cell: the text is shown literally, not read as rich markup."""
-    return escape(_fmt(x, digits))
 
 
 def _guard(call):
@@ -59,8 +47,6 @@ def sweep(
     point has a record (failed points included: see their status), 1 when a point
     could not be run (rerun to retry it).
     """
-    from rich.table import Table
-
     from impedance_synth.cli.common import console, fail
     from impedance_synth.workflows.sweep import run_sweep
 
@@ -68,26 +54,16 @@ def sweep(
                                    plots=plots))
     if not quiet:
         params = list(res.points[0].params) if res.points else []
-        t = Table(title=f"sweep {escape(res.name)}: {len(res.points)} points")
-        t.add_column("#", justify="right")
-        for p in params:
-            t.add_column(escape(p), justify="right")
-        t.add_column("status")
-        t.add_column("γ bound", justify="right")
-        t.add_column("worst H∞ norm", justify="right")
-        t.add_column("max k", justify="right")
-        t.add_column("max b", justify="right")
-        t.add_column("verified")
+        t = new_table(f"sweep {res.name}: {len(res.points)} points",
+                      ("#", *params, "status", "γ bound", "worst H∞ norm", "max k", "max b", "verified"),
+                      left={"status", "verified"})
         rows = res.rows()
         for r in rows[:_MAX_ROWS]:
             ks = [v for c, v in r.items() if c.startswith("k[") and v is not None]
             bs = [v for c, v in r.items() if c.startswith("b[") and v is not None]
-            ver = "—" if r["passed"] is None else ("[green]yes[/]" if r["passed"] else "[red]NO[/]")
-            st = escape(str(r["status"]))
-            st = st if r["status"] == "solved" else f"[red]{st}[/]"
-            t.add_row(str(r["index"]), *[_cell(r[p]) for p in params], st, _cell(r.get("result.gamma")),
-                      _cell(r.get("result.worst_hinf_norm")), _cell(max(ks) if ks else None),
-                      _cell(max(bs) if bs else None), ver)
+            t.add_row(str(r["index"]), *[cell(r[p]) for p in params], status_cell(r["status"]),
+                      cell(r.get("result.gamma")), cell(r.get("result.worst_hinf_norm")),
+                      cell(max(ks) if ks else None), cell(max(bs) if bs else None), holds_tag(r["passed"]))
         if len(rows) > _MAX_ROWS:
             t.add_row("…", *["" for _ in params], f"{len(rows) - _MAX_ROWS} more rows in the table", "", "", "", "",
                       "")
@@ -96,12 +72,11 @@ def sweep(
     console.print(f"{res.computed} point(s) computed, {res.skipped} found finished, {n_failed} failed "
                   f"(status other than solved)")
     for f in res.failed[:10]:
-        console.print(f"  point {f['index']}: {f['status']}: {f['reason']}", highlight=False, markup=False,
-                      soft_wrap=True)
+        literal(console, f"  point {f['index']}: {f['status']}: {f['reason']}", wrap=False)
     if res.table is not None:
-        console.print(f"wrote {escape(str(res.table))}")
+        literal(console, f"wrote {res.table}")
     for p in res.plots:
-        console.print(f"wrote {escape(str(p))}")
+        literal(console, f"wrote {p}")
     if not res.complete:
         missing = sum(r is None for r in res.records)
         reasons = "; ".join(f"{x.reason}" for x in res.lost[:3])
@@ -136,11 +111,8 @@ def certify(
     Exit 0 when every pose passes, 1 when some do not (the report names the worst), 2 on
     a wrong result, region or option.
     """
-    from rich.table import Table
-
-    from impedance_synth.workflows.certify import certify as run
-
     from impedance_synth.cli.common import console, fail
+    from impedance_synth.workflows.certify import certify as run
 
     rep = _guard(lambda: run(result, region, n, out_dir=out, seed=seed, grid=grid, gamma=gamma,
                              near_singular=near_singular, min_damping_ratio=min_damping_ratio, chunk=chunk,
@@ -148,42 +120,31 @@ def certify(
                              scheduler=scheduler, workers=workers, progress=not quiet))
     labels = rep.design.get("labels") or []
     if len(rep.rounds) > 1:
-        t = Table(title="cutting-plane rounds")
-        t.add_column("round", justify="right")
-        t.add_column("poses in spec", justify="right")
-        t.add_column("failing", justify="right")
-        t.add_column("k")
-        t.add_column("b")
+        t = new_table("cutting-plane rounds", ("round", "poses in spec", "failing", "k", "b"), left={"k", "b"})
         for r in rep.rounds:
             t.add_row(str(r["round"]), str(r["n_poses_in_spec"]), str(r["n_fail"]),
-                      escape(", ".join(_fmt(v) for v in r["k"])), escape(", ".join(_fmt(v) for v in r["b"])))
+                      text(fmt_vec(r["k"], brackets=False)), text(fmt_vec(r["b"], brackets=False)))
         console.print(t)
     bad = rep.failing
     if bad:
-        t = Table(title=f"poses that do not pass ({len(bad)}; worst first)")
-        t.add_column("#", justify="right")
-        t.add_column("status")
-        t.add_column("q (rad)")
-        t.add_column("H∞ norm / γ", justify="right")
-        t.add_column("min ζ", justify="right")
-        t.add_column("cond J_c", justify="right")
-        t.add_column("reason")
+        t = new_table(f"poses that do not pass ({len(bad)}; worst first)",
+                      ("#", "status", "q (rad)", "H∞ norm / γ", "min ζ", "cond J_c", "reason"),
+                      left={"status", "q (rad)", "reason"})
         for r in bad[:15]:
-            lin = r["status"] == "fail"  # linearised: a null norm is an infinite one
-            t.add_row(str(r["index"]), escape(r["status"]),
-                      escape("[" + ", ".join(f"{v:.3g}" for v in r.get("q") or []) + "]"),
-                      "∞" if lin and r.get("ratio") is None else _cell(r.get("ratio")),
-                      _cell(r.get("min_damping_ratio")), "∞" if r["status"] == "singular" and r.get("cond_Jc") is None
-                      else _cell(r.get("cond_Jc")), escape(str(r.get("reason", ""))))
+            # a null ratio of a linearised pose, or a null condition number of a singular one, is infinite
+            ratio = float("inf") if r["status"] == "fail" and r.get("ratio") is None else r.get("ratio")
+            cond = float("inf") if r["status"] == "singular" and r.get("cond_Jc") is None else r.get("cond_Jc")
+            t.add_row(str(r["index"]), text(r["status"]), text(fmt_vec(r.get("q"), 3)), cell(ratio),
+                      cell(r.get("min_damping_ratio")), cell(cond), text(r.get("reason", "")))
         console.print(t)
-    console.print(rep.summary(), highlight=False, markup=False, soft_wrap=True)
+    literal(console, rep.summary(), wrap=False)
     if labels:
-        console.print("gains: " + ", ".join(
-            f"{lab}: k {_fmt(k)}, b {_fmt(b)}" for lab, k, b in zip(labels, rep.rounds[-1]["k"], rep.rounds[-1]["b"])),
-            highlight=False, markup=False, soft_wrap=True)
+        literal(console, "gains: " + ", ".join(
+            f"{lab}: k {fmt(k)}, b {fmt(b)}" for lab, k, b in zip(labels, rep.rounds[-1]["k"], rep.rounds[-1]["b"])),
+            wrap=False)
     for key in ("table", "map", "report", "design"):
         if rep.files.get(key):
-            console.print(f"wrote {escape(str(rep.files[key]))}")
+            literal(console, f"wrote {rep.files[key]}")
     if rep.lost:
         fail(f"{len(rep.lost)} chunk(s) of poses could not be run; run the same command again to retry them", 1)
     if not rep.passed:

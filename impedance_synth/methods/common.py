@@ -1,12 +1,15 @@
 """What the method modules share: readers of spec values and helpers of their verification.
 
 * Spec readers: `matrix_of` (a number, a diagonal or a matrix, `SpecError` naming the field),
-  `RangeSpec` (``num`` values from ``start`` to ``stop``), `MatrixIn` (the schema type of a
-  matrix field), `no_options` (``verify`` of a method that takes no option).
-* Verification helpers: a stored document is recomputed from its ``spec``
-  (`recomputed_document`) and compared field by field with the tolerances of its matrices and
-  modes (`matrix_tolerances`, `compare_modes`, `settle_kind`); a document without a spec may
-  hold only the fields its independent claims check (`reject_unchecked`).
+  `number_fields` (the schema validator of fields holding numbers or expressions), `RangeSpec`
+  (``num`` values from ``start`` to ``stop``), `MatrixIn` (the schema type of a matrix field).
+* Stored documents: `result_document` (the fields every method's result document ends with),
+  `stored_method` and `doc_array`/`doc_square` (reading a document back).
+* Verification helpers: `verify_document` runs the two opinions of a ``verify``: the stored
+  document is recomputed from its ``spec`` (`recomputed_document`) and compared field by field
+  with the tolerances of its matrices and modes (`matrix_tolerances`, `compare_modes`,
+  `settle_kind`); a document without a spec may hold only the fields its independent claims
+  check (`reject_unchecked`).
 """
 
 from __future__ import annotations
@@ -17,7 +20,7 @@ import math
 import re
 from collections import OrderedDict
 from pathlib import Path
-from typing import Any, Union
+from typing import Any, Callable, Union
 
 import numpy as np
 from pydantic import Field, field_validator
@@ -26,10 +29,12 @@ from impedance_synth.core.claims import Claim, Report
 from impedance_synth.core.documents import RTOL, Mismatch, compare_documents, mismatch_text
 from impedance_synth.core.errors import DimensionError, InputError, SpecError
 from impedance_synth.core.expr import numbers
+from impedance_synth.core.jsonio import plain
 from impedance_synth.core.validate import as_square
 from impedance_synth.methods.schema import Num, StrictModel
 
-__all__ = ["matrix_of", "MatrixIn", "RangeSpec", "no_options", "doc_array", "rel_diff",
+__all__ = ["matrix_of", "number_fields", "MatrixIn", "RangeSpec", "result_document",
+           "stored_method", "doc_array", "doc_square", "rel_diff", "verify_document",
            "spd_detail", "recomputed_document", "matrix_tolerances", "settle_kind", "mode_tolerances",
            "compare_modes", "in_document_order", "disagreement_error", "design_checks_claim",
            "only_checked_fields", "reject_unchecked", "PROVENANCE", "REBUILD_RTOL", "MATRIX_ATOL_REL",
@@ -76,6 +81,30 @@ def matrix_of(field_name: str, value, n: int, *, mention_scalar: bool = False) -
         raise SpecError(f"{field_name}: {e}") from None
 
 
+def _read_numbers(cls, v, info):
+    return numbers(v, info.field_name)
+
+
+def _read_optional_numbers(cls, v, info):
+    return None if v is None else numbers(v, info.field_name)
+
+
+def number_fields(*fields: str, optional: bool = False):
+    """The before-validator of spec fields holding numbers, expressions or (nested) lists of them.
+
+    Each value is read by `impedance_synth.core.expr.numbers` under its field's name (an
+    expression error names the field).  Use in a model body: ``_num = number_fields("K", "D")``.
+
+    Parameters
+    ----------
+    *fields : str
+        The field names.
+    optional : bool
+        Keep None (a field left out) as None rather than reject it.
+    """
+    return field_validator(*fields, mode="before")(_read_optional_numbers if optional else _read_numbers)
+
+
 class RangeSpec(StrictModel):
     """``num`` evenly spaced values from ``start`` to ``stop`` (both included); each may be an expression.
 
@@ -88,24 +117,41 @@ class RangeSpec(StrictModel):
     stop: float
     num: int = Field(ge=1, le=1_000_000)
 
-    @field_validator("start", "stop", mode="before")
-    @classmethod
-    def _num(cls, v, info):
-        return numbers(v, info.field_name)
+    _num = number_fields("start", "stop")
 
     def points(self) -> np.ndarray:
         """The values, shape (num,)."""
         return np.linspace(self.start, self.stop, self.num)
 
 
-def no_options(options: dict, method: str) -> None:
-    """`SpecError` if a ``verify`` option (e.g. ``gamma`` of ``method: hinf``) is given (not None) for ``method``."""
-    given = sorted(k for k, v in options.items() if v is not None)
-    if given:
-        raise SpecError(f"verify: option {', '.join(given)} does not apply to method {method!r}")
-
-
 # --------------------------------------------------------------------------- stored documents
+def result_document(result, fields: dict, *, report: Report | None = None) -> dict:
+    """A result's JSON document: its ``method`` and ``name``, ``fields``, then what every result ends with.
+
+    The end: ``verification`` (``report``, by default the result's own `Report`), ``timing``,
+    ``spec`` and ``spec_dir``.  Made plain for JSON (`impedance_synth.core.jsonio.plain`).
+    """
+    report = result.report if report is None else report
+    doc = {"method": result.method, "name": result.name, **fields,
+           "verification": report.to_dict(), "timing": result.timing, "spec": result.spec,
+           "spec_dir": result.spec_dir}
+    return plain(doc)
+
+
+def stored_method(doc: dict, method: str) -> None:
+    """`SpecError` unless ``doc`` is a result document of ``method``."""
+    if not isinstance(doc, dict) or doc.get("method") != method:
+        raise SpecError(f"result: method must be {method!r}")
+
+
+def doc_square(doc: dict, key: str) -> np.ndarray:
+    """``doc[key]`` as a finite square float matrix (`doc_array`); `SpecError` otherwise."""
+    a = doc_array(doc, key, (None, None))
+    if a.shape[0] != a.shape[1]:
+        raise SpecError(f"result: {key}: expected a square matrix, got {a.shape[0]}×{a.shape[1]}")
+    return a
+
+
 def doc_array(doc: dict, key: str, shape: tuple, *, where: str = "result") -> np.ndarray:
     """``doc[key]`` as a finite float array of ``shape`` (None in ``shape``: any size); `SpecError` otherwise."""
     if not isinstance(doc, dict) or doc.get(key) is None:
@@ -306,6 +352,44 @@ def design_checks_claim(recomputed: dict) -> Claim:
                  f"{len(claims)} checks of the solve recomputed ({', '.join(c['name'] for c in claims)}): "
                  + (f"failing: {', '.join(failing)}" if failing else "every required one holds")
                  + "; every stored field agrees with the recomputed document")
+
+
+def verify_document(doc: dict, method: str, *, parse, solve_spec, independent_checks: Callable[[dict], Report],
+                    mismatches: Callable[[dict, dict], list[Mismatch]], specless: Callable[[dict], dict]) -> Report:
+    """The two opinions of a method's ``verify``: the independent checks, and the recomputation.
+
+    With a stored ``spec`` the document is recomputed (`recomputed_document`) and must agree
+    with it (``mismatches(doc, recomputed)`` empty, else `disagreement_error`); the rerun
+    design checks are then one claim of the report (`design_checks_claim`).  Without a spec,
+    the document may hold only the fields ``specless(doc)`` (`reject_unchecked`) and is
+    checked by the independent claims alone.
+
+    Parameters
+    ----------
+    doc : dict
+        The stored result document.
+    method : str
+        Its method (``doc["method"]`` must be it).
+    parse, solve_spec : callable
+        The method's ``parse_spec`` and ``solve`` (see `recomputed_document`).
+    independent_checks : callable
+        ``doc -> Report``, the claims that do not use the design code.
+    mismatches : callable
+        ``(doc, recomputed) -> list of Mismatch``, with the method's tolerances.
+    specless : callable
+        ``doc -> dict``, the fields a document without a spec may hold (see `only_checked_fields`).
+    """
+    stored_method(doc, method)
+    if doc.get("spec") is None:
+        reject_unchecked(doc, specless(doc))
+        return independent_checks(doc)
+    report = independent_checks(doc)
+    rec = recomputed_document(doc, method, parse, solve_spec)
+    found = mismatches(doc, rec)
+    if found:
+        raise disagreement_error(found, report)
+    report.claims.append(design_checks_claim(rec))
+    return report
 
 
 def only_checked_fields(doc: dict, allowed: dict, where: str = "") -> list[str]:

@@ -30,7 +30,10 @@ METHODS: dict[str, str] = {
 
 
 def method_module(method: str) -> ModuleType:
-    """The module that implements ``method``; `SpecError` naming the choices otherwise."""
+    """The module that implements ``method``; `SpecError` naming the field ``method`` and the
+    choices otherwise (a value that is not a string included)."""
+    if not isinstance(method, str):
+        raise SpecError(f"method: must be a string, one of {', '.join(sorted(METHODS))}; got {method!r}")
     if method not in METHODS:
         raise SpecError(f"method: unknown method {method!r}; expected one of {', '.join(sorted(METHODS))}")
     return importlib.import_module(METHODS[method])

@@ -24,9 +24,29 @@ def _items(systems) -> list[tuple[str, object]]:
 
 
 def _ss(sys):
-    from impedance_synth.analysis.positive_real import as_statespace
+    from impedance_synth.analysis.realization import as_statespace
 
     return as_statespace(sys)
+
+
+def _axes(ax, figsize: tuple[float, float]):
+    """``ax``, or the axes of a new figure of ``figsize`` (inches)."""
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=figsize)
+    return ax
+
+
+def _finish(ax, xlabel: str, ylabel: str, title: str | None, **legend):
+    """Axis labels, a light grid, the legend (``legend``: its options, default small) and the title."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.grid(True, alpha=0.3)
+    ax.legend(**({"fontsize": "small"} | legend))
+    if title:
+        ax.set_title(title)
+    return ax
 
 
 def frequency_response(sys, omega) -> np.ndarray:
@@ -104,8 +124,7 @@ def plot_pzmap(systems, desired=None, *, ax=None, xlim=None, ylim=None, title: s
     """
     import matplotlib.pyplot as plt
 
-    if ax is None:
-        _, ax = plt.subplots(figsize=(6.4, 4.0))
+    ax = _axes(ax, (6.4, 4.0))
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for i, (label, sys) in enumerate(_items(systems)):
         p, z = poles_zeros(sys)
@@ -122,13 +141,7 @@ def plot_pzmap(systems, desired=None, *, ax=None, xlim=None, ylim=None, title: s
         ax.set_xlim(*xlim)
     if ylim is not None:
         ax.set_ylim(*ylim)
-    ax.set_xlabel("Re s (1/s)")
-    ax.set_ylabel("Im s (rad/s)")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize="x-small", ncol=2)
-    if title:
-        ax.set_title(title)
-    return ax
+    return _finish(ax, "Re s (1/s)", "Im s (rad/s)", title, fontsize="x-small", ncol=2)
 
 
 def plot_passivity_region(M: float, J: float, *, K_F=(-2.0, 2.0), K_G=(-2.0, 5.0), grid=None, points=None, ax=None):
@@ -145,10 +158,7 @@ def plot_passivity_region(M: float, J: float, *, K_F=(-2.0, 2.0), K_G=(-2.0, 5.0
     points : sequence of (K_F, K_G), optional
         Designs to mark.
     """
-    import matplotlib.pyplot as plt
-
-    if ax is None:
-        _, ax = plt.subplots(figsize=(5.0, 4.0))
+    ax = _axes(ax, (5.0, 4.0))
     f = np.linspace(*K_F, 400)
     g = np.linspace(*K_G, 400)
     FF, GG = np.meshgrid(f, g)
@@ -186,37 +196,19 @@ def plot_time_response(results: Sequence, *, joint: int = 1, target=None, ax=Non
     relative : bool
         Plot ``q − q(0)`` (rad).
     """
-    import matplotlib.pyplot as plt
-
-    if ax is None:
-        _, ax = plt.subplots(figsize=(6.4, 3.6))
+    ax = _axes(ax, (6.4, 3.6))
     for r in results:
         y = r.q[:, joint] - (r.q[0, joint] if relative else 0.0)
         ax.plot(r.t, y, label=r.label)
     if target is not None:
         y = target.q[:, joint] - (target.q[0, joint] if relative else 0.0)
         ax.plot(target.t, y, "k--", lw=1.2, label=target.label)
-    ax.set_xlabel("t (s)")
-    ax.set_ylabel(f"q{joint + 1}{' − q' + str(joint + 1) + '(0)' if relative else ''} (rad)")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize="small")
-    if title:
-        ax.set_title(title)
-    return ax
+    return _finish(ax, "t (s)", f"q{joint + 1}{' − q' + str(joint + 1) + '(0)' if relative else ''} (rad)", title)
 
 
 def plot_torque(results: Sequence, *, joint: int = 1, ax=None, title: str | None = None):
     """Motor torque τ of (39) on one joint against time (Fig. 9)."""
-    import matplotlib.pyplot as plt
-
-    if ax is None:
-        _, ax = plt.subplots(figsize=(6.4, 3.6))
+    ax = _axes(ax, (6.4, 3.6))
     for r in results:
         ax.plot(r.t, r.tau[:, joint], label=r.label)
-    ax.set_xlabel("t (s)")
-    ax.set_ylabel(f"τ{joint + 1} (N·m)")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize="small")
-    if title:
-        ax.set_title(title)
-    return ax
+    return _finish(ax, "t (s)", f"τ{joint + 1} (N·m)", title)

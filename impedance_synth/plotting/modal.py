@@ -116,21 +116,12 @@ def plot_poles(analysis, *, ax=None, title: str | None = None):
     matplotlib.axes.Axes
         Re λ against Im λ, 1/s.
     """
-    import matplotlib.pyplot as plt
-
-    if ax is None:
-        _, ax = plt.subplots(figsize=(6.4, 4.4))
+    ax = _pole_axes(ax)
     for i, m in enumerate(analysis.modes):
         lam = np.asarray(m.eigenvalues)
         z = "—" if not math.isfinite(m.zeta) else f"{m.zeta:.3g}"
         ax.plot(lam.real, lam.imag, "x", label=f"mode {i + 1}: {m.kind}, ζ = {z}, ω_n = {m.omega_n:.3g}")
-    ax.axvline(0.0, color="0.6", lw=0.8)
-    ax.set_xlabel("Re λ (1/s)")
-    ax.set_ylabel("Im λ (1/s)")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize="small", loc="best")
-    ax.set_title(title or "eigenvalues of A = [[0, I], [-M⁻¹K, -M⁻¹C]]")
-    return ax
+    return _finish_pole_axes(ax, title or "eigenvalues of A = [[0, I], [-M⁻¹K, -M⁻¹C]]")
 
 
 def plot_damping_poles(result, *, ax=None, title: str | None = None):
@@ -145,10 +136,7 @@ def plot_damping_poles(result, *, ax=None, title: str | None = None):
     matplotlib.axes.Axes
         Re λ against Im λ, 1/s.
     """
-    import matplotlib.pyplot as plt
-
-    if ax is None:
-        _, ax = plt.subplots(figsize=(6.4, 4.4))
+    ax = _pole_axes(ax)
     modes = result.modes()
     lam = np.array([complex(*e) for m in modes for e in m["eigenvalues"]])
     lam_other = np.linalg.eigvals(state_matrix(result.M, result.K, result.comparison["D"]))
@@ -163,10 +151,24 @@ def plot_damping_poles(result, *, ax=None, title: str | None = None):
     ax.plot(lam.real, lam.imag, "x", color="tab:blue", label=f"{result.approach}: closed loop")
     ax.plot(lam_other.real, lam_other.imag, "o", mfc="none", color="tab:orange",
             label=f"{result.comparison['approach']} (same M, K, ξ)")
+    return _finish_pole_axes(ax, title or f"{result.name}: closed-loop eigenvalues")
+
+
+def _pole_axes(ax):
+    """``ax``, or the axes of a new figure for a pole plot."""
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(6.4, 4.4))
+    return ax
+
+
+def _finish_pole_axes(ax, title: str):
+    """The imaginary axis, labels (1/s), grid, legend and title of a pole plot; returns ``ax``."""
     ax.axvline(0.0, color="0.6", lw=0.8)
     ax.set_xlabel("Re λ (1/s)")
     ax.set_ylabel("Im λ (1/s)")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize="small", loc="best")
-    ax.set_title(title or f"{result.name}: closed-loop eigenvalues")
+    ax.set_title(title)
     return ax

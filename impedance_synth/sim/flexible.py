@@ -201,8 +201,7 @@ class FlexibleController:
         JKi = self.arm.J @ np.linalg.inv(self.arm.K)
         self._JKi_dK = JKi @ (self.K_e - self.arm.K)                # J K⁻¹ (K_e − K)
         self.K_H = JKi @ self.K_e @ np.linalg.inv(self.J_e)         # (15)
-        self._Ta = np.linalg.solve(self.K_e, self.K_e - self.arm.K)  # (42)
-        self._Tb = np.linalg.solve(self.K_e, self.arm.K)
+        self._Ta, self._Tb = _phi_maps(self.arm, self.K_e)
         self._K_e_inv = np.linalg.inv(self.K_e)
         self._I = np.eye(n)
         g_d = self.arm.gravity(self.q_d) if self.gravity_compensation else np.zeros(n)
@@ -247,6 +246,11 @@ class FlexibleController:
         """Rest at the equilibrium of (39)+(44): ``q = q_d``, ``K(θ − q) = g(q_d)`` (or g = 0 without ḡ)."""
         theta = self.arm.static_motor_position(self.q_d) if self.gravity_compensation else self.q_d.copy()
         return self.q_d.copy(), theta
+
+
+def _phi_maps(arm: FlexibleJointRobot, K_e: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(T_a, T_b) of φ = T_a q + T_b θ (42): K_e⁻¹(K_e − K) and K_e⁻¹K."""
+    return np.linalg.solve(K_e, K_e - arm.K), np.linalg.solve(K_e, arm.K)
 
 
 def shaped_robot(arm: FlexibleJointRobot, J_e, K_e) -> FlexibleJointRobot:
@@ -432,14 +436,12 @@ def simulate_flexible(arm: FlexibleJointRobot, controller: FlexibleController | 
         tes[k] = fe(t[k])
         taus[k], tus[k] = torque(t[k], q[k], qd[k], th[k], thd[k], tes[k])
     if controller is not None:
-        J_e, K_e = controller.J_e, controller.K_e
-        phi, phid = q @ controller._Ta.T + th @ controller._Tb.T, qd @ controller._Ta.T + thd @ controller._Tb.T
+        J_e, K_e, Ta, Tb = controller.J_e, controller.K_e, controller._Ta, controller._Tb
     else:
         J_e = arm.J if storage_Je is None else as_square("storage_Je", storage_Je, n)
         K_e = arm.K if storage_Ke is None else as_square("storage_Ke", storage_Ke, n)
-        Ta = np.linalg.solve(K_e, K_e - arm.K)
-        Tb = np.linalg.solve(K_e, arm.K)
-        phi, phid = q @ Ta.T + th @ Tb.T, qd @ Ta.T + thd @ Tb.T
+        Ta, Tb = _phi_maps(arm, K_e)
+    phi, phid = q @ Ta.T + th @ Tb.T, qd @ Ta.T + thd @ Tb.T
     Ms = np.array([arm.mass_matrix(qk) for qk in q])
     V = np.array([arm.potential_energy(qk) for qk in q])
     H = closed_loop_storage(Ms, J_e, K_e, q, phi, qd, phid, V)

@@ -30,7 +30,7 @@ from impedance_synth.core.jsonio import plain
 __all__ = [
     "dask_client", "dask_client_check", "LazyClient", "run_tasks", "TaskFailure", "RunSummary",
     "default_workers", "iter_chunks",
-    "RecordLog", "RunLockedError", "stable_key",
+    "RecordLog", "RunLockedError", "run_recorded", "stable_key",
 ]
 
 
@@ -378,6 +378,56 @@ class RecordLog:
                         d.rmdir()
                     except OSError:
                         break
+
+
+def run_recorded(
+    client: LazyClient,
+    log: RecordLog,
+    fn: Callable[..., Any],
+    jobs: Sequence[tuple[str, tuple]],
+    record: Callable[[str, Any], dict],
+    *,
+    on_record: Callable[[dict], None] | None = None,
+    progress: bool | str = True,
+    description: str = "tasks",
+) -> RunSummary:
+    """Run the jobs that ``log`` has no record of yet and record each result as it comes back.
+
+    The resumable loop of sweeps and certifications: every ``(key, args)`` of ``jobs``
+    whose key is not in ``log.records`` runs as ``fn(*args)`` through `run_tasks`; each
+    result becomes the line ``{"key": key, **record(key, result)}``, appended to ``log``
+    and then handed to ``on_record``.  An exception in ``record`` or ``on_record`` stops
+    the run like a kill: the lines already appended stay.  When every job is recorded,
+    the client is not opened (no cluster starts).
+
+    Parameters
+    ----------
+    client : LazyClient
+    log : RecordLog
+        Open (inside its ``with`` block).
+    fn, jobs, progress, description
+        As for `run_tasks`.
+    record : callable
+        ``(key, result) -> dict``: the fields of the line besides ``key``.
+    on_record : callable, optional
+        Receives each line right after it is written.
+
+    Returns
+    -------
+    RunSummary
+        ``done`` counts the lines written by this call.
+    """
+    todo = [(key, args) for key, args in jobs if key not in log.records]
+    if not todo:
+        return RunSummary()
+
+    def store(key: str, result: Any) -> None:
+        line = {"key": key, **record(key, result)}
+        log.append(line)
+        if on_record is not None:
+            on_record(line)
+
+    return run_tasks(client.get(), fn, todo, store, progress=progress, description=description)
 
 
 def stable_key(obj: Any, length: int = 16) -> str:

@@ -188,7 +188,7 @@ def hinf_parts(design: Design, sim: SimulationSpec, solver: str | None):
     from impedance_synth.design.damping import design_damping
     from impedance_synth.methods.build import build_problem
     from impedance_synth.sim.controllers import OpSpaceImpedance
-    from impedance_synth.sim.runner import Performance
+    from impedance_synth.sim.metrics import Performance
 
     spec = design.spec
     problem = build_problem(spec, design.base_dir)

@@ -15,7 +15,7 @@ from scipy.optimize import linear_sum_assignment
 
 from impedance_synth.core.claims import Claim, Report
 from impedance_synth.core.errors import SpecError
-from impedance_synth.methods.common import REBUILD_RTOL, doc_array, rel_diff, spd_detail
+from impedance_synth.methods.common import REBUILD_RTOL, doc_array, doc_square, rel_diff, spd_detail, stored_method
 from impedance_synth.methods.damping.model import build_system, design_of
 from impedance_synth.methods.damping.schema import DampingSpec, parse_spec
 from impedance_synth.methods.damping.tolerances import GROUP_TOL, MODES_TOL, TASK_EIG_RTOL, ZETA_TOL
@@ -53,12 +53,9 @@ def independent_checks(doc: dict) -> Report:
     SpecError
         The document is malformed (a missing field or a matrix of the wrong shape).
     """
-    if not isinstance(doc, dict) or doc.get("method") != "damping":
-        raise SpecError("result: method must be 'damping'")
-    M = doc_array(doc, "M", (None, None))
+    stored_method(doc, "damping")
+    M = doc_square(doc, "M")
     n = M.shape[0]
-    if M.shape != (n, n):
-        raise SpecError(f"result: M: expected a square matrix, got {M.shape[0]}×{M.shape[1]}")
     K = doc_array(doc, "K", (n, n))
     D = doc_array(doc, "D", (n, n))
     xi = doc_array(doc, "xi", (n,))

@@ -18,7 +18,6 @@ from scipy.optimize import linear_sum_assignment
 
 from impedance_synth.core.claims import Claim, Report
 from impedance_synth.core.documents import RTOL, Mismatch, compare_documents
-from impedance_synth.core.errors import SpecError
 from impedance_synth.design.damping import DampingDesign, design_damping, naive_design
 from impedance_synth.design.mapping import cartesian_to_joint
 from impedance_synth.design.modal import ModalAnalysis, modal_analysis
@@ -26,14 +25,10 @@ from impedance_synth.methods.base import check_options
 from impedance_synth.methods.common import (
     PROVENANCE,
     compare_modes,
-    design_checks_claim,
-    disagreement_error,
     in_document_order,
     matrix_tolerances,
-    no_options,
-    recomputed_document,
-    reject_unchecked,
     settle_kind,
+    verify_document,
 )
 from impedance_synth.methods.damping.checks import SPECLESS_FIELDS, independent_checks
 from impedance_synth.methods.damping.model import build_system, design_of, linearise_robot
@@ -303,19 +298,10 @@ def verify(doc: dict, **options) -> Report:
         a field that verify does not check, or differs from its recomputation (the
         message names the fields, stored and recomputed values).
     """
-    no_options(options, "damping")
-    if not isinstance(doc, dict) or doc.get("method") != "damping":
-        raise SpecError("result: method must be 'damping'")
-    if doc.get("spec") is None:
-        reject_unchecked(doc, SPECLESS_FIELDS)
-        return independent_checks(doc)
-    report = independent_checks(doc)
-    rec = recomputed_document(doc, "damping", parse_spec, solve)
-    mismatches = damping_mismatches(doc, rec)
-    if mismatches:
-        raise disagreement_error(mismatches, report)
-    report.claims.append(design_checks_claim(rec))
-    return report
+    check_options("damping", options, (), what="verify")
+    return verify_document(doc, "damping", parse=parse_spec, solve_spec=solve,
+                           independent_checks=independent_checks, mismatches=damping_mismatches,
+                           specless=lambda _doc: SPECLESS_FIELDS)
 
 
 def damping_mismatches(doc: dict, rec: dict) -> list[Mismatch]:

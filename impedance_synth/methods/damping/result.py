@@ -13,10 +13,10 @@ from typing import ClassVar
 import numpy as np
 
 from impedance_synth.core.claims import Claim
-from impedance_synth.core.jsonio import plain
 from impedance_synth.design.damping import DampingDesign
 from impedance_synth.design.modal import ModalAnalysis
 from impedance_synth.methods.base import Result
+from impedance_synth.methods.common import result_document
 
 __all__ = ["DampingResult"]
 
@@ -93,9 +93,7 @@ class DampingResult(Result):
     def to_dict(self) -> dict:
         """The JSON document; ``method``, ``M``, ``K``, ``D``, ``xi``, ``modes``, ``poses`` are a contract."""
         d = self.design
-        doc = {
-            "method": self.method,
-            "name": self.name,
+        return result_document(self, {
             "approach": self.approach,
             "M": self.M,
             "K": self.K,
@@ -112,9 +110,4 @@ class DampingResult(Result):
             "W": d.W, "sigma_mk": d.sigma_mk, "sigma_D": d.sigma_D, "phi": d.phi,
             "comparison": self.comparison,
             "linearisation": self.linearisation,
-            "verification": self.report.to_dict(),
-            "timing": self.timing,
-            "spec": self.spec,
-            "spec_dir": self.spec_dir,
-        }
-        return plain(doc)
+        })

@@ -12,7 +12,7 @@ from pydantic import Field, field_validator, model_validator
 
 from impedance_synth.core.errors import InputError
 from impedance_synth.core.expr import numbers
-from impedance_synth.methods.common import MatrixIn
+from impedance_synth.methods.common import MatrixIn, number_fields
 from impedance_synth.methods.schema import Component, Num, RobotSpec, StrictModel, read_yaml, validate_spec
 
 __all__ = ["QuadraticTerm", "LogCoshTerm", "PowerTerm", "PotentialSpec", "DampingSpec", "parse_spec", "load_spec"]
@@ -24,10 +24,7 @@ class QuadraticTerm(StrictModel):
     type: Literal["quadratic"]
     K: MatrixIn
 
-    @field_validator("K", mode="before")
-    @classmethod
-    def _num(cls, v):
-        return numbers(v, "K")
+    _num = number_fields("K")
 
 
 class LogCoshTerm(StrictModel):
@@ -37,10 +34,7 @@ class LogCoshTerm(StrictModel):
     alpha: Union[Num, list[Num]]
     beta: Num = 10.0
 
-    @field_validator("alpha", "beta", mode="before")
-    @classmethod
-    def _num(cls, v, info):
-        return numbers(v, info.field_name)
+    _num = number_fields("alpha", "beta")
 
 
 class PowerTerm(StrictModel):
@@ -51,10 +45,7 @@ class PowerTerm(StrictModel):
     coefficient: Num
     exponent: int = 4
 
-    @field_validator("coefficient", mode="before")
-    @classmethod
-    def _num(cls, v):
-        return numbers(v, "coefficient")
+    _num = number_fields("coefficient")
 
 
 Term = Annotated[Union[QuadraticTerm, LogCoshTerm, PowerTerm], Field(discriminator="type")]
@@ -89,10 +80,7 @@ class DampingSpec(StrictModel):
     #: Time-domain scenario; validated by the simulation layer, not here.
     simulation: dict[str, Any] | None = None
 
-    @field_validator("q_star", "M", "K", "sigma_K", "J", mode="before")
-    @classmethod
-    def _num(cls, v, info):
-        return None if v is None else numbers(v, info.field_name)
+    _num = number_fields("q_star", "M", "K", "sigma_K", "J", optional=True)
 
     @field_validator("xi", mode="before")
     @classmethod

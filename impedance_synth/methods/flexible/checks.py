@@ -16,7 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from impedance_synth.analysis.admittance import KYP_RTOL, passivity_margin, passivity_region, positive_real
+from impedance_synth.analysis.admittance import passivity_margin, passivity_region
+from impedance_synth.analysis.positive_real import KYP_RTOL, positive_real
 from impedance_synth.core.claims import Claim, Report
 from impedance_synth.core.documents import RTOL, Mismatch, compare_documents
 from impedance_synth.core.errors import SpecError

@@ -20,8 +20,11 @@ from impedance_synth.methods.flexible.schema import FlexibleSpec, load_spec, par
 __all__ = ["load_spec", "parse_spec", "print_result", "solve", "solve_file", "verify"]
 
 
-def solve(spec: FlexibleSpec | dict, base_dir: Path | None = None, *, simulate: bool | None = None,
-          solver: str | None = None) -> FlexibleResult:
+#: The options of `solve` and `solve_file`.
+SOLVE_OPTIONS = ("simulate", "solver")
+
+
+def solve(spec: FlexibleSpec | dict, base_dir: Path | None = None, **options) -> FlexibleResult:
     """Design, analyse and verify a flexible-joint task.
 
     Parameters
@@ -30,22 +33,19 @@ def solve(spec: FlexibleSpec | dict, base_dir: Path | None = None, *, simulate: 
     base_dir : Path, optional
         Folder that a URDF path is relative to.  The result stores it as ``spec_dir`` only when
         the spec reads a file relative to it (a ``urdf`` link with a relative path).
-    simulate : bool, optional
-        Run the spec's ``simulation`` scenario (default: whenever the spec has one).
-    solver : str, optional
-        cvxpy solver of the KYP LMI (overrides ``analysis.solver``; the stored ``spec`` records
-        the solver used, so that `verify` repeats the same computation).
+    **options
+        ``simulate`` (bool): run the spec's ``simulation`` scenario (default: whenever the spec
+        has one).  ``solver`` (str): cvxpy solver of the KYP LMI (overrides ``analysis.solver``;
+        the stored ``spec`` records the solver used, so that `verify` repeats the same
+        computation).  Any other option is a `SpecError` naming it (`SOLVE_OPTIONS`).
 
     Raises
     ------
     SpecError
-        Bad spec (exit code 2 in the CLI).
+        Bad spec or unknown option (exit code 2 in the CLI).
     """
-    return solve_problem(spec, base_dir, simulate=simulate, solver=solver)[0]
-
-
-#: The options of `solve_file` (those of `solve`).
-SOLVE_OPTIONS = ("simulate", "solver")
+    check_options("flexible", options, SOLVE_OPTIONS, what="solve")
+    return solve_problem(spec, base_dir, simulate=options.get("simulate"), solver=options.get("solver"))[0]
 
 
 def solve_file(path: str | Path, **options) -> FlexibleResult:

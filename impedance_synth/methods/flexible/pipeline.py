@@ -7,7 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from impedance_synth.analysis.admittance import admittance_error, passivity_margin, positive_real
+from impedance_synth.analysis.admittance import admittance_error, passivity_margin
+from impedance_synth.analysis.positive_real import positive_real
 from impedance_synth.core.claims import Claim, Report
 from impedance_synth.design.flexible import FlexibleDesign
 from impedance_synth.methods.flexible.model import Problem, build, design_of, round_trip_claim, state_matrix_claim, target_tf

@@ -11,9 +11,9 @@ from dataclasses import asdict, dataclass, field
 from typing import ClassVar
 
 from impedance_synth.core.claims import Claim, Report
-from impedance_synth.core.jsonio import plain
 from impedance_synth.design.flexible import FlexibleDesign
 from impedance_synth.methods.base import Result
+from impedance_synth.methods.common import result_document
 
 __all__ = ["FlexiblePose", "FlexibleResult"]
 
@@ -75,9 +75,7 @@ class FlexibleResult(Result):
     def to_dict(self) -> dict:
         """The JSON document; ``method``, ``K_F`` … ``D_e``, ``passive``, ``passivity_margin`` are a contract."""
         d = self.design
-        doc = {
-            "method": self.method,
-            "name": self.name,
+        return result_document(self, {
             "K_F": d.K_F, "K_G": d.K_G, "K_H": d.K_H,
             "J_e": d.J_e, "K_e": d.K_e, "D_e": d.D_e,
             "passive": bool(self.passive),
@@ -92,12 +90,7 @@ class FlexibleResult(Result):
             "cases": self.cases,
             "time_response": self.time_response,
             "notes": self.notes,
-            "verification": self.verification.to_dict(),
-            "timing": self.timing,
-            "spec": self.spec,
-            "spec_dir": self.spec_dir,
-        }
-        return plain(doc)
+        }, report=self.verification)
 
     def plot(self, axes=None):
         """Bode plot of the admittance τ_e → q̇ at the pose (joint 1), with the target when one DoF.

@@ -3,19 +3,17 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Any, Literal, Union
+from typing import Annotated, Any, Literal
 
 from pydantic import Discriminator, Field, Tag, ValidationError, field_validator, model_validator
 
 from impedance_synth.core.errors import InputError, SpecError
 from impedance_synth.core.expr import numbers
+from impedance_synth.methods.common import MatrixIn, number_fields
 from impedance_synth.methods.schema import RobotSpec, StrictModel, read_yaml, spec_error_from_validation, validate_spec
 
 __all__ = ["AnalysisSpec", "DesignSpec", "FlexibleRobotSpec", "FlexibleSpec", "OuterLoopSpec", "PointMassLink",
            "TargetSpec", "load_spec", "parse_spec"]
-
-
-MatrixIn = Union[float, list[float], list[list[float]]]
 
 
 class PointMassLink(StrictModel):
@@ -58,10 +56,7 @@ class FlexibleRobotSpec(StrictModel):
     def _link_string(cls, v):
         return {"name": "point_mass", "mass": None} if v == "point_mass" else v
 
-    @field_validator("J", "K", "D", mode="before")
-    @classmethod
-    def _num(cls, v, info):
-        return numbers(v, info.field_name)
+    _num = number_fields("J", "K", "D")
 
 
 class DesignSpec(StrictModel):
@@ -74,10 +69,7 @@ class DesignSpec(StrictModel):
     J_e_over_J: float | None = Field(default=None, gt=0)
     K_e_over_K: float | None = Field(default=None, gt=0)
 
-    @field_validator("K_F", "K_G", "J_e", "K_e", "J_e_over_J", "K_e_over_K", mode="before")
-    @classmethod
-    def _num(cls, v, info):
-        return None if v is None else numbers(v, info.field_name)
+    _num = number_fields("K_F", "K_G", "J_e", "K_e", "J_e_over_J", "K_e_over_K", optional=True)
 
     @model_validator(mode="after")
     def _one_kind(self) -> DesignSpec:
@@ -108,10 +100,7 @@ class OuterLoopSpec(StrictModel):
     D_phi: MatrixIn = 0.0
     gravity_compensation: bool = True
 
-    @field_validator("K_phi", "D_phi", mode="before")
-    @classmethod
-    def _num(cls, v, info):
-        return numbers(v, info.field_name)
+    _num = number_fields("K_phi", "D_phi")
 
 
 class TargetSpec(StrictModel):
@@ -121,10 +110,7 @@ class TargetSpec(StrictModel):
     D_d: MatrixIn
     K_d: MatrixIn
 
-    @field_validator("M_d", "D_d", "K_d", mode="before")
-    @classmethod
-    def _num(cls, v, info):
-        return None if v is None else numbers(v, info.field_name)
+    _num = number_fields("M_d", "D_d", "K_d", optional=True)
 
 
 class AnalysisSpec(StrictModel):

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from impedance_synth.analysis.certificates import verify_design, verify_gains
-from impedance_synth.core.claims import Claim
+from impedance_synth.core.claims import Claim, Report
 from impedance_synth.core.documents import RTOL, compare_documents, mismatch_text
 from impedance_synth.core.validate import as_matrix
 from impedance_synth.design.hinf import DEFAULT_MARGIN, SOLVERS, GainLimits, HinfDesign, certificate_design, lmi_matrix, synthesize
@@ -28,6 +28,12 @@ from impedance_synth.methods.build import Problem, build_problem, expand
 from impedance_synth.methods.schema import HinfSpec, load_spec, parse_spec
 
 __all__ = ["gain_limits_of", "load_spec", "parse_spec", "print_result", "solve", "solve_file", "verify"]
+
+
+#: The options of `solve` and `solve_file`.
+SOLVE_OPTIONS = ("solver",)
+#: The options of `verify`.
+VERIFY_OPTIONS = ("gamma",)
 
 
 def gain_limits_of(spec: HinfSpec, n: int) -> GainLimits | None:
@@ -97,7 +103,7 @@ def _result(spec: HinfSpec, base_dir: Path | None, problem: Problem, design: Hin
     )
 
 
-def solve(spec: HinfSpec | dict, base_dir: Path | None = None, *, solver: str | None = None) -> HinfResult:
+def solve(spec: HinfSpec | dict, base_dir: Path | None = None, **options) -> HinfResult:
     """Solve an H∞ impedance task and verify the answer independently.
 
     Parameters
@@ -106,13 +112,14 @@ def solve(spec: HinfSpec | dict, base_dir: Path | None = None, *, solver: str | 
         The task (see `impedance_synth.methods.schema`).
     base_dir : Path, optional
         Folder that relative paths in the spec (a URDF) are relative to.
-    solver : str, optional
-        Overrides ``synthesis.solver``.
+    **options
+        ``solver`` (str): overrides ``synthesis.solver``.  Any other option is a `SpecError`
+        naming it (`SOLVE_OPTIONS`).
 
     Raises
     ------
     SpecError, SingularPoseError
-        Bad spec or singular pose (exit code 2 in the CLI).
+        Bad spec, unknown option or singular pose (exit code 2 in the CLI).
     InfeasibleError, SolverFailedError
         No design (exit code 1 in the CLI); an infeasible one says what binds.
 
@@ -123,6 +130,8 @@ def solve(spec: HinfSpec | dict, base_dir: Path | None = None, *, solver: str | 
     ℓ2 gain of the zero-order-hold loop at every pose, and the verification checks its
     stability and gain independently.
     """
+    check_options("hinf", options, SOLVE_OPTIONS, what="solve")
+    solver = options.get("solver")
     t0 = time.perf_counter()
     if isinstance(spec, dict):
         spec = parse_spec(spec)
@@ -145,10 +154,6 @@ def solve(spec: HinfSpec | dict, base_dir: Path | None = None, *, solver: str | 
     timing = {"total_s": t1 - t0, "solver_s": design.solve_time, "setup_s": design.setup_time,
               "verify_s": t1 - t_verify, "n_solves": design.n_solves}
     return _result(spec, base_dir, problem, design, report, timing)
-
-
-#: The options of `solve_file` (those of `solve`).
-SOLVE_OPTIONS = ("solver",)
 
 
 def solve_file(path: str | Path, **options) -> HinfResult:
@@ -259,7 +264,7 @@ def _tolerances(design: HinfDesign, problem: Problem, report) -> dict:
     }
 
 
-def verify(doc: dict, *, gamma: float | None = None):
+def verify(doc: dict, **options) -> Report:
     """Re-check a result document against plants rebuilt from its ``spec``.
 
     A full result (with ``certificate``) is checked in two ways:
@@ -287,20 +292,23 @@ def verify(doc: dict, *, gamma: float | None = None):
     ----------
     doc : dict
         The result document.
-    gamma : float, optional
-        Check the L2 gain against this γ instead of the file's (after the file itself has
-        been re-checked).
+    **options
+        ``gamma`` (float > 0): check the L2 gain against this γ instead of the file's (after
+        the file itself has been re-checked).  Any other option is a `SpecError` naming it
+        (`VERIFY_OPTIONS`).
 
     Returns
     -------
-    report
-        The analysis report (``passed``, ``claims``, ``hinf_norms``).
+    DesignReport or GainReport
+        The analysis report, a `Report` (``passed`` computed from ``claims``; ``hinf_norms``).
 
     Raises
     ------
     SpecError
-        A malformed file, or one that disagrees with its recomputation.
+        A malformed file, one that disagrees with its recomputation, or a bad option.
     """
+    check_options("hinf", options, VERIFY_OPTIONS, what="verify")
+    gamma = _gamma_option(options.get("gamma"))
     if not isinstance(doc, dict):
         raise SpecError("result: expected a mapping of fields")
     for key in ("spec", "gains"):
@@ -326,10 +334,18 @@ def verify(doc: dict, *, gamma: float | None = None):
     report.claims.append(Claim(
         "certificate meets its stated margin", bool(worst_eig <= -0.5 * design.margin),
         f"max λ_max(M̄) = {worst_eig:.6g} vs −margin = {-design.margin:.6g} (met to half the margin)"))
-    report.passed = all(c.holds for c in report.claims if c.required)
     if gamma is not None:
         return verify_design(problem.plants, replace(design, gamma=float(gamma)))
     return report
+
+
+def _gamma_option(gamma) -> float | None:
+    """The ``gamma`` option of `verify` as a float; `SpecError` unless None or a positive number."""
+    if gamma is None:
+        return None
+    if isinstance(gamma, bool) or not isinstance(gamma, (int, float)) or not (math.isfinite(gamma) and gamma > 0):
+        raise SpecError(f"verify option gamma must be a positive number, got {gamma!r}")
+    return float(gamma)
 
 
 def _verify_gains_file(doc: dict, problem: Problem, gamma, h):

@@ -15,7 +15,7 @@ from scipy.optimize import linear_sum_assignment
 
 from impedance_synth.core.claims import Claim, Report
 from impedance_synth.core.errors import SpecError
-from impedance_synth.methods.common import KIND_TOL, REBUILD_RTOL, doc_array, matrix_of, rel_diff
+from impedance_synth.methods.common import KIND_TOL, REBUILD_RTOL, doc_array, doc_square, matrix_of, rel_diff, stored_method
 from impedance_synth.methods.modal.model import build_system
 from impedance_synth.methods.modal.schema import parse_spec
 from impedance_synth.methods.modal.tolerances import EIG_RTOL, MODE_TOL, STUDY_RTOL
@@ -58,12 +58,9 @@ def independent_checks(doc: dict) -> Report:
     SpecError
         The document is malformed (a missing field or a matrix of the wrong shape).
     """
-    if not isinstance(doc, dict) or doc.get("method") != "modal":
-        raise SpecError("result: method must be 'modal'")
-    M = doc_array(doc, "M", (None, None))
+    stored_method(doc, "modal")
+    M = doc_square(doc, "M")
     n = M.shape[0]
-    if M.shape != (n, n):
-        raise SpecError(f"result: M: expected a square matrix, got {M.shape[0]}×{M.shape[1]}")
     K_q = doc_array(doc, "K_q", (n, n))
     C_q = doc_array(doc, "C_q", (n, n))
     modes = _stored_mode_list(doc, n)

@@ -16,22 +16,17 @@ from scipy.optimize import linear_sum_assignment
 
 from impedance_synth.core.claims import Claim, Report
 from impedance_synth.core.documents import compare_documents
-from impedance_synth.core.errors import SpecError
 from impedance_synth.design.mapping import cartesian_to_joint, joint_to_cartesian
 from impedance_synth.design.modal import ModalAnalysis, cartesian_element_study, modal_analysis
 from impedance_synth.methods.base import check_options
 from impedance_synth.methods.common import (
     PROVENANCE,
     compare_modes,
-    design_checks_claim,
-    disagreement_error,
     in_document_order,
     matrix_of,
     matrix_tolerances,
-    no_options,
-    recomputed_document,
-    reject_unchecked,
     settle_kind,
+    verify_document,
 )
 from impedance_synth.methods.modal.checks import (
     SPECLESS_FIELDS,
@@ -183,24 +178,20 @@ def verify(doc: dict, **options) -> Report:
         The document is malformed, holds a field that verify does not check, or differs
         from its recomputation (the message names the fields, stored and recomputed values).
     """
-    no_options(options, "modal")
-    if not isinstance(doc, dict) or doc.get("method") != "modal":
-        raise SpecError("result: method must be 'modal'")
-    if doc.get("spec") is None:
-        allowed = dict(SPECLESS_FIELDS)
-        if all(doc.get(k) is not None for k in ("J", "K_C", "C_C")):
-            allowed.update(SPECLESS_MAPPING, **SPECLESS_STUDY)
-            if doc.get("J_dot") is not None:
-                allowed.update(J_dot=None, K_B=None)
-        reject_unchecked(doc, allowed)
-        return independent_checks(doc)
-    report = independent_checks(doc)
-    rec = recomputed_document(doc, "modal", parse_spec, solve)
-    mismatches = modal_mismatches(doc, rec)
-    if mismatches:
-        raise disagreement_error(mismatches, report)
-    report.claims.append(design_checks_claim(rec))
-    return report
+    check_options("modal", options, (), what="verify")
+    return verify_document(doc, "modal", parse=parse_spec, solve_spec=solve,
+                           independent_checks=independent_checks, mismatches=modal_mismatches,
+                           specless=_specless_fields)
+
+
+def _specless_fields(doc: dict) -> dict:
+    """The fields a modal document without a spec may hold: the mapping and a study go with J, K_C, C_C."""
+    allowed = dict(SPECLESS_FIELDS)
+    if all(doc.get(k) is not None for k in ("J", "K_C", "C_C")):
+        allowed.update(SPECLESS_MAPPING, **SPECLESS_STUDY)
+        if doc.get("J_dot") is not None:
+            allowed.update(J_dot=None, K_B=None)
+    return allowed
 
 
 def modal_mismatches(doc: dict, rec: dict) -> list:

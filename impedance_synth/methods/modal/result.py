@@ -13,10 +13,10 @@ from typing import ClassVar
 import numpy as np
 
 from impedance_synth.core.claims import Claim
-from impedance_synth.core.jsonio import plain
 from impedance_synth.design.mapping import JointImpedance
 from impedance_synth.design.modal import ModalAnalysis, ModalStudy
 from impedance_synth.methods.base import Result
+from impedance_synth.methods.common import result_document
 
 __all__ = ["ModalResult"]
 
@@ -101,9 +101,7 @@ class ModalResult(Result):
     def to_dict(self) -> dict:
         """JSON: ``method``, ``K_q``, ``C_q``, ``modes`` and ``study`` are a contract."""
         imp = self.impedance
-        doc = {
-            "method": self.method,
-            "name": self.name,
+        return result_document(self, {
             "K_q": imp.K_q,
             "C_q": imp.C_q,
             "modes": self.analysis.to_dict(),
@@ -116,9 +114,4 @@ class ModalResult(Result):
             "M": self.M, "J": self.J, "K_C": self.K_C, "C_C": self.C_C,
             "J_dot": self.J_dot,
             "robot": self.robot, "poses": self.poses, "frame": self.frame,
-            "verification": self.report.to_dict(),
-            "timing": self.timing,
-            "spec": self.spec,
-            "spec_dir": self.spec_dir,
-        }
-        return plain(doc)
+        })

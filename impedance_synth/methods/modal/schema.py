@@ -13,7 +13,7 @@ from pydantic import Field, field_validator, model_validator
 
 from impedance_synth.core.errors import InputError
 from impedance_synth.core.expr import numbers
-from impedance_synth.methods.common import MatrixIn, RangeSpec
+from impedance_synth.methods.common import MatrixIn, RangeSpec, number_fields
 from impedance_synth.methods.schema import Num, RobotSpec, StrictModel, read_yaml, validate_spec
 
 __all__ = ["StudySpec", "ModalSpec", "parse_spec", "load_spec", "MAX_STUDY_VALUES"]
@@ -75,10 +75,7 @@ class ModalSpec(StrictModel):
     #: Time-domain scenario; validated by the simulation layer, not here.
     simulation: dict[str, Any] | None = None
 
-    @field_validator("q", "M", "J", "J_dot", "K_G", "K_C", "C_C", "wrench", "qd", mode="before")
-    @classmethod
-    def _num(cls, v, info):
-        return None if v is None else numbers(v, info.field_name)
+    _num = number_fields("q", "M", "J", "J_dot", "K_G", "K_C", "C_C", "wrench", "qd", optional=True)
 
     @model_validator(mode="after")
     def _consistent(self) -> ModalSpec:

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from impedance_synth.workflows.certify.region import Region
-from impedance_synth.workflows.sweep import write_table
+from impedance_synth.workflows.sweep.table import write_table
 
 __all__ = ["CertifyReport", "severity", "write_records_csv"]
 

@@ -26,7 +26,7 @@ from impedance_synth.core.jsonio import read_json, write_json
 from impedance_synth.workflows.certify.checks import NEAR_SINGULAR_CONDITION, certify_chunk
 from impedance_synth.workflows.certify.region import parse_region, sample_region
 from impedance_synth.workflows.certify.report import CertifyReport, severity, write_records_csv
-from impedance_synth.workflows.parallel import LazyClient, RecordLog, iter_chunks, run_tasks, stable_key
+from impedance_synth.workflows.parallel import LazyClient, RecordLog, iter_chunks, run_recorded, stable_key
 
 __all__ = ["certify", "DEFAULT_CHUNK"]
 
@@ -67,7 +67,7 @@ def _resolve(method: str, spec: dict, base: str | None, sample_time: float | Non
     would be certified against the wrong loop).
     """
     from impedance_synth.methods.registry import method_module
-    from impedance_synth.workflows.sweep import solve_spec
+    from impedance_synth.workflows.sweep.solve import solve_spec
 
     doc = solve_spec(method_module(method), spec, base).to_dict()
     if sample_time is not None:
@@ -293,33 +293,31 @@ def _reuse_round(path: Path, spec_dict: dict, sample_time: float | None = None) 
     return doc if same else None
 
 
-def _certify_design(client, log: RecordLog, design: dict, k, b, gamma, points, options, chunk, progress, label,
-                    on_chunk) -> tuple[list[dict], list]:
+def _certify_design(client: LazyClient, log: RecordLog, design: dict, k, b, gamma, points, options, chunk,
+                    progress, label, on_chunk) -> tuple[list[dict], list]:
+    """Check one design at every pose, chunk by chunk (those already in ``log`` are not run again).
+
+    Returns the records of the poses in order and the chunks the cluster lost.
+    """
     design_key = stable_key({"spec": design["spec"], "spec_dir": design.get("spec_dir"), "k": k, "b": b,
                              "gamma": gamma})
     chunks = list(iter_chunks(range(points.shape[0]), chunk))
-    jobs, keys = [], []
+    jobs = []
     for idx in chunks:
         pts = points[idx[0]: idx[-1] + 1]
         key = stable_key({"design": design_key, "points": pts, "options": options, "start": idx[0]})
-        keys.append(key)
-        if key in log.records:
-            continue
         task = {"spec": design["spec"], "spec_dir": design.get("spec_dir"), "k": k, "b": b, "gamma": gamma,
                 "points": pts, "start": idx[0], **options}
         jobs.append((key, (task,)))
 
-    def store(key: str, recs: list[dict]) -> None:
-        line = {"key": key, "design": design_key, "start": recs[0]["index"] - 1 if recs else 0, "poses": recs}
-        log.append(line)
-        if on_chunk is not None:
-            on_chunk(line)
+    def record(key: str, recs: list[dict]) -> dict:
+        return {"design": design_key, "start": recs[0]["index"] - 1 if recs else 0, "poses": recs}
 
-    summary = run_tasks(client.get(), certify_chunk, jobs, store, progress=progress and label,
-                        description="certify") if jobs else None
+    summary = run_recorded(client, log, certify_chunk, jobs, record, on_record=on_chunk,
+                           progress=progress and label, description="certify")
     records = []
-    for key in keys:
+    for key, _ in jobs:
         line = log.records.get(key)
         if line is not None:
             records.extend(line["poses"])
-    return records, (summary.lost if summary else [])
+    return records, summary.lost
