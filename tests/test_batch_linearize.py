@@ -1,6 +1,5 @@
 """Batched linearisation (opspace.batch) against the pose-by-pose `linearize` (Larby & Forni eq. (7))."""
 
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,8 +9,9 @@ from impedance_synth.opspace import linearize
 from impedance_synth.opspace.batch import linearize_batch
 from impedance_synth.methods.build import build_problem
 from impedance_synth.methods.schema import load_spec
+from paths import ROOT
+from two_link_reference import PAPER_GAINS
 
-ROOT = Path(__file__).resolve().parent.parent
 #: numpy's stacked solve/inv/matmul run the same LAPACK/BLAS kernels per slice: equal to round-off.
 RTOL = 1e-12
 FIELDS = ("B1", "B2", "C", "Lambda", "M", "Jc", "Jd", "z_c", "z_d")
@@ -61,7 +61,7 @@ def test_closed_loop_matrices():
     spec, pr = _problem("larby_two_link_gamma10.yaml")
     poses = _random_poses(pr.robot, 20, seed=5)
     batch = linearize_batch(pr.h_c, pr.h_d, poses, spec.disturbance.W1, spec.disturbance.W2)
-    K = np.hstack([np.diag([35.38, 293.61]), np.diag([31.2, 14.32])])  # Larby & Forni §V-A, γ = 10
+    K = np.hstack([np.diag(PAPER_GAINS[10.0][0]), np.diag(PAPER_GAINS[10.0][1])])  # Larby & Forni §V-A, γ = 10
     Acl = batch.closed_loop_A(K)
     for i in range(20):
         p = batch.plant(i)

@@ -24,6 +24,7 @@ from impedance_synth.design.hinf import GainLimits, synthesize
 from impedance_synth.opspace.plant import LinearPlant
 from impedance_synth.core.errors import DimensionError, InfeasibleError, SolverFailedError
 from two_link_reference import PAPER_GAINS, POSES, W1, W2, plant_from, two_link_lambda
+from paths import PROBLEMS
 
 # Named tolerances.
 NORM_RTOL = 1e-6  # python-control (slycot) against the Hamiltonian iteration
@@ -298,7 +299,7 @@ def test_stiff_7dof_min_gamma_design_is_certified_robustly():
     from impedance_synth.methods.build import build_problem
     from impedance_synth.methods.schema import load_spec
 
-    spec, base = load_spec("problems/larby_iiwa14_gamma10.yaml")
+    spec, base = load_spec(PROBLEMS / "larby_iiwa14_gamma10.yaml")
     plants = build_problem(spec, base).plants
     limits = GainLimits(k_max=2000.0, b_max=2000.0)
     design = synthesize(plants, "minimize", limits=limits)

@@ -2,7 +2,6 @@
 
 import csv
 import json
-from pathlib import Path
 
 import control
 import numpy as np
@@ -21,9 +20,8 @@ from impedance_synth.robots.ik import IK_TOL
 from impedance_synth.methods.build import build_problem
 from impedance_synth.methods.hinf import solve, verify
 from impedance_synth.methods.schema import load_spec, parse_spec
+from paths import PROBLEMS
 
-ROOT = Path(__file__).resolve().parent.parent
-PROBLEMS = ROOT / "problems"
 runner = CliRunner()
 #: another Dask cluster on this machine may hold the default HTTP port; ours then picks another
 pytestmark = pytest.mark.filterwarnings("ignore:Port .* is already in use:UserWarning")

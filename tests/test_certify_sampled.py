@@ -10,7 +10,6 @@ import copy
 import csv
 import json
 import warnings
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -25,8 +24,8 @@ from impedance_synth.methods.build import build_problem
 from impedance_synth.methods.hinf import solve, solve_file
 from impedance_synth.methods.schema import load_spec, parse_spec
 from impedance_synth.plotting.certify import plot_region_map
+from paths import ROOT
 
-ROOT = Path(__file__).resolve().parent.parent
 UR5 = ROOT / "problems" / "ur5_position_wrist_1khz.yaml"
 RATE = 1000.0  # Hz, the problem's control rate
 H = 1.0 / RATE

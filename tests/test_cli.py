@@ -1,7 +1,6 @@
 """The command line: contract keys, exit codes, messages that name the field, no partial files."""
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -9,8 +8,11 @@ import yaml
 from typer.testing import CliRunner
 
 from impedance_synth.cli.app import app
+from paths import ROOT
+from two_link_reference import PAPER_GAINS
 
-ROOT = Path(__file__).resolve().parent.parent
+PAPER_K, PAPER_B = PAPER_GAINS[10.0]  # Larby & Forni §V-A, γ = 10
+
 TWO_LINK = ROOT / "problems" / "larby_two_link_gamma10.yaml"
 runner = CliRunner()
 
@@ -77,10 +79,10 @@ def test_verify_hand_written_gains(solved, tmp_path):
     spec = json.loads(solved[0].read_text())["spec"]
     hand = tmp_path / "paper_gains.yaml"
     # Larby & Forni §V-A, γ = 10
-    hand.write_text(yaml.safe_dump({"spec": spec, "gains": {"k": [35.38, 293.61], "b": [31.2, 14.32]}, "gamma": 10.0}))
+    hand.write_text(yaml.safe_dump({"spec": spec, "gains": {"k": list(PAPER_K), "b": list(PAPER_B)}, "gamma": 10.0}))
     res = run("verify", hand)
     assert res.exit_code == 0, res.output
-    hand.write_text(yaml.safe_dump({"spec": spec, "gains": {"k": [35.38, -1.0], "b": [31.2, 14.32]}, "gamma": 10.0}))
+    hand.write_text(yaml.safe_dump({"spec": spec, "gains": {"k": [PAPER_K[0], -1.0], "b": list(PAPER_B)}, "gamma": 10.0}))
     res = run("verify", hand)
     assert res.exit_code == 1
 

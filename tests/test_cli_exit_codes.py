@@ -5,7 +5,6 @@ result or option (any other error of the package's family); 3 a bug (any other
 exception), reported with its traceback.
 """
 
-from pathlib import Path
 from types import SimpleNamespace
 
 import pytest
@@ -26,8 +25,8 @@ from impedance_synth.core.errors import (
     SpecError,
     UnknownFrameError,
 )
+from paths import ROOT
 
-ROOT = Path(__file__).resolve().parent.parent
 TWO_LINK = ROOT / "problems" / "larby_two_link_gamma10.yaml"
 BUG_LINE = "error: this is a bug in impedance_synth (please report it): "
 runner = CliRunner()

@@ -3,7 +3,6 @@ Saldarriaga et al. (§5.2), result contracts, the CLI (exit codes, field-naming 
 
 import copy
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,9 +18,8 @@ from impedance_synth.robots import planar_2link
 from impedance_synth.methods import damping as spec_damping
 from impedance_synth.methods import modal as spec_modal
 from impedance_synth.methods.registry import METHODS, method_module
+from paths import PROBLEMS
 
-ROOT = Path(__file__).resolve().parent.parent
-PROBLEMS = ROOT / "problems"
 CASES = [f"C{i}" for i in range(1, 12)]
 runner = CliRunner()
 

@@ -7,7 +7,6 @@ without the design code (a failing claim exits 1).  The tamper corpus is in test
 import copy
 import json
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,9 +17,8 @@ from impedance_synth.cli.app import app
 from impedance_synth.core.errors import SpecError
 from impedance_synth.methods import damping as spec_damping
 from impedance_synth.methods import modal as spec_modal
+from paths import PROBLEMS
 
-ROOT = Path(__file__).resolve().parent.parent
-PROBLEMS = ROOT / "problems"
 runner = CliRunner()
 
 TWO_DOF = {"name": "two_dof", "method": "damping", "M": [[2.0, 0.3], [0.3, 1.0]], "K": [[50, 5], [5, 20]],

@@ -1,7 +1,6 @@
 """``method: flexible``: specs, results, the CLI (Donaire et al. §IV-A and §IV-B problems)."""
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,8 +12,8 @@ from impedance_synth.core.errors import SpecError
 from impedance_synth.methods import flexible as fx
 from impedance_synth.methods.flexible import method as fx_method
 from impedance_synth.methods.registry import method_module
+from paths import ROOT
 
-ROOT = Path(__file__).resolve().parent.parent
 ONE_DOF = ROOT / "problems" / "donaire_1dof.yaml"
 SEVEN_DOF = ROOT / "problems" / "donaire_7dof.yaml"
 CONTRACT = ("method", "K_F", "K_G", "K_H", "J_e", "K_e", "D_e", "passive", "passivity_margin")

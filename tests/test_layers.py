@@ -12,8 +12,9 @@ import ast
 from pathlib import Path
 
 import pytest
+from paths import ROOT
 
-PACKAGE = Path(__file__).resolve().parents[1] / "impedance_synth"
+PACKAGE = ROOT / "impedance_synth"
 
 #: Bottom to top.  The top-level package (its lazy public API) may import everything.
 LAYERS = ("core", "robots", "opspace", "design", "analysis", "plotting", "sim", "methods", "workflows",

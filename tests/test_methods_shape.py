@@ -10,7 +10,6 @@ not a registered name.
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import pytest
 
@@ -18,8 +17,8 @@ from impedance_synth.core.claims import Claim
 from impedance_synth.core.errors import SpecError
 from impedance_synth.methods.base import Method, Result
 from impedance_synth.methods.registry import METHODS, method_module, method_of_file
+from paths import PROBLEMS
 
-PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 
 #: One small shipped problem per method, each at a robot's pose (saldarriaga_panda_modal.yaml
 #: gives M and J as matrices, so its result has no pose: the circle task of the same paper is used).

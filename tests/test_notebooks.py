@@ -4,11 +4,11 @@ The notebooks assert their own findings in cells (against the papers' numbers
 or independent computations); this test fails when a cell raises.
 """
 
-from pathlib import Path
 
 import pytest
+from paths import NOTEBOOKS
 
-NOTEBOOKS = sorted((Path(__file__).resolve().parent.parent / "notebooks").glob("*.ipynb"))
+NOTEBOOKS = sorted(NOTEBOOKS.glob("*.ipynb"))
 CELL_TIMEOUT_S = 600
 
 

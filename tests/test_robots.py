@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ET
-from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -19,6 +18,7 @@ import pytest
 
 from impedance_synth.core.errors import DimensionError, SpecError, UnknownFrameError
 from impedance_synth.robots import from_urdf, iiwa14, panda, planar_2link
+from paths import ROOT
 
 # --------------------------------------------------------------------------- tolerances
 #: Standard gravity, m/s² (ISO 80000-3), the value the closed forms below use.
@@ -37,7 +37,7 @@ TOL_PAPER_FLANGE = 0.01  # m
 #: ... and the elbow height to one decimal: half a unit of the last printed digit.
 TOL_PAPER_ELBOW = 0.05  # m
 
-URDF_IIWA = Path(__file__).resolve().parents[1] / "impedance_synth" / "robots" / "data" / "iiwa14.urdf"
+URDF_IIWA = ROOT / "impedance_synth" / "robots" / "data" / "iiwa14.urdf"
 
 #: Larby & Forni, §V-B: synthesis pose q* and the flange and elbow parts of r = h_c(q*).
 Q_STAR = np.array([0.0, 0.5, 0.0, -1.5708, 0.0, -0.5, 0.0])

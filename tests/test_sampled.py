@@ -7,7 +7,6 @@ import copy
 import json
 import math
 import warnings
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -22,8 +21,8 @@ from impedance_synth.core.errors import InfeasibleError
 from impedance_synth.methods.build import build_problem
 from impedance_synth.methods.hinf import solve, verify
 from impedance_synth.methods.schema import parse_spec
+from paths import PROBLEMS
 
-PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 H = 1e-3  # 1 kHz
 
 

@@ -12,9 +12,8 @@ from impedance_synth.cli.app import app
 from impedance_synth.methods.build import build_problem
 from impedance_synth.methods.schema import load_spec
 from saldarriaga_reference import SALDARRIAGA_SPEC as SALDARRIAGA
+from paths import PROBLEMS
 
-ROOT = Path(__file__).resolve().parent.parent
-PROBLEMS = ROOT / "impedance_synth" / "problems"
 SCENARIOS = PROBLEMS / "scenarios"
 TWO_LINK = PROBLEMS / "larby_two_link_gamma10.yaml"
 

@@ -46,8 +46,8 @@ from impedance_synth.sim import (
 )
 from impedance_synth.methods.build import build_problem
 from impedance_synth.methods.schema import load_spec
+from paths import PROBLEMS
 
-PROBLEMS = __import__("pathlib").Path(__file__).resolve().parent.parent / "impedance_synth" / "problems"
 #: Larby & Forni §V-A, table after Fig. 4: the paper's gains at γ = 0.1.
 PAPER_K_0P1, PAPER_B_0P1 = [367.52, 1267.59], [82.57, 20.3]
 #: Larby & Forni §V-A weights.

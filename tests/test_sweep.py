@@ -21,9 +21,8 @@ from impedance_synth.core.errors import SpecError
 from impedance_synth.workflows.parallel import RecordLog, RunLockedError, stable_key
 from impedance_synth.methods.schema import parse_spec
 from impedance_synth.workflows.sweep import get_path, load_sweep, parse_path, run_sweep, set_path, split_sweep, sweep_points
+from paths import PROBLEMS
 
-ROOT = Path(__file__).resolve().parent.parent
-PROBLEMS = ROOT / "problems"
 runner = CliRunner()
 #: another Dask cluster on this machine may hold the default HTTP port; ours then picks another
 pytestmark = pytest.mark.filterwarnings("ignore:Port .* is already in use:UserWarning")

@@ -23,9 +23,8 @@ from impedance_synth.methods import damping as spec_damping
 from impedance_synth.methods import modal as spec_modal
 from impedance_synth.methods.damping.method import damping_mismatches
 from impedance_synth.methods.modal.method import modal_mismatches
+from paths import PROBLEMS
 
-ROOT = Path(__file__).resolve().parent.parent
-PROBLEMS = ROOT / "problems"
 runner = CliRunner()
 
 #: problem → (module, how to solve it)

@@ -17,10 +17,10 @@ from typer.testing import CliRunner
 from impedance_synth.cli.app import app
 from impedance_synth.core.errors import SpecError
 from impedance_synth.methods import flexible as fx
-from tests.tamper import tampered
+from tamper import tampered
+from paths import PROBLEMS as PROBLEM_DIR
 
-ROOT = Path(__file__).resolve().parent.parent
-PROBLEMS = {"1dof": ROOT / "problems" / "donaire_1dof.yaml", "7dof": ROOT / "problems" / "donaire_7dof.yaml"}
+PROBLEMS = {"1dof": PROBLEM_DIR / "donaire_1dof.yaml", "7dof": PROBLEM_DIR / "donaire_7dof.yaml"}
 SKIP = ("spec", "timing", *fx.PROVENANCE)
 runner = CliRunner()
 

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import warnings
-from pathlib import Path
 
 import pytest
 from typer.testing import CliRunner
@@ -13,8 +12,8 @@ from impedance_synth.cli.app import app
 from impedance_synth.core.errors import SpecError
 from impedance_synth.methods.hinf import PROVENANCE, solve_file, verify
 from tamper import tampered
+from paths import PROBLEMS
 
-PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 
 #: Not edited by the corpus: the spec (the premise the claims are about) and the provenance.
 SKIP = ("spec",) + tuple(sorted(PROVENANCE))

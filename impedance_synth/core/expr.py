@@ -84,15 +84,16 @@ def evaluate(value) -> float:
     return out
 
 
-def numbers(value, what: str = "value"):
+def numbers(value, what: str | None = "value"):
     """`evaluate` applied to a number, an expression string, or nested lists of them.
 
-    For the validators of the spec schemas: an `ExpressionError` becomes a
-    ``ValueError`` whose message starts with ``what`` (the field's name).
+    For the validators of the spec schemas: an `ExpressionError` becomes an `InputError` whose
+    message starts with ``what`` (the field's name), or is the bare reason with ``what=None``
+    (a pydantic validator, whose error location already names the field).
     """
     if isinstance(value, list):
         return [numbers(x, what) for x in value]
     try:
         return evaluate(value)
     except ExpressionError as e:
-        raise InputError(f"{what}: {e}") from None
+        raise InputError(str(e) if what is None else f"{what}: {e}") from None

@@ -81,12 +81,12 @@ def matrix_of(field_name: str, value, n: int, *, mention_scalar: bool = False) -
         raise SpecError(f"{field_name}: {e}") from None
 
 
-def _read_numbers(cls, v, info):
-    return numbers(v, info.field_name)
+def _read_numbers(cls, v):
+    return numbers(v, None)  # the validation error's location names the field
 
 
-def _read_optional_numbers(cls, v, info):
-    return None if v is None else numbers(v, info.field_name)
+def _read_optional_numbers(cls, v):
+    return None if v is None else numbers(v, None)
 
 
 def number_fields(*fields: str, optional: bool = False):

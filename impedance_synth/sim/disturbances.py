@@ -36,6 +36,7 @@ import numpy as np
 
 from impedance_synth.core.validate import as_vector
 from impedance_synth.core.errors import SpecError
+from impedance_synth.opspace.plant import state_matrix
 from impedance_synth.opspace.maps import AXES, FrameHeight, FramePosition, JointCoordinates, Stack, TaskMap
 
 __all__ = ["Pulse", "Disturbance", "TaskForce", "FrameWrench", "larby_fig4", "larby_fig6",
@@ -383,9 +384,7 @@ def slowest_decay_rate(M, J_c, K, B) -> float:
     M = _matrix("M", M, (n, n))
     K_q = J_c.T @ _matrix("K", K, (N, N)) @ J_c
     D_q = J_c.T @ _matrix("B", B, (N, N)) @ J_c
-    A = np.block([[np.zeros((n, n)), np.eye(n)],
-                  [-np.linalg.solve(M, K_q), -np.linalg.solve(M, D_q)]])
-    lam = np.linalg.eigvals(A)
+    lam = np.linalg.eigvals(state_matrix(M, K_q, D_q))
     r = np.linalg.matrix_rank(J_c)
     lam = lam[np.argsort(np.abs(lam))][2 * (n - r):]
     return float(np.min(-lam.real)) if lam.size else 0.0

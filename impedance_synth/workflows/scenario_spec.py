@@ -32,10 +32,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Literal, Union
 
-from pydantic import Field, ValidationError, field_validator, model_validator
+from pydantic import Field, ValidationError, model_validator
 
 from impedance_synth.core.errors import InputError, SpecError
-from impedance_synth.core.expr import numbers
+from impedance_synth.methods.common import number_fields
 from impedance_synth.methods.schema import Num, StrictModel, read_yaml, spec_error_from_validation
 
 __all__ = ["PulseSpec", "GainsSpec", "ReferenceSpec", "SimulationSpec", "parse_simulation", "load_scenario",
@@ -52,10 +52,7 @@ class PulseSpec(StrictModel):
     start: Num = 0.0
     end: Num | None = None
 
-    @field_validator("value", "force", "torque", "start", "end", mode="before")
-    @classmethod
-    def _numbers(cls, v, info):
-        return None if v is None else numbers(v, info.field_name)
+    _num = number_fields("value", "force", "torque", "start", "end", optional=True)
 
     @model_validator(mode="after")
     def _one_kind(self) -> "PulseSpec":
@@ -78,10 +75,7 @@ class GainsSpec(StrictModel):
     k: list[Num]
     b: list[Num]
 
-    @field_validator("k", "b", mode="before")
-    @classmethod
-    def _numbers(cls, v, info):
-        return numbers(v, info.field_name)
+    _num = number_fields("k", "b")
 
 
 class ReferenceSpec(StrictModel):
@@ -93,10 +87,7 @@ class ReferenceSpec(StrictModel):
     plane: Literal["xy", "yz", "xz"] = "xy"
     ramp: float = Field(default=0.5, ge=0)  # s of ease-in
 
-    @field_validator("radius", "period", "ramp", mode="before")
-    @classmethod
-    def _numbers(cls, v, info):
-        return numbers(v, info.field_name)
+    _num = number_fields("radius", "period", "ramp")
 
 
 class SimulationSpec(StrictModel):
@@ -120,10 +111,7 @@ class SimulationSpec(StrictModel):
     reference: ReferenceSpec | None = None
     mapping: Literal["design", "complete", "classical"] = "design"
 
-    @field_validator("q0", "qd0", mode="before")
-    @classmethod
-    def _numbers(cls, v, info):
-        return None if v is None else numbers(v, info.field_name)
+    _num = number_fields("q0", "qd0", optional=True)
 
     @model_validator(mode="after")
     def _consistent(self) -> "SimulationSpec":

@@ -85,7 +85,7 @@ class DampingSpec(StrictModel):
     @field_validator("xi", mode="before")
     @classmethod
     def _xi(cls, v):
-        x = numbers(v, "xi")
+        x = numbers(v, None)
         vals = x if isinstance(x, list) else [x]
         if not vals:
             raise InputError("expected one damping ratio or one per mode")

@@ -25,7 +25,7 @@ class PointMassLink(StrictModel):
     @field_validator("mass", mode="before")
     @classmethod
     def _mass(cls, v):
-        m = numbers(v, "mass")
+        m = numbers(v, None)
         if not (isinstance(m, float) and m > 0):
             raise InputError(f"mass must be a positive number (kg), got {v!r}")
         return m
@@ -145,7 +145,7 @@ class FlexibleSpec(StrictModel):
             return None
         if not isinstance(v, list):
             raise InputError("pose must be a list of joint values (rad or m)")
-        return numbers(v, "pose")
+        return numbers(v, None)
 
 
 def _spec_error(e: ValidationError, source: str) -> SpecError:

@@ -35,7 +35,7 @@ class StudySpec(StrictModel):
         if isinstance(v, list):
             if not v:
                 raise InputError("expected at least one value")
-            return numbers(v, "values")
+            return numbers(v, None)
         return v
 
     @field_validator("values")
