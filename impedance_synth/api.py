@@ -22,111 +22,11 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
 
-from impedance_synth.core.errors import InputError, InputTypeError, SpecError
+from impedance_synth.core.errors import InputTypeError
+from impedance_synth.methods.problem import Problem, load
 
 __all__ = ["Problem", "load", "solve", "verify", "simulate", "certify", "sweep"]
-
-
-class Problem:
-    """A validated spec of one method, with the folder its relative paths (a URDF) are relative to.
-
-    Attributes
-    ----------
-    method : str
-        The spec's ``method:`` (``hinf``, ``damping``, ``modal`` or ``flexible``).
-    spec
-        The validated spec (the method's pydantic model).
-    base_dir : Path or None
-        Folder of the spec's relative paths; None for a mapping given without one.
-    source : str
-        Where the spec comes from (a path, or ``"mapping"``), for messages.
-    """
-
-    def __init__(self, method: str, spec: Any, base_dir: Path | None, source: str):
-        self.method, self.spec, self.base_dir, self.source = method, spec, base_dir, source
-
-    @property
-    def name(self) -> str:
-        """The spec's ``name`` (the stem of its result file)."""
-        return self.spec.name
-
-    @property
-    def module(self):
-        """The method module that parses, solves and verifies this spec."""
-        from impedance_synth.methods.registry import method_module
-
-        return method_module(self.method)
-
-    def solve(self, **options):
-        """Design and verify; ``options`` are the method's (e.g. ``solver=`` for ``hinf``).
-
-        Returns
-        -------
-        impedance_synth.methods.base.Result
-            With ``passed``, ``verify()``, ``write(path)`` and ``print()``.
-
-        Raises
-        ------
-        SpecError
-            An option the method does not take, or a spec the design refuses.
-        InfeasibleError, SolverFailedError
-            No design.
-        """
-        return self.module.solve(self.spec, self.base_dir, **options)
-
-    def simulate(self, scenario=None, *, run_name: str | None = None, **fields):
-        """`simulate` this problem's design (solved first); see `simulate`."""
-        return simulate(self, scenario, run_name=run_name, **fields)
-
-    def __repr__(self) -> str:
-        return f"Problem(method={self.method!r}, name={self.name!r}, source={self.source!r})"
-
-
-def _method_of_mapping(data: Mapping) -> str:
-    method = data.get("method", "hinf")
-    if not isinstance(method, str):
-        raise SpecError(f"method: must be a string, got {method!r}")
-    return method
-
-
-def load(source: str | Path | Mapping, base_dir: str | Path | None = None) -> Problem:
-    """Read and validate a spec of any method.
-
-    Parameters
-    ----------
-    source : path or mapping
-        A YAML spec file, or the same fields as a mapping.
-    base_dir : path, optional
-        With a mapping: the folder its relative paths are relative to.  A file's own folder is
-        used for a file.
-
-    Returns
-    -------
-    Problem
-
-    Raises
-    ------
-    SpecError
-        A wrong field (the message names it) or an unknown method.
-    InputTypeError
-        ``source`` is neither a path nor a mapping.
-    """
-    from impedance_synth.methods.registry import method_module, method_of_file
-
-    if isinstance(source, Mapping):
-        data = dict(source)
-        method = _method_of_mapping(data)
-        spec = method_module(method).parse_spec(data, source="spec")
-        return Problem(method, spec, None if base_dir is None else Path(base_dir), "mapping")
-    if isinstance(source, (str, Path)):
-        if base_dir is not None:
-            raise InputError("base_dir: goes with a mapping; a file's relative paths are relative to its folder")
-        method = method_of_file(source)
-        spec, folder = method_module(method).load_spec(source)
-        return Problem(method, spec, folder, str(source))
-    raise InputTypeError(f"source: expected a path or a mapping of spec fields, got {type(source).__name__}")
 
 
 def solve(source: str | Path | Mapping | Problem, **options):
@@ -168,7 +68,7 @@ def verify(result, **options):
     from impedance_synth.methods.registry import method_module
 
     doc, _ = _document(result)
-    return method_module(_method_of_mapping(doc)).verify(doc, **options)
+    return method_module(doc.get("method", "hinf")).verify(doc, **options)
 
 
 def _design(design):

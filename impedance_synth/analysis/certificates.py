@@ -129,10 +129,11 @@ def check_lmi_certificate(
 
     asym = float(np.max(np.abs(Q - Q.T)))
     qscale = float(np.max(np.abs(Q))) or 1.0
-    claims.append(Claim("Q symmetric", asym <= STRUCTURE_RTOL * qscale, f"max |Q − Qᵀ| = {asym:.3g}"))
+    claims.append(Claim("Q symmetric", asym <= STRUCTURE_RTOL * qscale, f"max |Q − Qᵀ| = {asym:.3g}",
+                        id="q_symmetric"))
     Qs = 0.5 * (Q + Q.T)
     min_eig_Q = float(np.linalg.eigvalsh(Qs)[0])
-    claims.append(Claim("Q ≻ 0", min_eig_Q > margin, f"λ_min(Q) = {min_eig_Q:.6g}"))
+    claims.append(Claim("Q ≻ 0", min_eig_Q > margin, f"λ_min(Q) = {min_eig_Q:.6g}", id="q_positive"))
 
     max_eig = np.empty(len(plants))
     ok = True
@@ -154,7 +155,8 @@ def check_lmi_certificate(
     lab = plants[worst].label or f"pose {worst + 1}"
     name = "M̄(P_i, γ, Q, L) ≺ 0 at every pose" if sample_time is None else (
         "sampled-data M̄_d(P_i, γ, Q, L) ≺ 0 at every pose")
-    claims.append(Claim(name, ok, f"max λ_max = {max_eig[worst]:.6g} at {lab} (γ = {g:.6g}, margin {margin:g})"))
+    claims.append(Claim(name, ok, f"max λ_max = {max_eig[worst]:.6g} at {lab} (γ = {g:.6g}, margin {margin:g})",
+                        id="lmi_certificate"))
     gamma_lmi = max(lmi_gamma(P, Qs, L, sample_time=sample_time) for P in plants)
     K = gain_matrix(Qs, L)
     k = b = None
@@ -165,20 +167,21 @@ def check_lmi_certificate(
         off = {name: _offdiag_max(X) for name, X in blocks.items()}
         worst_block = max(off, key=off.get)
         claims.append(Claim("Q11, Q12, Q22, L1, L2 diagonal", off[worst_block] <= STRUCTURE_RTOL * scale,
-                            f"largest off-diagonal entry {off[worst_block]:.3g} in {worst_block}"))
+                            f"largest off-diagonal entry {off[worst_block]:.3g} in {worst_block}", id="lmi_structure"))
         q12, l1, l2 = np.diag(blocks["Q12"]), np.diag(blocks["L1"]), np.diag(blocks["L2"])
-        claims.append(Claim("Q12 ≺ 0", bool(np.max(q12) < -margin), f"max diag(Q12) = {np.max(q12):.6g}"))
+        claims.append(Claim("Q12 ≺ 0", bool(np.max(q12) < -margin), f"max diag(Q12) = {np.max(q12):.6g}",
+                            id="q12_negative"))
         lmin = float(min(np.min(l1), np.min(l2)))
-        claims.append(Claim("L1, L2 ≻ 0", lmin > margin, f"min diag(L1, L2) = {lmin:.6g}"))
+        claims.append(Claim("L1, L2 ≻ 0", lmin > margin, f"min diag(L1, L2) = {lmin:.6g}", id="l_positive"))
         K1, K2 = K[:, :n], K[:, n:]
         k, b = np.diag(K1).copy(), np.diag(K2).copy()
         dscale = float(max(np.max(np.abs(k)), np.max(np.abs(b)))) if np.all(np.isfinite(K)) else math.nan
         offdiag_rel = max(_offdiag_max(K1), _offdiag_max(K2)) / dscale if dscale > 0 else math.inf
         claims.append(Claim("K = L Q⁻¹ = [diag(k) diag(b)]", bool(offdiag_rel <= GAIN_DIAG_RTOL),
-                            f"off-diagonal of K1, K2 relative to diagonal = {offdiag_rel:.3g}"))
+                            f"off-diagonal of K1, K2 relative to diagonal = {offdiag_rel:.3g}", id="gain_structure"))
         pos = bool(np.all(k > 0) and np.all(b > 0))
         claims.append(Claim("k > 0 and b > 0 (Lemma 1)", pos,
-                            f"min k = {np.min(k):.6g}, min b = {np.min(b):.6g}"))
+                            f"min k = {np.min(k):.6g}, min b = {np.min(b):.6g}", id="gains_positive"))
     return LmiCertificateCheck(
         claims=claims,
         max_eig=max_eig,
@@ -365,7 +368,7 @@ def _check_norms(plants, K, gamma, *, passivity: bool, passivity_required: bool,
         rates = [float(np.max(np.linalg.eigvals(P.A - P.B1 @ K).real)) for P in plants]
         iw = int(np.argmax(rates))
         claims.append(Claim("closed loop stable at every pose", bool(np.all(np.isfinite(norms))),
-                            f"largest pole real part {rates[iw]:.6g} 1/s at {_pose_name(labels, iw)}"))
+                            f"largest pole real part {rates[iw]:.6g} 1/s at {_pose_name(labels, iw)}", id="stable"))
     worst = float(np.max(norms)) if finite else math.nan
     if gamma is not None:
         iw = int(np.nanargmax(norms)) if finite and not np.all(np.isnan(norms)) else 0
@@ -373,7 +376,7 @@ def _check_norms(plants, K, gamma, *, passivity: bool, passivity_required: bool,
         name = "‖F_d → y‖∞ ≤ γ at every pose" + (" (continuous time; γ bounds the sampled loop)" if sampled else "")
         claims.append(Claim(name, holds,
                             f"worst {worst:.6g} at {_pose_name(labels, iw)} vs γ = {gamma:.6g} "
-                            f"(ratio {worst / gamma:.3g})", required=not sampled))
+                            f"(ratio {worst / gamma:.3g})", required=not sampled, id="hinf_norm"))
     radii = dnorms = None
     if sampled:
         rate = 1.0 / sample_time
@@ -385,17 +388,19 @@ def _check_norms(plants, K, gamma, *, passivity: bool, passivity_required: bool,
         ir = int(np.nanargmax(radii)) if not np.all(np.isnan(radii)) else 0
         claims.append(Claim(f"sampled loop stable at {rate:g} Hz at every pose (zero-order hold)",
                             finite and bool(np.all(radii < 1.0)),
-                            f"largest spectral radius {radii[ir]:.9g} at {_pose_name(labels, ir)} (must be < 1)"))
+                            f"largest spectral radius {radii[ir]:.9g} at {_pose_name(labels, ir)} (must be < 1)",
+                            id="sampled_stable"))
         if gamma is not None:
             idn = int(np.nanargmax(dnorms)) if not np.all(np.isnan(dnorms)) else 0
             dworst = float(np.max(dnorms)) if finite else math.nan
             claims.append(Claim(f"sampled ‖F_d → y‖ ≤ γ at {rate:g} Hz at every pose", finite and bool(np.all(dnorms <= gamma)),
                                 f"worst ℓ2 gain {dworst:.6g} at {_pose_name(labels, idn)} vs γ = {gamma:.6g} "
-                                f"(ratio {dworst / gamma:.3g})"))
+                                f"(ratio {dworst / gamma:.3g})", id="sampled_data"))
     else:
         claims.append(Claim("control rate", False,
                             "none given: certified for a continuous-time controller only; a digital controller "
-                            "at a fixed rate can lose stability (set synthesis.control_rate, Hz)", required=False))
+                            "at a fixed rate can lose stability (set synthesis.control_rate, Hz)", required=False,
+                            id="control_rate"))
     if passivity and finite:
         checks = [is_positive_real(P, K, kyp=kyp) for P in plants]
         bad = [_pose_name(labels, i) for i, c in enumerate(checks) if not c.passive]
@@ -407,7 +412,8 @@ def _check_norms(plants, K, gamma, *, passivity: bool, passivity_required: bool,
             name += " (not guaranteed by LMI 1)"
         claims.append(Claim(name, not bad,
                             f"min λ_min(G + Gᴴ) on the grid = {fmin:.3g}{kyp_txt}"
-                            + (f"; fails at {', '.join(bad)}" if bad else ""), required=passivity_required))
+                            + (f"; fails at {', '.join(bad)}" if bad else ""), required=passivity_required,
+                            id="positive_real"))
     return GainReport(
         claims=claims, norms=norms, worst_norm=worst, gamma=gamma,
         labels=labels, K=K, passivity=checks, sample_time=sample_time, spectral_radii=radii,
@@ -462,7 +468,7 @@ def verify_gains(
     claims = []
     for name, v in (("k", k), ("b", b)):
         claims.append(Claim(f"{name} finite and > 0", bool(np.all(np.isfinite(v)) and np.all(v > 0)),
-                            f"{name} = {np.array2string(v, precision=6)}"))
+                            f"{name} = {np.array2string(v, precision=6)}", id=f"{name}_positive"))
     K = np.hstack([np.diag(k), np.diag(b)])
     rep = _check_norms(plants, K, gamma, passivity=True, passivity_required=True, kyp=kyp, sample_time=sample_time)
     rep.claims = claims + rep.claims
@@ -508,7 +514,8 @@ def verify_design(
     dev = float(np.max(np.abs(K - cert.K))) if K.shape == cert.K.shape else math.inf
     consistent = bool(dev <= CONSISTENCY_RTOL * kscale)
     claims = list(cert.claims)
-    claims.append(Claim("design.K = L Q⁻¹", consistent, f"max deviation {dev:.3g} (largest gain {kscale:.6g})"))
+    claims.append(Claim("design.K = L Q⁻¹", consistent, f"max deviation {dev:.3g} (largest gain {kscale:.6g})",
+                        id="gain_consistency"))
     diag = design.structure == "diagonal"
     gains = _check_norms(plants, cert.K, design.gamma, passivity=True, passivity_required=diag, kyp=kyp,
                          sample_time=h)
@@ -517,7 +524,7 @@ def verify_design(
     claims.append(Claim("true worst-case norm ≤ smallest certified γ (Q, L)" if h is None else
                         "true worst-case sampled ℓ2 gain ≤ smallest certified γ (Q, L)",
                         bool(worst <= cert.gamma_lmi * (1 + NORM_VS_LMI_RTOL)),
-                        f"{worst:.6g} vs {cert.gamma_lmi:.6g}"))
+                        f"{worst:.6g} vs {cert.gamma_lmi:.6g}", id="norm_vs_lmi"))
     return DesignReport(
         claims=claims, gamma=design.gamma, gamma_lmi=cert.gamma_lmi,
         worst_norm=gains.worst_norm, norms=gains.norms, certificate=cert, gains=gains,

@@ -475,19 +475,22 @@ def positive_real(sys, *, kyp: bool = True, solver: str | None = None, n_omega: 
     kt = kyp_test(None, rtol=rtol, solver=solver, realization=sp) if kyp else None
     agree = None if kt is None else bool(kt.passive == ft.passive)
     claims = [
-        Claim("no pole in Re s > 0", ft.rhp_poles == 0, f"{ft.rhp_poles} pole(s) in the right half-plane"),
+        Claim("no pole in Re s > 0", ft.rhp_poles == 0, f"{ft.rhp_poles} pole(s) in the right half-plane",
+              id="no_rhp_pole"),
         Claim("imaginary-axis poles simple, residues ⪰ 0", ft.residues_ok,
               "none" if not ft.axis_poles.size else
-              f"at ω = {', '.join(f'{w:.4g}' for w in ft.axis_poles)} rad/s, min residue eigenvalue {ft.residue_min_eig:.4g}"),
+              f"at ω = {', '.join(f'{w:.4g}' for w in ft.axis_poles)} rad/s, min residue eigenvalue {ft.residue_min_eig:.4g}",
+              id="axis_poles"),
         Claim("Y(jω) + Y(jω)ᴴ ⪰ −2δ on the axis", bool(ft.min_eig >= -ft.delta),
               f"min ½λ_min = {ft.min_eig:.4g} at ω = {ft.omega_at_min:.4g} rad/s (δ = {ft.delta:.3g}, "
-              f"{ft.n_frequencies} frequencies)"),
+              f"{ft.n_frequencies} frequencies)", id="positive_real"),
     ]
     if kt is not None:
         claims.append(Claim("KYP certificate P ⪰ 0 (cvxpy, re-checked)", kt.passive,
-                            f"status {kt.status} ({kt.solver}), max eig {kt.max_eig:.3g}, min eig P {kt.min_eig_P:.3g}"))
+                            f"status {kt.status} ({kt.solver}), max eig {kt.max_eig:.3g}, min eig P {kt.min_eig_P:.3g}",
+                            id="kyp_certificate"))
         claims.append(Claim("frequency test and KYP LMI agree", bool(agree),
                             f"frequency {'passive' if ft.passive else 'not passive'}, "
-                            f"KYP {'passive' if kt.passive else 'not passive'}"))
+                            f"KYP {'passive' if kt.passive else 'not passive'}", id="kyp_agree"))
     passive = ft.passive and (kt is None or kt.passive)
     return PositiveRealCheck(bool(passive), ft, kt, agree, sp.n_minimal, sp.poles, claims)

@@ -19,14 +19,30 @@ class Claim:
 
     A claim with ``required=False`` is reported for information (e.g. passivity of an LMI 1
     design, which the theory does not promise) and does not enter a report's ``passed``.
+
+    Attributes
+    ----------
+    name : str
+        The readable statement (e.g. ``"‖F_d → y‖∞ ≤ γ at every pose"``).
+    holds : bool
+    detail : str
+        The numbers behind the verdict.
+    required : bool
+        Enters the report's ``passed``.
+    id : str
+        A stable identifier of the kind of claim (e.g. ``"hinf_norm"``, ``"positive_real"``,
+        ``"sampled_data"``), for code that looks claims up (`Report.claim`); ``""`` when none.
+        Not part of `to_dict`: the stored result documents keep their fields.
     """
 
     name: str
     holds: bool
     detail: str
     required: bool = True
+    id: str = ""
 
     def to_dict(self) -> dict:
+        """``name``, ``holds``, ``detail`` and ``required`` (the stored form; ``id`` is not stored)."""
         return {"name": self.name, "holds": bool(self.holds), "detail": self.detail, "required": self.required}
 
     def __str__(self) -> str:
@@ -58,12 +74,22 @@ class Report:
         """The required claims that do not hold."""
         return [c for c in self.claims if c.required and not c.holds]
 
-    def claim(self, name: str) -> Claim:
-        """The claim called ``name``; `KeyError` listing the names otherwise."""
+    def claim(self, key: str) -> Claim:
+        """The first claim whose ``id`` (or, failing that, whose ``name``) is ``key``.
+
+        Raises
+        ------
+        KeyError
+            No such claim; the message lists the ids and names.
+        """
         for c in self.claims:
-            if c.name == name:
+            if c.id and c.id == key:
                 return c
-        raise KeyError(f"no claim {name!r}; the claims are: {', '.join(c.name for c in self.claims)}")
+        for c in self.claims:
+            if c.name == key:
+                return c
+        known = ", ".join(f"{c.id} ({c.name})" if c.id else c.name for c in self.claims)
+        raise KeyError(f"no claim {key!r}; the claims are: {known}")
 
     def to_dict(self) -> dict:
         return {"passed": self.passed, "claims": [c.to_dict() for c in self.claims]}
