@@ -18,7 +18,12 @@ Three measurements, printed as markdown tables and written to
    solver time sums them.
 2. **Minimised γ directly vs a bisection on γ** (feasibility SDPs at fixed γ under the same
    gain limits) to the same relative tolerance, by ``synthesize`` on the same plants.
-3. **``impedance-synth demo``** as a subprocess (what ``make demo`` runs), wall time including
+3. **Constraint generation over poses vs one SDP on every pose vs a plain cvxpy + CVXOPT LMI 2**
+   (the baseline of issue 11: one ``cp.bmat`` per pose, γ minimised under the same limits), on the
+   same poses q* + U(±0.15 rad) (``--ws-sizes``, default 50 and 500; ``--ws-spread``), by
+   ``synthesize`` in-process: wall time, γ*, rounds, working-set size and the ratios against the
+   baseline.  ``--only-working-set`` runs this measurement alone.
+4. **``impedance-synth demo``** as a subprocess (what ``make demo`` runs), wall time including
    the interpreter start and the imports.
 
 Poses.  Pose 1 is the paper's q*; the others are q* + U(−0.3, 0.3) rad on every joint from a
@@ -465,6 +470,84 @@ def bench_demo(runs: int, log) -> dict:
 
 
 # --------------------------------------------------------------------------------------------
+# 3. Constraint generation over poses vs every pose vs a plain cvxpy + CVXOPT baseline
+# --------------------------------------------------------------------------------------------
+
+WS_SIZES = (50, 500)
+WS_SPREAD = 0.15
+
+
+def baseline_lmi2(plants, k_max: float, b_max: float, margin: float = 1e-6) -> float:
+    """min γ of LMI 2 under k ≤ k_max, b ≤ b_max as a plain cvxpy model solved by CVXOPT; returns γ*."""
+    import cvxpy as cp
+
+    n = plants[0].n
+    q11, q12, q22, l1, l2 = (cp.Variable(n) for _ in range(5))
+    g = cp.Variable(nonneg=True)
+    Q = cp.bmat([[cp.diag(q11), cp.diag(q12)], [cp.diag(q12), cp.diag(q22)]])
+    L = cp.hstack([cp.diag(l1), cp.diag(l2)])
+    cons = [Q >> margin * np.eye(2 * n), q12 <= -margin, l1 >= margin, l2 >= margin,
+            k_max * q11 + b_max * q12 - l1 >= 0, k_max * q12 + b_max * q22 - l2 >= 0]
+    for P in plants:
+        m, p = P.n_inputs, P.n_outputs
+        S = P.A @ Q - P.B1 @ L
+        M = cp.bmat([[S + S.T, P.B2, Q @ P.C.T], [P.B2.T, -g * np.eye(m), np.zeros((m, p))],
+                     [P.C @ Q, np.zeros((p, m)), -g * np.eye(p)]])
+        cons.append(M << -margin * np.eye(M.shape[0]))
+    prob = cp.Problem(cp.Minimize(g), cons)
+    prob.solve(solver="CVXOPT")
+    return float(g.value)
+
+
+def bench_working_set(doc, sizes, spread, max_cond, seed, log) -> list[dict]:
+    """Working set, every pose, and the baseline on the same plants; wall seconds of ``synthesize``."""
+    from impedance_synth.design.hinf import GainLimits, synthesize
+    from impedance_synth.methods.build import build_problem
+    from impedance_synth.methods.schema import parse_spec
+
+    limits = GainLimits(k_max=K_MAX, b_max=B_MAX)
+    poses, _ = sample_poses(doc, max(sizes), spread=spread, max_cond=max_cond, seed=seed)
+    rows = []
+    for n in sizes:
+        plants = build_problem(parse_spec(case_spec(doc, poses[:n], "min"))).plants
+        row: dict = {"n_poses": n}
+        for key, ws in (("working_set", True), ("all_poses", False)):
+            log(f"{key}, min γ, {n} poses ...")
+            t0 = time.perf_counter()
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                d = synthesize(plants, "minimize", limits=limits, working_set=ws)
+            row[key] = {"wall_s": time.perf_counter() - t0, "gamma": d.gamma, "rounds": d.rounds,
+                        "working_set": len(d.working_set), "n_solves": d.n_solves, "solver_s": d.solve_time,
+                        "setup_s": d.setup_time, "binding": [i + 1 for i in d.binding_poses],
+                        "certified": bool(d.certified)}
+        log(f"baseline (plain cvxpy + CVXOPT), {n} poses ...")
+        t0 = time.perf_counter()
+        g = baseline_lmi2(plants, K_MAX, B_MAX)
+        row["baseline"] = {"wall_s": time.perf_counter() - t0, "gamma": g}
+        base = row["baseline"]["wall_s"]
+        row["speedup_working_set"] = base / row["working_set"]["wall_s"]
+        row["speedup_all_poses"] = base / row["all_poses"]["wall_s"]
+        row["gamma_rel_diff"] = row["working_set"]["gamma"] / row["all_poses"]["gamma"] - 1.0
+        rows.append(row)
+    return rows
+
+
+def table_working_set(rows) -> str:
+    lines = ["| poses | working set s | all poses s | baseline s | baseline / working set | baseline / all poses "
+             "| γ* working set | γ* all poses (rel. diff) | γ* baseline | rounds | working-set size | SDPs | binding |",
+             "|" + "---|" * 13]
+    for r in rows:
+        w, a, b = r["working_set"], r["all_poses"], r["baseline"]
+        lines.append(
+            f"| {r['n_poses']} | {w['wall_s']:.2f} | {a['wall_s']:.2f} | {b['wall_s']:.2f} "
+            f"| {r['speedup_working_set']:.1f}× | {r['speedup_all_poses']:.2f}× | {w['gamma']:.7g} "
+            f"| {a['gamma']:.7g} ({r['gamma_rel_diff']:+.1e}) | {b['gamma']:.7g} | {w['rounds']} | {w['working_set']} "
+            f"| {w['n_solves']} | {', '.join(map(str, w['binding']))} |")
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------------------------
 # Report
 # --------------------------------------------------------------------------------------------
 
@@ -546,10 +629,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=SEED)
     ap.add_argument("--quick", action="store_true",
                     help="smaller defaults: sizes 1,10, bisection on 1 pose, stages on 10, one demo run")
+    ap.add_argument("--ws-sizes", type=_sizes, default=WS_SIZES,
+                    help="pose counts of the working-set comparison (default 50,500)")
+    ap.add_argument("--ws-spread", type=float, default=WS_SPREAD,
+                    help=f"pose spread of the working-set comparison, rad (default {WS_SPREAD})")
+    ap.add_argument("--only-working-set", action="store_true", help="run the working-set comparison alone")
     ap.add_argument("--out", type=Path, default=DEFAULT_OUT, help="JSON output (default benchmarks/results/)")
     ap.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
     if "--quick" in (sys.argv[1:] if argv is None else argv):
-        ap.set_defaults(sizes=(1, 10), bisect_poses=1, stages_poses=10, demo_runs=1)
+        ap.set_defaults(sizes=(1, 10), bisect_poses=1, stages_poses=10, demo_runs=1, ws_sizes=(50,))
     a = ap.parse_args(argv)
     solvers = [s.strip().upper() for s in a.solvers.split(",") if s.strip()]
 
@@ -561,6 +649,12 @@ def main(argv: list[str] | None = None) -> int:
     commit = _git_commit()
     t_start = time.perf_counter()
     doc = base_spec()
+    ws_rows = bench_working_set(doc, a.ws_sizes, a.ws_spread, a.max_cond, a.seed, log)
+    if a.only_working_set:
+        print("### constraint generation over poses vs every pose vs plain cvxpy + CVXOPT (min γ, "
+              f"k_max = {K_MAX:g}, b_max = {B_MAX:g}; poses q* ± {a.ws_spread:g} rad; wall s)\n")
+        print(table_working_set(ws_rows))
+        return 0
     poses, pose_stats = sample_poses(doc, max(max(a.sizes), a.bisect_poses, a.stages_poses, 1), spread=a.spread,
                                      max_cond=a.max_cond, seed=a.seed)
     scale = bench_scale(doc, poses, solvers, a.sizes, a.budget, log)
@@ -583,6 +677,9 @@ def main(argv: list[str] | None = None) -> int:
     if bisect:
         print(f"\n### min γ directly vs bisection on γ (relative tolerance {BISECT_RTOL:g}, `synthesize` only)\n")
         print(table_bisection(bisect))
+    print(f"\n### constraint generation over poses vs every pose vs plain cvxpy + CVXOPT (min γ, poses q* ± "
+          f"{a.ws_spread:g} rad; wall s, one run each)\n")
+    print(table_working_set(ws_rows))
     if demo:
         runs = ", ".join(f"{w:.2f}" for w in demo["runs_s"])
         print(f"\n### `impedance-synth demo` (subprocess, imports included): {runs} s; median "
@@ -598,7 +695,7 @@ def main(argv: list[str] | None = None) -> int:
         "settings": {"sizes": list(a.sizes), "solvers": solvers, "budget_s": a.budget, "gamma_fixed": GAMMA_FIXED,
                      "gain_limits": {"k_max": K_MAX, "b_max": B_MAX}, "bisect_rtol": BISECT_RTOL,
                      "bisect_poses": a.bisect_poses, "stages_poses": a.stages_poses, "poses": pose_stats},
-        "scale": scale, "stages": stages, "bisection": bisect, "demo": demo, "targets": tg,
+        "scale": scale, "working_set": ws_rows, "stages": stages, "bisection": bisect, "demo": demo, "targets": tg,
         "environment": {**_versions(), "commit": commit, "loadavg_start": load0, "loadavg_end": load1},
         "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
     }

@@ -5,7 +5,6 @@ restores ``sys.modules``."""
 
 from __future__ import annotations
 
-import pytest
 from paths import PROBLEMS
 
 pytest_plugins = ["pytester"]

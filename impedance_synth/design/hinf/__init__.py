@@ -17,7 +17,9 @@ The modules, bottom to top:
 
 * `limits` — `GainLimits` and the limits a design sits on;
 * `lmi` — M̄ (8) and its sampled-data counterpart, described once and assembled by numpy
-  (`lmi_matrix`) and cvxpy; `lmi_gamma`; the round-off-robust certification test;
+  (`lmi_matrix`, stacked over poses by `lmi_stack`) and cvxpy; `lmi_gamma`; the round-off-robust
+  certification test;
+* `working_set` — constraint generation over the poses (working set, batched check, binding poses);
 * `sdp` — the cvxpy problem (variables, structure, limits, one M̄ per pose) and its solve;
 * `certificate` — `HinfDesign` and the design a certificate (Q, L, γ) states;
 * `solve` — the solve paths: one SDP, min γ, the compliance bisection;

@@ -17,6 +17,7 @@ from impedance_synth.core.errors import DimensionError, InputError, InputTypeErr
 from impedance_synth.core.validate import as_matrix
 from impedance_synth.design.hinf.limits import ACTIVE_RTOL, Bounds, GainLimits, active_limits
 from impedance_synth.design.hinf.lmi import lmi_gamma, max_eigs
+from impedance_synth.design.hinf.working_set import WorkingSet, binding_poses
 from impedance_synth.opspace.plant import LinearPlant
 
 __all__ = ["HinfDesign", "certificate_design", "check_plants", "gains_of", "make_design"]
@@ -61,7 +62,18 @@ class HinfDesign:
         Gain limits met within ``ACTIVE_RTOL`` (relative), e.g. ``"k_max[1]"`` with
         coordinates numbered from 1, or ``"norm_max"``.
     n_solves : int
-        Number of SDPs solved (1 unless the bisection of objective "compliant").
+        Number of SDPs solved: the rounds of constraint generation, the re-solves against
+        round-off and the steps of a bisection (objective "compliant", the min-γ fallback).
+    rounds : int
+        Rounds of constraint generation over the poses: times a working set was solved and
+        every pose checked at the answer (`impedance_synth.design.hinf.working_set`).
+    working_set : list of int
+        Indices (from 0) of the poses whose LMIs were in the final SDP; every pose when the
+        working set grew to all of them or constraint generation was off.
+    binding_poses : list of int
+        Indices (from 0) of the poses whose LMI is active at the certificate, recomputed from
+        ``lmi_max_eig`` (:func:`impedance_synth.design.hinf.working_set.binding_poses`): where
+        the design is tight.
     n_poses : int
         Number of linearisations in the LMI.
     labels : list of str
@@ -98,6 +110,9 @@ class HinfDesign:
     margin: float
     active_limits: list[str] = field(default_factory=list)
     n_solves: int = 1
+    rounds: int = 1
+    working_set: list[int] = field(default_factory=list)
+    binding_poses: list[int] = field(default_factory=list)
     n_poses: int = 0
     labels: list[str] = field(default_factory=list)
     lmi_max_eig: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -125,6 +140,9 @@ class HinfDesign:
             lines.append(f"  ‖K‖₂ = {np.linalg.norm(self.K, 2):.6g}")
         if self.active_limits:
             lines.append(f"  active limits: {', '.join(self.active_limits)}")
+        binding = ", ".join(self.labels[i] or str(i + 1) for i in self.binding_poses)
+        lines.append(f"  binding poses: {binding or 'none'}; working set {len(self.working_set)} of "
+                     f"{self.n_poses} poses after {self.rounds} round(s)")
         lines.append(
             f"  {self.n_solves} solve(s): {self.solve_time:.3f} s in solver, {self.setup_time:.3f} s setup; "
             f"max eig M̄ = {np.max(self.lmi_max_eig):.3g}"
@@ -163,29 +181,37 @@ def gains_of(Q: np.ndarray, L: np.ndarray) -> np.ndarray:
 
 def certificate_design(plants, *, structure: str, objective: str, Q, L, gamma: float, gamma_requested,
                        status: str, solver: str, margin: float, limits: GainLimits | None = None,
-                       sample_time: float | None = None, n_solves: int = 1) -> HinfDesign:
+                       sample_time: float | None = None, n_solves: int = 1, rounds: int = 1,
+                       working_set=None) -> HinfDesign:
     """The `HinfDesign` a stored certificate (Q, L, γ) states, its derived numbers recomputed.
 
     ``K = L Q⁻¹``, k, b, the re-assembled M̄'s largest eigenvalues, ``gamma_lmi`` and the active
     limits are computed exactly as :func:`impedance_synth.design.hinf.synthesize` computes them for its answer, so a result
-    file can be compared with them field by field.  Timings are NaN (not known).
+    file can be compared with them field by field, and so are the binding poses.  Timings are NaN
+    (not known); ``n_solves``, ``rounds`` and ``working_set`` (pose indices from 0; default every
+    pose) say how the certificate was found and are taken as given.
     """
     plants = check_plants(plants)
     Q = as_matrix("Q", Q, (2 * plants[0].n, 2 * plants[0].n))
     L = as_matrix("L", L, (plants[0].n, 2 * plants[0].n))
     bounds = Bounds.resolve(limits, plants[0].n)
+    ws = WorkingSet(len(plants), list(range(len(plants))) if working_set is None else sorted(working_set),
+                    rounds=rounds, solves=n_solves)
     return make_design(plants, structure, objective, Q, L, float(gamma), gamma_requested, status, solver, math.nan,
-                   math.nan, float(margin), bounds, limits, n_solves=n_solves, sample_time=sample_time)
+                       math.nan, float(margin), bounds, limits, n_solves=n_solves, sample_time=sample_time,
+                       working_set=ws)
 
 
 def make_design(plants, structure, obj, Q, L, g, g_req, status, solver, solve_time, setup_time, margin, bounds,
-            limits, *, n_solves, scale=None, sample_time=None) -> HinfDesign:
+            limits, *, n_solves, scale=None, sample_time=None, working_set: WorkingSet | None = None) -> HinfDesign:
     K = gains_of(Q, L)
     n = plants[0].n
     if structure == "diagonal":
         k, b = np.diag(K[:, :n]).copy(), np.diag(K[:, n:]).copy()
     else:
         k = b = None
+    lam = max_eigs(plants, g, Q, L, sample_time)
+    ws = WorkingSet(len(plants), list(range(len(plants)))) if working_set is None else working_set
     return HinfDesign(
         structure=structure,
         objective=obj,
@@ -203,9 +229,12 @@ def make_design(plants, structure, obj, Q, L, g, g_req, status, solver, solve_ti
         margin=margin,
         active_limits=active_limits(k, b, Q, L, bounds, ACTIVE_RTOL),
         n_solves=n_solves,
+        rounds=max(ws.rounds, 1),
+        working_set=list(ws.active),
+        binding_poses=binding_poses(lam),
         n_poses=len(plants),
         labels=[P.label for P in plants],
-        lmi_max_eig=max_eigs(plants, g, Q, L, sample_time),
+        lmi_max_eig=lam,
         gamma_lmi=max(lmi_gamma(P, Q, L, sample_time=sample_time) for P in plants),
         scale=scale,
         limits=limits,

@@ -8,6 +8,7 @@ from impedance_synth.core.errors import InfeasibleError, SolverFailedError
 from impedance_synth.design.hinf.limits import Bounds
 from impedance_synth.design.hinf.lmi import max_eigs
 from impedance_synth.design.hinf.solve import min_gamma, rate_text
+from impedance_synth.design.hinf.working_set import WorkingSet
 
 __all__ = ["DIAGNOSIS_POSES", "diagnose"]
 
@@ -16,7 +17,8 @@ __all__ = ["DIAGNOSIS_POSES", "diagnose"]
 DIAGNOSIS_POSES = 3
 
 
-def diagnose(plants, structure, gamma, bounds: Bounds, margin, solver, options, h) -> dict:
+def diagnose(plants, structure, gamma, bounds: Bounds, margin, solver, options, h, *,
+             working_set: bool = True) -> dict:
     """Why no design meets ``gamma``: what binds at the smallest γ reachable (see synthesize).
 
     Relaxing γ is the natural relaxation of the problem: γ* = min γ under the same structure,
@@ -24,7 +26,8 @@ def diagnose(plants, structure, gamma, bounds: Bounds, margin, solver, options, 
     the poses whose M̄ evaluated at the requested γ has the largest eigenvalue are those that
     bind most, and the limits the gains sit on are the ones that keep γ from going lower.  If
     even min γ is infeasible, no gains within the limits make every pose's (sampled) loop
-    satisfy the LMI at any γ.  Without limits in continuous time the relaxation is unbounded
+    satisfy the LMI at any γ.  ``working_set`` as in synthesize (constraint generation over the
+    poses for the min γ).  Without limits in continuous time the relaxation is unbounded
     (γ → 0 with infinite gains) and nothing is reported.
     """
     out: dict = {"best_gamma": None, "worst_poses": [], "active_limits": [], "limits_alone": False, "text": ""}
@@ -32,7 +35,8 @@ def diagnose(plants, structure, gamma, bounds: Bounds, margin, solver, options, 
     if not bounded and h is None:
         return out
     try:
-        best = min_gamma(plants, structure, bounds, None, margin, solver, options, h, start=gamma)
+        best = min_gamma(plants, structure, bounds, None, margin, solver, options, h, start=gamma,
+                         ws=WorkingSet.start(plants, working_set))
     except InfeasibleError:
         out["limits_alone"] = True
         out["text"] = ("Even with γ free no gains within the limits satisfy the LMI at every pose"

@@ -20,7 +20,8 @@ from impedance_synth.design.sampled import zoh
 from impedance_synth.opspace.plant import LinearPlant
 
 __all__ = ["CERTIFICATE_RTOL", "DEFAULT_MARGIN", "certified_robustly", "check_gamma", "jacobi_scaled",
-           "lmi_blocks", "lmi_constraints", "lmi_gamma", "lmi_matrix", "max_eigs", "robust_margin"]
+           "lmi_blocks", "lmi_constraints", "lmi_gamma", "lmi_matrix", "lmi_stack", "max_eigs",
+           "robust_margin"]
 
 
 #: Absolute margin ε that turns the strict LMIs into non-strict ones (see :func:`impedance_synth.design.hinf.synthesize`).
@@ -202,32 +203,34 @@ def lmi_gamma(plant: LinearPlant, Q, L, *, sample_time: float | None = None) -> 
     return float(np.linalg.norm(Y, 2) ** 2)
 
 
+def lmi_stack(plants, gamma, Q, L, sample_time=None) -> np.ndarray:
+    """``M̄(P_i, γ, Q, L)`` of every pose stacked, symmetrised: shape (P, s, s) (`lmi_blocks`, numpy)."""
+    M = np.stack([np.block(lmi_blocks(P, gamma, Q, L, sample_time=sample_time)) for P in plants])
+    return 0.5 * (M + np.swapaxes(M, 1, 2))
+
+
 def max_eigs(plants, gamma, Q, L, sample_time=None) -> np.ndarray:
-    out = np.empty(len(plants))
-    for i, P in enumerate(plants):
-        M = lmi_matrix(P, gamma, Q, L, sample_time=sample_time)
-        out[i] = np.linalg.eigvalsh(0.5 * (M + M.T))[-1]
-    return out
+    """``λ_max(M̄(P_i, γ, Q, L))`` of every pose, shape (P,): one batched ``eigvalsh`` over `lmi_stack`."""
+    return np.linalg.eigvalsh(lmi_stack(plants, gamma, Q, L, sample_time))[:, -1]
 
 
 def jacobi_scaled(M: np.ndarray) -> np.ndarray:
-    """``S M S`` with ``S = diag(|M_ii|)^(−1/2)`` (entries with a zero diagonal left unscaled)."""
-    d = np.sqrt(np.abs(np.diag(M)))
-    d[d == 0.0] = 1.0
-    return M / np.outer(d, d)
+    """``S M S`` with ``S = diag(|M_ii|)^(−1/2)`` (entries with a zero diagonal left unscaled).
+
+    ``M`` has shape (s, s) or a stack (P, s, s); each matrix is scaled by its own diagonal.
+    """
+    d = np.sqrt(np.abs(np.diagonal(M, axis1=-2, axis2=-1)))
+    d = np.where(d == 0.0, 1.0, d)
+    return M / (d[..., :, None] * d[..., None, :])
 
 
 def certified_robustly(plants, gamma, Q, L, sample_time=None) -> bool:
     """λ_max(S M̄_i S) ≤ −CERTIFICATE_RTOL·‖S M̄_i S‖₂ at every pose (see CERTIFICATE_RTOL)."""
-    for P in plants:
-        Ms = jacobi_scaled(lmi_matrix(P, gamma, Q, L, sample_time=sample_time))
-        lam = np.linalg.eigvalsh(0.5 * (Ms + Ms.T))
-        if lam[-1] > -CERTIFICATE_RTOL * float(np.max(np.abs(lam))):
-            return False
-    return True
+    lam = np.linalg.eigvalsh(jacobi_scaled(lmi_stack(plants, gamma, Q, L, sample_time)))
+    return bool(np.all(lam[:, -1] <= -CERTIFICATE_RTOL * np.max(np.abs(lam), axis=1)))
 
 
 def robust_margin(plants, gamma, Q, L, sample_time=None) -> float:
     """An absolute margin large against round-off at this scale: CERTIFICATE_RTOL·max_i ‖M̄_i‖₂."""
-    return CERTIFICATE_RTOL * max(
-        float(np.linalg.norm(lmi_matrix(P, gamma, Q, L, sample_time=sample_time), 2)) for P in plants)
+    lam = np.linalg.eigvalsh(lmi_stack(plants, gamma, Q, L, sample_time))
+    return CERTIFICATE_RTOL * float(np.max(np.abs(lam)))

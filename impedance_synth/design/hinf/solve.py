@@ -1,7 +1,8 @@
 """The solve paths of :func:`impedance_synth.design.hinf.synthesize`.
 
-* `solve_direct`: one SDP (fixed γ, or min γ with γ a variable), solved again with a margin
-  relative to ‖M̄‖ when the answer certifies γ only to round-off;
+* `solve_direct`: one SDP (fixed γ, or min γ with γ a variable) by constraint generation over
+  the poses (`impedance_synth.design.hinf.working_set`), solved again with a margin relative to
+  ‖M̄‖ when the answer certifies γ only to round-off;
 * `min_gamma`: the direct min-γ SDP, or a geometric bisection on γ when a solver stops on it;
 * `compliant`: the geometric bisection on the compliance scale s (objective "compliant");
 * `geometric_search`: the one bracket-and-bisect both bisections use.
@@ -20,6 +21,7 @@ from impedance_synth.design.hinf.certificate import HinfDesign, make_design
 from impedance_synth.design.hinf.limits import Bounds
 from impedance_synth.design.hinf.lmi import certified_robustly, robust_margin
 from impedance_synth.design.hinf.sdp import INFEASIBLE, SOLVED, build_sdp, run_sdp, sdp_values
+from impedance_synth.design.hinf.working_set import WorkingSet, generate
 
 __all__ = ["COMPLIANT_RTOL", "GAMMA_BISECTION_RTOL", "compliant", "geometric_search", "min_gamma", "rate_text",
            "solve_direct"]
@@ -45,45 +47,59 @@ def rate_text(h) -> str:
     return "" if h is None else f", sampled at {1.0 / h:g} Hz"
 
 
-def solve_direct(plants, structure, obj, g_req, bounds, limits, margin, name, options, h) -> HinfDesign:
-    """One SDP (fixed γ or min γ), solved again with a relative margin if round-off needs it."""
+def solve_direct(plants, structure, obj, g_req, bounds, limits, margin, name, options, h,
+                 ws: WorkingSet | None = None) -> HinfDesign:
+    """One SDP (fixed γ or min γ) by constraint generation over the poses of ``ws``
+    (`impedance_synth.design.hinf.working_set`; default: a fresh working set), solved again with
+    a relative margin if round-off needs it.  Infeasible on the working set is infeasible."""
+    ws = WorkingSet.start(plants) if ws is None else ws
     what = (f"{'LMI 2' if structure == 'diagonal' else 'LMI 1'} with {len(plants)} pose(s), "
             f"{gamma_text(g_req)}{rate_text(h)}")
     lmi_margin = margin
     solve_time = setup_time = 0.0
-    for n_solves in range(1, 2 + CERTIFICATE_RETRIES):
-        sdp = build_sdp(plants, structure, g_req, bounds, margin, lmi_margin=lmi_margin, sample_time=h)
+    status = None
+
+    def solve_on(subset):
+        nonlocal solve_time, setup_time, status
+        sdp = build_sdp(subset, structure, g_req, bounds, margin, lmi_margin=lmi_margin, sample_time=h)
+        ws.solves += 1
         out = run_sdp(sdp, name, options, what)
         solve_time += out.solve_time
         setup_time += sdp.build_time + out.compile_time
+        status = out.status
         if out.status in INFEASIBLE:
             raise InfeasibleError(
-                f"{what} is infeasible ({name} status {out.status!r}).", status="infeasible", solver=name
+                f"{what} is infeasible{ws.proof_text()} ({name} status {out.status!r}).", status="infeasible",
+                solver=name,
             )
         if out.status not in SOLVED:
             raise SolverFailedError(f"{name} returned status {out.status!r} on {what}")
-        Q, L, g = sdp_values(sdp)
+        return sdp_values(sdp)
+
+    for _ in range(1 + CERTIFICATE_RETRIES):
+        Q, L, g = generate(ws, plants, solve_on, lmi_margin, h)
         if certified_robustly(plants, g, Q, L, h):
             break
         # The certificate is within round-off: solve again with a margin relative to ‖M̄‖.
         lmi_margin = 2.0 * robust_margin(plants, g, Q, L, h)
-    if out.status == cp.OPTIMAL_INACCURATE:
+    if status == cp.OPTIMAL_INACCURATE:
         warnings.warn(f"{name} returned 'optimal_inaccurate' on {what}; re-check the design", RuntimeWarning,
                       stacklevel=2)
     design = make_design(
-        plants, structure, obj, Q, L, g, g_req, out.status, name, solve_time,
-        setup_time, lmi_margin, bounds, limits, n_solves=n_solves, sample_time=h,
+        plants, structure, obj, Q, L, g, g_req, status, name, solve_time,
+        setup_time, lmi_margin, bounds, limits, n_solves=ws.solves, sample_time=h, working_set=ws,
     )
     if not design.certified:
         warnings.warn(
-            f"{name} returned status {out.status!r} on {what}, but the re-assembled M̄ has eigenvalue "
+            f"{name} returned status {status!r} on {what}, but the re-assembled M̄ has eigenvalue "
             f"{np.max(design.lmi_max_eig):.3g} >= 0: the numbers do not certify γ = {g:.6g}; "
             "try another solver", RuntimeWarning, stacklevel=2,
         )
     return design
 
 
-def min_gamma(plants, structure, bounds, limits, margin, name, options, h, *, start: float = 1.0) -> HinfDesign:
+def min_gamma(plants, structure, bounds, limits, margin, name, options, h, *, start: float = 1.0,
+              ws: WorkingSet | None = None) -> HinfDesign:
     """min γ in one SDP; if the solver stops on it, a geometric bisection on γ instead.
 
     Sampled at a fixed rate without gain limits, the smallest γ sits where the gains are at the
@@ -91,20 +107,20 @@ def min_gamma(plants, structure, bounds, limits, margin, name, options, h, *, st
     CVXOPT and Clarabel both stop on the iiwa 14 problem at 1 kHz).  Feasibility SDPs at fixed γ
     are well posed and CVXOPT certifies their infeasibility, so γ is then bracketed by factors
     of 10 from ``start`` and bisected to ``GAMMA_BISECTION_RTOL``; the design returned is the
-    one at the smallest feasible γ found, so it is certified.
+    one at the smallest feasible γ found, so it is certified.  Both paths share the working set
+    ``ws`` (default: a fresh one), which carries over from step to step.
     """
+    ws = WorkingSet.start(plants) if ws is None else ws
     try:
-        return solve_direct(plants, structure, "min_gamma", None, bounds, limits, margin, name, options, h)
+        return solve_direct(plants, structure, "min_gamma", None, bounds, limits, margin, name, options, h, ws)
     except SolverFailedError:
         pass
-    n_solves = 0
     best: HinfDesign | None = None
 
     def feasible(g: float) -> bool:
-        nonlocal best, n_solves
-        n_solves += 1
+        nonlocal best
         try:
-            d = solve_direct(plants, structure, "feasibility", g, bounds, limits, margin, name, options, h)
+            d = solve_direct(plants, structure, "feasibility", g, bounds, limits, margin, name, options, h, ws)
         except (InfeasibleError, SolverFailedError):
             return False
         if not d.certified:
@@ -117,7 +133,9 @@ def min_gamma(plants, structure, bounds, limits, margin, name, options, h, *, st
         raise InfeasibleError(f"no γ below 1e12 is certified{rate_text(h)} ({name})", solver=name)
     best.objective = "min_gamma"
     best.gamma_requested = None
-    best.n_solves = n_solves
+    best.n_solves = ws.solves
+    best.rounds = ws.rounds
+    best.working_set = list(ws.active)
     return best
 
 
@@ -151,8 +169,15 @@ def geometric_search(feasible, start: float, rtol: float, *, cap: float, floor: 
     return True
 
 
-def compliant(plants, gamma, bounds: Bounds, limits, margin, solver, options, h=None) -> HinfDesign:
-    """Bisection on the compliance scale s (objective "compliant"); see synthesize's notes."""
+def compliant(plants, gamma, bounds: Bounds, limits, margin, solver, options, h=None,
+              ws: WorkingSet | None = None) -> HinfDesign:
+    """Bisection on the compliance scale s (objective "compliant"); see synthesize's notes.
+
+    Each step is constraint generation over the poses at that s; the working set ``ws``
+    (default: a fresh one) carries over from step to step, and the SDP on it (s a
+    ``cvxpy.Parameter``) is built again only when the set grows.
+    """
+    ws = WorkingSet.start(plants) if ws is None else ws
     n = plants[0].n
     if bounds.k_max is not None:
         k_ref, b_ref = bounds.k_max, bounds.b_max
@@ -160,37 +185,53 @@ def compliant(plants, gamma, bounds: Bounds, limits, margin, solver, options, h=
     else:
         k_ref, b_ref = np.ones(n), np.ones(n)
         s_cap = 1e12
-    sdp = build_sdp(plants, "diagonal", gamma, bounds, margin, compliant_ref=(k_ref, b_ref), sample_time=h)
-    setup_time = sdp.build_time
-    solve_time = 0.0
-    n_solves = 0
+    setup_time = solve_time = 0.0
+    built: dict = {}  # the SDP of the current working set
     what = f"LMI 2 with {len(plants)} pose(s), γ = {gamma:g}{rate_text(h)}, compliance scale"
     best = None  # (s, Q, L, status)
 
+    def sdp_of(subset):
+        nonlocal setup_time
+        key = tuple(ws.active)
+        if built.get("key") != key:
+            sdp = build_sdp(subset, "diagonal", gamma, bounds, margin, compliant_ref=(k_ref, b_ref), sample_time=h)
+            built.update(key=key, sdp=sdp)
+            setup_time += sdp.build_time
+        return built["sdp"]
+
     def feasible(s: float) -> bool:
-        nonlocal setup_time, solve_time, n_solves, best
-        sdp.scale.value = s
-        n_solves += 1
-        try:
-            out = run_sdp(sdp, solver, options, f"{what} s = {s:g}")
-        except SolverFailedError:
+        nonlocal best
+        status = None
+
+        def solve_on(subset):
+            nonlocal setup_time, solve_time, status
+            sdp = sdp_of(subset)
+            sdp.scale.value = s
+            ws.solves += 1
+            try:
+                out = run_sdp(sdp, solver, options, f"{what} s = {s:g}")
+            except SolverFailedError:
+                return None
+            setup_time += out.compile_time
+            solve_time += out.solve_time
+            status = out.status
+            return sdp_values(sdp) if out.status in SOLVED else None
+
+        vals = generate(ws, plants, solve_on, margin, h)
+        if vals is None:
             return False
-        setup_time += out.compile_time
-        solve_time += out.solve_time
-        if out.status not in SOLVED:
-            return False
-        Q, L, _ = sdp_values(sdp)
+        Q, L, _ = vals
         if not certified_robustly(plants, gamma, Q, L, h) or np.linalg.eigvalsh(Q)[0] <= 0.0:
             return False  # not certified robustly against round-off (see CERTIFICATE_RTOL)
         if best is None or s < best[0]:
-            best = (s, Q, L, out.status)
+            best = (s, Q, L, status)
         return True
 
     # Bracket [s_lo infeasible, s_hi feasible] by factors of 10 from 1 (up to the cap), then bisect.
     if not geometric_search(feasible, 1.0, COMPLIANT_RTOL, cap=s_cap):
         hint = "within the gain limits" if bounds.k_max is not None else "with gains below 1e12"
         raise InfeasibleError(
-            f"{what}: no certified design {hint} ({solver}); γ = {gamma:g} is too small.",
+            f"{what}: no certified design {hint} ({solver}){ws.proof_text()}; γ = {gamma:g} is too small.",
             status="infeasible", solver=solver,
         )
     s_best, Q, L, status = best
@@ -201,5 +242,5 @@ def compliant(plants, gamma, bounds: Bounds, limits, margin, solver, options, h=
         )
     return make_design(
         plants, "diagonal", "compliant", Q, L, gamma, gamma, status, solver, solve_time, setup_time, margin,
-        bounds, limits, n_solves=n_solves, scale=s_best, sample_time=h,
+        bounds, limits, n_solves=ws.solves, scale=s_best, sample_time=h, working_set=ws,
     )

@@ -5,13 +5,14 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-from impedance_synth.core.errors import InfeasibleError, InputError
+from impedance_synth.core.errors import InfeasibleError, InputError, InputTypeError
 from impedance_synth.design.hinf.certificate import HinfDesign, check_plants
 from impedance_synth.design.hinf.diagnose import diagnose
 from impedance_synth.design.hinf.limits import Bounds, GainLimits
 from impedance_synth.design.hinf.lmi import DEFAULT_MARGIN, check_gamma
 from impedance_synth.design.hinf.sdp import resolve_solver
 from impedance_synth.design.hinf.solve import compliant, min_gamma, solve_direct
+from impedance_synth.design.hinf.working_set import WorkingSet
 from impedance_synth.opspace.plant import LinearPlant
 
 __all__ = ["synthesize"]
@@ -72,6 +73,7 @@ def synthesize(
     solver: str | None = None,
     solver_options: dict | None = None,
     sample_time: float | None = None,
+    working_set: bool = True,
 ) -> HinfDesign:
     """Synthesise a state feedback ``K = L Q⁻¹`` with L2 gain below γ at every pose.
 
@@ -106,6 +108,9 @@ def synthesize(
         (discrete bounded-real lemma of the zero-order-hold plant): the design is then stable
         at that rate with discrete ℓ2 gain below γ at every pose, the structure and the
         gain limits unchanged.  ``gamma="minimize"`` needs no gain limits then.
+    working_set : bool
+        True (default): constraint generation over the poses (below); False: one SDP with
+        every pose's LMI.  Both return a certificate checked at every pose.
 
     Returns
     -------
@@ -186,6 +191,19 @@ def synthesize(
     (``L2 → L2 + Λ S`` with S skew leaves every M̄ unchanged); CVXOPT fails on such a
     rank-deficient problem, use CLARABEL there.
 
+    **Constraint generation over poses** (`impedance_synth.design.hinf.working_set`).  At the
+    optimum almost every pose's LMI is slack, so the SDP is solved on a working set of poses
+    (``INITIAL_POSES`` well spread in the linearisation data), every pose's re-assembled M̄_i
+    is checked at the answer (one batched eigenvalue computation), the ``ADD_PER_ROUND`` most
+    violated (``λ_max(M̄_i) > −ε``) join the set, and this repeats until every pose holds with
+    the margin.  The SDP on the set is a relaxation of the full one, so its optimum, feasible
+    at every pose, is the full optimum (the same γ* to the solver's tolerance), and an
+    infeasible working set proves the whole problem infeasible (the message says so).  The
+    bisections (objective "compliant", the min-γ fallback) carry the working set from step to
+    step.  The design reports ``rounds``, ``working_set`` and the ``binding_poses`` (the poses
+    whose LMI is active at the certificate).  With no more than ``INITIAL_POSES`` poses the
+    first working set is every pose, i.e. one SDP as with ``working_set=False``.
+
     **Status.**  "optimal" is returned silently, "optimal_inaccurate" is returned with a
     ``RuntimeWarning`` and the status stored in the design; a ``RuntimeWarning`` is also issued
     when the numpy re-assembly of M̄ is not negative definite at γ (``design.certified`` is
@@ -214,15 +232,18 @@ def synthesize(
     options = dict(solver_options or {})
     options.setdefault("verbose", False)
 
+    if not isinstance(working_set, bool):
+        raise InputTypeError(f"working_set must be True or False, got {working_set!r}")
     h = sample_time
+    ws = WorkingSet.start(plants, working_set)
     try:
         if obj == "compliant":
-            return compliant(plants, g_req, bounds, limits, margin, name, options, h)
+            return compliant(plants, g_req, bounds, limits, margin, name, options, h, ws)
         if obj == "min_gamma":
-            return min_gamma(plants, structure, bounds, limits, margin, name, options, h)
-        return solve_direct(plants, structure, obj, g_req, bounds, limits, margin, name, options, h)
+            return min_gamma(plants, structure, bounds, limits, margin, name, options, h, ws=ws)
+        return solve_direct(plants, structure, obj, g_req, bounds, limits, margin, name, options, h, ws)
     except InfeasibleError as e:
         if g_req is None or e.diagnosis is not None:
             raise
-        diag = diagnose(plants, structure, g_req, bounds, margin, name, options, h)
+        diag = diagnose(plants, structure, g_req, bounds, margin, name, options, h, working_set=working_set)
         raise InfeasibleError(f"{e} {diag['text']}", status=e.status, solver=e.solver, diagnosis=diag) from None

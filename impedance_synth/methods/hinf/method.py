@@ -61,15 +61,16 @@ def spec_warnings(spec: HinfSpec, problem: Problem) -> list[str]:
     return out
 
 
-def _pose_results(problem: Problem, report, max_eigs) -> list[PoseResult]:
+def _pose_results(problem: Problem, report, max_eigs, binding) -> list[PoseResult]:
     radii, dnorms = report.gains.spectral_radii, report.gains.discrete_norms
+    binding = set(binding)
     out = []
     for i, p in enumerate(problem.plants):
         out.append(PoseResult(
             q=p.q.tolist(), z_c=p.z_c.tolist(), hinf_norm=float(report.hinf_norms[i]), label=p.label,
             lmi_max_eig=None if max_eigs is None else float(max_eigs[i]), cond_Jc=p.cond_Jc,
             spectral_radius=None if radii is None else float(radii[i]),
-            discrete_hinf_norm=None if dnorms is None else float(dnorms[i]),
+            discrete_hinf_norm=None if dnorms is None else float(dnorms[i]), binding=i in binding,
         ))
     return out
 
@@ -90,7 +91,7 @@ def _result(spec: HinfSpec, base_dir: Path | None, problem: Problem, design: Hin
         b=None if design.b is None else design.b.tolist(),
         K=design.K.tolist(), gamma=float(design.gamma), gamma_requested=spec.gamma,
         status=design.status, solver=design.solver,
-        poses=_pose_results(problem, report, design.lmi_max_eig),
+        poses=_pose_results(problem, report, design.lmi_max_eig, design.binding_poses),
         worst_hinf_norm=float(np.max(report.hinf_norms)),
         timing=timing,
         spec=spec.model_dump(mode="json"), spec_dir=None if base_dir is None else str(base_dir),
@@ -152,7 +153,8 @@ def solve(spec: HinfSpec | dict, base_dir: Path | None = None, **options) -> Hin
     report = verify_design(problem.plants, design)
     t1 = time.perf_counter()
     timing = {"total_s": t1 - t0, "solver_s": design.solve_time, "setup_s": design.setup_time,
-              "verify_s": t1 - t_verify, "n_solves": design.n_solves}
+              "verify_s": t1 - t_verify, "n_solves": design.n_solves, "rounds": design.rounds,
+              "working_set": [i + 1 for i in design.working_set]}
     return _result(spec, base_dir, problem, design, report, timing)
 
 
@@ -164,9 +166,12 @@ def solve_file(path: str | Path, **options) -> HinfResult:
 
 
 #: Fields of a result that verify does not recompute: provenance, not claims about the gains.
-#: ``timing`` holds wall-clock seconds of the run that made the file; ``solver`` and
-#: ``n_solves`` say how it was found (they are checked to be a known solver and a count);
-#: ``spec_dir`` says where the spec's relative paths point (it is an input: verify uses it).
+#: ``timing`` holds wall-clock seconds of the run that made the file and how the constraint
+#: generation went (``rounds``, the ``working_set`` of pose numbers); ``solver`` and
+#: ``n_solves`` say how it was found (all checked for form: a known solver, counts, distinct
+#: pose numbers in increasing order); ``spec_dir`` says where the spec's relative paths point
+#: (it is an input: verify uses it).  The binding poses (``poses[].binding``) are not
+#: provenance: verify recomputes them from the certificate.
 PROVENANCE = frozenset({"timing", "solver", "n_solves", "spec_dir"})
 
 #: Statuses of a solve that returned a design.
@@ -186,18 +191,26 @@ def _field(doc: dict, key: str, where: str = "result"):
     return doc[key]
 
 
-def _check_provenance(doc: dict) -> None:
+def _check_provenance(doc: dict, n_poses: int) -> None:
     solver = doc.get("solver")
     if solver not in SOLVERS:
         raise SpecError(f"result: solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
-    for where, n in (("n_solves", doc.get("n_solves")), ("timing.n_solves", (doc.get("timing") or {}).get("n_solves"))):
+    timing = doc.get("timing")
+    timing = timing if isinstance(timing, dict) else {}
+    for where, n in (("n_solves", doc.get("n_solves")), ("timing.n_solves", timing.get("n_solves")),
+                     ("timing.rounds", timing.get("rounds"))):
         if isinstance(n, bool) or not isinstance(n, int) or n < 1:
             raise SpecError(f"result: {where} must be a whole number >= 1, got {n!r}")
+    ws = timing.get("working_set")
+    if (not isinstance(ws, list) or not ws or any(isinstance(i, bool) or not isinstance(i, int) for i in ws)
+            or ws != sorted(set(ws)) or ws[0] < 1 or ws[-1] > n_poses):
+        raise SpecError(f"result: timing.working_set must be distinct pose numbers from 1 to {n_poses} in "
+                        f"increasing order, got {ws!r}")
     timing = doc.get("timing")
-    want = {"total_s", "solver_s", "setup_s", "verify_s", "n_solves"}
+    want = {"total_s", "solver_s", "setup_s", "verify_s", "n_solves", "rounds", "working_set"}
     if not isinstance(timing, dict) or set(timing) != want:
         raise SpecError(f"result: timing must have exactly the fields {', '.join(sorted(want))}")
-    for key in want - {"n_solves"}:
+    for key in want - {"n_solves", "rounds", "working_set"}:
         v = timing[key]
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not v >= 0:
             raise SpecError(f"result: timing.{key} must be a number of seconds >= 0, got {v!r}")
@@ -234,7 +247,8 @@ def _design_from_doc(doc: dict, spec: HinfSpec, problem: Problem) -> tuple[HinfD
         gamma_requested=None if spec.gamma == "minimize" else float(spec.gamma),
         status=status if status in _SOLVED_STATUSES else "optimal", solver=str(doc.get("solver")),
         margin=float(margin), limits=gain_limits_of(spec, N), sample_time=sample_time_of(syn.control_rate),
-        n_solves=int(doc.get("n_solves", 1)),
+        n_solves=int(doc.get("n_solves", 1)), rounds=int(doc["timing"]["rounds"]),
+        working_set=[i - 1 for i in doc["timing"]["working_set"]],
     )
     return design, replace(design, K=K)
 
@@ -321,7 +335,7 @@ def verify(doc: dict, **options) -> Report:
     problem = build_problem(spec, Path(base) if base else None)
     if doc.get("certificate") is None:
         return _verify_gains_file(doc, problem, gamma, sample_time_of(spec.synthesis.control_rate))
-    _check_provenance(doc)
+    _check_provenance(doc, len(problem.plants))
     recomputed, design = _design_from_doc(doc, spec, problem)
     report = verify_design(problem.plants, design)
     # The document the certificate implies: gains L Q⁻¹ (not the stored K), the report recomputed.

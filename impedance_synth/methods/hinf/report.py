@@ -46,4 +46,8 @@ def print_hinf_result(result, console, *, title: str | None = None) -> None:
         f"verification: {claims_verdict(result.passed)}"
     )
     tm = result.timing
+    names = ", ".join(pose.label or str(i + 1) for i, pose in enumerate(result.poses) if getattr(pose, "binding", False))
+    if "working_set" in tm:
+        console.print(f"binding poses: {text(names or 'none')}; working set {len(tm['working_set'])} of "
+                      f"{len(result.poses)} poses after {tm.get('rounds', 1)} round(s)")
     console.print(f"time: {tm['total_s']:.3f} s total, {tm['solver_s']:.3f} s in the solver ({tm['n_solves']} solve(s))")

@@ -33,6 +33,9 @@ class PoseResult:
     spectral_radius: float | None = None
     #: With a control rate: ℓ2 gain of the sampled closed loop from F_d to y.
     discrete_hinf_norm: float | None = None
+    #: The pose's LMI is active at the certificate (its slack −λ_max(M̄) is within a factor of the
+    #: smallest over the poses): the design is tight here.
+    binding: bool = False
 
 
 @dataclass
@@ -55,6 +58,11 @@ class HinfResult(Result):
         Rate (Hz) of the zero-order-hold controller that γ is certified for; None: continuous.
     worst_discrete_hinf_norm : float or None
         With a rate: the largest ℓ2 gain of the sampled loops, the number γ bounds.
+    timing : dict
+        How the run went: seconds (``total_s``, ``solver_s``, ``setup_s``, ``verify_s``), the
+        SDPs solved (``n_solves``), the rounds of constraint generation over the poses
+        (``rounds``) and the pose numbers (from 1) whose LMIs were in the final SDP
+        (``working_set``).
     verification : dict or None
         The independent verification as the file stores it (``passed``, ``claims``, the
         certificate and gain checks); `claims` and `passed` are read from its claims.

@@ -1,0 +1,175 @@
+"""Constraint generation over poses: solve LMI (8) on a working set of poses, check every pose.
+
+At the optimum of LMI 1 / LMI 2 over many poses almost every pose's ``M̄_i ⪯ −εI`` is slack:
+the few poses that bind decide (Q, L, γ).  So the SDP is solved on a working set W of poses
+(started with a few well-spread ones, `spread_poses`), every pose is checked at the answer by
+the largest eigenvalue of its re-assembled M̄_i (one batched ``eigvalsh`` over the stacked
+(P, s, s) array, :func:`impedance_synth.design.hinf.lmi.max_eigs`), the ``ADD_PER_ROUND``
+poses violated most (``λ_max > −ε``) join W, and this repeats until no pose is violated
+(`generate`).  Then the answer satisfies every pose's LMI with the margin the full SDP imposes,
+and since the SDP on W is a relaxation of the full one (fewer constraints), an optimum on W
+that is feasible for all poses is an optimum of the full SDP: the same γ* (to the solver's
+tolerance).  Conversely, an SDP on W that is infeasible proves the full problem infeasible.
+
+The working set only grows, so the loop ends after at most ``P / ADD_PER_ROUND`` rounds; the
+bisections (compliance scale, the min-γ fallback) carry one `WorkingSet` across their steps,
+so a pose found binding at one step is in the SDP of every later step.
+
+`binding_poses` names the poses whose LMI is active at a design, from the certificate alone.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from impedance_synth.design.hinf.lmi import max_eigs
+
+__all__ = ["ADD_PER_ROUND", "BINDING_FACTOR", "INITIAL_POSES", "WorkingSet", "binding_poses", "generate",
+           "spread_poses"]
+
+
+#: Size of the first working set (every pose when there are no more than this).
+INITIAL_POSES = 5
+
+#: Poses added per round: the violated ones with the largest λ_max(M̄_i), at most this many.
+ADD_PER_ROUND = 5
+
+#: A pose binds when its slack −λ_max(M̄_i) is within this factor of the smallest slack over
+#: the poses (see `binding_poses`).
+BINDING_FACTOR = 2.0
+
+
+def spread_poses(plants, count: int) -> list[int]:
+    """``count`` well-spread poses: farthest-point sampling in the linearisation data.
+
+    Each pose is the vector of its (A, B1, B2, C) entries, every entry divided by its spread
+    over the poses (entries constant over the poses are dropped); the first pose (e.g. the
+    nominal q*) starts, and each next pick is the pose farthest (Euclidean) from those picked.
+
+    Returns
+    -------
+    list of int
+        Sorted indices into ``plants``, ``min(count, len(plants))`` of them.
+    """
+    P = len(plants)
+    if count >= P:
+        return list(range(P))
+    X = np.stack([np.concatenate([p.A.ravel(), p.B1.ravel(), p.B2.ravel(), p.C.ravel()]) for p in plants])
+    sd = X.std(axis=0)
+    keep = sd > 1e-12 * np.maximum(np.abs(X).max(axis=0), 1.0)
+    X = (X[:, keep] - X[:, keep].mean(axis=0)) / sd[keep]
+    picked = [0]
+    dist = np.linalg.norm(X - X[0], axis=1)
+    while len(picked) < count:
+        j = int(np.argmax(dist))
+        if dist[j] <= 0.0:  # every remaining pose duplicates a picked one
+            j = next(i for i in range(P) if i not in picked)
+        picked.append(j)
+        dist = np.minimum(dist, np.linalg.norm(X - X[j], axis=1))
+    return sorted(picked)
+
+
+@dataclass
+class WorkingSet:
+    """The poses whose LMIs are in the SDP, and how many rounds and SDPs found them.
+
+    Attributes
+    ----------
+    n_poses : int
+        Number of poses of the whole problem.
+    active : list of int
+        Sorted indices of the poses in the SDP.
+    rounds : int
+        Times the working set was solved and every pose checked at the answer.
+    solves : int
+        SDPs solved (rounds, re-solves against round-off, bisection steps).
+    """
+
+    n_poses: int
+    active: list[int] = field(default_factory=list)
+    rounds: int = 0
+    solves: int = 0
+
+    @classmethod
+    def start(cls, plants, enabled: bool = True) -> WorkingSet:
+        """`INITIAL_POSES` well-spread poses, or every pose when ``enabled`` is False."""
+        P = len(plants)
+        return cls(P, spread_poses(plants, INITIAL_POSES) if enabled else list(range(P)))
+
+    @property
+    def complete(self) -> bool:
+        return len(self.active) == self.n_poses
+
+    def subset(self, plants) -> list:
+        return [plants[i] for i in self.active]
+
+    def grow(self, lam: np.ndarray, margin: float) -> bool:
+        """Add the poses outside the set with ``λ_max(M̄_i) > −margin``, worst first, at most
+        `ADD_PER_ROUND`; False when there is none (every pose holds with the margin)."""
+        inside = np.zeros(self.n_poses, dtype=bool)
+        inside[self.active] = True
+        out = np.flatnonzero(~inside & (lam > -float(margin)))
+        if out.size == 0:
+            return False
+        worst = out[np.argsort(-lam[out], kind="stable")[:ADD_PER_ROUND]]
+        self.active = sorted(self.active + [int(i) for i in worst])
+        return True
+
+    def proof_text(self) -> str:
+        """What an infeasible SDP on this set proves (empty when the set is every pose)."""
+        if self.complete:
+            return ""
+        return (f" on a working set of {len(self.active)} of the {self.n_poses} poses; each of its LMIs is one of the "
+                "whole problem's, so no design exists for all poses")
+
+
+def generate(ws: WorkingSet, plants, solve_on: Callable, margin: float, sample_time=None):
+    """Constraint generation: ``solve_on(subset)`` until every pose holds with ``margin``.
+
+    ``solve_on`` takes the working set's plants and returns ``(Q, L, γ)``, or None when that
+    SDP gave no answer (then None is returned; infeasibility is the caller's to report or
+    raise).  After each answer every pose's ``λ_max(M̄_i)`` is computed and the violated poses
+    join the set (`WorkingSet.grow`); the answer on which no pose outside the set is violated
+    is returned.
+    """
+    while True:
+        vals = solve_on(ws.subset(plants))
+        ws.rounds += 1
+        if vals is None:
+            return None
+        if ws.complete:
+            return vals
+        Q, L, g = vals
+        if not ws.grow(max_eigs(plants, g, Q, L, sample_time), margin):
+            return vals
+
+
+def binding_poses(lmi_max_eig: np.ndarray) -> list[int]:
+    """Indices of the poses whose LMI is active: ``−λ_max(M̄_i) ≤ BINDING_FACTOR · min_j −λ_max(M̄_j)``.
+
+    At an optimum (γ minimised, the most compliant gains) the smallest slack is the margin ε
+    of ``M̄_i ⪯ −εI`` up to the solver's tolerance, and the poses that bind have slack ε; the
+    slack of the others is of the size of M̄.  The test uses only the certificate's own
+    eigenvalues, so it is recomputed from (Q, L, γ) exactly.  At a feasibility point (fixed
+    γ) these are the tightest poses.  When some ``λ_max ≥ 0`` (not certified) they are the
+    violated poses.
+
+    Parameters
+    ----------
+    lmi_max_eig : ndarray, shape (P,)
+        ``λ_max(M̄(P_i, γ, Q, L))`` per pose.
+
+    Returns
+    -------
+    list of int
+        Sorted indices into the poses.
+    """
+    lam = np.asarray(lmi_max_eig, dtype=float)
+    if lam.size == 0:
+        return []
+    worst = float(np.max(lam))
+    hit = lam >= 0.0 if worst >= 0.0 else lam >= BINDING_FACTOR * worst
+    return [int(i) for i in np.flatnonzero(hit)]
