@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import importlib.resources
+import time
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Optional
 
 import typer
+from rich.markup import escape
 
 from impedance_synth.cli.common import console, fail
 from impedance_synth.core.report import claims_verdict, literal, new_table, print_claims, text
@@ -26,11 +29,51 @@ DEMO_PROBLEM = "larby_two_link_gamma10.yaml"
 PAPER_TWO_LINK_GAMMA10 = ([35.38, 293.61], [31.2, 14.32])
 
 
-def _solve(path: Path, options: dict):
+#: Seconds a solve runs before its progress line appears (a quick solve prints none).
+PROGRESS_DELAY_S = 1.0
+
+
+def round_text(r) -> str:
+    """One progress line of the constraint generation over poses (a ``Round``)."""
+    parts = [f"round {r.rounds}: working set {r.size} of {r.n_poses} poses, {r.solves} SDP(s)"]
+    if r.gamma is not None:
+        parts.append(f"γ = {r.gamma:.6g}")
+    if r.worst is not None:
+        parts.append(f"largest λ_max(M̄) over the poses {r.worst:.3g}")
+    return ", ".join(parts)
+
+
+@contextmanager
+def progress_line(delay_s: float = PROGRESS_DELAY_S):
+    """A callback that shows each round on one transient rich status line, from ``delay_s`` on."""
+    t0 = time.monotonic()
+    status = None
+
+    def report(r) -> None:
+        nonlocal status
+        if status is None:
+            if time.monotonic() - t0 < delay_s:
+                return
+            status = console.status("")
+            status.start()
+        status.update(escape(round_text(r)))
+
+    try:
+        yield report
+    finally:
+        if status is not None:
+            status.stop()
+
+
+def _solve(path: Path, options: dict, *, quiet: bool = False):
     from impedance_synth.methods.registry import method_module, method_of_file
 
     module = method_module(method_of_file(path))
-    return module, module.solve_file(path, **{k: v for k, v in options.items() if v is not None})
+    options = {k: v for k, v in options.items() if v is not None}
+    if quiet or "progress" not in getattr(module, "SOLVE_OPTIONS", ()):
+        return module, module.solve_file(path, **options)
+    with progress_line() as report:
+        return module, module.solve_file(path, progress=report, **options)
 
 
 @_command
@@ -38,12 +81,12 @@ def solve(
     spec: Path = typer.Argument(..., help="YAML task spec"),
     out: Path = typer.Option(Path("results"), "-o", "--out", help="folder for <name>.json"),
     solver: Optional[str] = typer.Option(None, help="LMI solver: CVXOPT, CLARABEL, SCS or MOSEK (overrides the spec)"),
-    quiet: bool = typer.Option(False, "-q", "--quiet", help="print only the path of the result"),
+    quiet: bool = typer.Option(False, "-q", "--quiet", help="print only the path of the result (no table, no progress line)"),
 ) -> None:
     """Solve a task spec (any method) and write DIR/<name>.json."""
     from impedance_synth.core.jsonio import write_json
 
-    module, result = _solve(spec, {"solver": solver})
+    module, result = _solve(spec, {"solver": solver}, quiet=quiet)
     path = write_json(out / f"{result.name}.json", result.to_dict())
     if not quiet:
         module.print_result(result, console)

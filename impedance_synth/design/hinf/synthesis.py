@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 from impedance_synth.core.errors import InfeasibleError, InputError, InputTypeError
 from impedance_synth.design.hinf.certificate import HinfDesign, check_plants
@@ -12,7 +12,7 @@ from impedance_synth.design.hinf.limits import Bounds, GainLimits
 from impedance_synth.design.hinf.lmi import DEFAULT_MARGIN, check_gamma
 from impedance_synth.design.hinf.sdp import resolve_solver
 from impedance_synth.design.hinf.solve import compliant, min_gamma, solve_direct
-from impedance_synth.design.hinf.working_set import WorkingSet
+from impedance_synth.design.hinf.working_set import Round, WorkingSet
 from impedance_synth.opspace.plant import LinearPlant
 
 __all__ = ["synthesize"]
@@ -74,6 +74,7 @@ def synthesize(
     solver_options: dict | None = None,
     sample_time: float | None = None,
     working_set: bool = True,
+    progress: Callable[[Round], None] | None = None,
 ) -> HinfDesign:
     """Synthesise a state feedback ``K = L Q⁻¹`` with L2 gain below γ at every pose.
 
@@ -111,6 +112,10 @@ def synthesize(
     working_set : bool
         True (default): constraint generation over the poses (below); False: one SDP with
         every pose's LMI.  Both return a certificate checked at every pose.
+    progress : callable, optional
+        Called after every round of constraint generation with a
+        `impedance_synth.design.hinf.working_set.Round` (rounds, working-set size, SDPs, γ, the
+        largest λ_max(M̄_i) over every pose): what a progress line shows.
 
     Returns
     -------
@@ -235,7 +240,9 @@ def synthesize(
     if not isinstance(working_set, bool):
         raise InputTypeError(f"working_set must be True or False, got {working_set!r}")
     h = sample_time
-    ws = WorkingSet.start(plants, working_set)
+    if progress is not None and not callable(progress):
+        raise InputTypeError(f"progress must be callable, got {type(progress).__name__}")
+    ws = WorkingSet.start(plants, working_set, progress)
     try:
         if obj == "compliant":
             return compliant(plants, g_req, bounds, limits, margin, name, options, h, ws)

@@ -22,12 +22,13 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
 from impedance_synth.design.hinf.lmi import max_eigs
 
-__all__ = ["ADD_PER_ROUND", "BINDING_FACTOR", "INITIAL_POSES", "WorkingSet", "binding_poses", "generate",
+__all__ = ["ADD_PER_ROUND", "BINDING_FACTOR", "INITIAL_POSES", "Round", "WorkingSet", "binding_poses", "generate",
            "spread_poses"]
 
 
@@ -72,6 +73,31 @@ def spread_poses(plants, count: int) -> list[int]:
     return sorted(picked)
 
 
+class Round(NamedTuple):
+    """Where constraint generation stands after one round (what a progress line shows).
+
+    Attributes
+    ----------
+    rounds : int
+        Rounds so far.
+    size, n_poses : int
+        Poses in the working set, and in the whole problem.
+    solves : int
+        SDPs solved so far.
+    gamma : float or None
+        γ of the round's answer (None: the SDP gave none).
+    worst : float or None
+        Largest ``λ_max(M̄_i)`` over every pose at that answer (< −margin: every pose holds).
+    """
+
+    rounds: int
+    size: int
+    n_poses: int
+    solves: int
+    gamma: float | None
+    worst: float | None
+
+
 @dataclass
 class WorkingSet:
     """The poses whose LMIs are in the SDP, and how many rounds and SDPs found them.
@@ -86,18 +112,26 @@ class WorkingSet:
         Times the working set was solved and every pose checked at the answer.
     solves : int
         SDPs solved (rounds, re-solves against round-off, bisection steps).
+    progress : callable, optional
+        Called after every round with a `Round`: how far the search is (for a progress line).
     """
 
     n_poses: int
     active: list[int] = field(default_factory=list)
     rounds: int = 0
     solves: int = 0
+    progress: Callable[[Round], None] | None = None
 
     @classmethod
-    def start(cls, plants, enabled: bool = True) -> WorkingSet:
+    def start(cls, plants, enabled: bool = True, progress: Callable[[Round], None] | None = None) -> WorkingSet:
         """`INITIAL_POSES` well-spread poses, or every pose when ``enabled`` is False."""
         P = len(plants)
-        return cls(P, spread_poses(plants, INITIAL_POSES) if enabled else list(range(P)))
+        return cls(P, spread_poses(plants, INITIAL_POSES) if enabled else list(range(P)), progress=progress)
+
+    def report(self, gamma: float | None, worst: float | None) -> None:
+        """Tell `progress` (if any) where the search stands after a round."""
+        if self.progress is not None:
+            self.progress(Round(self.rounds, len(self.active), self.n_poses, self.solves, gamma, worst))
 
     @property
     def complete(self) -> bool:
@@ -139,11 +173,15 @@ def generate(ws: WorkingSet, plants, solve_on: Callable, margin: float, sample_t
         vals = solve_on(ws.subset(plants))
         ws.rounds += 1
         if vals is None:
+            ws.report(None, None)
             return None
-        if ws.complete:
-            return vals
         Q, L, g = vals
-        if not ws.grow(max_eigs(plants, g, Q, L, sample_time), margin):
+        if ws.complete:
+            ws.report(float(g), None)
+            return vals
+        lam = max_eigs(plants, g, Q, L, sample_time)
+        ws.report(float(g), float(np.max(lam)))
+        if not ws.grow(lam, margin):
             return vals
 
 

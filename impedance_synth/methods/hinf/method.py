@@ -31,7 +31,7 @@ __all__ = ["gain_limits_of", "load_spec", "parse_spec", "print_result", "solve",
 
 
 #: The options of `solve` and `solve_file`.
-SOLVE_OPTIONS = ("solver",)
+SOLVE_OPTIONS = ("solver", "progress")
 #: The options of `verify`.
 VERIFY_OPTIONS = ("gamma",)
 
@@ -114,8 +114,10 @@ def solve(spec: HinfSpec | dict, base_dir: Path | None = None, **options) -> Hin
     base_dir : Path, optional
         Folder that relative paths in the spec (a URDF) are relative to.
     **options
-        ``solver`` (str): overrides ``synthesis.solver``.  Any other option is a `SpecError`
-        naming it (`SOLVE_OPTIONS`).
+        ``solver`` (str): overrides ``synthesis.solver``.  ``progress`` (callable): called
+        after every round of the constraint generation over poses with a
+        `impedance_synth.design.hinf.working_set.Round` (the command line's progress line).  Any
+        other option is a `SpecError` naming it (`SOLVE_OPTIONS`).
 
     Raises
     ------
@@ -144,6 +146,8 @@ def solve(spec: HinfSpec | dict, base_dir: Path | None = None, **options) -> Hin
     kwargs = {}
     if syn.margin is not None:
         kwargs["margin"] = syn.margin
+    if options.get("progress") is not None:
+        kwargs["progress"] = options["progress"]
     design = synthesize(
         problem.plants, spec.gamma, structure=syn.structure, objective=objective,
         limits=gain_limits_of(spec, problem.h_c.dim), solver=solver or syn.solver,
@@ -159,7 +163,7 @@ def solve(spec: HinfSpec | dict, base_dir: Path | None = None, **options) -> Hin
 
 
 def solve_file(path: str | Path, **options) -> HinfResult:
-    """`solve` for a YAML spec file; an option other than ``solver`` is a `SpecError`."""
+    """`solve` for a YAML spec file; an option other than those of `solve` is a `SpecError`."""
     check_options("hinf", options, SOLVE_OPTIONS)
     spec, base_dir = load_spec(path)
     return solve(spec, base_dir, **options)
