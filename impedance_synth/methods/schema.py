@@ -47,8 +47,11 @@ class StrictModel(BaseModel):
 class PointFrame(StrictModel):
     """An extra frame fixed on a link: ``name`` at ``xyz`` (m) in frame ``parent``."""
 
+    #: Name of the new frame (used by ``frame:`` fields).
     name: str
+    #: The link frame it is fixed to.
     parent: str
+    #: Its position in the parent's axes, m.
     xyz: list[float] = Field(min_length=3, max_length=3)
 
 
@@ -61,19 +64,29 @@ class RobotSpec(StrictModel):
     ``locked_joints``.  Any robot takes ``frames``: extra points on links.
     """
 
+    #: The robot model (a string alone is this field).
     name: Literal["planar_2link", "panda", "iiwa14", "urdf"]
+    #: ``planar_2link``: length of link 1, m (default 1).
     l1: float | None = None
+    #: ``planar_2link``: length of link 2, m (default 1).
     l2: float | None = None
+    #: ``planar_2link``: mass of link 1, kg (default 3).
     m1: float | None = None
+    #: ``planar_2link``: mass of link 2, kg (default 3).
     m2: float | None = None
+    #: ``planar_2link``: ``point`` (masses at the link tips, the default) or ``rod``.
     mass_distribution: Literal["point", "rod"] | None = None
+    #: ``planar_2link``: ``vertical`` (gravity along −y, the default) or ``horizontal``.
     plane: Literal["vertical", "horizontal"] | None = None
+    #: ``urdf``: path of a fixed-base URDF, relative to the spec file.
     urdf: str | None = None
     #: A robot of the installed example-robot-data package, by name (see ``EXAMPLE_ROBOTS``) or
     #: by its path below the package's ``robots`` folder; resolved on this machine, so the spec
     #: is portable.
     example_robot_data: str | None = None
+    #: ``urdf``: joints held at a value (name → rad or m).
     locked_joints: dict[str, float] | None = None
+    #: Extra points fixed on links, usable wherever a frame is named.
     frames: list[PointFrame] = Field(default_factory=list)
 
     @model_validator(mode="before")
@@ -102,18 +115,25 @@ class RobotSpec(StrictModel):
 
 
 class FramePositionSpec(StrictModel):
+    #: A frame's position (world axes).
     type: Literal["frame_position"]
+    #: The frame's name.
     frame: str
+    #: Which position coordinates, m.
     axes: list[Literal["x", "y", "z"]] = Field(default_factory=lambda: ["x", "y", "z"], min_length=1, max_length=3)
 
 
 class FrameHeightSpec(StrictModel):
+    #: A frame's height against gravity, m.
     type: Literal["frame_height"]
+    #: The frame's name.
     frame: str
 
 
 class JointsSpec(StrictModel):
+    #: Joint coordinates, rad (or m).
     type: Literal["joints"]
+    #: Joints numbered from 1, or their names.
     joints: list[Union[int, str]] = Field(min_length=1)
 
 
@@ -123,18 +143,26 @@ Component = Annotated[Union[FramePositionSpec, FrameHeightSpec, JointsSpec], Fie
 class DisturbanceSpec(StrictModel):
     """Where F_d acts (z_d = h_d(q)) and the weights W1, W2 of eq. (5)."""
 
+    #: z_d = h_d(q): ``same`` (z_d = z_c) or operation-space components.
     at: Union[Literal["same"], list[Component]] = "same"
+    #: Weight on the displacement δz_d in y (eq. 5): a number, a diagonal or a full matrix.
     W1: Union[float, list[float], list[list[float]]]
+    #: Weight on the velocity ż_d in y (eq. 5): a number, a diagonal or a full matrix.
     W2: Union[float, list[float], list[list[float]]]
 
 
 class GainLimitsSpec(StrictModel):
     """Bounds on the gains in physical units (N/m, N·s/m, or N·m/rad, N·m·s/rad per coordinate)."""
 
+    #: Largest stiffness, N/m or N·m/rad: one number or one per coordinate.
     k_max: Union[float, list[float], None] = None
+    #: Largest damping, N·s/m or N·m·s/rad: one number or one per coordinate.
     b_max: Union[float, list[float], None] = None
+    #: Smallest stiffness, N/m or N·m/rad.
     k_min: Union[float, list[float], None] = None
+    #: Smallest damping, N·s/m or N·m·s/rad.
     b_min: Union[float, list[float], None] = None
+    #: ``structure: full``: bound on ‖K‖₂ (through Q ≽ αI, ‖L‖₂ ≤ norm_max·α).
     norm_max: float | None = Field(default=None, gt=0)
 
     @field_validator("k_max", "b_max", "k_min", "b_min")
@@ -149,11 +177,17 @@ class GainLimitsSpec(StrictModel):
 class SynthesisSpec(StrictModel):
     """Options of the LMI synthesis (Larby & Forni, LMI 1 and LMI 2)."""
 
+    #: ``diagonal``: LMI 2 (passive diagonal k, b); ``full``: LMI 1 (a full K, a reference).
     structure: Literal["diagonal", "full"] = "diagonal"
+    #: ``feasibility``: any point of the LMI; ``compliant``: the smallest gains meeting gamma.
     objective: Literal["feasibility", "compliant"] = "feasibility"
+    #: cvxpy solver: ``CVXOPT`` (default), ``CLARABEL``, ``SCS`` or ``MOSEK`` (if installed).
     solver: str | None = None
+    #: Strict LMIs imposed as ≼ −margin·I (absolute; default 1e-6).
     margin: float | None = Field(default=None, gt=0)
+    #: Bounds on k and b, in SI units (needed by ``gamma: minimize`` in continuous time).
     gain_limits: GainLimitsSpec | None = None
+    #: Poses whose J_c has a larger condition number are rejected.
     max_jacobian_condition: float = Field(default=1e8, gt=1)
     #: Rate of the digital controller, Hz (F_c held over each period, zero-order hold); None:
     #: a continuous-time controller, certified as such (verify then says so as a warning).
@@ -163,15 +197,25 @@ class SynthesisSpec(StrictModel):
 class HinfSpec(StrictModel):
     """A complete H∞ impedance-synthesis task (``method: hinf``)."""
 
+    #: The result is written to DIR/<name>.json.
     name: str = Field(min_length=1, pattern=r"^[A-Za-z0-9_.\-]+$")
+    #: The design method.
     method: Literal["hinf"] = "hinf"
+    #: Free text, kept in the result.
     description: str = ""
+    #: The arm (Pinocchio model).
     robot: RobotSpec
+    #: z_c = h_c(q): where the virtual springs and dampers act (eq. 3).
     operation_space: list[Component] = Field(min_length=1)
+    #: Where F_d acts and the weights of eq. (5).
     disturbance: DisturbanceSpec
+    #: The poses q_i* of the linearisations (7), rad; entries may be expressions.
     poses: list[list[float]] = Field(min_length=1)
+    #: One label per pose, used in tables and messages (default 1, 2, ...).
     pose_labels: list[str] | None = None
+    #: The L2-gain bound γ of LMI (8), or ``minimize``.
     gamma: Union[Literal["minimize"], float]
+    #: Options of the LMI synthesis.
     synthesis: SynthesisSpec = Field(default_factory=SynthesisSpec)
     #: Disturbance-response scenario; validated by the simulation layer, not here.
     simulation: dict[str, Any] | None = None

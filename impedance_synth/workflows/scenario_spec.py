@@ -22,6 +22,7 @@ such as ``problems/scenarios/larby_fig4.yaml``)::
     reference:                  # modal: what the frame tracks; default {type: hold} (stay at q)
       {type: circle, radius: 0.1, period: 4.333, plane: xy, ramp: 0.5}   # Saldarriaga §5
     mapping: design             # modal: design (the spec's) | complete (with K_B) | classical
+
 A scenario says how to run a design (`impedance_synth.workflows.scenario`); which controller a
 design becomes is `impedance_synth.workflows.scenario_designs`.  Fields that only one method
 reads are refused for the others (`check_fields_apply`), never silently ignored.
@@ -45,11 +46,17 @@ __all__ = ["PulseSpec", "GainsSpec", "ReferenceSpec", "SimulationSpec", "parse_s
 class PulseSpec(StrictModel):
     """One pulse of the disturbance: F_d ``value`` (or a frame wrench) on [start, end)."""
 
+    #: F_d during the pulse, in the coordinates of the spec's z_d (N, N·m).
     value: list[Num] | None = None
+    #: Or: a wrench at this frame, held constant in world axes.
     frame: str | None = None
+    #: Force at ``frame``, N, world axes.
     force: list[Num] | None = Field(default=None, min_length=3, max_length=3)
+    #: Torque at ``frame``, N·m, world axes.
     torque: list[Num] | None = Field(default=None, min_length=3, max_length=3)
+    #: Start time, s.
     start: Num = 0.0
+    #: End time, s (default: the end of the run).
     end: Num | None = None
 
     _num = number_fields("value", "force", "torque", "start", "end", optional=True)
@@ -72,7 +79,9 @@ class PulseSpec(StrictModel):
 class GainsSpec(StrictModel):
     """Operation-space gains to simulate instead of the design's (N/m, N·s/m or per-coordinate units)."""
 
+    #: Stiffnesses, one per coordinate of z_c (N/m or N·m/rad).
     k: list[Num]
+    #: Dampings, one per coordinate of z_c (N·s/m or N·m·s/rad).
     b: list[Num]
 
     _num = number_fields("k", "b")
@@ -81,11 +90,16 @@ class GainsSpec(StrictModel):
 class ReferenceSpec(StrictModel):
     """What the frame of a joint-based impedance (``method: modal``) tracks."""
 
+    #: ``hold`` (stay at q) or ``circle``.
     type: Literal["hold", "circle"] = "hold"
-    radius: float = Field(default=0.1, gt=0)  # m
-    period: float = Field(default=13.0 / 3.0, gt=0)  # s per turn
+    #: Circle radius, m.
+    radius: float = Field(default=0.1, gt=0)
+    #: Time per turn, s (default 13/3, Saldarriaga §5).
+    period: float = Field(default=13.0 / 3.0, gt=0)
+    #: Plane of the circle.
     plane: Literal["xy", "yz", "xz"] = "xy"
-    ramp: float = Field(default=0.5, ge=0)  # s of ease-in
+    #: Ease-in time, s.
+    ramp: float = Field(default=0.5, ge=0)
 
     _num = number_fields("radius", "period", "ramp")
 
@@ -93,22 +107,37 @@ class ReferenceSpec(StrictModel):
 class SimulationSpec(StrictModel):
     """A disturbance-response scenario (see the module notes)."""
 
+    #: Appended to the design's name in output files.
     name: str | None = Field(default=None, pattern=r"^[A-Za-z0-9_.\-]+$")
+    #: Free text.
     description: str = ""
+    #: Simulated time, s (with the default disturbance: as long as it needs).
     duration: float = Field(default=10.0, gt=0)
-    control_rate: float | None = Field(default=None, gt=0)  # Hz; None: see `resolve_control_rate`
+    #: Rate of the controller, Hz (torque held in between); default: the spec's ``synthesis.control_rate``, else 1000.
+    control_rate: float | None = Field(default=None, gt=0)
+    #: MuJoCo step, s; must divide the control period (default: equal to it).
     physics_dt: float | None = Field(default=None, gt=0)
+    #: MuJoCo's integrator.
     integrator: Literal["RK4", "Euler", "implicit", "implicitfast"] = "RK4"
+    #: How the MuJoCo model is built (see `impedance_synth.sim.model`).
     model_source: Literal["auto", "pinocchio", "urdf"] = "auto"
+    #: ``hinf``: the reference pose q* among the spec's poses, 1-based number or label.
     pose: Union[int, str] = 1
     q0: list[Num] | None = None
     qd0: list[Num] | None = None
+    #: Pulses of F_d (all of one kind); empty: the default disturbance at q*.
     disturbance: list[PulseSpec] = Field(default_factory=list)
+    #: ``hinf``: ``design``, ``naive`` (b = 2ξ√k) or ``prescribed`` (Coleman Prop. 1 with Λ(q*)).
     damping: Literal["design", "naive", "prescribed"] = "design"
+    #: Damping ratio of the naive and prescribed damping.
     xi: float = Field(default=1.0, gt=0)
+    #: ``hinf``: simulate these gains instead of the design's.
     gains: GainsSpec | None = None
+    #: ``damping``: recompute D at the current pose every tick.
     online: bool = False
+    #: ``modal``: what the frame tracks (default: hold).
     reference: ReferenceSpec | None = None
+    #: ``modal``: ``design`` (the spec's), ``complete`` (with K_B) or ``classical``.
     mapping: Literal["design", "complete", "classical"] = "design"
 
     _num = number_fields("q0", "qd0", optional=True)

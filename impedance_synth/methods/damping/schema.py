@@ -21,7 +21,9 @@ __all__ = ["QuadraticTerm", "LogCoshTerm", "PowerTerm", "PotentialSpec", "Dampin
 class QuadraticTerm(StrictModel):
     """½ q̃ᵀ K q̃ (Coleman et al. eq. 7)."""
 
+    #: ½ q̃ᵀ K q̃.
     type: Literal["quadratic"]
+    #: Stiffness, N·m/rad: a number (× I), a diagonal or a full matrix.
     K: MatrixIn
 
     _num = number_fields("K")
@@ -30,8 +32,11 @@ class QuadraticTerm(StrictModel):
 class LogCoshTerm(StrictModel):
     """Σ α_i ln cosh(β q̃_i) (the saturating spring of case C11)."""
 
+    #: Σ α_i ln cosh(β q̃_i).
     type: Literal["log_cosh"]
+    #: α_i, N·m (one number or one per joint).
     alpha: Union[Num, list[Num]]
+    #: β, 1/rad.
     beta: Num = 10.0
 
     _num = number_fields("alpha", "beta")
@@ -40,9 +45,13 @@ class LogCoshTerm(StrictModel):
 class PowerTerm(StrictModel):
     """c q̃_j^p on one joint (the ¼ q̃_2⁴ of case C11)."""
 
+    #: c q̃_j^p.
     type: Literal["power"]
+    #: The joint j, numbered from 1, or its name.
     joint: Union[int, str]
+    #: c, N·m/rad^p.
     coefficient: Num
+    #: p (an even integer keeps V_d convex).
     exponent: int = 4
 
     _num = number_fields("coefficient")
@@ -54,22 +63,34 @@ Term = Annotated[Union[QuadraticTerm, LogCoshTerm, PowerTerm], Field(discriminat
 class PotentialSpec(StrictModel):
     """V_d as a sum of terms in q̃ = q - q*."""
 
+    #: The terms, summed; the design uses V_d's exact Hessian at q*.
     terms: list[Term] = Field(min_length=1)
 
 
 class DampingSpec(StrictModel):
     """A damping-ratio design task (``method: damping``)."""
 
+    #: The result is written to DIR/<name>.json.
     name: str = Field(min_length=1, pattern=r"^[A-Za-z0-9_.\-]+$")
+    #: The design method.
     method: Literal["damping"] = "damping"
+    #: Free text, kept in the result.
     description: str = ""
+    #: The arm whose M(q*) is used (or give an explicit ``M``).
     robot: RobotSpec | None = None
+    #: The pose q*, rad: one number for every joint, or one per joint.
     q_star: Union[Num, list[Num], None] = None
+    #: Explicit inertia M(q*), kg·m², n×n (instead of a robot).
     M: list[list[Num]] | None = None
+    #: Stiffness of V_d = ½ q̃ᵀ K q̃ (eq. 7), N·m/rad: a number, a diagonal or a full matrix.
     K: MatrixIn | None = None
+    #: A non-quadratic V_d (instead of K), e.g. case C11.
     potential: PotentialSpec | None = None
+    #: Σ_K of the inertia-shaped stiffness K = φ⁻¹ Σ_K φ⁻ᵀ (with ``approach: inertia_shaped``).
     sigma_K: Union[Num, list[Num], None] = None
+    #: Damping ratio: one for all modes, or one per mode (by decreasing ω_n).
     xi: Union[Num, list[Num]]
+    #: ``proposed`` (Prop. 1, eqs 9–13), ``naive`` (D = 2ξ√K, eq. 19) or ``inertia_shaped``.
     approach: Literal["proposed", "naive", "inertia_shaped"] = "proposed"
     #: ``joint``: design with M(q*); ``task``: with Λ(q*) = (J M⁻¹ Jᵀ)⁻¹ of ``task`` (or ``J``), Remark 2.
     space: Literal["joint", "task"] = "joint"

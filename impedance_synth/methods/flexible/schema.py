@@ -19,7 +19,9 @@ __all__ = ["AnalysisSpec", "DesignSpec", "FlexibleRobotSpec", "FlexibleSpec", "O
 class PointMassLink(StrictModel):
     """A single prismatic joint moving a mass horizontally (the constant M of §IV-A)."""
 
+    #: A mass on one prismatic joint.
     name: Literal["point_mass"]
+    #: M, kg.
     mass: float
 
     @field_validator("mass", mode="before")
@@ -46,9 +48,13 @@ LinkSpec = Annotated[
 class FlexibleRobotSpec(StrictModel):
     """The link side and the joints: motor inertia J, stiffness K, damping D (SI)."""
 
+    #: The link side: ``point_mass`` or any robot of ``method: hinf``.
     link: LinkSpec
+    #: Motor inertia, kg·m² (or kg): a number, a diagonal or a matrix.
     J: MatrixIn
+    #: Joint stiffness, N·m/rad (or N/m).
     K: MatrixIn
+    #: Joint damping, N·m·s/rad (or N·s/m).
     D: MatrixIn = 0.0
 
     @field_validator("link", mode="before")
@@ -62,11 +68,17 @@ class FlexibleRobotSpec(StrictModel):
 class DesignSpec(StrictModel):
     """Either the gains (K_F, K_G) of law (11) or the shaped (J_e, K_e) of Proposition 1."""
 
+    #: Force-feedback gain of law (11).
     K_F: MatrixIn | None = None
+    #: Gain on the joint torque τ_a of law (11).
     K_G: MatrixIn | None = None
+    #: Shaped motor inertia (Proposition 1), same units as J.
     J_e: MatrixIn | None = None
+    #: Shaped joint stiffness (Proposition 1), same units as K.
     K_e: MatrixIn | None = None
+    #: J_e as a multiple of J (instead of J_e).
     J_e_over_J: float | None = Field(default=None, gt=0)
+    #: K_e as a multiple of K (instead of K_e).
     K_e_over_K: float | None = Field(default=None, gt=0)
 
     _num = number_fields("K_F", "K_G", "J_e", "K_e", "J_e_over_J", "K_e_over_K", optional=True)
@@ -96,8 +108,11 @@ class DesignSpec(StrictModel):
 class OuterLoopSpec(StrictModel):
     """The outer loop (44): ``τ_u = −K_φ(φ − φ_d) − D_φ φ̇ + ḡ(φ)``."""
 
+    #: K_φ of (44), N·m/rad.
     K_phi: MatrixIn = 0.0
+    #: D_φ of (44), N·m·s/rad.
     D_phi: MatrixIn = 0.0
+    #: Add ḡ(φ) in (44).
     gravity_compensation: bool = True
 
     _num = number_fields("K_phi", "D_phi")
@@ -106,8 +121,11 @@ class OuterLoopSpec(StrictModel):
 class TargetSpec(StrictModel):
     """Target dynamics ``M_d q̈ + D_d q̇ + K_d q = τ_e`` (3)–(4), or (45) when M_d is left out."""
 
+    #: Desired inertia of (4); left out: (45).
     M_d: MatrixIn | None = None
+    #: Desired damping (the paper's K_d in (3)).
     D_d: MatrixIn
+    #: Desired stiffness.
     K_d: MatrixIn
 
     _num = number_fields("M_d", "D_d", "K_d", optional=True)
@@ -116,24 +134,38 @@ class TargetSpec(StrictModel):
 class AnalysisSpec(StrictModel):
     """Options of the positive-realness test."""
 
+    #: Also run the KYP LMI beside the frequency-domain test.
     kyp: bool = True
+    #: cvxpy solver of the KYP LMI.
     solver: str | None = None
+    #: Frequencies of the positive-realness grid.
     n_omega: int = Field(default=400, ge=50, le=20000)
 
 
 class FlexibleSpec(StrictModel):
     """A flexible-joint design task (``method: flexible``)."""
 
+    #: The result is written to DIR/<name>.json.
     name: str = Field(min_length=1, pattern=r"^[A-Za-z0-9_.\-]+$")
+    #: The design method.
     method: Literal["flexible"] = "flexible"
+    #: Free text, kept in the result.
     description: str = ""
+    #: The arm, motors and joints.
     robot: FlexibleRobotSpec
+    #: Pose of a rigid link model, rad (or m).
     pose: list[float] | None = None
+    #: Compensate gravity (a rigid link model).
     gravity: bool = True
+    #: The gains or the shaped matrices.
     design: DesignSpec
+    #: The outer loop (44).
     outer_loop: OuterLoopSpec | None = None
+    #: The desired admittance (4).
     target: TargetSpec | None = None
+    #: Further designs compared with ``design``.
     cases: list[DesignSpec] = Field(default_factory=list)
+    #: Options of the positive-realness test.
     analysis: AnalysisSpec = Field(default_factory=AnalysisSpec)
     #: Time-response scenario (t_final, step, J_e_over_J, ...); read by `solve`, not validated here.
     simulation: dict[str, Any] | None = None

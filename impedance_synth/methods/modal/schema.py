@@ -25,8 +25,11 @@ MAX_STUDY_VALUES = 100_000
 class StudySpec(StrictModel):
     """A parameter study of elements of C_C or K_C (Saldarriaga et al. Fig. 7)."""
 
+    #: Which Cartesian matrix the study varies.
     matrix: Literal["C_C", "K_C"] = "C_C"
+    #: (row, col) numbered from 1, or axis names such as [z, ry]; one element or several.
     element: list[Any] = Field(min_length=1)
+    #: The values the element takes (SI units of the matrix).
     values: Union[RangeSpec, list[Num]]
 
     @field_validator("values", mode="before")
@@ -55,22 +58,39 @@ class StudySpec(StrictModel):
 class ModalSpec(StrictModel):
     """A joint-based impedance task for modal analysis (``method: modal``)."""
 
+    #: The result is written to DIR/<name>.json.
     name: str = Field(min_length=1, pattern=r"^[A-Za-z0-9_.\-]+$")
+    #: The design method.
     method: Literal["modal"] = "modal"
+    #: Free text, kept in the result.
     description: str = ""
+    #: The arm (with ``q`` and ``frame``), or give explicit ``M`` and ``J``.
     robot: RobotSpec | None = None
+    #: The pose, rad (with a robot).
     q: list[Num] | None = None
+    #: The frame of the Cartesian impedance (with a robot).
     frame: str | None = None
+    #: Explicit joint inertia, kg·m², n×n.
     M: list[list[Num]] | None = None
+    #: Explicit Jacobian, m×n (rows x, y, z, rx, ry, rz).
     J: list[list[Num]] | None = None
+    #: Explicit J̇, m×n (gives K_B = JᵀC_C J̇).
     J_dot: list[list[Num]] | None = None
+    #: Explicit K_G of eq. (17), n×n.
     K_G: list[list[Num]] | None = None
+    #: Cartesian stiffness, N/m and N·m/rad: a diagonal or m×m.
     K_C: MatrixIn
+    #: Cartesian damping, N·s/m and N·m·s/rad: a diagonal or m×m.
     C_C: MatrixIn
+    #: External wrench f at the frame, N and N·m (needs a robot): gives K_G, eq. (17).
     wrench: list[Num] | None = None
+    #: Joint velocities, rad/s (needs a robot): gives K_B = JᵀC_C J̇.
     qd: list[Num] | None = None
+    #: ``complete`` (eq. 18) or ``classical`` (JᵀK_C J only).
     mapping: Literal["complete", "classical"] = "complete"
+    #: Optional parameter study (Fig. 7).
     study: StudySpec | None = None
+    #: |λ| below which a mode counts as zero (a ZP mode of the redundancy); default relative to the spectrum.
     zero_tol: float | None = Field(default=None, gt=0)
     #: Time-domain scenario; validated by the simulation layer, not here.
     simulation: dict[str, Any] | None = None

@@ -40,8 +40,11 @@ class SweepRange(StrictModel):
     evenly spaced); ``logspace`` the same with both ends > 0, geometrically spaced.
     """
 
+    #: The values, listed.
     values: list[Any] | None = Field(default=None, min_length=1)
+    #: ``{start, stop, num}``, evenly spaced.
     linspace: RangeSpec | None = None
+    #: ``{start, stop, num}``, geometrically spaced (actual values, not exponents).
     logspace: _Logspace | None = None
 
     @model_validator(mode="before")
@@ -77,8 +80,11 @@ class SweepRange(StrictModel):
 class SweepSpec(StrictModel):
     """The ``sweep:`` section of a spec (see `impedance_synth.workflows.sweep`)."""
 
+    #: Name of the sweep's output files (default: the spec's name).
     name: str | None = Field(default=None, pattern=NAME.pattern)
+    #: ``grid``: every combination; ``zip``: the parameters' values taken together (equal lengths).
     mode: Literal["grid", "zip"] = "grid"
+    #: Dotted path (1-based list indices, e.g. ``disturbance.W1[2]``) → its values.
     parameters: dict[str, SweepRange] = Field(min_length=1)
 
     @field_validator("parameters", mode="before")
