@@ -20,7 +20,9 @@ problem (``isx.load(...)``); gains are diagonals or full matrices; ``poses=`` ad
 * `assert_damping_ratio` — stiffness and damping on a damping spec (Coleman et al.);
 * `assert_positive_real` — a flexible-joint admittance (Donaire et al.), or any square system;
 * `assert_certified` — a stored result of any method still verifies;
-* `poses_of` — a spec's poses as pytest parameters.
+* `poses_of` — a spec's poses as pytest parameters;
+* `region_poses` — poses drawn from a workspace region (the language of ``certify``), to pass
+  as ``poses=`` or ``at=``.
 
 The pytest plugin `impedance_synth.testing.plugin` (registered as ``impedance_synth``) adds the
 fixtures ``impedance_problem`` and ``impedance_result``, which load a spec or a result once per
@@ -35,6 +37,7 @@ from impedance_synth.testing.feedback import FeedbackCheck, feedback_matrix
 from impedance_synth.testing.flexible import AdmittanceCheck, assert_positive_real
 from impedance_synth.testing.hinf import assert_l2_gain, assert_passive
 from impedance_synth.testing.params import poses_of
+from impedance_synth.testing.region import region_poses
 from impedance_synth.testing.specs import Pose
 
 __all__ = [
@@ -44,6 +47,7 @@ __all__ = [
     "assert_positive_real",
     "assert_certified",
     "poses_of",
+    "region_poses",
     "Pose",
     "FeedbackCheck",
     "DampingCheck",
