@@ -8,7 +8,8 @@ Everything is re-assembled from the paper's definitions, never taken from the sy
 * :func:`is_positive_real` — passivity of the linearised closed loop at the co-located port
   ``F_d → ż_d`` (Theorem 1), by the positive-real test of
   :mod:`impedance_synth.analysis.positive_real` (frequency grid and KYP LMI), with Theorem 1's
-  storage function tried first as the KYP certificate.
+  storage function tried first as the KYP certificate; :func:`positive_real_checks` runs it at
+  many poses at once (the default of the reports).
 * :func:`verify_gains`, :func:`verify_design` — reports that gather these and the closed-loop
   H∞ norms (:mod:`impedance_synth.analysis.hinf_norm`), with the LMI bound γ and the true
   worst-case norm side by side.
@@ -25,8 +26,9 @@ import numpy as np
 
 from impedance_synth.analysis.hinf_norm import _check_K, hinf_norm
 from impedance_synth.analysis.lmi import gain_matrix, lmi_gamma, lmi_matrix
-from impedance_synth.analysis.positive_real import frequency_test, kyp_residual, kyp_test
-from impedance_synth.analysis.realization import split_realization
+from impedance_synth.analysis.positive_real import frequency_grid, frequency_verdict, kyp_residual_many, kyp_test
+from impedance_synth.analysis.realization import (SplitRealization, finish_split, frequency_response_grid,
+                                                  frequency_response_many, split_parts)
 from impedance_synth.analysis.reports import DesignReport, GainReport, LmiCertificateCheck, PassivityCheck
 from impedance_synth.analysis.sampled import discrete_hinf_norm, spectral_radius
 from impedance_synth.core.claims import Claim
@@ -42,6 +44,7 @@ __all__ = [
     "DesignReport",
     "check_lmi_certificate",
     "is_positive_real",
+    "positive_real_checks",
     "verify_gains",
     "verify_design",
 ]
@@ -62,6 +65,9 @@ STORAGE_RTOL = 1e-9
 CONSISTENCY_RTOL = 1e-8
 #: Relative slack of "true norm ≤ smallest γ certified by Q, L" (accuracy of the norm).
 NORM_VS_LMI_RTOL = 1e-6
+#: Poses per block of :func:`positive_real_checks` (its memory: about 0.3 MB per pose of the
+#: 7-DoF problem, for the frequency responses of a block).
+POSE_BLOCK = 256
 #: Attributes :func:`verify_design` reads from a design (a :class:`~impedance_synth.design.hinf.HinfDesign`).
 DESIGN_ATTRIBUTES = ("gamma", "Q", "L", "K", "structure")
 
@@ -291,30 +297,119 @@ def is_positive_real(
     -------
     PassivityCheck
     """
-    K = _check_K(plant, K)
-    Cp, B = _port(plant)
-    A = plant.A - plant.B1 @ K
-    stable = bool(np.all(np.linalg.eigvals(A).real < 0.0))
-    sp = split_realization((A, B, Cp))
-    ft = frequency_test(None, omega=omega, n_omega=n_omega, rtol=PASSIVITY_RTOL, realization=sp)
-    delta = ft.delta
-    frequency = stable and ft.passive
-    kyp_ok, kyp_status, P = (None, "not_run", None)
+    return _positive_real_checks([plant], K, omega=omega, n_omega=n_omega, kyp=kyp, solver=solver,
+                                 physical=physical, respond=_respond_each)[0]
+
+
+def positive_real_checks(
+    plants: Sequence[LinearPlant],
+    K,
+    *,
+    omega: np.ndarray | None = None,
+    n_omega: int = 400,
+    kyp: bool = True,
+    solver: str | None = "CVXOPT",
+    physical: bool = True,
+) -> list[PassivityCheck]:
+    """:func:`is_positive_real` at many poses, with their frequency responses in batches.
+
+    The same checks, claims and numbers as ``[is_positive_real(P, K, ...) for P in plants]``:
+    each pose keeps its own minimal split realization and refined grid, but the responses at
+    the (pose, ω) pairs of :data:`POSE_BLOCK` poses at a time are solved in stacked, bounded batches
+    (:func:`~impedance_synth.analysis.realization.frequency_response_many`), and per block the
+    closed-loop poles are one stacked eigenvalue computation and Theorem 1's storage is
+    re-checked at every pose at once (:func:`~impedance_synth.analysis.positive_real.kyp_residual_many`).
+
+    Parameters
+    ----------
+    plants : sequence of LinearPlant
+        Linearisations of one robot (equal dimensions).
+    K : array_like, shape (N, 2N)
+        State feedback.
+    omega, n_omega, kyp, solver, physical
+        As for :func:`is_positive_real`.
+
+    Returns
+    -------
+    list of PassivityCheck
+        One per plant, in order.
+    """
+    plants = list(plants)
+    checks: list[PassivityCheck] = []
+    for start in range(0, len(plants), POSE_BLOCK):  # memory: the responses of one block at a time
+        checks += _positive_real_checks(plants[start:start + POSE_BLOCK], K, omega=omega, n_omega=n_omega, kyp=kyp,
+                                        solver=solver, physical=physical, respond=frequency_response_many)
+    return checks
+
+
+def _respond_each(systems, omegas) -> list[np.ndarray | None]:
+    """Frequency responses one system at a time (None where ``jωI − A`` is singular)."""
+    out = []
+    for sysm, w in zip(systems, omegas):
+        try:
+            out.append(frequency_response_grid(*sysm, np.asarray(w, dtype=float)))
+        except np.linalg.LinAlgError:
+            out.append(None)
+    return out
+
+
+def _poles(As: list[np.ndarray]) -> list[np.ndarray]:
+    """Eigenvalues of each matrix (one stacked computation when they share a shape)."""
+    if len({A.shape for A in As}) == 1:
+        return list(np.linalg.eigvals(np.stack(As)))
+    return [np.linalg.eigvals(A) for A in As]
+
+
+def _positive_real_checks(plants, K, *, omega, n_omega, kyp, solver, physical, respond) -> list[PassivityCheck]:
+    """The passivity test of :func:`is_positive_real` at every plant; ``respond`` evaluates responses."""
+    Ks = [_check_K(P, K) for P in plants]
+    ports = [_port(P) for P in plants]
+    As = [P.A - P.B1 @ Ki for P, Ki in zip(plants, Ks)]
+    stable = [bool(np.all(lam.real < 0.0)) for lam in _poles(As)]
+    # split realizations: the frequency responses their scales are measured from, all at once
+    parts = [split_parts((A, B, Cp)) for A, (Cp, B) in zip(As, ports)]
+    todo = [i for i, pt in enumerate(parts) if not isinstance(pt, SplitRealization)]
+    G_peak = respond([parts[i].rest for i in todo], [parts[i].peak_omega for i in todo])
+    G_near = respond([parts[i].full for i in todo], [parts[i].near_omega for i in todo])
+    sps = list(parts)
+    for j, i in enumerate(todo):
+        if G_peak[j] is None or G_near[j] is None:
+            raise np.linalg.LinAlgError("Singular matrix")  # as split_realization
+        sps[i] = finish_split(parts[i], G_peak[j], G_near[j])
+    # the frequency test: each pose's refined grid, all responses at once
+    grids = [frequency_grid(sp, omega=omega, n_omega=n_omega, rtol=PASSIVITY_RTOL) for sp in sps]
+    Gs = respond([(sp.A_S, sp.B_S, sp.C_S, sp.D) for sp in sps], grids)
+    fts = [frequency_verdict(sp, w, G, rtol=PASSIVITY_RTOL) for sp, w, G in zip(sps, grids, Gs)]
+    # KYP: Theorem 1's storage at every pose at once, the LMI where it does not pass
+    kyp_res = [(None, "not_run", None)] * len(plants)
     if kyp:
-        kyp_ok = False
-        storage = _physical_storage(plant, K) if physical else None
-        if storage is not None:
-            max_eig, min_eig_P = kyp_residual(A, B, Cp, 2.0 * delta * np.eye(B.shape[1]), storage, floor=0.0)
-            if max_eig <= STORAGE_RTOL and min_eig_P > 0.0:
-                kyp_ok, kyp_status, P = True, "physical storage blkdiag(K1, Λ)", storage
-        if not kyp_ok:
-            kt = kyp_test(None, rtol=PASSIVITY_RTOL, solver=solver, realization=sp)
-            kyp_ok, kyp_status, P = kt.passive, kt.status, kt.P if kt.passive else None
-    passive = frequency and (kyp_ok is None or kyp_ok)
-    return PassivityCheck(
-        passive=bool(passive), stable=stable, frequency=bool(frequency), kyp=kyp_ok, freq_min_eig=2.0 * ft.min_eig,
-        omega_at_min=ft.omega_at_min, freq_scale=ft.peak, delta=delta, kyp_status=kyp_status, P=P,
-    )
+        kyp_res = [(False, "not_run", None)] * len(plants)
+        storages = [_physical_storage(P, Ki) if physical else None for P, Ki in zip(plants, Ks)]
+        have = [i for i, st in enumerate(storages) if st is not None]
+        if have:
+            shapes = {(As[i].shape, ports[i][1].shape) for i in have}
+            groups = [have] if len(shapes) == 1 else [[i] for i in have]
+            for g in groups:
+                max_eig, min_eig_P = kyp_residual_many(
+                    np.stack([As[i] for i in g]), np.stack([ports[i][1] for i in g]), np.stack([ports[i][0] for i in g]),
+                    np.stack([2.0 * fts[i].delta * np.eye(ports[i][1].shape[1]) for i in g]),
+                    np.stack([storages[i] for i in g]), floor=0.0)
+                for i, e, p in zip(g, max_eig, min_eig_P):
+                    if e <= STORAGE_RTOL and p > 0.0:
+                        kyp_res[i] = (True, "physical storage blkdiag(K1, Λ)", storages[i])
+        for i, (ok, _, _) in enumerate(kyp_res):
+            if not ok:
+                kt = kyp_test(None, rtol=PASSIVITY_RTOL, solver=solver, realization=sps[i])
+                kyp_res[i] = (kt.passive, kt.status, kt.P if kt.passive else None)
+    checks = []
+    for st, ft, (kyp_ok, kyp_status, P) in zip(stable, fts, kyp_res):
+        frequency = st and ft.passive
+        passive = frequency and (kyp_ok is None or kyp_ok)
+        checks.append(PassivityCheck(
+            passive=bool(passive), stable=st, frequency=bool(frequency), kyp=kyp_ok, freq_min_eig=2.0 * ft.min_eig,
+            omega_at_min=ft.omega_at_min, freq_scale=ft.peak, delta=ft.delta, kyp_status=kyp_status, P=P,
+        ))
+    return checks
 
 
 # --------------------------------------------------------------------------------------------
@@ -356,7 +451,7 @@ def _pose_name(labels: list[str], i: int) -> str:
 
 
 def _check_norms(plants, K, gamma, *, passivity: bool, passivity_required: bool, kyp: bool,
-                 sample_time: float | None = None) -> GainReport:
+                 sample_time: float | None = None, batched: bool = True) -> GainReport:
     claims: list[Claim] = []
     labels = [P.label for P in plants]
     finite = bool(np.all(np.isfinite(K)))
@@ -365,7 +460,9 @@ def _check_norms(plants, K, gamma, *, passivity: bool, passivity_required: bool,
     sampled = sample_time is not None
     if finite:
         norms = np.array([hinf_norm(P, K) for P in plants])
-        rates = [float(np.max(np.linalg.eigvals(P.A - P.B1 @ K).real)) for P in plants]
+        poles = _poles([P.A - P.B1 @ K for P in plants]) if batched else [
+            np.linalg.eigvals(P.A - P.B1 @ K) for P in plants]
+        rates = [float(np.max(lam.real)) for lam in poles]
         iw = int(np.argmax(rates))
         claims.append(Claim("closed loop stable at every pose", bool(np.all(np.isfinite(norms))),
                             f"largest pole real part {rates[iw]:.6g} 1/s at {_pose_name(labels, iw)}", id="stable"))
@@ -402,7 +499,8 @@ def _check_norms(plants, K, gamma, *, passivity: bool, passivity_required: bool,
                             "at a fixed rate can lose stability (set synthesis.control_rate, Hz)", required=False,
                             id="control_rate"))
     if passivity and finite:
-        checks = [is_positive_real(P, K, kyp=kyp) for P in plants]
+        checks = (positive_real_checks(plants, K, kyp=kyp) if batched else
+                  [is_positive_real(P, K, kyp=kyp) for P in plants])
         bad = [_pose_name(labels, i) for i, c in enumerate(checks) if not c.passive]
         fmin = min(c.freq_min_eig for c in checks)
         kyp_txt = "" if not kyp else (f", KYP {'found' if all(c.kyp for c in checks) else 'not found'} ("
@@ -429,6 +527,7 @@ def verify_gains(
     *,
     kyp: bool = True,
     sample_time: float | None = None,
+    batched: bool = True,
 ) -> GainReport:
     """Check spring–damper gains without an LMI certificate (Larby & Forni eq. (3), Thm 1).
 
@@ -449,6 +548,9 @@ def verify_gains(
         Sample time h (s) of a zero-order-hold controller: adds the sampled loop's stability
         and ℓ2 gain at every pose as required claims (γ then bounds the sampled loop, and the
         continuous-time norm is reported for information).
+    batched : bool
+        Run the passivity test of every pose at once (:func:`positive_real_checks`); False:
+        pose by pose with :func:`is_positive_real`.  Same claims and verdicts either way.
 
     Returns
     -------
@@ -470,13 +572,14 @@ def verify_gains(
         claims.append(Claim(f"{name} finite and > 0", bool(np.all(np.isfinite(v)) and np.all(v > 0)),
                             f"{name} = {np.array2string(v, precision=6)}", id=f"{name}_positive"))
     K = np.hstack([np.diag(k), np.diag(b)])
-    rep = _check_norms(plants, K, gamma, passivity=True, passivity_required=True, kyp=kyp, sample_time=sample_time)
+    rep = _check_norms(plants, K, gamma, passivity=True, passivity_required=True, kyp=kyp, sample_time=sample_time,
+                       batched=batched)
     rep.claims = claims + rep.claims
     return rep
 
 
 def verify_design(
-    plants: Sequence[LinearPlant] | LinearPlant, design, *, kyp: bool = True
+    plants: Sequence[LinearPlant] | LinearPlant, design, *, kyp: bool = True, batched: bool = True
 ) -> DesignReport:
     """Re-check an H∞ design (an :class:`~impedance_synth.design.hinf.HinfDesign`) from its numbers.
 
@@ -496,6 +599,9 @@ def verify_design(
         such as a :class:`~impedance_synth.design.hinf.HinfDesign`; read by name, not by type.
     kyp : bool
         Run the KYP LMI at every pose.
+    batched : bool
+        Run the passivity test of every pose at once (:func:`positive_real_checks`); False:
+        pose by pose with :func:`is_positive_real`.  Same claims and verdicts either way.
 
     Returns
     -------
@@ -518,7 +624,7 @@ def verify_design(
                         id="gain_consistency"))
     diag = design.structure == "diagonal"
     gains = _check_norms(plants, cert.K, design.gamma, passivity=True, passivity_required=diag, kyp=kyp,
-                         sample_time=h)
+                         sample_time=h, batched=batched)
     claims += gains.claims
     worst = gains.worst_norm if h is None else float(np.max(gains.discrete_norms))
     claims.append(Claim("true worst-case norm ≤ smallest certified γ (Q, L)" if h is None else

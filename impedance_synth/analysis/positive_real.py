@@ -11,7 +11,10 @@ Larby & Forni Theorem 1).
   (:func:`kyp_test`).  Both handle poles at s = 0, other poles and zeros on the imaginary axis
   (lossless parts), and poles in the right half-plane.
 * :func:`kyp_residual` — the numpy re-check of a storage matrix P against the KYP LMI, for the
-  P a solver returned or one known in closed form (a physical storage function).
+  P a solver returned or one known in closed form (a physical storage function);
+  :func:`kyp_residual_many` for a stack of them.
+* :func:`frequency_grid`, :func:`frequency_verdict` — the two halves of :func:`frequency_test`
+  around its frequency responses, for callers that evaluate many systems at once.
 
 How imaginary-axis poles are handled
 ------------------------------------
@@ -44,8 +47,8 @@ import cvxpy as cp
 import numpy as np
 import scipy.linalg as sla
 
-from impedance_synth.analysis.realization import (SplitRealization, frequency_response_grid, pole_moduli,
-                                                  split_realization)
+from impedance_synth.analysis.realization import (SplitRealization, frequency_response_grid, max_norm2,
+                                                  pole_moduli, split_realization)
 from impedance_synth.core.claims import Claim
 
 __all__ = [
@@ -53,8 +56,11 @@ __all__ = [
     "FrequencyTest",
     "KypTest",
     "frequency_test",
+    "frequency_grid",
+    "frequency_verdict",
     "kyp_test",
     "kyp_residual",
+    "kyp_residual_many",
     "positive_real",
 ]
 
@@ -179,8 +185,79 @@ def _hamiltonian_frequencies(A, B, C, D, delta) -> np.ndarray:
     return np.unique(np.abs(ev[close].imag))
 
 
+def frequency_grid(sp: SplitRealization, *, omega=None, n_omega: int = 400, rtol: float = PR_RTOL) -> np.ndarray:
+    """The refined grid of :func:`frequency_test` for a split realization, rad/s (sorted, ≥ 0).
+
+    A logarithmic base grid of ``n_omega`` points from 1e-3 × the slowest to 1e3 × the fastest
+    pole modulus, points around every pole of the rest ``Y_S``, the crossing frequencies of the
+    passivity Hamiltonian of ``Y_S + δI`` and the midpoints between them, and ``omega``.
+    """
+    delta = rtol * sp.delta_unit
+    A, B, C, D = sp.A_S, sp.B_S, sp.C_S, sp.D
+    mags = pole_moduli(sp.poles)
+    lo = 1e-3 * (float(mags.min()) if mags.size else 1.0)
+    hi = 1e3 * (float(mags.max()) if mags.size else 1.0)
+    grid = [np.logspace(np.log10(lo), np.log10(hi), int(n_omega))]
+    if A.shape[0]:
+        ls = np.linalg.eigvals(A)
+        for l in ls:
+            w0, bw = abs(l.imag), max(abs(l.real), 1e-12 * max(abs(l), 1.0))
+            grid.append(np.clip(w0 + bw * np.array([-2.0, -1.0, -0.5, 0.0, 0.5, 1.0, 2.0]), 0.0, None))
+            grid.append([abs(l)])
+        cross = _hamiltonian_frequencies(A, B, C, D, delta)
+        if cross.size:
+            pts = np.sort(np.concatenate([cross, [0.0, hi]]))
+            grid.append(cross)
+            grid.append(0.5 * (pts[:-1] + pts[1:]))
+    if omega is not None:
+        grid.append(np.asarray(omega, dtype=float).ravel())
+    w_all = np.unique(np.concatenate([np.asarray(g, dtype=float).ravel() for g in grid]))
+    return w_all[np.isfinite(w_all) & (w_all >= 0)]
+
+
+def frequency_verdict(sp: SplitRealization, w_all: np.ndarray, G: np.ndarray | None,
+                      *, rtol: float = PR_RTOL) -> FrequencyTest:
+    """:func:`frequency_test` from its grid and the response of the rest on it.
+
+    Parameters
+    ----------
+    sp : SplitRealization
+    w_all : ndarray, shape (W,)
+        :func:`frequency_grid` of ``sp``, rad/s.
+    G : ndarray, shape (W, m, m), or None
+        ``Y_S(jω) + D`` on ``w_all`` in the scaled units of ``sp``; None when ``jωI − A_S`` is
+        singular at a grid point (a right-half-plane pole of the rest exactly on it).
+    rtol : float
+        As for :func:`frequency_test`.
+    """
+    delta = rtol * sp.delta_unit  # in the scaled units of sp
+    omegas, res_min, simple = _residues(sp)
+    if G is None:
+        G = np.full((w_all.size,) + sp.D.shape, np.nan, complex)
+    peak = max_norm2(G) if w_all.size else 0.0
+    fmin, wmin = math.inf, math.nan
+    if sp.rhp == 0 and w_all.size:
+        lam_min = np.linalg.eigvalsh(0.5 * (G + np.conj(np.swapaxes(G, 1, 2))))[:, 0]
+        i_min = int(np.argmin(lam_min))
+        fmin, wmin = float(lam_min[i_min]), float(w_all[i_min])
+    elif sp.rhp:
+        fmin = -math.inf
+    # residues are in units of (Y / scale)·rad/s: compare with the characteristic frequency
+    res_ok = bool(simple and (omegas.size == 0 or res_min >= -RESIDUE_RTOL * sp.wc))
+    passive = sp.rhp == 0 and res_ok and fmin >= -delta
+    return FrequencyTest(
+        passive=bool(passive), rhp_poles=sp.rhp, axis_poles=omegas, residue_min_eig=float(res_min) * sp.scale,
+        simple=simple, residues_ok=res_ok, min_eig=float(fmin) * sp.scale, omega_at_min=wmin, delta=delta * sp.scale, scale=sp.scale,
+        n_frequencies=int(w_all.size), peak=peak * sp.scale,
+    )
+
+
 def frequency_test(sys, *, omega=None, n_omega: int = 400, rtol: float = PR_RTOL, realization=None) -> FrequencyTest:
     """Frequency-domain positive-realness test of a square transfer matrix Y.
+
+    The grid is :func:`frequency_grid`, the verdict :func:`frequency_verdict`; a caller with
+    many realizations evaluates all their grids at once with
+    :func:`impedance_synth.analysis.realization.frequency_response_many` between the two.
 
     Parameters
     ----------
@@ -201,48 +278,12 @@ def frequency_test(sys, *, omega=None, n_omega: int = 400, rtol: float = PR_RTOL
     FrequencyTest
     """
     sp = realization or split_realization(sys)
-    delta = rtol * sp.delta_unit  # in the scaled units of sp
-    omegas, res_min, simple = _residues(sp)
-    A, B, C, D = sp.A_S, sp.B_S, sp.C_S, sp.D
-    mags = pole_moduli(sp.poles)
-    lo = 1e-3 * (float(mags.min()) if mags.size else 1.0)
-    hi = 1e3 * (float(mags.max()) if mags.size else 1.0)
-    grid = [np.logspace(np.log10(lo), np.log10(hi), int(n_omega))]
-    if A.shape[0]:
-        ls = np.linalg.eigvals(A)
-        for l in ls:
-            w0, bw = abs(l.imag), max(abs(l.real), 1e-12 * max(abs(l), 1.0))
-            grid.append(np.clip(w0 + bw * np.array([-2.0, -1.0, -0.5, 0.0, 0.5, 1.0, 2.0]), 0.0, None))
-            grid.append([abs(l)])
-        cross = _hamiltonian_frequencies(A, B, C, D, delta)
-        if cross.size:
-            pts = np.sort(np.concatenate([cross, [0.0, hi]]))
-            grid.append(cross)
-            grid.append(0.5 * (pts[:-1] + pts[1:]))
-    if omega is not None:
-        grid.append(np.asarray(omega, dtype=float).ravel())
-    w_all = np.unique(np.concatenate([np.asarray(g, dtype=float).ravel() for g in grid]))
-    w_all = w_all[np.isfinite(w_all) & (w_all >= 0)]
+    w_all = frequency_grid(sp, omega=omega, n_omega=n_omega, rtol=rtol)
     try:
-        G = frequency_response_grid(A, B, C, D, w_all)
+        G = frequency_response_grid(sp.A_S, sp.B_S, sp.C_S, sp.D, w_all)
     except np.linalg.LinAlgError:  # a right-half-plane pole of the rest exactly on a grid point
-        G = np.full((w_all.size,) + D.shape, np.nan, complex)
-    peak = float(np.max(np.linalg.norm(G, 2, axis=(1, 2)))) if w_all.size else 0.0
-    fmin, wmin = math.inf, math.nan
-    if sp.rhp == 0 and w_all.size:
-        lam_min = np.linalg.eigvalsh(0.5 * (G + np.conj(np.swapaxes(G, 1, 2))))[:, 0]
-        i_min = int(np.argmin(lam_min))
-        fmin, wmin = float(lam_min[i_min]), float(w_all[i_min])
-    elif sp.rhp:
-        fmin = -math.inf
-    # residues are in units of (Y / scale)·rad/s: compare with the characteristic frequency
-    res_ok = bool(simple and (omegas.size == 0 or res_min >= -RESIDUE_RTOL * sp.wc))
-    passive = sp.rhp == 0 and res_ok and fmin >= -delta
-    return FrequencyTest(
-        passive=bool(passive), rhp_poles=sp.rhp, axis_poles=omegas, residue_min_eig=float(res_min) * sp.scale,
-        simple=simple, residues_ok=res_ok, min_eig=float(fmin) * sp.scale, omega_at_min=wmin, delta=delta * sp.scale, scale=sp.scale,
-        n_frequencies=int(w_all.size), peak=peak * sp.scale,
-    )
+        G = None
+    return frequency_verdict(sp, w_all, G, rtol=rtol)
 
 
 # --------------------------------------------------------------------------------------------
@@ -378,15 +419,42 @@ def kyp_residual(A, B, C, Dsum, P, *, floor: float = 1.0) -> tuple[float, float]
     min_eig_P : float
         Smallest eigenvalue of P over ‖P‖ (0 for an empty P).
     """
-    P = 0.5 * (P + P.T)
-    Mk = np.block([[A.T @ P + P @ A, P @ B - C.T], [B.T @ P - C, -Dsum]])
-    nP = max(float(np.linalg.norm(P, 2)), 1e-300) if P.size else 1e-300
-    nA = float(np.linalg.norm(A, 2)) if A.size else 0.0
-    nB = float(np.linalg.norm(B, 2)) if B.size else 0.0
-    nC = float(np.linalg.norm(C, 2)) if C.size else 0.0
-    data = max(nP * max(nA, nB, floor) + nC + floor, 1e-300)
-    max_eig = float(np.linalg.eigvalsh(0.5 * (Mk + Mk.T))[-1]) / data
-    min_eig_P = float(np.linalg.eigvalsh(P)[0]) / nP if P.size else 0.0
+    max_eig, min_eig_P = kyp_residual_many(A[None], B[None], C[None], Dsum[None], P[None], floor=floor)
+    return float(max_eig[0]), float(min_eig_P[0])
+
+
+def kyp_residual_many(A, B, C, Dsum, P, *, floor: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`kyp_residual` of a stack of systems and storages at once.
+
+    Parameters
+    ----------
+    A : ndarray, shape (k, n, n)
+    B : ndarray, shape (k, n, m)
+    C : ndarray, shape (k, m, n)
+    Dsum : ndarray, shape (k, m, m)
+    P : ndarray, shape (k, n, n)
+    floor : float
+        As for :func:`kyp_residual`.
+
+    Returns
+    -------
+    max_eig, min_eig_P : ndarray, shape (k,)
+        As for :func:`kyp_residual`, per system.
+    """
+    A, B, C, Dsum, P = (np.asarray(x, dtype=float) for x in (A, B, C, Dsum, P))
+    k = P.shape[0]
+    P = 0.5 * (P + np.swapaxes(P, 1, 2))
+    At, Bt, Ct = (np.swapaxes(X, 1, 2) for X in (A, B, C))
+    Mk = np.concatenate([np.concatenate([At @ P + P @ A, P @ B - Ct], axis=2),
+                         np.concatenate([Bt @ P - C, -Dsum], axis=2)], axis=1)
+
+    def norm2(X):
+        return np.linalg.norm(X, 2, axis=(1, 2)) if X.size else np.zeros(k)
+
+    nP = np.maximum(norm2(P), 1e-300) if P.size else np.full(k, 1e-300)
+    data = np.maximum(nP * np.maximum(np.maximum(norm2(A), norm2(B)), floor) + norm2(C) + floor, 1e-300)
+    max_eig = np.linalg.eigvalsh(0.5 * (Mk + np.swapaxes(Mk, 1, 2)))[:, -1] / data
+    min_eig_P = np.linalg.eigvalsh(P)[:, 0] / nP if P.size else np.zeros(k)
     return max_eig, min_eig_P
 
 

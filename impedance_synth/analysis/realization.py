@@ -8,8 +8,11 @@ What the positive-real test of :mod:`impedance_synth.analysis.positive_real` run
   split by an ordered real Schur form and a Sylvester equation into its imaginary-axis part
   ``Y_L`` (in real modal form, eigenvalues put exactly on the axis) and the rest ``Y_S``
   (square-root balanced when Hurwitz): ``Y = Y_L + Y_S``.  It also measures the scale that the
-  shift δ of the positive-real test is relative to.
-* :func:`frequency_response`, :func:`frequency_response_grid` — ``C (jωI − A)⁻¹ B + D``.
+  shift δ of the positive-real test is relative to.  :func:`split_parts` and
+  :func:`finish_split` are its two halves, before and after the frequency responses its scale
+  is measured from, so that many realizations share one batched evaluation.
+* :func:`frequency_response`, :func:`frequency_response_grid` — ``C (jωI − A)⁻¹ B + D``;
+  :func:`frequency_response_many` — the same for many systems at once, in bounded batches.
 * :func:`pole_moduli` — the moduli of the nonzero poles.
 """
 
@@ -35,13 +38,19 @@ __all__ = [
     "split_realization",
     "frequency_response",
     "frequency_response_grid",
+    "frequency_response_many",
+    "split_parts",
+    "finish_split",
     "pole_moduli",
+    "max_norm2",
 ]
 
 #: A pole λ ≠ 0 is on the imaginary axis if ``|Re λ| ≤ AXIS_RTOL · |λ|`` (plus a round-off floor).
 AXIS_RTOL = 1e-9
 #: Round-off floor of the imaginary-axis test, times ``eps · ‖A‖`` of the balanced realization.
 AXIS_FLOOR = 1e4
+#: Largest number of (system, frequency) pairs :func:`frequency_response_many` solves at once.
+FREQUENCY_CHUNK = 2000
 
 # --------------------------------------------------------------------------------------------
 # Systems
@@ -217,11 +226,48 @@ def _lossless_canonical(A, B, C):
     return sla.block_diag(*blocks), Bn, Cn
 
 
-def split_realization(sys) -> SplitRealization:
-    """Minimal, balanced realization of a square Y split into its imaginary-axis part and the rest.
+@dataclass
+class _SplitParts:
+    """A split realization before its scale: the frequencies its scale is measured at.
 
-    Computed once and passed as ``realization=`` to :func:`frequency_test` and
-    :func:`kyp_test` when both are run on the same Y (see the module notes).
+    ``peak_omega`` are evaluated on ``(A_S, B_S, C_S, D)`` and ``near_omega`` on the unsplit
+    minimal ``(A, B, C, D)`` (:func:`split_realization`); :func:`finish_split` takes their
+    responses, so that many realizations can be evaluated in one batch
+    (:func:`frequency_response_many`).
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    A_L: np.ndarray
+    B_L: np.ndarray
+    C_L: np.ndarray
+    A_S: np.ndarray
+    B_S: np.ndarray
+    C_S: np.ndarray
+    lam: np.ndarray
+    axis: np.ndarray
+    rhp: int
+    wc: float
+    peak_omega: np.ndarray
+    near_omega: np.ndarray
+
+    @property
+    def rest(self) -> tuple:
+        """``(A_S, B_S, C_S, D)``: the system ``peak_omega`` is evaluated on."""
+        return self.A_S, self.B_S, self.C_S, self.D
+
+    @property
+    def full(self) -> tuple:
+        """``(A, B, C, D)``: the system ``near_omega`` is evaluated on."""
+        return self.A, self.B, self.C, self.D
+
+
+def split_parts(sys) -> _SplitParts | SplitRealization:
+    """The part of :func:`split_realization` before its frequency responses.
+
+    Returns the finished :class:`SplitRealization` when Y has no states (nothing to evaluate).
     """
     sys = square_system(sys)
     A, B, C, D = _minimal(sys)
@@ -257,19 +303,47 @@ def split_realization(sys) -> SplitRealization:
     mags = pole_moduli(lam)
     wc = float(np.exp(np.mean(np.log(mags)))) if mags.size else 1.0
     grid = np.logspace(np.log10(wc) - 4, np.log10(wc) + 4, 81)
-    peak = 0.0
-    if rhp == 0:
-        for w in list(grid) + list(np.abs(lam[~axis].imag)) + list(np.abs(lam[~axis])):
-            if w > 0:
-                peak = max(peak, float(np.linalg.norm(frequency_response(A_S, B_S, C_S, D, w), 2)))
+    peak_w = np.concatenate([grid, np.abs(lam[~axis].imag), np.abs(lam[~axis])]) if rhp == 0 else np.zeros(0)
     near = wc * np.logspace(-1, 1, 21) * 1.0137
-    typical = [float(np.linalg.norm(frequency_response(A, B, C, D, w), 2)) for w in near
-               if np.min(np.abs(lam - 1j * w)) > 1e-3 * w]
-    typical = [t for t in typical if t > 0 and np.isfinite(t)]
-    full_c = float(np.exp(np.mean(np.log(typical)))) if typical else 0.0
+    near = near[np.min(np.abs(lam[None, :] - 1j * near[:, None]), axis=1) > 1e-3 * near]
+    return _SplitParts(A, B, C, D, A_L, B_L, C_L, A_S, B_S, C_S, lam, axis, rhp, wc, peak_w[peak_w > 0], near)
+
+
+def finish_split(parts: _SplitParts, G_peak: np.ndarray, G_near: np.ndarray) -> SplitRealization:
+    """:func:`split_realization` from :func:`split_parts` and the responses at its frequencies.
+
+    Parameters
+    ----------
+    parts : _SplitParts
+    G_peak : ndarray, shape (len(parts.peak_omega), m, m)
+        ``parts.rest`` at ``parts.peak_omega``.
+    G_near : ndarray, shape (len(parts.near_omega), m, m)
+        ``parts.full`` at ``parts.near_omega``.
+    """
+    # the largest norm, without nan (the norms were maximised one by one from 0)
+    finite = ~np.any(np.isnan(G_peak), axis=(1, 2))
+    peak = max(max_norm2(G_peak[finite]), 0.0) if np.any(finite) else 0.0
+    near = np.linalg.norm(G_near, 2, axis=(1, 2)) if G_near.shape[0] else np.zeros(0)
+    typical = near[(near > 0) & np.isfinite(near)]
+    full_c = float(np.exp(np.mean(np.log(typical)))) if typical.size else 0.0
+    D = parts.D
     scale = max(peak, full_c, float(np.linalg.norm(D, 2)), np.finfo(float).tiny)
     rest = max(peak, float(np.linalg.norm(D, 2))) / scale
-    return SplitRealization(A_L, B_L, C_L / scale, A_S, B_S, C_S / scale, D / scale, scale, nx, lam, rhp, lam[axis], wc, rest)
+    return SplitRealization(parts.A_L, parts.B_L, parts.C_L / scale, parts.A_S, parts.B_S, parts.C_S / scale, D / scale,
+                            scale, parts.A.shape[0], parts.lam, parts.rhp, parts.lam[parts.axis], parts.wc, rest)
+
+
+def split_realization(sys) -> SplitRealization:
+    """Minimal, balanced realization of a square Y split into its imaginary-axis part and the rest.
+
+    Computed once and passed as ``realization=`` to :func:`frequency_test` and
+    :func:`kyp_test` when both are run on the same Y (see the module notes).
+    """
+    parts = split_parts(sys)
+    if isinstance(parts, SplitRealization):
+        return parts
+    return finish_split(parts, frequency_response_grid(*parts.rest, parts.peak_omega),
+                        frequency_response_grid(*parts.full, parts.near_omega))
 
 
 def frequency_response(A, B, C, D, w: float) -> np.ndarray:
@@ -286,6 +360,91 @@ def frequency_response_grid(A, B, C, D, omega: np.ndarray) -> np.ndarray:
     n = A.shape[0]
     X = np.linalg.solve(1j * omega[:, None, None] * np.eye(n) - A, np.broadcast_to(B, (omega.size,) + B.shape))
     return C @ X + D
+
+
+def frequency_response_many(systems, omegas, *, chunk: int = FREQUENCY_CHUNK) -> list[np.ndarray | None]:
+    """:func:`frequency_response_grid` of many systems, each at its own frequencies, in batches.
+
+    Systems of equal shape are stacked, with their (system, ω) pairs, into one
+    ``np.linalg.solve`` of at most ``chunk`` pairs at a time (memory: ``chunk · n² · 16`` bytes);
+    each system's response is the same number by number as its own
+    :func:`frequency_response_grid`.
+
+    Parameters
+    ----------
+    systems : sequence of tuple (A, B, C, D)
+        ``A`` shape (n, n), ``B`` (n, m), ``C`` (p, n), ``D`` (p, m).
+    omegas : sequence of ndarray
+        Frequencies of each system, rad/s.
+    chunk : int
+        Largest number of (system, ω) pairs solved at once.
+
+    Returns
+    -------
+    list of ndarray or None
+        Shape (len(omegas[i]), p, m) each; None for a system with ``jωI − A`` singular at one of
+        its frequencies (where :func:`frequency_response_grid` raises ``LinAlgError``).
+    """
+    out: list[np.ndarray | None] = [None] * len(systems)
+    groups: dict[tuple, list[int]] = {}
+    for i, (A, B, C, D) in enumerate(systems):
+        w = np.asarray(omegas[i], dtype=float)
+        if A.shape[0] == 0 or w.size == 0:
+            out[i] = frequency_response_grid(A, B, C, D, w)
+        else:
+            groups.setdefault((A.shape, B.shape, C.shape), []).append(i)
+    for members in groups.values():
+        # batches of whole systems with at most `chunk` pairs (one system may exceed it alone)
+        batch, size = [], 0
+        for i in members + [None]:
+            w_i = 0 if i is None else np.asarray(omegas[i]).size
+            if batch and (i is None or size + w_i > chunk):
+                _response_batch(systems, omegas, batch, out)
+                batch, size = [], 0
+            if i is not None:
+                batch.append(i)
+                size += w_i
+    return out
+
+
+def _response_batch(systems, omegas, batch: list[int], out: list) -> None:
+    counts = [np.asarray(omegas[i]).size for i in batch]
+    owner = np.repeat(np.arange(len(batch)), counts)
+    w = np.concatenate([np.asarray(omegas[i], dtype=float).ravel() for i in batch])
+    A, B, C, D = (np.stack([systems[i][k] for i in batch]) for k in range(4))
+    n = A.shape[1]
+    # jωI − A entry by entry as frequency_response_grid forms it (0 − a off the diagonal)
+    M = np.zeros((w.size, n, n), complex)
+    np.subtract(0.0, A[owner], out=M.real)
+    M.imag[:, np.arange(n), np.arange(n)] = w[:, None]
+    try:
+        G = C[owner] @ np.linalg.solve(M, B[owner]) + D[owner]
+    except np.linalg.LinAlgError:  # one of them singular: each on its own
+        for i in batch:
+            try:
+                out[i] = frequency_response_grid(*systems[i], np.asarray(omegas[i], dtype=float))
+            except np.linalg.LinAlgError:
+                out[i] = None
+        return
+    for j, piece in zip(batch, np.split(G, np.cumsum(counts)[:-1])):
+        out[j] = piece
+
+
+def max_norm2(G: np.ndarray) -> float:
+    """``max_k ‖G[k]‖₂`` of a stack of matrices, shape (K, p, m); nan if any entry is nan.
+
+    The same number as ``np.max(np.linalg.norm(G, 2, axis=(1, 2)))`` with singular values
+    computed only where the maximum can be: ``‖X‖_F / √min(p, m) ≤ ‖X‖₂ ≤ ‖X‖_F``, so a matrix
+    whose Frobenius norm is below ``max_k ‖G[k]‖_F / √min(p, m)`` (with a margin for
+    round-off) cannot reach it.
+    """
+    if G.shape[0] == 0:
+        raise ValueError("max_norm2 of an empty stack")
+    F = np.sqrt(np.sum(np.abs(G) ** 2, axis=(1, 2)))
+    if not np.all(np.isfinite(F)):
+        return float(np.max(np.linalg.norm(G, 2, axis=(1, 2))))
+    keep = F >= 0.999 * float(np.max(F)) / math.sqrt(max(min(G.shape[1:]), 1))
+    return float(np.max(np.linalg.norm(G[keep], 2, axis=(1, 2))))
 
 
 def pole_moduli(poles: np.ndarray) -> np.ndarray:

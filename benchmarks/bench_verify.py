@@ -1,0 +1,167 @@
+"""Benchmark: the independent verification of an H∞ design at thousands of poses (issue 11).
+
+``impedance_synth.analysis.certificates.verify_design`` on the iiwa 14 hybrid problem
+(``larby_iiwa14_gamma10.yaml``) at N poses q* + U(±0.15 rad) (seeded; nested sets), for the
+design of γ minimised under k ≤ 2000, b ≤ 20000 made on the largest set: the batched path
+(default: the passivity test of every pose at once) against the pose-by-pose path
+(``batched=False``), in one run, with their ratio and a check that both give the same claims.
+Then, for the batched path at the smallest size, where the time goes (cProfile, cumulative
+seconds of the stages: LMI re-check, H∞ norms, split realizations, frequency responses,
+verdicts, storage re-check).
+
+Time budget: before a size runs, its time is predicted from the last size (linear in N); a
+path predicted above ``--budget`` seconds (default 120) is skipped at that size and larger.
+
+Results: markdown tables on stdout, numbers in ``benchmarks/results/bench_verify.json``.
+Run ``python benchmarks/bench_verify.py --help`` for the options.
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import json
+import os
+import pstats
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+DEFAULT_OUT = HERE / "results" / "bench_verify.json"
+PROBLEM = ROOT / "problems" / "larby_iiwa14_gamma10.yaml"
+#: cProfile entries reported as stages of the batched path (function name → label).
+STAGES = {
+    "check_lmi_certificate": "LMI re-check (M̄ at every pose)",
+    "hinf_norm": "H∞ norms (SLICOT, per pose)",
+    "split_parts": "minimal split realizations (per pose)",
+    "frequency_response_many": "frequency responses (batched solves)",
+    "finish_split": "realization scales",
+    "frequency_grid": "refined grids (per pose)",
+    "frequency_verdict": "frequency verdicts (eigenvalues of G + Gᴴ)",
+    "kyp_residual_many": "storage re-check (batched)",
+}
+
+
+def _log(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+def _plants(n: int, spread: float, seed: int):
+    from impedance_synth.methods.build import build_problem
+    from impedance_synth.methods.schema import parse_spec
+
+    doc = yaml.safe_load(PROBLEM.read_text())
+    q0 = np.asarray(doc["poses"][0], dtype=float)
+    rng = np.random.default_rng(seed)
+    doc["poses"] = [q0.tolist()] + [(q0 + rng.uniform(-spread, spread, q0.size)).tolist() for _ in range(n - 1)]
+    doc.pop("pose_labels", None)
+    return build_problem(parse_spec(doc)).plants
+
+
+def _claims(report) -> list:
+    return [(c.name, c.holds, c.required, c.detail) for c in report.claims]
+
+
+def _profile(plants, design) -> dict:
+    from impedance_synth.analysis.certificates import verify_design
+
+    prof = cProfile.Profile()
+    prof.enable()
+    verify_design(plants, design)
+    prof.disable()
+    stats = pstats.Stats(prof).stats
+    total = sum(v[3] for k, v in stats.items() if k[2] == "verify_design")
+    out = {"total": total}
+    for (_, _, name), (_, _, _, cum, _) in stats.items():
+        if name in STAGES:
+            out[name] = out.get(name, 0.0) + cum
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description="verify_design at many iiwa poses, batched vs pose by pose.")
+    ap.add_argument("--sizes", type=int, nargs="+", default=[200, 2000, 10000], help="pose counts (default 200 2000 10000)")
+    ap.add_argument("--spread", type=float, default=0.15, help="pose spread around q*, rad (default 0.15)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--budget", type=float, default=120.0, help="skip a path predicted above this many seconds")
+    ap.add_argument("--quick", action="store_true", help="sizes 50 and 200 only")
+    ap.add_argument("--out", type=Path, default=DEFAULT_OUT, help="JSON output (default benchmarks/results/)")
+    args = ap.parse_args(argv)
+    sizes = sorted([50, 200] if args.quick else args.sizes)
+
+    from impedance_synth.analysis.certificates import verify_design
+    from impedance_synth.design.hinf import GainLimits, synthesize
+
+    load0 = os.getloadavg()
+    _log(f"building {sizes[-1]} poses …")
+    t = time.perf_counter()
+    plants = _plants(sizes[-1], args.spread, args.seed)
+    build_s = time.perf_counter() - t
+    _log(f"synthesizing on {sizes[-1]} poses …")
+    t = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        design = synthesize(plants, "minimize", limits=GainLimits(k_max=2000.0, b_max=20000.0))
+    synth_s = time.perf_counter() - t
+    verify_design(plants[:3], design)  # warm-up: first calls
+    verify_design(plants[:3], design, batched=False)
+
+    rows, last = [], {}
+    for n in sizes:
+        row = {"poses": n}
+        reports = {}
+        for path, batched in (("batched", True), ("per_pose", False)):
+            prev = last.get(path)
+            predicted = None if prev is None else prev[1] * n / prev[0]
+            if prev is False or (predicted is not None and predicted > args.budget):
+                row[path + "_s"] = None
+                last[path] = False
+                continue
+            _log(f"{n} poses, {path} …")
+            t = time.perf_counter()
+            reports[path] = verify_design(plants[:n], design, batched=batched)
+            row[path + "_s"] = time.perf_counter() - t
+            last[path] = (n, row[path + "_s"])
+        b, p = row.get("batched_s"), row.get("per_pose_s")
+        row["ratio"] = p / b if b and p else None
+        row["passed"] = reports["batched"].passed if "batched" in reports else None
+        row["same_claims"] = (_claims(reports["batched"]) == _claims(reports["per_pose"])
+                              if len(reports) == 2 else None)
+        rows.append(row)
+    stages = _profile(plants[:sizes[0]], design)
+    load1 = os.getloadavg()
+
+    def fmt(x, f="{:.2f}"):
+        return "skipped" if x is None else f.format(x)
+
+    print(f"\n## verify_design, iiwa 14 hybrid, q* ± {args.spread} rad (design: γ* = {design.gamma:.6g} "
+          f"on {sizes[-1]} poses, synthesis {synth_s:.1f} s, plants built in {build_s:.1f} s)\n")
+    print("| poses | batched s | per pose s | per-pose / batched | batched ms/pose | passed | same claims |")
+    print("|---|---|---|---|---|---|---|")
+    for r in rows:
+        ms = None if r["batched_s"] is None else 1e3 * r["batched_s"] / r["poses"]
+        print(f"| {r['poses']} | {fmt(r['batched_s'])} | {fmt(r['per_pose_s'])} | {fmt(r['ratio'], '{:.2f}×')} | "
+              f"{fmt(ms, '{:.1f}')} | {r['passed']} | {r['same_claims']} |")
+    print(f"\n## where the batched path's time goes ({sizes[0]} poses, cProfile, cumulative s)\n")
+    print("| stage | s | ms/pose | share |")
+    print("|---|---|---|---|")
+    for name, label in STAGES.items():
+        s = stages.get(name, 0.0)
+        print(f"| {label} | {s:.3f} | {1e3 * s / sizes[0]:.2f} | {100 * s / stages['total']:.0f} % |")
+    print(f"| total (profiled) | {stages['total']:.3f} | {1e3 * stages['total'] / sizes[0]:.2f} | 100 % |")
+    print(f"\nload average {load0[0]:.2f} at start, {load1[0]:.2f} at end")
+
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps({"rows": rows, "stages_s": stages, "gamma": design.gamma, "synthesis_s": synth_s,
+                                    "build_s": build_s, "loadavg_start": load0, "loadavg_end": load1}, indent=2))
+    return 0 if all(r["same_claims"] in (True, None) for r in rows) else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
