@@ -60,7 +60,7 @@ numpydoc_validation_checks: set[str] = set()   # numpydoc's own style validation
 numpydoc_xref_param_type = False
 
 # myst-nb: execute every notebook at build time; a failing cell fails the build
-nb_execution_mode = "cache"        # re-executed when a notebook changes; a new output folder starts afresh
+nb_execution_mode = "force"        # every build executes every notebook: outputs always come from this code
 nb_execution_timeout = 600         # s per cell
 nb_execution_raise_on_error = True
 nb_execution_show_tb = True

@@ -1,7 +1,7 @@
 """The documentation site builds with warnings as errors (``make docs``), notebooks executed.
 
-The build runs into a temporary folder, so it starts without a notebook cache: every notebook of
-``notebooks/`` is executed, and a failing cell fails the build (``nb_execution_raise_on_error``).
+The build runs into a temporary folder; every notebook of ``notebooks/`` is executed
+(``nb_execution_mode = "force"``), and a failing cell fails the build (``nb_execution_raise_on_error``).
 This is the suite's run of the notebooks (which assert their own findings in cells): the docs
 packages come with the dev extra, so a missing one is a failure, not a skip.
 """
