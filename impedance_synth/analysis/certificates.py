@@ -502,14 +502,18 @@ def _check_norms(plants, K, gamma, *, passivity: bool, passivity_required: bool,
         checks = (positive_real_checks(plants, K, kyp=kyp) if batched else
                   [is_positive_real(P, K, kyp=kyp) for P in plants])
         bad = [_pose_name(labels, i) for i, c in enumerate(checks) if not c.passive]
+        # The scale and the shift are the largest over the poses, not those of the pose of the
+        # minimum: that pose is arbitrary where every minimum is round-off (a zero at ω = 0).
         fmin = min(c.freq_min_eig for c in checks)
+        fscale, fdelta = max(c.freq_scale for c in checks), max(c.delta for c in checks)
         kyp_txt = "" if not kyp else (f", KYP {'found' if all(c.kyp for c in checks) else 'not found'} ("
                                        + ", ".join(sorted({c.kyp_status for c in checks})) + ")")
         name = "passive at F_d → ż_d at every pose"
         if not passivity_required:
             name += " (not guaranteed by LMI 1)"
         claims.append(Claim(name, not bad,
-                            f"min λ_min(G + Gᴴ) on the grid = {fmin:.3g}{kyp_txt}"
+                            f"min λ_min(G + Gᴴ) on the grid = {fmin:.3g} (max ‖G‖ ≤ {fscale:.3g}, "
+                            f"shift δ ≤ {fdelta:.3g}){kyp_txt}"
                             + (f"; fails at {', '.join(bad)}" if bad else ""), required=passivity_required,
                             id="positive_real"))
     return GainReport(

@@ -17,11 +17,21 @@ Rules (:func:`compare_documents`)
   prefix, the longest matching prefix wins), e.g. for quantities whose round-off is set by a
   larger matrix.
 * Numbers inside strings (the claims' details, such as ``"worst 0.0931 at pose 2"``) are
-  compared as numbers: the text between them must be equal, and each number must agree
-  within the precision it is printed with (one unit of its last digit, for either of the
-  two), plus ``rtol`` and an absolute floor of :data:`TEXT_ATOL_REL` times the largest
-  number in the same string (a noise-level value beside a γ of 10 is not read to 17
-  digits).  Integers printed as such (pose numbers) thus have to be equal.
+  compared as numbers: the text between them must be equal, and two numbers agree when
+  they differ by at most an absolute floor, the larger of :data:`TEXT_ATOL_REL` times the
+  largest number in the same string (a noise-level value beside a γ of 10 is not read to 17
+  digits) and :data:`TEXT_ATOL`; beyond it, integers printed as such (pose numbers,
+  counts) must be equal, and other numbers must agree within ``rtol`` plus the precision
+  they are printed with: one unit of the last digit of the coarser of the two (a value on a
+  rounding boundary prints either way; an edit of more than one unit is caught).
+* Why a text has an absolute floor.  A claim's detail prints residuals that are round-off by
+  nature (``relative error 1.42e-15``, a finite-difference error of ``1.27e-11``, a minimum
+  eigenvalue of ``-2.99e-14`` where the exact value is 0): another BLAS, thread count or CPU
+  gives other digits, and a file written on one machine must still verify on another.  Every
+  such number is dimensionless or in the units of a quantity whose own field is compared
+  with its own tolerance (``freq_min_eig`` against ``freq_scale``), and its verdict — the
+  claim's ``holds`` — is compared exactly; below :data:`TEXT_ATOL` a printed number says
+  "round-off", whatever its digits.
 
 Paths name list entries from 1, as the spec's error messages do: ``poses[2].hinf_norm`` is
 the second pose's norm.
@@ -34,7 +44,7 @@ import re
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["Mismatch", "compare_documents", "RTOL", "TEXT_ATOL_REL", "mismatch_text"]
+__all__ = ["Mismatch", "compare_documents", "RTOL", "TEXT_ATOL", "TEXT_ATOL_REL", "mismatch_text"]
 
 #: Default relative tolerance of a stored number against its recomputation.  Recomputation
 #: repeats the same floating-point operations, so agreement is usually exact; 1e-6 leaves room
@@ -44,6 +54,12 @@ RTOL = 1e-6
 #: Absolute floor for numbers inside a string, relative to the largest number in that string.
 TEXT_ATOL_REL = 1e-9
 
+#: Absolute floor for numbers inside a string: two printed values closer than this are the
+#: same round-off (see the module notes).  It is far below the physical numbers claims print
+#: (gains, norms, eigenvalues of M̄), whose own fields are compared with their own tolerances.
+TEXT_ATOL = 1e-9
+
+_INTEGER = re.compile(r"[-+]?\d+")
 _NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|[-+]?inf|nan")
 
 
@@ -125,10 +141,15 @@ def _text_close(s: str, r: str, rtol: float) -> bool:
     if ts != tr or len(ns) != len(nr):
         return False
     vals = [abs(float(x)) for x in ns + nr if math.isfinite(float(x))]
-    floor = TEXT_ATOL_REL * (max(vals) if vals else 0.0)
+    floor = max(TEXT_ATOL_REL * (max(vals) if vals else 0.0), TEXT_ATOL)
     for a, b in zip(ns, nr):
         fa, fb = float(a), float(b)
-        if not _numbers_close(fa, fb, rtol, _last_digit(a) + _last_digit(b) + floor):
+        if math.isfinite(fa) and math.isfinite(fb) and abs(fa - fb) <= floor:
+            continue
+        if _INTEGER.fullmatch(a) and _INTEGER.fullmatch(b):
+            if int(a) != int(b):
+                return False
+        elif not _numbers_close(fa, fb, rtol, max(_last_digit(a), _last_digit(b))):
             return False
     return True
 
