@@ -137,7 +137,42 @@ class JointsSpec(StrictModel):
     joints: list[Union[int, str]] = Field(min_length=1)
 
 
-Component = Annotated[Union[FramePositionSpec, FrameHeightSpec, JointsSpec], Field(discriminator="type")]
+class OrientationReferenceSpec(StrictModel):
+    """The reference orientation R_ref of ``frame_orientation``: exactly one field."""
+
+    #: The frame's orientation at this joint configuration, rad (expressions allowed).
+    pose: list[Num] | None = Field(default=None, min_length=1)
+    #: Roll, pitch, yaw about the fixed world x, y, z axes, rad: R = R_z(yaw) R_y(pitch) R_x(roll).
+    rpy: list[Num] | None = Field(default=None, min_length=3, max_length=3)
+    #: Unit quaternion [x, y, z, w] (normalised).
+    quaternion: list[float] | None = Field(default=None, min_length=4, max_length=4)
+
+    @field_validator("pose", "rpy", mode="after")
+    @classmethod
+    def _evaluate(cls, v):
+        from impedance_synth.core.expr import numbers
+
+        return None if v is None else numbers(v, None)
+
+    @model_validator(mode="after")
+    def _one(self) -> "OrientationReferenceSpec":
+        given = [f for f in ("pose", "rpy", "quaternion") if getattr(self, f) is not None]
+        if len(given) != 1:
+            raise InputError(f"give exactly one of pose, rpy or quaternion; got {given or 'none'}")
+        return self
+
+
+class FrameOrientationSpec(StrictModel):
+    #: A frame's orientation: the rotation vector log(R R_refᵀ), world axes, rad (N·m/rad springs).
+    type: Literal["frame_orientation"]
+    #: The frame's name.
+    frame: str
+    #: R_ref; default: the frame's orientation at the neutral configuration (q = 0).
+    reference: OrientationReferenceSpec | None = None
+
+
+Component = Annotated[Union[FramePositionSpec, FrameHeightSpec, FrameOrientationSpec, JointsSpec],
+                      Field(discriminator="type")]
 
 
 class DisturbanceSpec(StrictModel):
@@ -271,7 +306,7 @@ def spec_error_from_validation(e: ValidationError, source: str = "spec") -> Spec
         for part in err["loc"]:
             if isinstance(part, int):
                 loc += f"[{part + 1}]"  # list entries are numbered from 1, like poses and joints
-            elif part in ("frame_position", "frame_height", "joints") and loc.endswith("]"):
+            elif part in ("frame_position", "frame_height", "frame_orientation", "joints") and loc.endswith("]"):
                 continue  # the discriminator tag adds nothing for the reader
             else:
                 loc += f".{part}" if loc else str(part)

@@ -16,13 +16,16 @@ pose by pose, but with the linear algebra stacked over the poses:
 
 A singular pose does not stop the batch: it is marked in ``singular`` (with its
 condition number) and its plant entries are NaN, so that a workspace certification
-can report it rather than drop it.
+can report it rather than drop it.  So is a pose where a task map is not defined
+(a `impedance_synth.opspace.maps.FrameOrientation` rotated near π from its
+reference, where the log map is discontinuous): its condition number is inf, its
+h and J are NaN, and ``notes`` holds the map's message.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -65,6 +68,9 @@ class PlantBatch:
         One per pose.
     max_condition : float
         The limit that defined ``singular``.
+    notes : list of str
+        One per pose: why a task map could not be evaluated there (then ``singular``,
+        ``cond_Jc`` inf), else "".
     """
 
     q: np.ndarray
@@ -82,6 +88,7 @@ class PlantBatch:
     singular: np.ndarray
     labels: list[str]
     max_condition: float
+    notes: list[str] = field(default_factory=list)
 
     def __len__(self) -> int:
         return self.q.shape[0]
@@ -107,6 +114,9 @@ class PlantBatch:
 
     def plant(self, i: int) -> OpSpacePlant:
         """The `OpSpacePlant` of pose ``i`` (0-based); `SingularPoseError` at a singular pose."""
+        if self.singular[i] and self.notes and self.notes[i]:
+            raise SingularPoseError(f"pose {i + 1}: {self.notes[i]}", pose_index=i, q=self.q[i].copy(),
+                                    condition_number=float("inf"))
         if self.singular[i]:
             raise SingularPoseError(
                 f"pose {i + 1} q = {np.round(self.q[i], 6).tolist()}: J_c is singular or nearly so "
@@ -199,32 +209,42 @@ def linearize_batch(
     z_c = np.empty((P, N))
     z_d = np.empty((P, m))
     same = h_d is h_c
+    notes = [""] * P
     for i in range(P):
         q = Qs[i]
-        Jc[i] = h_c.jacobian(q)
         M[i] = robot.mass_matrix(q)
-        z_c[i] = h_c.value(q)
-        if same:
-            Jd[i] = Jc[i]
-            z_d[i] = z_c[i]
-        else:
-            Jd[i] = h_d.jacobian(q)
-            z_d[i] = h_d.value(q)
+        try:
+            Jc[i] = h_c.jacobian(q)
+            z_c[i] = h_c.value(q)
+            if same:
+                Jd[i] = Jc[i]
+                z_d[i] = z_c[i]
+            else:
+                Jd[i] = h_d.jacobian(q)
+                z_d[i] = h_d.value(q)
+        except SingularPoseError as e:  # a map undefined at q (an orientation near the log map's cut)
+            notes[i] = str(e)
+            for X in (Jc, Jd, z_c, z_d):
+                X[i] = np.nan
+    mapped = np.array([not t for t in notes], dtype=bool)
 
     # numpy, stacked over the poses.
+    cond = np.full(P, np.inf)
     with np.errstate(divide="ignore", invalid="ignore"):
-        cond = np.linalg.cond(Jc) if P else np.empty(0)
+        if np.any(mapped):
+            cond[mapped] = np.linalg.cond(Jc[mapped])
     singular = ~np.isfinite(cond) | (cond > max_condition)
     # Singular poses get J_c = I in the algebra (a batched solve stops on one singular slice)
     # and NaN in the results.
     Jc_ok = np.where(singular[:, None, None], np.eye(N)[None], Jc)
+    Jd_ok = Jd if np.all(mapped) else np.where(mapped[:, None, None], Jd, 0.0)
     JcT = np.swapaxes(Jc_ok, 1, 2)
     Minv_JcT = np.linalg.solve(M, JcT)
     Lambda_inv = Jc_ok @ Minv_JcT
     Lambda_inv = 0.5 * (Lambda_inv + np.swapaxes(Lambda_inv, 1, 2))
     Lambda = np.linalg.inv(Lambda_inv)
     Lambda = 0.5 * (Lambda + np.swapaxes(Lambda, 1, 2))
-    T = np.swapaxes(np.linalg.solve(JcT, np.swapaxes(Jd, 1, 2)), 1, 2)  # J_d J_c⁻¹, (P, m, N)
+    T = np.swapaxes(np.linalg.solve(JcT, np.swapaxes(Jd_ok, 1, 2)), 1, 2)  # J_d J_c⁻¹, (P, m, N)
     TT = np.swapaxes(T, 1, 2)
 
     A = np.block([[np.zeros((N, N)), np.eye(N)], [np.zeros((N, N)), np.zeros((N, N))]])
@@ -240,5 +260,5 @@ def linearize_batch(
             X[singular] = np.nan
     return PlantBatch(
         q=Qs, A=A, B1=B1, B2=B2, C=C, Lambda=Lambda, M=M, Jc=Jc, Jd=Jd, z_c=z_c, z_d=z_d,
-        cond_Jc=cond, singular=singular, labels=labels, max_condition=float(max_condition),
+        cond_Jc=cond, singular=singular, labels=labels, max_condition=float(max_condition), notes=notes,
     )

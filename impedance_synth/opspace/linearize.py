@@ -97,7 +97,9 @@ def linearize(
     W1, W2 : array_like, shape (m, m) or (m,)
         Weights on z_d − z_d* and ż_d (eq. (5)); a vector is a diagonal.
     max_condition : float
-        A pose whose J_c has a larger condition number raises `SingularPoseError`.
+        A pose whose J_c has a larger condition number raises `SingularPoseError`,
+        as does a pose where a map is undefined (a frame orientation near π from
+        its reference: `impedance_synth.opspace.maps.FrameOrientation`).
 
     Returns
     -------
@@ -116,7 +118,12 @@ def linearize(
     if label:
         where += f" ({label})"
     n, N, m = robot.n, h_c.dim, h_d.dim
-    Jc = h_c.jacobian(q)
+    try:
+        Jc = h_c.jacobian(q)
+        Jd = h_d.jacobian(q)
+        z_c, z_d = h_c.value(q), h_d.value(q)
+    except SingularPoseError as e:  # a map undefined at q (an orientation near the log map's cut)
+        raise SingularPoseError(f"{where}: {e}", pose_index=pose_index, q=q, condition_number=float("inf")) from None
     if N != n:
         raise SingularPoseError(
             f"{where}: J_c is {N}×{n}, not square — the operation space must have as many "
@@ -130,7 +137,6 @@ def linearize(
             f"(condition number {cond:.3g} > {max_condition:.3g})",
             pose_index=pose_index, q=q, condition_number=cond,
         )
-    Jd = h_d.jacobian(q)
     W1m, W2m = weight_matrix("W1", W1, m), weight_matrix("W2", W2, m)
     M = robot.mass_matrix(q)
     Minv_JcT = np.linalg.solve(M, Jc.T)
@@ -146,7 +152,7 @@ def linearize(
     C = np.block([[W1m @ T, np.zeros((m, N))], [np.zeros((m, N)), W2m @ T]])
     return OpSpacePlant(
         A=A, B1=B1, B2=B2, C=C, label=label, q=q, Lambda=Lambda, M=M, Jc=Jc, Jd=Jd,
-        z_c=h_c.value(q), z_d=h_d.value(q), cond_Jc=cond,
+        z_c=z_c, z_d=z_d, cond_Jc=cond,
     )
 
 

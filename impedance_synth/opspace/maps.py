@@ -3,20 +3,26 @@
 Each map is bound to a `Robot` and gives the value h(q), the Jacobian
 J(q) = ∂h/∂q and its time derivative J̇(q, q̇), all from Pinocchio's frame
 kinematics.  Components stack into one operation space, e.g. the hybrid space
-of Larby & Forni §V-B: end-effector position, elbow height, joints 5–7.
+of Larby & Forni §V-B: end-effector position, elbow height, joints 5–7, or the
+6-D Cartesian pose of a tool: its position (`FramePosition`) and its
+orientation (`FrameOrientation`).
 """
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
+import pinocchio as pin
 
-from impedance_synth.core.errors import SpecError, UnknownFrameError
+from impedance_synth.core.errors import SingularPoseError, SpecError, UnknownFrameError
+from impedance_synth.core.expr import ExpressionError, evaluate
 from impedance_synth.robots.robot import Robot
 
-__all__ = ["TaskMap", "FramePosition", "FrameHeight", "JointCoordinates", "Stack", "AXES"]
+__all__ = ["TaskMap", "FramePosition", "FrameHeight", "FrameOrientation", "JointCoordinates", "Stack", "AXES",
+           "MAX_ROTATION", "reference_rotation"]
 
 #: Cartesian axis names and their row in a frame Jacobian.
 AXES = {"x": 0, "y": 1, "z": 2}
@@ -131,6 +137,173 @@ class FrameHeight(TaskMap):
         return {"type": "frame_height", "frame": self.frame}
 
 
+#: Largest rotation |e| = θ from the reference, rad, at which a `FrameOrientation` is evaluated
+#: (0.95 π, 171°).  The log map is smooth for θ < π but jumps at θ = π (the rotations by θ and by
+#: 2π − θ about opposite axes meet there); within 9° of π a disturbance of a few degrees crosses
+#: that cut, where the spring's force would flip, so the map refuses the region instead.
+MAX_ROTATION = 0.95 * math.pi
+
+
+def _skew(w: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+
+
+def _numbers(name: str, values, size: int | None) -> np.ndarray:
+    if isinstance(values, (str, bytes)) or not isinstance(values, Sequence):
+        raise SpecError(f"{name}: expected a list of numbers, got {values!r}")
+    try:
+        out = np.array([evaluate(v) for v in values], dtype=float)
+    except ExpressionError as e:
+        raise SpecError(f"{name}: {e}") from None
+    if size is not None and out.size != size:
+        raise SpecError(f"{name}: expected {size} values, got {out.size}")
+    return out
+
+
+def reference_rotation(robot: Robot, frame: str, reference: Mapping | None) -> np.ndarray:
+    """The reference orientation R_ref of a `FrameOrientation`, shape (3, 3), world axes.
+
+    Parameters
+    ----------
+    robot : Robot
+    frame : str
+        The frame whose orientation is measured.
+    reference : mapping or None
+        ``None`` (or ``{}``): the frame's orientation at the robot's neutral
+        configuration (`Robot.neutral`, q = 0 for revolute joints).  Otherwise exactly
+        one of ``pose`` (a joint configuration, rad: the frame's orientation there),
+        ``rpy`` (roll, pitch, yaw about the world's fixed x, y, z axes, rad:
+        R = R_z(yaw) R_y(pitch) R_x(roll), Pinocchio's ``rpyToMatrix``) or
+        ``quaternion`` (``[x, y, z, w]``, normalised here).  Entries may be
+        expressions such as ``pi/2``.
+
+    Raises
+    ------
+    SpecError
+        Naming the ``reference`` field that is wrong.
+    """
+    given = {} if reference is None else {k: v for k, v in dict(reference).items() if v is not None}
+    keys = ("pose", "rpy", "quaternion")
+    bad = [k for k in given if k not in keys]
+    if bad or len(given) > 1:
+        raise SpecError(f"frame_orientation of {frame!r}: reference takes one of pose, rpy or quaternion; "
+                        f"got {sorted(given)!r}")
+    if not given:
+        return np.array(robot.frame_placement(robot.neutral(), frame).rotation)
+    (key, values), = given.items()
+    where = f"frame_orientation of {frame!r}: reference.{key}"
+    if key == "pose":
+        q = _numbers(where, values, None)
+        try:
+            return np.array(robot.frame_placement(q, frame).rotation)
+        except ValueError as e:  # the wrong number of joints
+            raise SpecError(f"{where}: {e}") from None
+    if key == "rpy":
+        r, p, y = _numbers(where, values, 3)
+        return np.array(pin.rpy.rpyToMatrix(r, p, y))
+    xyzw = _numbers(where, values, 4)
+    norm = float(np.linalg.norm(xyzw))
+    if not norm > 1e-9:
+        raise SpecError(f"{where}: a quaternion [x, y, z, w] of non-zero norm is expected, got {xyzw.tolist()}")
+    return np.array(pin.Quaternion(xyzw / norm).toRotationMatrix())
+
+
+class FrameOrientation(TaskMap):
+    """Orientation of a frame: the rotation vector e = log(R(q) R_refᵀ), world axes (rad).
+
+    R(q) is the frame's orientation in the world, R_ref a fixed reference
+    orientation, and log the SO(3) logarithm (Pinocchio's ``log3``): e = θ u is
+    the rotation, angle θ = |e| ≤ π about the world axis u, that carries R_ref to
+    R(q).  Its coordinates ``FRAME.rx, .ry, .rz`` are angles (kind
+    ``"angular"``): a spring on them has stiffness in N·m/rad and a force on them
+    is a moment in N·m.
+
+    Why this convention: expressed in world axes, like the positions of
+    `FramePosition`, a diagonal stiffness on [position; orientation] is a
+    diagonal 6×6 world-axis Cartesian stiffness; and where R = R_ref the
+    Jacobian is the angular rows of the world-aligned frame Jacobian, so the
+    coordinates are the small rotations about the world axes of the usual
+    Cartesian impedance controllers.  For that, put R_ref at the design's pose
+    (``reference: {pose: …}``).
+
+    With E = R R_refᵀ, Ė = [ω]× E for the world angular velocity ω = J_ω q̇, so
+
+        ė = A(E) ω,   A = Jlog3(E) Eᵀ,       J = A J_ω,
+        J̇ = Ȧ J_ω + A J̇_ω,   Ȧ = Hlog3(E, Eᵀω) Eᵀ − Jlog3(E) Eᵀ [ω]×,
+
+    with J_ω, J̇_ω the angular rows of `Robot.frame_jacobian` and
+    `Robot.frame_jacobian_dot` (``LOCAL_WORLD_ALIGNED``), Jlog3(E) the
+    derivative of log along a body-frame rotation of E (E → E exp([v]×)) and
+    Hlog3(E, v) its rate along v, both Pinocchio's.  A = I at R = R_ref.
+
+    Parameters
+    ----------
+    robot : Robot
+    frame : str
+        Frame name in the robot model.
+    reference : mapping, optional
+        The reference orientation (see `reference_rotation`); default: the frame's
+        orientation at the neutral configuration.
+
+    Raises
+    ------
+    SingularPoseError
+        From `value`, `jacobian`, `jacobian_dot` where the rotation from R_ref
+        exceeds `MAX_ROTATION` (near π, where the log map is discontinuous).
+    """
+
+    def __init__(self, robot: Robot, frame: str, reference: Mapping | None = None):
+        robot.frame_id(frame)
+        self.robot, self.frame = robot, frame
+        self.reference = None if not reference else {k: v for k, v in dict(reference).items() if v is not None} or None
+        self.R_ref = reference_rotation(robot, frame, self.reference)
+        self.labels = [f"{frame}.{a}" for a in ("rx", "ry", "rz")]
+        self.kinds = ["angular"] * 3
+
+    def _error(self, q) -> tuple[np.ndarray, np.ndarray]:
+        """(E = R(q) R_refᵀ, e = log3(E)); raise near θ = π."""
+        E = np.array(self.robot.frame_placement(q, self.frame).rotation) @ self.R_ref.T
+        e = np.array(pin.log3(E))
+        theta = float(np.linalg.norm(e))
+        if theta > MAX_ROTATION:
+            qq = np.asarray(q, dtype=float)
+            raise SingularPoseError(
+                f"frame_orientation of {self.frame!r}: at q = {np.round(qq, 6).tolist()} the frame is rotated by "
+                f"{theta:.4g} rad ({math.degrees(theta):.1f}°) from its reference orientation, beyond "
+                f"{MAX_ROTATION:.4g} rad ({math.degrees(MAX_ROTATION):.0f}°): the log map is discontinuous at π; "
+                "give a reference orientation nearer the poses (reference: {pose: [...]}, {rpy: [...]} or "
+                "{quaternion: [...]})",
+                q=qq, condition_number=float("inf"),
+            )
+        return E, e
+
+    def value(self, q):
+        return self._error(q)[1]
+
+    def _A(self, E: np.ndarray) -> np.ndarray:
+        return np.array(pin.Jlog3(E)) @ E.T
+
+    def jacobian(self, q):
+        E, _ = self._error(q)
+        return self._A(E) @ self.robot.frame_jacobian(q, self.frame)[3:]
+
+    def jacobian_dot(self, q, qd):
+        E, _ = self._error(q)
+        J_w = self.robot.frame_jacobian(q, self.frame)[3:]
+        Jd_w = self.robot.frame_jacobian_dot(q, qd, self.frame)[3:]
+        w = J_w @ np.asarray(qd, dtype=float)
+        Jl = np.array(pin.Jlog3(E))
+        A_dot = np.array(pin.Hlog3(E, E.T @ w)) @ E.T - Jl @ E.T @ _skew(w)
+        return A_dot @ J_w + Jl @ E.T @ Jd_w
+
+    def _describe(self):
+        d = {"type": "frame_orientation", "frame": self.frame}
+        if self.reference:
+            d["reference"] = {k: (list(v) if isinstance(v, (list, tuple, np.ndarray)) else v)
+                              for k, v in self.reference.items()}
+        return d
+
+
 class JointCoordinates(TaskMap):
     """Chosen joint coordinates themselves (rad for revolute joints).
 
@@ -203,7 +376,8 @@ def build_map(robot: Robot, components: Sequence[dict]) -> Stack:
     """Build a `Stack` from spec components.
 
     Each component is a dict with ``type`` one of ``frame_position``
-    (``frame``, ``axes``), ``frame_height`` (``frame``) or ``joints``
+    (``frame``, ``axes``), ``frame_height`` (``frame``), ``frame_orientation``
+    (``frame``, optional ``reference``: see `FrameOrientation`) or ``joints``
     (``joints``: 1-based numbers or names).
     """
     built: list[TaskMap] = []
@@ -214,11 +388,14 @@ def build_map(robot: Robot, components: Sequence[dict]) -> Stack:
                 built.append(FramePosition(robot, c["frame"], c.get("axes", ("x", "y", "z"))))
             elif kind == "frame_height":
                 built.append(FrameHeight(robot, c["frame"]))
+            elif kind == "frame_orientation":
+                built.append(FrameOrientation(robot, c["frame"], c.get("reference")))
             elif kind == "joints":
                 built.append(JointCoordinates(robot, c["joints"]))
             else:
                 raise SpecError(
-                    f"component {i + 1}: unknown type {kind!r}; expected frame_position, frame_height or joints"
+                    f"component {i + 1}: unknown type {kind!r}; expected frame_position, frame_height, "
+                    "frame_orientation or joints"
                 )
         except UnknownFrameError:
             raise

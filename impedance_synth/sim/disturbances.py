@@ -8,7 +8,9 @@ step) — and a way to apply it to the arm:
   dynamics as J_d(q)ᵀF_d (Larby & Forni eq. (4)).  Each component of h_d acts
   where it lives: a `FramePosition` component is a world-frame force at its
   frame's origin along its axes, a `FrameHeight` component a force against
-  gravity, a `JointCoordinates` component a torque at its joints.
+  gravity, a `FrameOrientation` component a moment (N·m) about the world x, y,
+  z axes on its frame's body, a `JointCoordinates` component a torque at its
+  joints.
 * `FrameWrench` — a force (3,) or a wrench [force; torque] (6,), world axes,
   at a frame's origin.
 
@@ -37,7 +39,8 @@ import numpy as np
 from impedance_synth.core.validate import as_vector
 from impedance_synth.core.errors import SpecError
 from impedance_synth.opspace.plant import state_matrix
-from impedance_synth.opspace.maps import AXES, FrameHeight, FramePosition, JointCoordinates, Stack, TaskMap
+from impedance_synth.opspace.maps import (AXES, FrameHeight, FrameOrientation, FramePosition, JointCoordinates, Stack,
+                                          TaskMap)
 
 __all__ = ["Pulse", "Disturbance", "TaskForce", "FrameWrench", "larby_fig4", "larby_fig6",
            "static_compliance", "slowest_decay_rate", "default_pulses", "DEFAULT_DEFLECTION",
@@ -185,10 +188,21 @@ class TaskForce(Disturbance):
     Parameters
     ----------
     h_d : TaskMap
-        `FramePosition`, `FrameHeight`, `JointCoordinates` or a `Stack` of them.
+        `FramePosition`, `FrameHeight`, `FrameOrientation`, `JointCoordinates`
+        or a `Stack` of them.
     pulses : sequence of Pulse
-        Values of shape (h_d.dim,): N along world axes for frame coordinates,
-        N·m for joint coordinates.
+        Values of shape (h_d.dim,): N along world axes for frame positions,
+        N·m about world axes for frame orientations, N·m for joint coordinates.
+
+    Notes
+    -----
+    On the coordinates e = log(R R_refᵀ) of a `FrameOrientation`, J_dᵀF_d =
+    J_ωᵀ Aᵀ F_d with A = Jlog3(E)Eᵀ (see the map): the moment Aᵀ F_d, which is
+    F_d itself where the frame has its reference orientation (A = I) and
+    differs from it by O(|e|) elsewhere.  The moment applied is F_d, a constant
+    world moment like the forces: the response at a design pose q* is the one
+    the design's plant describes when R_ref is the frame's orientation at q*
+    (``reference: {pose: q*}``).
     """
 
     def __init__(self, h_d: TaskMap, pulses: Sequence[Pulse]):
@@ -198,6 +212,7 @@ class TaskForce(Disturbance):
         m = h_d.dim
         row = 0
         by_frame: dict[str, np.ndarray] = {}
+        moment: dict[str, np.ndarray] = {}
         for c in comps:
             if isinstance(c, FramePosition):
                 A = by_frame.setdefault(c.frame, np.zeros((3, m)))
@@ -207,6 +222,10 @@ class TaskForce(Disturbance):
                 g = np.array(h_d.robot.model.gravity.linear, dtype=float)
                 A = by_frame.setdefault(c.frame, np.zeros((3, m)))
                 A[:, row] += -g / np.linalg.norm(g)
+            elif isinstance(c, FrameOrientation):
+                by_frame.setdefault(c.frame, np.zeros((3, m)))
+                T = moment.setdefault(c.frame, np.zeros((3, m)))
+                T[:, row:row + 3] += np.eye(3)
             elif isinstance(c, JointCoordinates):
                 for i, j in enumerate(c.joints):
                     r = np.zeros(m)
@@ -216,7 +235,7 @@ class TaskForce(Disturbance):
                 raise SpecError(f"TaskForce: cannot apply a force along a {type(c).__name__} coordinate")
             row += c.dim
         for frame, A in by_frame.items():
-            self.channels.append(_Channel("frame", frame, A))
+            self.channels.append(_Channel("frame", frame, A, moment.get(frame)))
 
     def describe(self):
         d = super().describe()

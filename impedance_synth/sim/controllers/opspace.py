@@ -24,6 +24,13 @@ class OpSpaceImpedance(Controller):
     with storage (1), H_d = ½ q̇ᵀM(q)q̇ + ½ (h_c(q) − r)ᵀK(h_c(q) − r)
     (Theorem 1).
 
+    On orientation coordinates e = log(R R_refᵀ) (`impedance_synth.opspace.maps.FrameOrientation`)
+    r − h_c(q) is a difference of rotation vectors.  It is still the gradient of the storage
+    above, so passivity and the linearisation at q* (the design's plant) hold for any R_ref;
+    with R_ref the frame's orientation at q* (``reference: {pose: q*}``), r = 0 and the spring
+    is −K log(R R*ᵀ), a torque about the rotation that carries the target orientation R* to R,
+    as in the usual Cartesian impedance controllers.
+
     Parameters
     ----------
     robot : Robot
