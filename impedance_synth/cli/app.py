@@ -22,6 +22,7 @@ app = _Typer(
 # discovery, no star imports.  The design commands come first (the order of ``--help``).
 _COMMAND_MODULES: tuple[str, ...] = ("impedance_synth.cli.design", "impedance_synth.cli.workflows",
                                      "impedance_synth.cli.sim", "impedance_synth.cli.robot")
+_COMMAND_MODULES += ("impedance_synth.cli.export",)
 
 for _name in _COMMAND_MODULES:
     importlib.import_module(_name).register(app)

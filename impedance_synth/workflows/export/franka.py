@@ -1,0 +1,136 @@
+"""franka_ros' ``cartesian_impedance_example_controller`` (franka_example_controllers): its parameters.
+
+The controller commands τ = Jᵀ(−K e − D J q̇) + (I − Jᵀ J⁺ᵀ)(k_ns (q_ns − q) − 2√k_ns q̇) + c(q, q̇)
+on a Franka arm, J the zero Jacobian of ``franka::Frame::kEndEffector`` (base axes), e the
+position error and the axis-angle orientation error.  Its stiffness comes from three
+dynamic-reconfigure parameters of the node ``dynamic_reconfigure_compliance_param_node``:
+``translational_stiffness`` (one value for x, y, z, N/m, range 0–400), ``rotational_stiffness``
+(one value for rx, ry, rz, N·m/rad, range 0–30) and ``nullspace_stiffness`` (range 0–100); the
+damping is fixed by the controller at D = 2√K per axis.
+
+What the export maps: a 6-D Cartesian design of one frame with equal stiffness on x, y, z and on rx,
+ry, rz.  What it refuses: per-axis stiffness, stiffness beyond the parameter ranges, a robot that is
+not a 7-joint Franka arm, and everything `cartesian_gains` refuses.  What it cannot carry and says
+so: the design's damping where it differs from 2√K (the damping ratios per axis at each design
+pose, ζ = d / (2√(k Λ_ii)) with Λ = (J M⁻¹ Jᵀ)⁻¹, are compared) and the null space, which the
+design leaves to itself.
+"""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+
+from impedance_synth.core.errors import SpecError
+from impedance_synth.workflows.export.cartesian import cartesian_gains, task_inertia
+from impedance_synth.workflows.export.design import ExportDesign
+
+__all__ = ["FORMAT", "TRANSLATIONAL_MAX", "ROTATIONAL_MAX", "ISOTROPY_TOL", "franka_document"]
+
+FORMAT = "franka_cartesian_impedance"
+
+#: Upper ends of the dynamic-reconfigure ranges (franka_example_controllers/cfg/compliance_param.cfg).
+TRANSLATIONAL_MAX = 400.0  # N/m
+ROTATIONAL_MAX = 30.0      # N·m/rad
+
+#: Largest relative spread of the three translational (or rotational) stiffnesses held as one value.
+ISOTROPY_TOL = 1e-6
+
+#: Relative difference between the design's damping and 2√k below which no warning is given.
+DAMPING_TOL = 1e-6
+
+_AXES = ("x", "y", "z", "rx", "ry", "rz")
+
+
+def _arm(robot) -> str:
+    names = list(robot.joint_names)
+    m = re.fullmatch(r"(.+)_joint1", names[0]) if names else None
+    arm = m.group(1) if m else None
+    if robot.n != 7 or arm is None or names != [f"{arm}_joint{i}" for i in range(1, 8)]:
+        raise SpecError(f"format {FORMAT}: the controller drives a 7-joint Franka arm (joints <arm_id>_joint1 … "
+                        f"_joint7); {robot.name} has {robot.n} joints {names}")
+    return arm
+
+
+def franka_document(design: ExportDesign) -> tuple[dict, list[str], list[str]]:
+    """The controller's parameters for ``design``.
+
+    Parameters
+    ----------
+    design : ExportDesign
+        A 6-D Cartesian design of a Franka arm's end effector with isotropic stiffness.
+
+    Returns
+    -------
+    document : dict
+        ``cartesian_impedance_example_controller`` (type, arm_id, joint_names) and
+        ``dynamic_reconfigure_compliance_param_node`` (translational_stiffness,
+        rotational_stiffness, nullspace_stiffness).
+    comments, warnings : list of str
+        The file's header; what the controller cannot represent (also printed by the CLI).
+
+    Raises
+    ------
+    SpecError
+        A design the controller cannot hold (the message names the parameter and why).
+    """
+    g = cartesian_gains(design, FORMAT)
+    robot = design.robot
+    arm = _arm(robot)
+    values = {}
+    for name, block, top, unit in (("translational_stiffness", slice(0, 3), TRANSLATIONAL_MAX, "N/m"),
+                                   ("rotational_stiffness", slice(3, 6), ROTATIONAL_MAX, "N·m/rad")):
+        k = g.k[block]
+        axes = _AXES[block]
+        if float(np.ptp(k)) > ISOTROPY_TOL * float(np.max(np.abs(k))):
+            raise SpecError(f"format {FORMAT}: {name} is one value for {', '.join(axes)}; the design's stiffnesses "
+                            f"differ: " + ", ".join(f"{g.frame}.{a} = {v:.6g} {unit}" for a, v in zip(axes, k))
+                            + f" (export as {('cartesian_compliance_controller')} or neutral, which hold one per axis)")
+        v = float(np.mean(k))
+        if not 0.0 <= v <= top:
+            raise SpecError(f"format {FORMAT}: {name} = {v:.6g} {unit} is outside the controller's range [0, {top:g}] "
+                            f"{unit} (dynamic_reconfigure would clamp it)")
+        values[name] = v
+    values["nullspace_stiffness"] = 0.0
+
+    warnings: list[str] = []
+    comments = [
+        f"the design's frame {g.frame} must be the arm's franka::Frame::kEndEffector (set the end effector in Desk "
+        "to match it); stiffness in the base axes, like the design's world axes",
+        f"translational_stiffness: {g.frame}.x, .y, .z (N/m); rotational_stiffness: {g.frame}.rx, .ry, .rz (N·m/rad)",
+        "damping: not a parameter — the controller sets D = 2√K on every axis (N·s/m, N·m·s/rad)",
+    ]
+    d_ctrl = 2.0 * np.sqrt(g.k)
+    rel = np.abs(g.d - d_ctrl) / np.maximum(np.abs(d_ctrl), 1e-300)
+    if float(np.max(rel)) > DAMPING_TOL:
+        worst = 0.0
+        lines = []
+        for p in design.poses:
+            Lam = np.diag(task_inertia(robot, p["q"], g.frame))
+            z_design = g.d / (2.0 * np.sqrt(g.k * Lam))
+            z_ctrl = d_ctrl / (2.0 * np.sqrt(g.k * Lam))
+            worst = max(worst, float(np.max(np.abs(z_ctrl - z_design))))
+            lines.append(f"pose {p['label']}: ζ design → controller " + ", ".join(
+                f"{a} {zd:.3g}→{zc:.3g}" for a, zd, zc in zip(_AXES, z_design, z_ctrl)))
+        cert = design.certificate
+        warnings.append(
+            f"{FORMAT} fixes the damping at D = 2√K: the design's per-axis damping is not loaded "
+            f"(design " + ", ".join(f"{a} {v:.4g}" for a, v in zip(_AXES, g.d)) + "; controller "
+            + ", ".join(f"{a} {v:.4g}" for a, v in zip(_AXES, d_ctrl))
+            + f"); the damping ratios ζ_i = d_i / (2√(k_i Λ_ii)) differ by up to {worst:.3g}"
+            + (f", and the certificate (γ = {cert['gamma']:.6g}) is for the design's damping, not the controller's"
+               if isinstance(cert.get("gamma"), (int, float)) else ""))
+        comments += [f"  {line}" for line in lines]
+    if robot.n > 6:
+        warnings.append(f"nullspace_stiffness 0: the design sets no null-space impedance, so the arm's self-motion "
+                        f"({robot.n - 6} degree(s) of freedom) has neither stiffness nor damping, as in the design")
+    doc = {
+        "cartesian_impedance_example_controller": {
+            "type": "franka_example_controllers/CartesianImpedanceExampleController",
+            "arm_id": arm,
+            "joint_names": list(robot.joint_names),
+        },
+        "dynamic_reconfigure_compliance_param_node": values,
+    }
+    return doc, comments, warnings

@@ -1,0 +1,91 @@
+"""The neutral gains file: every gain with its coordinate, unit, frame, the design poses and certificate.
+
+A YAML file any controller's own loader can read (``docs/export.md`` lists its fields).  Its
+numbers are the result's gains, unrounded (YAML floats keep the 17 significant digits of a double).
+"""
+
+from __future__ import annotations
+
+from impedance_synth.core.jsonio import plain
+from impedance_synth.workflows.export.design import (
+    COORDINATE_UNIT,
+    DAMPING_UNIT,
+    FORCE_UNIT,
+    STIFFNESS_UNIT,
+    ExportDesign,
+)
+
+__all__ = ["FORMAT_ID", "neutral_document"]
+
+#: The ``format`` field of a neutral file (its layout version).
+FORMAT_ID = "impedance_synth.gains/1"
+
+_SPACE_TEXT = {
+    "task": "task coordinates z = h(q) of the spec's operation space: K, D act on z and ż, F = −K (z − z*) − D ż, "
+            "τ = J(q)ᵀ F",
+    "cartesian": "a Cartesian impedance at one frame, world-aligned axes (x, y, z, rx, ry, rz): F = −K_C Δx − C_C ẋ, "
+                 "τ = J(q)ᵀ F",
+    "joint": "joint space: τ = −K (q − q*) − D q̇",
+}
+
+
+def neutral_document(design: ExportDesign, source: str | None = None) -> dict:
+    """The neutral file's content as a plain dict (see ``docs/export.md``).
+
+    Parameters
+    ----------
+    design : ExportDesign
+    source : str, optional
+        The result file's path, recorded as ``source.file``.
+
+    Returns
+    -------
+    dict
+        Fields ``format``, ``source``, ``robot``, ``space``, ``coordinates``, ``gains`` (one entry per
+        coordinate: stiffness and damping on the diagonal, with units), ``stiffness_matrix`` and
+        ``damping_matrix`` (full, m×m, with ``diagonal``), ``joint_space`` (where the result stores
+        K_q, D_q), ``poses`` and ``certificate``.
+    """
+    coords = design.coordinates
+    kinds = [c.kind for c in coords]
+    gains = []
+    for i, c in enumerate(coords):
+        gains.append({"coordinate": c.label,
+                      "stiffness": float(design.K[i, i]), "stiffness_unit": STIFFNESS_UNIT[c.kind],
+                      "damping": float(design.D[i, i]), "damping_unit": DAMPING_UNIT[c.kind]})
+    doc = {
+        "format": FORMAT_ID,
+        "source": {"result": design.name, "method": design.method, "description": design.description,
+                   **({"file": source} if source else {}),
+                   "verified": f"impedance-synth verify: all {design.n_claims} claims hold"},
+        "robot": _robot(design),
+        "space": design.space,
+        "space_meaning": _SPACE_TEXT[design.space],
+        "coordinates": [c.to_dict() for c in coords],
+        "gains": gains,
+        "diagonal": design.diagonal,
+        "matrix_units": {
+            "rows": [FORCE_UNIT[k] for k in kinds],
+            "columns": [COORDINATE_UNIT[k] for k in kinds],
+            "meaning": "K[i][j] in (row unit)/(column unit); D[i][j] in (row unit)·s/(column unit)",
+        },
+        "stiffness_matrix": design.K,
+        "damping_matrix": design.D,
+    }
+    if design.joint_space:
+        names = design.robot.joint_names if design.robot is not None else None
+        doc["joint_space"] = {"meaning": "the same impedance mapped to the joints at the design pose: "
+                                         "K_q = JᵀK J, D_q = JᵀD J (N·m/rad, N·m·s/rad)",
+                              **({"joints": names} if names else {}),
+                              "K_q": design.joint_space["K_q"], "D_q": design.joint_space["D_q"]}
+    doc["poses"] = [{"label": p["label"], "q": p["q"], "unit": "rad"} for p in design.poses]
+    doc["certificate"] = design.certificate
+    return plain(doc)
+
+
+def _robot(design: ExportDesign) -> dict | None:
+    if design.robot is None:
+        return None
+    r = design.robot
+    return {"spec": design.robot_spec, "model": r.name, "source": r.source, "joints": list(r.joint_names)}
+
