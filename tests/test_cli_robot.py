@@ -52,14 +52,34 @@ def test_a_spec_shows_its_robot_at_its_first_pose():
 
 
 def test_list_names_every_known_robot():
+    from impedance_synth.robots import EXAMPLE_ROBOTS
+
     r = _run("--list")
     assert r.exit_code == 0
-    for name in ("planar_2link", "panda", "iiwa14", "example_robot_data:ur5", "example_robot_data:ur10"):
-        assert name in r.output
+    for name in ("planar_2link", "panda", "iiwa14"):
+        assert _row(r.output, name)
+    for name, arm in EXAMPLE_ROBOTS.items():
+        assert _row(r.output, "example_robot_data:" + name)[2] == arm.end_effector
+    assert _row(r.output, "example_robot_data:kinova")[1] == "6"
+    assert _row(r.output, "example_robot_data:z1")[1] == "6"  # gripper locked
+
+
+def test_continuous_joints_show_as_such_and_a_bare_name_is_enough():
+    """The Jaco²'s joints 1, 4, 6 are URDF continuous joints; its joint 2 is limited to [47°, 313°]."""
+    r = _run("kinova", "--q", 7.0, "--q", 3.0, "--q", 1.0, "--q", 4.0, "--q", 2.0, "--q", -8.0)
+    assert r.exit_code == 0, r.output
+    assert "6 joints" in r.output and "end effector j2s6s200_end_effector" in r.output
+    for number in ("1", "4", "6"):
+        assert _row(r.output, number)[2:4] == ["continuous", "continuous"] and _row(r.output, number)[5] == "continuous"
+    assert _row(r.output, "2")[2:4] == ["0.8203", "5.463"] and _row(r.output, "2")[5] == "revolute"
+    assert _row(r.output, "6")[4] == "-8"  # angles are shown as given, not wrapped
+    assert _run("example_robot_data:kinova").exit_code == 0
 
 
 def test_wrong_input_is_named_with_exit_code_2():
-    r = _run("kinova")
-    assert r.exit_code == 2 and "unknown robot 'kinova'" in r.output and "example_robot_data:ur5" in r.output
+    r = _run("gen3")
+    assert r.exit_code == 2 and "unknown robot 'gen3'" in r.output and "example_robot_data:ur5" in r.output
+    r = _run("example_robot_data:gen3")
+    assert r.exit_code == 2 and "unknown robot 'gen3'" in r.output and "kinova" in r.output
     r = _run("panda", "--q", 1.0)
     assert r.exit_code == 2 and "--q: expected 7 joint values" in r.output

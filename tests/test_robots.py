@@ -440,3 +440,76 @@ def test_from_urdf_unknown_locked_joint():
 def test_planar_2link_bad_parameters_name_the_field(kwargs, field):
     with pytest.raises(SpecError, match=field.replace(".", r"\.")):
         planar_2link(**kwargs)
+
+
+# --------------------------------------------------------------------------- example-robot-data arms by name
+#: Degrees of freedom of each arm (its maker's specification), once its gripper is locked.
+ARM_DOF = {"panda": 7, "ur3": 6, "ur5": 6, "ur10": 6, "kinova": 6, "xarm7": 7, "z1": 6, "so100": 5, "so101": 5,
+           "double_pendulum": 2}
+
+
+def _urdf_movable_joints(path) -> dict[str, tuple[str, float | None, float | None]]:
+    """Movable joints of a URDF, read from its XML: name → (type, lower, upper)."""
+    out = {}
+    for j in ET.parse(path).getroot().findall("joint"):
+        if j.get("type") in ("revolute", "continuous", "prismatic"):
+            lim = j.find("limit")
+            get = (lambda k: float(lim.get(k)) if lim is not None and lim.get(k) is not None else None)
+            out[j.get("name")] = (j.get("type"), get("lower"), get("upper"))
+    return out
+
+
+def test_every_example_arm_is_listed_with_its_dof():
+    from impedance_synth.robots import EXAMPLE_ROBOTS
+
+    assert set(EXAMPLE_ROBOTS) == set(ARM_DOF)
+
+
+@pytest.mark.parametrize("name", sorted(ARM_DOF))
+def test_an_example_arm_by_name_has_its_joints_limits_and_end_effector(name):
+    from impedance_synth.robots import EXAMPLE_ROBOTS, example_robot, example_robot_arm
+
+    arm = EXAMPLE_ROBOTS[name]
+    robot = example_robot_arm(name)
+    assert robot.name == name and robot.n == ARM_DOF[name]
+    xml = _urdf_movable_joints(example_robot(name))
+    assert set(xml) - set(robot.joint_names) == set(arm.locked_joints)
+    for i, jname in enumerate(robot.joint_names):
+        kind, lo, hi = xml[jname]
+        assert robot.joint_kinds[i] == kind
+        if kind == "continuous":
+            assert (robot.lower_limits[i], robot.upper_limits[i]) == (-np.inf, np.inf)
+        else:
+            assert (robot.lower_limits[i], robot.upper_limits[i]) == (lo, hi), jname
+    fid = robot.frame_id(arm.end_effector)
+    assert robot.model.frames[fid].name == arm.end_effector
+    # the end effector moves with the last joint of the arm
+    assert robot.model.frames[fid].parentJoint == robot.model.njoints - 1
+
+
+def test_a_link_and_a_joint_of_the_same_name_stay_apart():
+    """Z1: link and fixed joint ``gripperStator``; SO-ARM100: link and (locked) joint ``gripper``."""
+    from impedance_synth.robots import example_robot_arm
+
+    z1 = example_robot_arm("z1")
+    fid = z1.frame_id("gripperStator")
+    assert z1.model.frames[fid].type == pin.FrameType.BODY
+    np.testing.assert_allclose(z1.frame_position(np.zeros(6), "gripperStator_fixed_joint"),
+                               z1.frame_position(np.zeros(6), "gripperStator"), atol=1e-12)
+    so = example_robot_arm("so100")
+    assert so.model.frames[so.frame_id("gripper")].type == pin.FrameType.BODY
+    assert "gripper_joint" in so.frame_names and "gripper" not in so.joint_names
+
+
+def test_locked_joints_add_to_an_arm_s_defaults():
+    from impedance_synth.robots import example_robot_arm
+
+    robot = example_robot_arm("z1", locked_joints={"joint6": 0.3})
+    assert robot.n == 5 and "joint6" not in robot.joint_names and "jointGripper" not in robot.joint_names
+
+
+def test_an_unknown_example_arm_lists_the_known_ones():
+    from impedance_synth.robots import example_robot_arm
+
+    with pytest.raises(SpecError, match="unknown robot 'gen3'.*kinova.*xarm7"):
+        example_robot_arm("gen3")

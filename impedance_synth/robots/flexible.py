@@ -60,7 +60,8 @@ class FlexibleJointRobot:
     Parameters
     ----------
     link : Robot
-        The rigid link side (revolute/prismatic joints, n = ``link.n``).
+        The rigid link side (revolute, continuous or prismatic joints, n = ``link.n``; q are
+        joint angles and displacements, so Pinocchio takes them as they are).
     J : array_like, shape (n, n), (n,) or scalar
         Motor inertia reflected to the link side, kg·m² (kg), symmetric positive definite.
     K : array_like, shape (n, n), (n,) or scalar

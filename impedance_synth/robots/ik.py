@@ -96,8 +96,9 @@ def solve_ik(robot, frame: str, target, q0, *, tol: float = IK_TOL, max_iter: in
     ``J`` the frame's position Jacobian (the linear rows of the ``LOCAL_WORLD_ALIGNED``
     frame Jacobian), each step scaled down to at most ``max_step`` rad per joint, for at
     most ``max_iter`` steps.  It starts at ``q0`` and, if that does not converge, at
-    ``restarts`` poses drawn uniformly within the (finite) joint limits
-    (``numpy.random.default_rng(seed)``); the best pose over all starts is returned.
+    ``restarts`` poses drawn uniformly within the finite joint limits, and in [−π, π] for
+    a continuous joint (``numpy.random.default_rng(seed)``); the best pose over all starts
+    is returned.  q are joint angles (a continuous joint's is not wrapped).
 
     Parameters
     ----------
@@ -146,12 +147,14 @@ def solve_ik(robot, frame: str, target, q0, *, tol: float = IK_TOL, max_iter: in
     robot.frame_id(frame)
     lo, hi = robot.lower_limits, robot.upper_limits
     finite = np.isfinite(lo) & np.isfinite(hi)
+    circle = robot.continuous
     rng = np.random.default_rng(seed)
     best_q, best_e = np.clip(q0, lo, hi), math.inf
     starts = [best_q]
     for _ in range(restarts):
         s = best_q.copy()
         s[finite] = rng.uniform(lo[finite], hi[finite])
+        s[circle] = rng.uniform(-math.pi, math.pi, int(circle.sum()))
         starts.append(s)
     for q in starts:
         q = q.copy()

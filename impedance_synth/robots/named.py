@@ -1,4 +1,4 @@
-"""Named robots: a planar 2-link arm, the Franka Panda, the KUKA LBR iiwa 14, any URDF.
+"""Named robots: a planar 2-link arm, the Franka Panda, the KUKA LBR iiwa 14, example-robot-data's arms, any URDF.
 
 Each constructor returns a `Robot`.  Models are read from files that are
 installed with a package (ours or example-robot-data): nothing is downloaded.
@@ -10,15 +10,16 @@ import importlib.metadata
 import importlib.resources
 import math
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
 from impedance_synth.core.errors import SpecError
-from impedance_synth.robots.robot import Robot
+from impedance_synth.robots.robot import Robot, unique_frame_names
 
 __all__ = ["planar_2link", "panda", "iiwa14", "from_urdf", "example_robot_data_path", "example_robot",
-           "EXAMPLE_ROBOTS", "STANDARD_GRAVITY"]
+           "example_robot_arm", "ExampleArm", "EXAMPLE_ROBOTS", "STANDARD_GRAVITY"]
 
 #: Standard gravity, m/s² (ISO 80000-3).
 STANDARD_GRAVITY = 9.80665
@@ -126,24 +127,92 @@ def example_robot_data_path(relative: str) -> Path:
     raise SpecError(f"example-robot-data is installed but has no file {relative!r}")
 
 
-#: Arms of example-robot-data by name: the URDF below its ``robots`` folder.
-EXAMPLE_ROBOTS: dict[str, str] = {
-    "panda": "panda_description/urdf/panda.urdf",
-    "ur3": "ur_description/urdf/ur3_robot.urdf",
-    "ur5": "ur_description/urdf/ur5_robot.urdf",
-    "ur10": "ur_description/urdf/ur10_robot.urdf",
+class ExampleArm(NamedTuple):
+    """A fixed-base arm of example-robot-data, as `EXAMPLE_ROBOTS` names it.
+
+    Attributes
+    ----------
+    urdf : str
+        Its URDF, below the package's ``robots`` folder.
+    end_effector : str
+        The frame at the tool (flange, TCP or hand), for ``frame_position`` maps and disturbances.
+    locked_joints : dict
+        Gripper joints held by default (name → rad or m), so that ``n`` counts the arm's joints.
+    description : str
+        What the arm is: maker, model, degrees of freedom, continuous joints.
+    """
+
+    urdf: str
+    end_effector: str
+    locked_joints: dict[str, float]
+    description: str
+
+
+#: Fixed-base arms of example-robot-data by name (``robot: {example_robot_data: NAME}``).
+EXAMPLE_ROBOTS: dict[str, ExampleArm] = {
+    "panda": ExampleArm("panda_description/urdf/panda.urdf", "panda_hand_tcp",
+                        {"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0},
+                        "Franka Emika Panda, 7 DoF; fingers locked closed (as `panda`)"),
+    "ur3": ExampleArm("ur_description/urdf/ur3_robot.urdf", "tool0", {},
+                      "Universal Robots UR3, 6 DoF, joints ±2π (elbow ±π)"),
+    "ur5": ExampleArm("ur_description/urdf/ur5_robot.urdf", "tool0", {},
+                      "Universal Robots UR5, 6 DoF, joints ±2π (elbow ±π)"),
+    "ur10": ExampleArm("ur_description/urdf/ur10_robot.urdf", "tool0", {},
+                       "Universal Robots UR10, 6 DoF, joints ±2π (elbow ±π)"),
+    "kinova": ExampleArm("kinova_description/robots/kinova.urdf", "j2s6s200_end_effector", {},
+                         "Kinova Jaco² j2s6s200, 6 DoF, joints 1, 4 and 6 continuous; 2-finger hand fixed"),
+    "xarm7": ExampleArm("xarm_description/urdf/xarm7.urdf", "link_eef", {},
+                        "UFactory xArm 7, 7 DoF"),
+    "z1": ExampleArm("z1_description/urdf/z1.urdf", "gripperStator", {"jointGripper": 0.0},
+                     "Unitree Z1, 6 DoF; gripper joint locked at 0"),
+    "so100": ExampleArm("so_arm_description/urdf/so100.urdf", "gripper", {"gripper": 0.0},
+                        "SO-ARM100, 5 DoF; jaw joint locked at 0 (frame 'gripper' is the fixed-jaw link)"),
+    "so101": ExampleArm("so_arm_description/urdf/so101.urdf", "gripper_frame_link", {"gripper": 0.0},
+                        "SO-101, 5 DoF; jaw joint locked at 0"),
+    "double_pendulum": ExampleArm("double_pendulum_description/urdf/double_pendulum_continuous.urdf", "link2", {},
+                                  "double pendulum, 2 DoF, both joints continuous"),
 }
+
+
+def _unknown_example(name) -> SpecError:
+    return SpecError(f"robot.example_robot_data: unknown robot {name!r}; expected one of "
+                     f"{', '.join(EXAMPLE_ROBOTS)} or a path such as 'ur_description/urdf/ur5_robot.urdf'")
 
 
 def example_robot(name: str) -> Path:
     """The URDF of an example-robot-data arm, by name (`EXAMPLE_ROBOTS`) or by its path below
     the package's ``robots`` folder (``"ur_description/urdf/ur5_robot.urdf"``)."""
+    if not isinstance(name, str):
+        raise _unknown_example(name)
     if name in EXAMPLE_ROBOTS:
-        return example_robot_data_path(EXAMPLE_ROBOTS[name])
+        return example_robot_data_path(EXAMPLE_ROBOTS[name].urdf)
     if "/" in name and name.endswith(".urdf"):
         return example_robot_data_path(name)
-    raise SpecError(f"robot.example_robot_data: unknown robot {name!r}; expected one of "
-                    f"{', '.join(sorted(EXAMPLE_ROBOTS))} or a path such as 'ur_description/urdf/ur5_robot.urdf'")
+    raise _unknown_example(name)
+
+
+def example_robot_arm(name: str, locked_joints: dict[str, float] | None = None) -> Robot:
+    """An example-robot-data arm as a `Robot`, by name (`EXAMPLE_ROBOTS`) or URDF path.
+
+    Parameters
+    ----------
+    name : str
+        A key of `EXAMPLE_ROBOTS` (its default ``locked_joints`` apply) or a path below
+        the package's ``robots`` folder (nothing locked by default).
+    locked_joints : dict, optional
+        Joint name → position (rad or m) to lock, on top of the arm's defaults (a value
+        given here replaces a default's).
+
+    Returns
+    -------
+    Robot
+        Named ``name`` for a known arm (the file stem for a path); ``source`` is the URDF
+        path (the simulation reads the same file).
+    """
+    path = example_robot(name)
+    arm = EXAMPLE_ROBOTS.get(name)
+    locked = {**(arm.locked_joints if arm else {}), **(locked_joints or {})}
+    return from_urdf(path, locked_joints=locked, name=name if arm else None)
 
 
 def from_urdf(path: str | Path, *, locked_joints: dict[str, float] | None = None, name: str | None = None) -> Robot:
@@ -166,6 +235,7 @@ def from_urdf(path: str | Path, *, locked_joints: dict[str, float] | None = None
         model = pin.buildModelFromUrdf(str(path))
     except Exception as e:  # Pinocchio raises bare RuntimeError/ValueError on bad URDF
         raise SpecError(f"robot.urdf: cannot read {str(path)!r}: {e}") from e
+    unique_frame_names(model)  # a link and a joint of the same name would stop buildReducedModel
     if locked_joints:
         ids, q0 = [], pin.neutral(model)
         for jname, value in locked_joints.items():
@@ -173,6 +243,10 @@ def from_urdf(path: str | Path, *, locked_joints: dict[str, float] | None = None
                 raise SpecError(f"robot.locked_joints: unknown joint {jname!r} in {path.name}")
             jid = model.getJointId(jname)
             ids.append(jid)
+            # Locked, its joint frame becomes a fixed frame named after the joint: use the joint
+            # frame's name, made unique by unique_frame_names (so100: "gripper" -> "gripper_joint").
+            jframe = next(f for f in model.frames if f.type == pin.FrameType.JOINT and f.parentJoint == jid)
+            model.names[jid] = jframe.name
             q0[model.joints[jid].idx_q] = float(value)
         model = pin.buildReducedModel(model, ids, q0)
     return Robot(model, name=name or path.stem, source=str(path))

@@ -16,6 +16,11 @@ Two ways to build it, which must give the same dynamics:
   independent of Pinocchio's, so the comparison of M(q) and of the bias forces
   with Pinocchio's is a genuine cross-check of the model.
 
+Continuous (unbounded revolute) joints are MuJoCo hinges in both builds (the
+`Robot` holds them as revolute joints without limits, `impedance_synth.robots.robot`;
+MuJoCo's URDF importer makes a ``continuous`` joint a hinge), so ``qpos`` of
+every joint is the joint angle or displacement, the robot's q.
+
 Nothing is added that the `Robot` does not have: no joint damping, armature,
 friction, joint limits, contacts or actuator limits, unless asked for
 (``joint_damping``, ``armature``).  Every frame of the `Robot` gets a MuJoCo
@@ -87,7 +92,7 @@ def _joint_kind(jmodel) -> tuple[str, np.ndarray]:
         return "hinge", np.array(jmodel.extract().axis, dtype=float)
     if name == "JointModelPrismaticUnaligned":
         return "slide", np.array(jmodel.extract().axis, dtype=float)
-    raise SpecError(f"the simulation supports revolute and prismatic joints only, got {name}")
+    raise SpecError(f"the simulation supports revolute, continuous and prismatic joints only, got {name}")
 
 
 def _floored_inertia(inertia: pin.Inertia) -> tuple[float, np.ndarray, np.ndarray, float]:
