@@ -9,7 +9,8 @@ import numpy as np
 
 from impedance_synth.core.errors import DimensionError, SpecError, UnknownFrameError
 from impedance_synth.opspace import OpSpacePlant, Stack, build_map, linearize_poses
-from impedance_synth.robots import Robot, example_robot, from_urdf, iiwa14, panda, planar_2link
+from impedance_synth.robots import Robot, from_urdf, iiwa14, panda, planar_2link
+from impedance_synth.robots.named import example_robot_arm
 from impedance_synth.methods.schema import HinfSpec, RobotSpec
 
 __all__ = ["Problem", "build_robot", "build_problem", "expand"]
@@ -27,12 +28,13 @@ def build_robot(spec: RobotSpec, base_dir: Path | None = None) -> Robot:
         robot = iiwa14()
     else:
         if spec.example_robot_data:
-            path = example_robot(spec.example_robot_data)
+            # A known arm comes with its gripper locked (the same robot `impedance-synth robot NAME` shows).
+            robot = example_robot_arm(spec.example_robot_data, locked_joints=spec.locked_joints)
         else:
             path = Path(spec.urdf)
             if not path.is_absolute() and base_dir is not None:
                 path = base_dir / path
-        robot = from_urdf(path, locked_joints=spec.locked_joints)
+            robot = from_urdf(path, locked_joints=spec.locked_joints)
     for f in spec.frames:
         try:
             robot.add_point_frame(f.name, f.parent, f.xyz)
