@@ -9,7 +9,7 @@
     result.verify().passed, result.write("results/")
     sim = isx.simulate(result)                                   # MuJoCo, the default disturbance
 
-The entry points (`load`, `solve`, `verify`, `simulate`, `certify`, `sweep`, `Problem`) are those
+The entry points (`load`, `solve`, `verify`, `simulate`, `certify`, `sweep`, `export`, `Problem`) are those
 of `impedance_synth.api`; the building blocks below them are re-exported from their layers
 (robots, task maps and linearisation, the four papers' designs, the independent checks, the
 errors, claims and reports).  Every name is imported on first use, so ``import impedance_synth``
@@ -25,12 +25,12 @@ __version__ = "0.1.0"
 #: Public name → the module that defines it (imported on first use).
 _WHERE: dict[str, str] = {
     # entry points
-    **dict.fromkeys(("Problem", "load", "solve", "verify", "simulate", "certify", "sweep"), "impedance_synth.api"),
+    **dict.fromkeys(("Problem", "load", "solve", "verify", "simulate", "certify", "sweep", "export"), "impedance_synth.api"),
     # robots
     **dict.fromkeys(("Robot", "planar_2link", "panda", "iiwa14", "from_urdf"), "impedance_synth.robots"),
     "FlexibleJointRobot": "impedance_synth.robots.flexible",
     # task maps and the operation-space linearisation (Larby & Forni §IV-A)
-    **dict.fromkeys(("linearize", "build_map", "FramePosition", "JointCoordinates", "Stack"), "impedance_synth.opspace"),
+    **dict.fromkeys(("linearize", "build_map", "FramePosition", "FrameOrientation", "JointCoordinates", "Stack"), "impedance_synth.opspace"),
     "LinearPlant": "impedance_synth.opspace.plant",
     # the designs
     **dict.fromkeys(("synthesize", "GainLimits"), "impedance_synth.design.hinf"),

@@ -1,4 +1,4 @@
-"""The public entry points: load a problem of any method, solve it, verify, simulate, certify, sweep.
+"""The public entry points: load a problem of any method, solve it, verify, simulate, certify, sweep, export.
 
 ::
 
@@ -12,6 +12,7 @@
     sim = isx.simulate(result)                                   # the default disturbance, or a scenario
     isx.certify(result, "limits", n=200)                         # the workflows
     isx.sweep("problems/sweep_two_link_gamma.yaml")
+    isx.export(result, "neutral", "gains.yaml")                  # gains for a controller, verified first
 
 The method of a spec (its ``method:`` field, default ``hinf``) chooses the module that parses,
 solves and verifies it (`impedance_synth.methods.registry`); every such module provides the
@@ -142,3 +143,29 @@ def sweep(spec, out_dir: str | Path = "results", **options):
     from impedance_synth.workflows.sweep import run_sweep
 
     return run_sweep(dict(spec) if isinstance(spec, Mapping) else spec, out_dir, **options)
+
+
+def export(result, fmt: str = "neutral", out: str | Path | None = None, **options):
+    """Export a verified design's gains for a controller (`impedance_synth.workflows.export`).
+
+    ``result`` is a result, its document or a result file; ``fmt`` one of
+    `impedance_synth.workflows.export.FORMATS` (``neutral``, ``cartesian_compliance_controller``,
+    ``franka_cartesian_impedance``).  The result is verified first; a design the format cannot
+    hold is refused (`SpecError`).  With ``out`` (or a result file, whose default output is
+    ``<stem>.<fmt>.yaml`` beside it) the file is written atomically.
+
+    Returns
+    -------
+    Exported
+        ``.text`` is the file, ``.warnings`` what the controller cannot represent.
+    """
+    from impedance_synth.core.jsonio import atomic_write
+    from impedance_synth.workflows.export import export as run, export_file
+
+    if isinstance(result, (str, Path)):
+        return export_file(result, fmt, out, **options)[1]
+    doc = dict(result) if isinstance(result, Mapping) else _document(result)[0]
+    exported = run(doc, fmt, **options)
+    if out is not None:
+        atomic_write(Path(out), exported.text)
+    return exported

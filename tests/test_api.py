@@ -180,3 +180,19 @@ def test_simulate_under_a_scenario_file_with_fields(result):
     assert sim.name == "paper.fig4" and sim.settings["disturbance_source"] == "scenario"
     assert sim.settings["scenario"]["duration"] == 2.0 and sim.settings["scenario"]["gains"]["k"] == k
     assert sim.t[-1] == pytest.approx(2.0)
+
+
+def test_export_a_result_object_and_a_file(result, tmp_path):
+    import yaml
+
+    exported = isx.export(result, "neutral", tmp_path / "gains.yaml")
+    doc = yaml.safe_load((tmp_path / "gains.yaml").read_text())
+    assert (tmp_path / "gains.yaml").read_text() == exported.text
+    stored = result.to_dict()["gains"]
+    assert [g["stiffness"] for g in doc["gains"]] == stored["k"]
+    assert [g["damping"] for g in doc["gains"]] == stored["b"]
+    path = result.write(tmp_path)
+    again = isx.export(path, "neutral")
+    assert (tmp_path / f"{Path(path).stem}.neutral.yaml").read_text() == again.text
+    with pytest.raises(isx.InputError, match="unknown format"):
+        isx.export(result, "urscript")
