@@ -27,7 +27,8 @@ _WHERE: dict[str, str] = {
     # entry points
     **dict.fromkeys(("Problem", "load", "solve", "verify", "simulate", "certify", "sweep", "export"), "impedance_synth.api"),
     # robots
-    **dict.fromkeys(("Robot", "planar_2link", "panda", "iiwa14", "from_urdf"), "impedance_synth.robots"),
+    **dict.fromkeys(("Robot", "planar_2link", "panda", "iiwa14", "from_urdf", "example_robot_arm", "EXAMPLE_ROBOTS"),
+                    "impedance_synth.robots"),
     "FlexibleJointRobot": "impedance_synth.robots.flexible",
     # task maps and the operation-space linearisation (Larby & Forni §IV-A)
     **dict.fromkeys(("linearize", "build_map", "FramePosition", "FrameOrientation", "JointCoordinates", "Stack"), "impedance_synth.opspace"),
