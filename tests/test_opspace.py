@@ -127,3 +127,24 @@ def test_bad_components(arm):
         build_map(arm, [{"type": "joints", "joints": [1]}, {"type": "joints", "joints": ["joint1"]}])
     with pytest.raises(SpecError, match="unknown type"):
         build_map(arm, [{"type": "orientation", "frame": "ee"}])
+
+
+_SLIDER_URDF = """<robot name="slider_arm">
+  <link name="base"/>
+  <link name="l1"><inertial><mass value="1"/><origin xyz="0 0 0.1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="l2"><inertial><mass value="1"/><origin xyz="0 0 0.1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="turn" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="10" velocity="1"/></joint>
+  <joint name="slide" type="prismatic"><parent link="l1"/><child link="l2"/><origin xyz="0.2 0 0"/><axis xyz="1 0 0"/><limit lower="0" upper="0.5" effort="10" velocity="1"/></joint>
+</robot>
+"""
+
+
+def test_joint_coordinates_of_a_prismatic_joint_are_linear(tmp_path):
+    from impedance_synth.opspace import JointCoordinates
+    from impedance_synth.robots import from_urdf
+
+    path = tmp_path / "slider_arm.urdf"
+    path.write_text(_SLIDER_URDF)
+    robot = from_urdf(path)
+    assert robot.joint_kinds == ["revolute", "prismatic"]
+    assert JointCoordinates(robot, ["turn", "slide"]).kinds == ["angular", "linear"]

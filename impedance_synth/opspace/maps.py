@@ -305,7 +305,7 @@ class FrameOrientation(TaskMap):
 
 
 class JointCoordinates(TaskMap):
-    """Chosen joint coordinates themselves (rad for revolute joints).
+    """Chosen joint coordinates themselves (rad for revolute joints, m for prismatic ones).
 
     Parameters
     ----------
@@ -323,7 +323,8 @@ class JointCoordinates(TaskMap):
         self.robot, self.joints = robot, joints
         names = robot.joint_names
         self.labels = [names[i] for i in self._idx]
-        self.kinds = ["angular"] * len(joints)  # revolute joints (all named robots)
+        kinds = robot.joint_kinds
+        self.kinds = ["linear" if kinds[i] == "prismatic" else "angular" for i in self._idx]
         self._S = np.eye(robot.n)[self._idx]
 
     def value(self, q):
