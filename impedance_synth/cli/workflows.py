@@ -1,5 +1,7 @@
 """``impedance-synth sweep`` and ``impedance-synth certify``: thin layers over `sweep` and `certify`.
 
+``certify`` takes H∞ results and damping and modal results alike (`impedance_synth.workflows.certify`).
+
 Exit codes as for the other commands (see `impedance_synth.cli.app`): 0 success; 1 work that
 could not be done or a certificate that does not hold; 2 a wrong spec, result, region or
 option (the message names it; nothing is written); 3 a bug.
@@ -105,19 +107,30 @@ def certify(
     max_rounds: int = typer.Option(5, "--max-rounds", min=1, help="most designs tried with --resynthesize"),
     add_per_round: int = typer.Option(3, "--add-per-round", min=1, help="poses added per round"),
     quiet: bool = typer.Option(False, "-q", "--quiet", help="no progress bar"),
+    xi_tol: Optional[float] = typer.Option(None, "--xi-tol", help="damping and modal designs: the largest "
+                                           "|ζ − ξ| that passes (default 0.1; inf: only --min-damping-ratio)"),
+    xi: Optional[float] = typer.Option(None, "--xi", help="damping and modal designs: one reference damping "
+                                       "ratio for every mode instead of the design's ξ (or a modal result's ζ)"),
 ) -> None:
-    """Check a design at N poses of a workspace region: passivity, stability, H∞ norm vs γ, damping.
+    """Check a design at N poses of a workspace region.
 
-    Exit 0 when every pose passes, 1 when some do not (the report names the worst), 2 on
-    a wrong result, region or option.
+    H∞ designs: passivity, stability, H∞ norm vs γ, damping.  Damping (Coleman) and modal
+    (Saldarriaga) designs: the damping ratio ζ and natural frequency ω_n of every mode of the
+    closed loop with the design's fixed gains, against ξ within --xi-tol.  Exit 0 when every
+    pose passes, 1 when some do not (the report names the worst), 2 on a wrong result,
+    region or option.
     """
     from impedance_synth.cli.common import console, fail
+    from impedance_synth.workflows.certify import ModesReport
     from impedance_synth.workflows.certify import certify as run
 
     rep = _guard(lambda: run(result, region, n, out_dir=out, seed=seed, grid=grid, gamma=gamma,
                              near_singular=near_singular, min_damping_ratio=min_damping_ratio, chunk=chunk,
                              resynthesize=resynthesize, max_rounds=max_rounds, add_per_round=add_per_round,
-                             scheduler=scheduler, workers=workers, progress=not quiet))
+                             scheduler=scheduler, workers=workers, progress=not quiet, xi=xi, xi_tol=xi_tol))
+    if isinstance(rep, ModesReport):
+        _print_modes(rep)
+        return
     labels = rep.design.get("labels") or []
     if len(rep.rounds) > 1:
         t = new_table("cutting-plane rounds", ("round", "poses in spec", "failing", "k", "b"), left={"k", "b"})
@@ -150,6 +163,32 @@ def certify(
     if not rep.passed:
         fail("the design does not hold at every sampled pose", 1)
     console.print("[green]the design holds at every sampled pose[/]")
+
+
+def _print_modes(rep) -> None:
+    """The outcome of certifying a damping or modal design; exits 1 unless it holds everywhere."""
+    from impedance_synth.cli.common import console, fail
+
+    bad = rep.failing
+    if bad:
+        t = new_table(f"poses that do not pass ({len(bad)}; worst first)",
+                      ("#", "status", "q (rad)", "max |ζ − ξ|", "min ζ", "ω_n (rad/s)", "reason"),
+                      left={"status", "q (rad)", "ω_n (rad/s)", "reason"})
+        for r in bad[:15]:
+            span = (f"{fmt(r['omega_min'])}..{fmt(r['omega_max'])}" if r.get("omega_min") is not None else "")
+            t.add_row(str(r["index"]), text(r["status"]), text(fmt_vec(r.get("q"), 3)),
+                      cell(r.get("max_zeta_error")), cell(r.get("min_damping_ratio")), text(span),
+                      text(r.get("reason", "")))
+        console.print(t)
+    literal(console, rep.summary(), wrap=False)
+    for key in ("table", "map", "report"):
+        if rep.files.get(key):
+            literal(console, f"wrote {rep.files[key]}")
+    if rep.lost:
+        fail(f"{len(rep.lost)} chunk(s) of poses could not be run; run the same command again to retry them", 1)
+    if not rep.passed:
+        fail("the damping ratios drift beyond the tolerance (or a mode is unstable) at some sampled pose", 1)
+    console.print("[green]the damping ratios hold within the tolerance at every sampled pose[/]")
 
 
 def register(app: typer.Typer) -> None:

@@ -15,13 +15,16 @@ def plot_region_map(report, *, x: int | None = None, y: int | None = None, ax=No
     """Map of a joint-space region: checked norm / γ at every pose, failures marked.
 
     The checked norm is the sampled ℓ2 gain with a control rate (a pose unstable at the
-    rate has none and is marked as failing), the continuous-time H∞ norm without.
+    rate has none and is marked as failing), the continuous-time H∞ norm without.  A report
+    of a damping or modal design (`impedance_synth.workflows.certify.modes.ModesReport`)
+    names its own colour (``map_quantity``: max |ζ − ξ| / tolerance, the records'
+    ``ratio``) and title (``map_title``).
 
     Parameters
     ----------
     report : impedance_synth.workflows.certify.CertifyReport
-        Its ``region``, ``records``, ``design``, ``gamma``, ``control_rate``, ``name`` and
-        ``counts`` are read.
+        Its ``region``, ``records``, ``design``, ``name``, ``counts``, and ``gamma`` and
+        ``control_rate`` (or ``map_quantity`` and ``map_title``) are read.
     x, y : int, optional
         Joint indices (0-based) of the axes; default: the two varying joints.
     ax : matplotlib Axes, optional
@@ -49,19 +52,26 @@ def plot_region_map(report, *, x: int | None = None, y: int | None = None, ax=No
         span = max(float(np.max(np.abs(lr))), 1e-3)
         sc = ax.scatter(qx[finite], qy[finite], c=lr, s=14, cmap="RdYlGn_r",
                         norm=TwoSlopeNorm(vcenter=0.0, vmin=-span, vmax=span))
-        what = "H∞ norm" if report.control_rate is None else f"sampled ℓ2 gain at {report.control_rate:g} Hz"
-        ax.figure.colorbar(sc, ax=ax, label=f"log₁₀({what} / γ)   (> 0 fails)")
+        what = getattr(report, "map_quantity", None)
+        if what is None:
+            rate = report.control_rate
+            what = ("H∞ norm" if rate is None else f"sampled ℓ2 gain at {rate:g} Hz") + " / γ"
+        ax.figure.colorbar(sc, ax=ax, label=f"log₁₀({what})   (> 0 fails)")
     for st, mk, col, lab in (("fail", "x", "red", "fails"), ("singular", "s", "black", "singular J_c")):
         m = status == st
         if np.any(m):
             ax.scatter(qx[m], qy[m], marker=mk, c=col, s=18, label=lab)
-    design_poses = np.asarray(report.design["spec"]["poses"], dtype=float)
+    spec_poses = report.design["spec"].get("poses")  # H∞ specs list poses; damping and modal results hold {"q": …}
+    if spec_poses is None:
+        spec_poses = [p["q"] for p in report.design.get("poses") or []]
+    design_poses = np.asarray(spec_poses, dtype=float).reshape(-1, len(report.region.lo))
     ax.scatter(design_poses[:, x], design_poses[:, y], marker="*", s=120, c="white", edgecolors="k",
                label="design poses")
     ax.set_xlabel(f"q{x + 1} (rad)")
     ax.set_ylabel(f"q{y + 1} (rad)")
     c = report.counts
-    ax.set_title(f"{report.name}: {c['pass']}/{len(report.records)} poses pass (γ = {report.gamma:g})")
+    bound = getattr(report, "map_title", None) or f"γ = {report.gamma:g}"
+    ax.set_title(f"{report.name}: {c['pass']}/{len(report.records)} poses pass ({bound})")
     ax.legend(fontsize="small", loc="upper left", bbox_to_anchor=(0.0, -0.12), ncols=3, frameon=False)
     if path is None:
         return ax

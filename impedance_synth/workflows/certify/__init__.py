@@ -1,4 +1,19 @@
-"""Workspace certification of an H∞ impedance design (Larby & Forni): does it hold over a region?
+"""Workspace certification of an impedance design: does it hold over a region?
+
+**Damping and modal designs.**  A ``method: damping`` result (Coleman et al.'s D for damping
+ratios ξ at q*) or a ``method: modal`` result (Saldarriaga et al.'s Cartesian gains mapped to
+the joints at one pose) is certified by the modes of its closed loop at every sampled pose:
+the design's fixed gains with the set point at that pose, the eigenvalues of
+``A(q) = [[0, I], [-M(q)⁻¹K_q(q), -M(q)⁻¹D_q(q)]]`` (`impedance_synth.opspace.plant.state_matrix`,
+M(q) from the robot), the damping ratio ζ_i and natural frequency ω_n,i of every mode (zero,
+undamped and unstable modes flagged), against the design's ξ_i within ``xi_tol`` (default
+0.1, two-sided).  The report names the worst pose (largest |ζ − ξ|), the least damped one
+and the range of ζ and ω_n over the region: ξ holds exactly only at q*, and the
+certificate says how far it drifts.  The same regions, chunks, record, resume, table and
+map as below; no cutting planes (``resynthesize`` is refused).  See
+`impedance_synth.workflows.certify.modes`.
+
+**H∞ designs** (Larby & Forni).
 
 A design is certified by LMI 2 at a few poses q_i*.  `certify` samples many poses
 of a region of the workspace and checks at every one, independently of the LMI:
@@ -94,13 +109,15 @@ near-singular poses, rounds, control rate, the pose of largest spectral radius);
 ``<name>.certify.png``, a map of a joint-space region when two coordinates vary; ``<name>.round<r>.json``, the design of each re-synthesis round.
 
 **Modules.**  `region` (the region language and the poses drawn from it), `checks` (the
-batched checks at many poses and the task that runs them on one chunk), `runner` (Dask
+batched checks at many poses and the task that runs them on one chunk), `modes` (the modes
+of damping and modal designs at many poses, their task and `ModesReport`), `runner` (Dask
 execution, the resumable record, the cutting-plane loop), `report` (`CertifyReport` and the
 CSV table); the map is drawn by `impedance_synth.plotting.certify.plot_region_map`.
 """
 
 from impedance_synth.workflows.certify.checks import (NEAR_SINGULAR_CONDITION, certify_chunk, certify_poses,
                                                        sampled_checks, zoh_batch)
+from impedance_synth.workflows.certify.modes import DEFAULT_XI_TOL, ModesReport, modes_chunk, pose_modes
 from impedance_synth.workflows.certify.region import Region, parse_region, sample_region
 from impedance_synth.workflows.certify.report import CertifyReport
 from impedance_synth.workflows.certify.runner import DEFAULT_CHUNK, certify
@@ -108,4 +125,5 @@ from impedance_synth.workflows.certify.runner import DEFAULT_CHUNK, certify
 __all__ = [
     "Region", "parse_region", "sample_region", "certify_poses", "certify_chunk", "certify",
     "zoh_batch", "sampled_checks", "CertifyReport", "NEAR_SINGULAR_CONDITION", "DEFAULT_CHUNK",
+    "ModesReport", "modes_chunk", "pose_modes", "DEFAULT_XI_TOL",
 ]

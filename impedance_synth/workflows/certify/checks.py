@@ -25,7 +25,7 @@ from impedance_synth.core.errors import SpecError
 from impedance_synth.robots.ik import solve_ik
 from impedance_synth.workflows.parallel import stable_key
 
-__all__ = ["zoh_batch", "sampled_checks", "certify_poses", "certify_chunk", "NEAR_SINGULAR_CONDITION"]
+__all__ = ["zoh_batch", "sampled_checks", "certify_poses", "certify_chunk", "reach_points", "NEAR_SINGULAR_CONDITION"]
 
 #: Condition number of J_c above which a pose is listed as near-singular (it is still checked).
 NEAR_SINGULAR_CONDITION = 1e3
@@ -252,22 +252,8 @@ def certify_chunk(task: dict) -> list[dict]:
 
     problem = _problem(task["spec"], task["spec_dir"])
     spec = problem.spec
-    pts = np.asarray(task["points"], dtype=float)
-    P = pts.shape[0]
-    start = int(task["start"])
-    recs: list[dict] = [{"index": start + i + 1} for i in range(P)]
-    if task["kind"] == "ee":
-        qs = np.empty((P, problem.robot.n))
-        reached = np.zeros(P, dtype=bool)
-        for i in range(P):
-            q, e, conv = solve_ik(problem.robot, task["frame"], pts[i], task["q_ref"],
-                                  seed=task["seed"] * 1_000_003 + start + i)
-            qs[i], reached[i] = q, conv
-            recs[i].update(target=pts[i].tolist(), ik_error=e)
-    else:
-        qs, reached = pts, np.ones(P, dtype=bool)
-    for i in range(P):
-        recs[i]["q"] = qs[i].tolist()
+    recs, qs, reached = reach_points(problem.robot, task, np.asarray(task["points"], dtype=float),
+                                     int(task["start"]))
     idx = np.flatnonzero(reached)
     if idx.size:
         batch = linearize_batch(problem.h_c, problem.h_d, qs[idx], spec.disturbance.W1, spec.disturbance.W2,
@@ -321,7 +307,39 @@ def certify_chunk(task: dict) -> list[dict]:
                 if md is not None and not r["min_damping_ratio"] >= md:
                     why.append(f"damping ratio {r['min_damping_ratio']:.3g} < {md:g}")
                 r["status"], r["reason"] = "fail", "; ".join(why)
+    return recs
+
+
+def reach_points(robot, task: dict, pts: np.ndarray, start: int) -> tuple[list[dict], np.ndarray, np.ndarray]:
+    """The poses of a chunk's points, and its records with ``index``, ``q`` (and ``target``, ``ik_error``).
+
+    Joint-space points are the poses; the positions of an ``ee`` region (``task["kind"]``)
+    are reached by `impedance_synth.robots.ik.solve_ik` from ``task["q_ref"]`` for
+    ``task["frame"]``, seeded by ``task["seed"]`` and the pose's index.  A position not
+    reached has its record finished: status ``ik_failed`` with the reason.
+
+    Returns
+    -------
+    recs : list of dict, length P
+    qs : ndarray, shape (P, n)
+        Joint vectors, rad.
+    reached : ndarray of bool, shape (P,)
+    """
+    P = pts.shape[0]
+    recs: list[dict] = [{"index": start + i + 1} for i in range(P)]
+    if task["kind"] == "ee":
+        qs = np.empty((P, robot.n))
+        reached = np.zeros(P, dtype=bool)
+        for i in range(P):
+            q, e, conv = solve_ik(robot, task["frame"], pts[i], task["q_ref"],
+                                  seed=task["seed"] * 1_000_003 + start + i)
+            qs[i], reached[i] = q, conv
+            recs[i].update(target=pts[i].tolist(), ik_error=e)
+    else:
+        qs, reached = pts, np.ones(P, dtype=bool)
+    for i in range(P):
+        recs[i]["q"] = qs[i].tolist()
     for i in np.flatnonzero(~reached):
         recs[i].update(status="ik_failed", near_singular=False,
                        reason=f"inverse kinematics did not reach the target (error {recs[i]['ik_error']:.3g} m)")
-    return recs
+    return recs, qs, reached

@@ -17,12 +17,43 @@ import numpy as np
 from impedance_synth.workflows.certify.region import Region
 from impedance_synth.workflows.sweep.table import write_table
 
-__all__ = ["CertifyReport", "severity", "write_records_csv"]
+__all__ = ["CertifyReport", "RecordsMixin", "severity", "write_records_csv"]
 
+
+class RecordsMixin:
+    """What every certification report derives from its ``records`` (and ``lost`` chunks).
+
+    A subclass defines ``_severity(record)``, a tuple that sorts the failing poses (larger is
+    worse).
+    """
+
+    records: list[dict]
+    lost: list
+
+    @property
+    def counts(self) -> dict[str, int]:
+        """Poses per status, and ``near_singular``: those flagged near-singular."""
+        c = {s: 0 for s in ("pass", "fail", "singular", "ik_failed")}
+        for r in self.records:
+            c[r["status"]] = c.get(r["status"], 0) + 1
+        c["near_singular"] = sum(bool(r.get("near_singular")) for r in self.records)
+        return c
+
+    @property
+    def passed(self) -> bool:
+        """Every pose passes and no chunk was lost."""
+        return bool(self.records) and not self.lost and all(r["status"] == "pass" for r in self.records)
+
+    @property
+    def failing(self) -> list[dict]:
+        """Records that do not pass, worst first (singular and unreached poses last)."""
+        order = {"fail": 0, "singular": 1, "ik_failed": 2}
+        bad = [r for r in self.records if r["status"] != "pass"]
+        return sorted(bad, key=lambda r: (order[r["status"]], tuple(-v for v in self._severity(r))))
 
 
 @dataclass
-class CertifyReport:
+class CertifyReport(RecordsMixin):
     """Outcome of `impedance_synth.workflows.certify.certify`: every pose's record, the worst pose, and the rounds.
 
     Attributes
@@ -91,19 +122,8 @@ class CertifyReport:
                 f"spectral radius < 1 and sampled ℓ2 gain ≤ γ required at every pose; the continuous-time "
                 f"H∞ norm is information only")
 
-    @property
-    def counts(self) -> dict[str, int]:
-        """Poses per status, and ``near_singular``: those flagged near-singular."""
-        c = {s: 0 for s in ("pass", "fail", "singular", "ik_failed")}
-        for r in self.records:
-            c[r["status"]] = c.get(r["status"], 0) + 1
-        c["near_singular"] = sum(bool(r.get("near_singular")) for r in self.records)
-        return c
-
-    @property
-    def passed(self) -> bool:
-        """Every pose passes and no chunk was lost."""
-        return bool(self.records) and not self.lost and all(r["status"] == "pass" for r in self.records)
+    def _severity(self, r: dict) -> tuple[float, float]:
+        return severity(r)
 
     @property
     def worst(self) -> dict | None:
@@ -120,13 +140,6 @@ class CertifyReport:
             return None
         lin = [r for r in self.records if r["status"] in ("pass", "fail") and r.get("spectral_radius") is not None]
         return max(lin, key=lambda r: r["spectral_radius"]) if lin else None
-
-    @property
-    def failing(self) -> list[dict]:
-        """Records that do not pass, worst first (singular and unreached poses last)."""
-        order = {"fail": 0, "singular": 1, "ik_failed": 2}
-        bad = [r for r in self.records if r["status"] != "pass"]
-        return sorted(bad, key=lambda r: (order[r["status"]], tuple(-v for v in severity(r))))
 
     def to_dict(self, max_listed: int = 20) -> dict:
         """The report file ``<name>.certify.json``, listing at most ``max_listed`` failing and

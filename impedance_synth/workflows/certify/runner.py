@@ -24,6 +24,8 @@ import numpy as np
 from impedance_synth.core.errors import InfeasibleError, SingularPoseError, SolverFailedError, SpecError
 from impedance_synth.core.jsonio import read_json, write_json
 from impedance_synth.workflows.certify.checks import NEAR_SINGULAR_CONDITION, certify_chunk
+from impedance_synth.workflows.certify.modes import DEFAULT_XI_TOL, ModesReport, modes_chunk, modes_design, \
+    write_modes_csv
 from impedance_synth.workflows.certify.region import parse_region, sample_region
 from impedance_synth.workflows.certify.report import CertifyReport, severity, write_records_csv
 from impedance_synth.workflows.parallel import LazyClient, RecordLog, iter_chunks, run_recorded, stable_key
@@ -102,7 +104,9 @@ def certify(
     progress: bool = True,
     plot: bool = True,
     on_chunk: Callable[[dict], None] | None = None,
-) -> CertifyReport:
+    xi: float | None = None,
+    xi_tol: float | None = None,
+) -> CertifyReport | ModesReport:
     """Certify a design over a region of the workspace (see `impedance_synth.workflows.certify`).
 
     Parameters
@@ -142,10 +146,21 @@ def certify(
     on_chunk : callable, optional
         Called with each new line of the record right after it is written; an exception
         there stops the run like a kill.
+    xi : float, optional
+        Damping and modal designs: one reference damping ratio for every mode instead of the
+        design's ξ (``method: damping``) or the ζ of the result's modal table at its pose
+        (``method: modal``).
+    xi_tol : float, optional
+        Damping and modal designs: the largest |ζ − ξ| that passes (default
+        `impedance_synth.workflows.certify.modes.DEFAULT_XI_TOL`, 0.1; ``inf`` with
+        ``min_damping_ratio`` checks only that floor).
 
     Returns
     -------
-    CertifyReport
+    CertifyReport or ModesReport
+        A `ModesReport` for a damping or modal result (see
+        `impedance_synth.workflows.certify.modes`: the modes at every pose against ξ, the
+        worst pose, the drift over the region); for an H∞ result a `CertifyReport`,
         With ``control_rate`` set (Hz) when the result's spec has
         ``synthesis.control_rate``: every pose then also passes only if the sampled loop
         (zero-order hold at h = 1 / control_rate, s) has spectral radius < 1 and ℓ2 gain
@@ -155,20 +170,36 @@ def certify(
     Raises
     ------
     SpecError
-        A bad result, region or option (nothing is written).
+        A bad result, region or option (nothing is written); ``resynthesize`` or ``gamma``
+        with a damping or modal result; ``xi`` or ``xi_tol`` with an H∞ one.
     """
     from impedance_synth.methods.build import build_problem
     from impedance_synth.methods.schema import parse_spec
 
     t0 = time.perf_counter()
     doc, name = _read(result)
+    method = str(doc.get("method", "hinf"))
+    if method in ("damping", "modal"):
+        if resynthesize:
+            raise SpecError(f"resynthesize: a {method} design has no cutting-plane loop (it is made at the single "
+                            f"pose of its spec, not from constraints at many poses); certify it without "
+                            f"--resynthesize, and change its gains or pose to improve it")
+        if gamma is not None:
+            raise SpecError(f"gamma: a {method} design has no H∞ bound to check; its damping ratios are checked "
+                            f"against ξ (xi, xi_tol)")
+        return _certify_modes(doc, name, region, n, out_dir=out_dir, seed=seed, grid=grid, xi=xi, xi_tol=xi_tol,
+                              near_singular=near_singular, min_damping_ratio=min_damping_ratio, chunk=chunk,
+                              client=client, scheduler=scheduler, workers=workers, processes=processes,
+                              progress=progress, plot=plot, on_chunk=on_chunk, t0=t0)
+    if method != "hinf":
+        raise SpecError(f"result: certify checks H∞ designs (method 'hinf'), damping designs ('damping') and "
+                        f"modal designs ('modal'); this result is method {method!r}")
+    if xi is not None or xi_tol is not None:
+        raise SpecError("xi, xi_tol: apply to damping and modal designs; an H∞ design's damping ratios are "
+                        "bounded by min_damping_ratio")
     for f in ("spec", "gains"):
         if f not in doc:
             raise SpecError(f"result: missing field {f!r} (certify needs spec, gains and gamma)")
-    method = str(doc.get("method", "hinf"))
-    if method != "hinf":
-        raise SpecError(f"result: certify checks H∞ spring–damper designs (method 'hinf'); this result is "
-                        f"method {method!r}")
     spec_model = parse_spec(doc["spec"], source="result spec")
     base = doc.get("spec_dir")
     problem = build_problem(spec_model, Path(base) if base else None)
@@ -295,25 +326,38 @@ def _reuse_round(path: Path, spec_dict: dict, sample_time: float | None = None) 
 
 def _certify_design(client: LazyClient, log: RecordLog, design: dict, k, b, gamma, points, options, chunk,
                     progress, label, on_chunk) -> tuple[list[dict], list]:
-    """Check one design at every pose, chunk by chunk (those already in ``log`` are not run again).
+    """Check one H∞ design at every pose, chunk by chunk (those already in ``log`` are not run again).
 
     Returns the records of the poses in order and the chunks the cluster lost.
     """
     design_key = stable_key({"spec": design["spec"], "spec_dir": design.get("spec_dir"), "k": k, "b": b,
                              "gamma": gamma})
+    payload = {"spec": design["spec"], "spec_dir": design.get("spec_dir"), "k": k, "b": b, "gamma": gamma}
+    return _run_chunks(client, log, certify_chunk, design_key, payload, points, options, chunk, progress, label,
+                       on_chunk)
+
+
+def _run_chunks(client: LazyClient, log: RecordLog, fn, design_key: str, payload: dict, points, options, chunk,
+                progress, label, on_chunk) -> tuple[list[dict], list]:
+    """Run ``fn`` on every chunk of ``points`` not yet in ``log`` and return the records in order.
+
+    Each chunk is the task ``{**payload, "points": …, "start": …, **options}`` keyed by a hash
+    of ``design_key``, its points, the options and its start; the lines of ``log`` hold the
+    records of the finished chunks.  Returns the records of the poses in order and the chunks
+    the cluster lost.
+    """
     chunks = list(iter_chunks(range(points.shape[0]), chunk))
     jobs = []
     for idx in chunks:
         pts = points[idx[0]: idx[-1] + 1]
         key = stable_key({"design": design_key, "points": pts, "options": options, "start": idx[0]})
-        task = {"spec": design["spec"], "spec_dir": design.get("spec_dir"), "k": k, "b": b, "gamma": gamma,
-                "points": pts, "start": idx[0], **options}
+        task = {**payload, "points": pts, "start": idx[0], **options}
         jobs.append((key, (task,)))
 
     def record(key: str, recs: list[dict]) -> dict:
         return {"design": design_key, "start": recs[0]["index"] - 1 if recs else 0, "poses": recs}
 
-    summary = run_recorded(client, log, certify_chunk, jobs, record, on_record=on_chunk,
+    summary = run_recorded(client, log, fn, jobs, record, on_record=on_chunk,
                            progress=progress and label, description="certify")
     records = []
     for key, _ in jobs:
@@ -321,3 +365,50 @@ def _certify_design(client: LazyClient, log: RecordLog, design: dict, k, b, gamm
         if line is not None:
             records.extend(line["poses"])
     return records, summary.lost
+
+
+def _certify_modes(doc: dict, name: str, region, n: int, *, out_dir, seed, grid, xi, xi_tol, near_singular,
+                   min_damping_ratio, chunk, client, scheduler, workers, processes, progress, plot, on_chunk,
+                   t0) -> ModesReport:
+    """`certify` of a ``method: damping`` or ``method: modal`` result (`impedance_synth.workflows.certify.modes`)."""
+    if not re.fullmatch(r"[A-Za-z0-9_.\-]+", name):
+        raise SpecError(f"name: {name!r} cannot name files")
+    tol = DEFAULT_XI_TOL if xi_tol is None else xi_tol
+    if isinstance(tol, bool) or not isinstance(tol, (int, float)) or math.isnan(tol) or tol < 0:
+        raise SpecError(f"xi_tol: a tolerance ≥ 0 on |ζ − ξ| is expected (inf: no bound), got {xi_tol!r}")
+    tol = float(tol)
+    if min_damping_ratio is not None and not (isinstance(min_damping_ratio, (int, float))
+                                              and math.isfinite(min_damping_ratio)):
+        raise SpecError(f"min_damping_ratio: a number is expected, got {min_damping_ratio!r}")
+    if chunk < 1:
+        raise SpecError(f"chunk: must be a positive number of poses, got {chunk}")
+    if not (near_singular > 1):
+        raise SpecError(f"near_singular: a condition number above 1 is expected, got {near_singular!r}")
+    design, robot = modes_design(doc, xi)
+    reg = parse_region(region, robot, design.q_ref, default_frame=design.frame)
+    points = sample_region(reg, n, seed=seed, grid=grid)
+    out_dir = Path(out_dir)
+    core = {f: doc.get(f) for f in ("method", "spec", "spec_dir", "poses", "space", "K", "D", "xi", "K_C", "C_C",
+                                    "modes")}
+    options = {"xi": xi, "xi_tol": tol, "min_damping_ratio": min_damping_ratio, "near_singular": float(near_singular),
+               "kind": reg.kind, "frame": reg.frame, "q_ref": design.q_ref.tolist(), "seed": int(seed)}
+    t1 = time.perf_counter()
+    with RecordLog(out_dir / f"{name}.certify.jsonl") as log:
+        with LazyClient(client, scheduler, workers, processes=processes) as c:
+            records, lost = _run_chunks(c, log, modes_chunk, stable_key(core), {"doc": core}, points, options,
+                                        chunk, progress, f"certify {name}", on_chunk)
+    t_check = time.perf_counter() - t1
+    rep = ModesReport(name=name, method=design.method, region=reg, records=records, design=doc, xi=design.xi,
+                      xi_source=design.xi_source, xi_tol=tol, min_damping_ratio=min_damping_ratio,
+                      n_zero=design.n_zero, seed=seed, grid=grid, n_requested=int(n), q_ref=design.q_ref, lost=lost)
+    rep.timing = {"total_s": time.perf_counter() - t0, "check_s": t_check,
+                  "per_pose_ms": 1e3 * t_check / max(1, len(records))}
+    files = {"record": str(out_dir / f"{name}.certify.jsonl")}
+    if records:
+        files["table"] = str(write_modes_csv(out_dir / f"{name}.certify.csv", records, reg, design.xi.size))
+        if plot and len(reg.varying) == 2 and reg.kind == "joints":
+            files["map"] = str(rep.plot(path=out_dir / f"{name}.certify.png"))
+    files["report"] = str(out_dir / f"{name}.certify.json")
+    rep.files = files
+    write_json(out_dir / f"{name}.certify.json", rep.to_dict())
+    return rep

@@ -1,0 +1,657 @@
+"""Certification of damping-ratio designs (``method: damping``) and modal designs (``method: modal``).
+
+Coleman et al.'s damping D makes every mode of the closed loop linearised at q* damped with
+ratio ξ (Proposition 1); Saldarriaga et al.'s mapping gives the modes of a Cartesian K_C,
+C_C at one pose q.  Both hold at that one pose.  This module checks what the same gains do
+at every pose of a region (`impedance_synth.workflows.certify.region`).
+
+**The loop at a pose.**  The gains are fixed — the design's K (the Hessian of V_d at q*) and
+D — and the controller's set point is moved to the pose q, so that q is an equilibrium; the
+closed loop linearised there is exactly
+
+    M(q) q̃̈ + D_q(q) q̃̇ + K_q(q) q̃ = 0,        A(q) = [[0, I], [-M⁻¹K_q, -M⁻¹D_q]]
+
+(gravity is compensated exactly; the Coriolis terms are quadratic in q̇; a torque −J(q)ᵀF
+has ∂J(q)ᵀ/∂q · F = 0 at rest at the set point).  The joint matrices are those the design's
+controller applies at q:
+
+* ``method: damping``, ``space: joint`` (the law (2), `impedance_synth.sim.controllers.joint`):
+  K_q = K, D_q = D;
+* ``space: task`` (Remark 2, `impedance_synth.sim.controllers.task`): K_q = J(q)ᵀ K_x J(q),
+  D_q = J(q)ᵀ D_x J(q) with the task map's Jacobian J(q) at q;
+* ``method: modal`` (eqs (18)–(19), `impedance_synth.sim.controllers.tracking`): K_q =
+  J(q)ᵀK_C J(q), C_q = J(q)ᵀC_C J(q) with the frame Jacobian at q, plus K_G(q) of the
+  spec's wrench (eq. 17) and K_B = J(q)ᵀC_C J̇(q, q̇) of the spec's q̇ for the complete mapping.
+
+A(q) is `impedance_synth.opspace.plant.state_matrix` with M(q) from the robot (Pinocchio's
+CRBA).  The modes are computed here from the eigenvalues and eigenvectors of A(q) (numpy's
+``eig`` on the stack of poses), not by the design's diagonalisation:
+
+* a root with |λ| ≤ `ZERO_RTOL` · max|λ| is a zero root; zero roots pair into **zero
+  modes** (no stiffness: the self-motion of a redundant task), ω_n = 0, ζ undefined;
+* a complex pair is an underdamped mode: ω_n = |λ|, ζ = −Re λ / |λ|; ζ ≤ `UNDAMPED_ZETA`
+  is flagged **undamped** (kind ``undamped``), Re λ > 0 **unstable**;
+* two real roots make an overdamped mode, ω_n = √(λ_a λ_b), ζ = −(λ_a + λ_b) / (2 ω_n)
+  (≥ 1 for any two negative roots; from the sum and product, which stay accurate where a
+  double root splits); a pair of opposite signs is **unstable** (ζ undefined).  Real roots
+  pair by their mode shapes (the q part of the eigenvectors): most nearly parallel in the
+  metric of M(q) first.  At q* of Coleman's design the two roots of a mode share one shape
+  and shapes of different modes are M-orthogonal, so the pairing is exact there; away from
+  q* the damping is not proportional, and where the shapes of real roots are far from
+  parallel (``pairing_margin`` < `PAIRING_MARGIN`, flagged ``ambiguous_pairing``) the split
+  of the real roots into modes is not fixed by the dynamics: the ζ (> 1) of those
+  overdamped modes is then one reading of several.  Stability, zero and undamped modes, the
+  ζ and ω_n of underdamped modes, and min ζ (whenever it is below 1) do not depend on it.
+
+Nonzero modes are numbered by decreasing ω_n, the numbering of the design (Coleman et al.
+eq. 10; `impedance_synth.methods.damping`), and mode i is compared with the reference ratio
+ξ_i: the design's ξ for ``method: damping``, the ζ of the design's own gains at its pose for
+``method: modal`` (which prescribes no ratio: its modal table), or one ``xi`` given to
+`certify`.
+
+**What passes.**  A pose passes when every nonzero mode is stable, the number of zero modes
+is the design's redundancy (n − m: joints minus task coordinates; more means the task lost
+rank there), every |ζ_i − ξ_i| ≤ ``xi_tol`` (`DEFAULT_XI_TOL`, two-sided: a prescribed ratio
+is missed by overdamping as well as by underdamping), and, if given, every ζ_i ≥
+``min_damping_ratio``.  ``xi_tol = inf`` with a ``min_damping_ratio`` is the "at least"
+reading.  Coleman's ξ holds exactly only at q*: the report states how far ζ drifts over
+the region (the worst |ζ − ξ| and its pose, the least damped pose, the range of ω_n), and
+the region is certified only if the drift stays within the tolerance everywhere.  The report
+counts the poses whose real roots pair ambiguously.
+
+**Cost.**  M(q) and the Jacobians pose by pose (Pinocchio), then one batched ``eig`` of the
+stacked A(q) and the pairing: 1000 poses of the 7-DoF Panda in 1–2.5 s on one worker.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from impedance_synth.core.errors import SpecError
+from impedance_synth.opspace.plant import state_matrix
+from impedance_synth.workflows.certify.region import Region
+from impedance_synth.workflows.certify.report import RecordsMixin
+from impedance_synth.workflows.parallel import stable_key
+from impedance_synth.workflows.sweep.table import write_table
+
+__all__ = ["DEFAULT_XI_TOL", "ZERO_RTOL", "UNDAMPED_ZETA", "ModesDesign", "modes_design", "pose_modes",
+           "modes_chunk", "ModesReport", "write_modes_csv", "modes_severity"]
+
+#: Default tolerance on |ζ − ξ| (dimensionless): a 0.1 drift of a damping ratio is a visible
+#: change of overshoot (about 16 % to 5 % from ζ = 0.5 to 0.7), smaller drifts hardly are.
+DEFAULT_XI_TOL = 0.1
+
+#: A root of A with |λ| ≤ ZERO_RTOL · max |λ| is a zero root (a double zero root of a direction
+#: without stiffness and damping splits by about √ε · max |λ| in floating point).
+ZERO_RTOL = 1e-6
+
+#: An underdamped mode with ζ at or below this is flagged undamped.
+UNDAMPED_ZETA = 1e-9
+
+#: The real part of a root above this times |λ| is instability, below it rounding.
+_MARGINAL_RTOL = 1e-12
+
+#: Real roots paired with a smaller M-metric |cos| of their shapes than this are flagged
+#: (``ambiguous_pairing``): their split into modes, hence the ζ of those overdamped modes, is one
+#: reading of several.
+PAIRING_MARGIN = 0.9
+
+
+# ------------------------------------------------------------------------------ the design
+@dataclass
+class ModesDesign:
+    """What is certified: the fixed gains of a damping or modal result, and the reference ratios.
+
+    Attributes
+    ----------
+    method : {"damping", "modal"}
+    space : {"joint", "task", "cartesian"}
+        Joint-space gains, task-space gains of a task map (damping), or Cartesian gains at a
+        frame (modal).
+    K, D : ndarray, shape (m, m)
+        Stiffness and damping in the design's coordinates (N·m/rad, N·m·s/rad in joint
+        space; SI task / Cartesian units otherwise).
+    xi : ndarray, shape (m,)
+        Reference damping ratio of each nonzero mode, numbered by decreasing ω_n.
+    xi_source : str
+        Where ``xi`` comes from, in words.
+    q_ref : ndarray, shape (n,)
+        The design pose, rad.
+    n_zero : int
+        Zero modes the design has everywhere: n − m for a redundant task, 0 in joint space.
+    frame : str or None
+        The frame of a modal design, or the first ``frame_position`` of a task (the default
+        frame of ``ee`` regions).
+    """
+
+    method: str
+    space: str
+    K: np.ndarray
+    D: np.ndarray
+    xi: np.ndarray
+    xi_source: str
+    q_ref: np.ndarray
+    n_zero: int
+    frame: str | None
+
+
+def _matrix(doc: dict, key: str, m: int | None = None) -> np.ndarray:
+    v = doc.get(key)
+    try:
+        a = np.asarray(v, dtype=float)
+    except (TypeError, ValueError):
+        a = None
+    if a is None or a.ndim != 2 or a.shape[0] != a.shape[1] or (m is not None and a.shape[0] != m) \
+            or not np.all(np.isfinite(a)):
+        want = "a square matrix" if m is None else f"a {m}×{m} matrix"
+        raise SpecError(f"result: {key} must be {want} of finite numbers (lists of lists), got {v!r:.80}")
+    return a
+
+
+def modes_design(doc: dict, xi: float | None = None) -> tuple[ModesDesign, object]:
+    """The `ModesDesign` of a ``method: damping`` or ``method: modal`` result document, and its robot.
+
+    Parameters
+    ----------
+    doc : dict
+        The result (``impedance-synth solve``): ``spec``, ``poses``, and ``K``, ``D``, ``xi``
+        (damping) or ``K_C``, ``C_C`` (modal).  A modal result's reference ratios are the ζ of
+        its gains at its pose, computed by `pose_modes` (the stored table is ``verify``'s
+        business; at that pose the two agree, tests/test_certify_damping.py).
+    xi : float, optional
+        One reference ratio for every mode instead of the design's.
+
+    Raises
+    ------
+    SpecError
+        The result has no robot (an explicit M cannot be evaluated at other poses), or a
+        field is missing or malformed.
+    """
+    method = doc.get("method")
+    if method not in ("damping", "modal"):
+        raise SpecError(f"result: method {method!r} is not a damping or modal design")
+    if not doc.get("spec") or not isinstance(doc["spec"], dict):
+        raise SpecError("result: missing field 'spec' (certify rebuilds the robot from it)")
+    spec, robot, task_map = _built(method, doc["spec"], doc.get("spec_dir"))
+    if robot is None:
+        raise SpecError(f"result: the {method} design was made with an explicit inertia M, not a robot: "
+                        "certify needs a robot to evaluate M(q) at other poses")
+    poses = doc.get("poses") or []
+    if not poses or not isinstance(poses[0], dict) or "q" not in poses[0]:
+        raise SpecError("result: poses must hold the design pose {'q': [...]} (rad)")
+    q_ref = np.asarray(poses[0]["q"], dtype=float)
+    if q_ref.shape != (robot.n,):
+        raise SpecError(f"result: poses[1].q must have {robot.n} joint values, got {q_ref.size}")
+    n = robot.n
+    if method == "damping":
+        space = str(doc.get("space", "joint"))
+        m = n if space == "joint" else task_map.dim
+        K, D = _matrix(doc, "K", m), _matrix(doc, "D", m)
+        ref = np.atleast_1d(np.asarray(doc.get("xi"), dtype=float))
+        if ref.size == 1:
+            ref = np.full(m, ref[0])
+        if ref.shape != (m,):
+            raise SpecError(f"result: xi must hold one damping ratio or {m}, got {doc.get('xi')!r}")
+        source = "the design's ξ (Coleman et al. Proposition 1 at q*)"
+        frames = [c.frame for c in (spec.task or []) if c.type == "frame_position"]
+        frame = frames[0] if frames else None
+    else:
+        space = "cartesian"
+        K = _matrix(doc, "K_C")
+        m = K.shape[0]
+        D = _matrix(doc, "C_C", m)
+        ref = np.zeros(0)  # set below, once the design is complete
+        source = "the ζ of the design's gains at its pose (its modal table), by the rules of this check"
+        frame = spec.frame
+    if xi is not None:
+        if isinstance(xi, bool) or not isinstance(xi, (int, float)) or not (math.isfinite(xi) and xi > 0):
+            raise SpecError(f"xi: a positive damping ratio is expected, got {xi!r}")
+        ref = np.full(m if method == "damping" else 0, float(xi))
+        source = f"ξ = {float(xi):g} given for every mode"
+    n_zero = max(0, n - m)
+    design = ModesDesign(str(method), space, K, D, ref, source, q_ref, n_zero, frame)
+    if method == "modal" and xi is None:
+        M = robot.mass_matrix(q_ref)
+        K_q, D_q, _ = joint_gains(design, spec, robot, task_map, q_ref)
+        lam, V = np.linalg.eig(state_matrix(M, K_q, D_q))
+        live = [x for x in pose_modes(lam, V, M)[0] if x["kind"] != "zero"]
+        design.xi = np.array([x["zeta"] for x in live], dtype=float)
+    elif xi is not None and method == "modal":
+        design.xi = np.full(n - n_zero, float(xi))
+    return design, robot
+
+
+_local = threading.local()
+
+
+def _built(method: str, spec_doc: dict, spec_dir: str | None):
+    """(validated spec, robot or None, task map or None) of a result's spec, cached per thread."""
+    cache = getattr(_local, "built", None)
+    if cache is None:
+        cache = _local.built = {}
+    key = stable_key({"method": method, "spec": spec_doc, "dir": spec_dir})
+    if key not in cache:
+        cache.clear()
+        base = Path(spec_dir) if spec_dir else None
+        if method == "damping":
+            from impedance_synth.methods.damping.schema import parse_spec
+
+            spec = parse_spec(spec_doc, source="result spec")
+        else:
+            from impedance_synth.methods.modal.schema import parse_spec
+
+            spec = parse_spec(spec_doc, source="result spec")
+        robot, task_map = None, None
+        if spec.robot is not None:
+            from impedance_synth.core.errors import UnknownFrameError
+            from impedance_synth.methods.build import build_robot
+
+            robot = build_robot(spec.robot, base)
+            try:
+                if method == "damping" and spec.space == "task":
+                    from impedance_synth.opspace import build_map
+
+                    task_map = build_map(robot, [c.model_dump() for c in spec.task])
+                elif method == "modal":
+                    robot.frame_id(spec.frame)
+            except UnknownFrameError as e:
+                raise SpecError(f"result spec: {e}") from None
+        cache[key] = (spec, robot, task_map)
+    return cache[key]
+
+
+# ------------------------------------------------------------------------------ the loop at a pose
+def joint_gains(design: ModesDesign, spec, robot, task_map, q: np.ndarray) -> tuple[np.ndarray, np.ndarray,
+                                                                                    float | None]:
+    """(K_q, D_q, cond J) the design's controller applies at the set point q (see the module's notes).
+
+    ``cond J`` is the condition number of the task or frame Jacobian at q (None in joint space).
+    """
+    if design.space == "joint":
+        return design.K, design.D, None
+    if design.space == "task":
+        J = task_map.jacobian(q)
+        return J.T @ design.K @ J, J.T @ design.D @ J, float(np.linalg.cond(J))
+    J = robot.frame_jacobian(q, spec.frame)
+    K_q, C_q = J.T @ design.K @ J, J.T @ design.D @ J
+    if spec.mapping == "complete":
+        if spec.wrench is not None:
+            from impedance_synth.design.mapping import geometric_stiffness, jacobian_derivatives
+
+            K_q = K_q + geometric_stiffness(jacobian_derivatives(robot, q, spec.frame),
+                                            np.asarray(spec.wrench, dtype=float))
+        if spec.qd is not None:
+            K_q = K_q + J.T @ design.D @ robot.frame_jacobian_dot(q, np.asarray(spec.qd, dtype=float), spec.frame)
+    return K_q, C_q, float(np.linalg.cond(J))
+
+
+def _mode(la: complex, lb: complex, zero: bool) -> dict:
+    """Kind, ζ and ω_n (rad/s) of the mode with the roots la, lb (from their sum and product)."""
+    roots = [complex(la), complex(lb)]
+    if zero:
+        return {"kind": "zero", "zeta": math.nan, "omega_n": 0.0, "roots": roots}
+    p = (roots[0] * roots[1]).real
+    w = math.sqrt(abs(p))
+    z = -(roots[0] + roots[1]).real / (2.0 * w) if p > 0 else math.nan  # no ratio for a saddle
+    if p <= 0 or max(roots[0].real, roots[1].real) > _MARGINAL_RTOL * max(abs(roots[0]), abs(roots[1])):
+        return {"kind": "unstable", "zeta": z, "omega_n": w, "roots": roots}
+    kind = "overdamped" if roots[0].imag == 0 else ("undamped" if z <= UNDAMPED_ZETA else "underdamped")
+    return {"kind": kind, "zeta": z, "omega_n": w, "roots": roots}
+
+
+def pose_modes(lam: np.ndarray, V: np.ndarray, M: np.ndarray) -> tuple[list[dict], float | None]:
+    """The modes of one pose from the eigenvalues and eigenvectors of A (rules: the module's notes).
+
+    Parameters
+    ----------
+    lam : ndarray, shape (2n,), complex
+        Eigenvalues of A(q), 1/s (numpy's ``eig`` of a real matrix: real roots have a zero
+        imaginary part, complex ones come with their exact conjugates).
+    V : ndarray, shape (2n, 2n), complex
+        The right eigenvectors (columns); their first n rows are the mode shapes.
+    M : ndarray, shape (n, n)
+        M(q), the metric in which the shapes of real roots are compared.
+
+    Returns
+    -------
+    modes : list of dict
+        One per mode: ``kind`` (``underdamped`` | ``undamped`` | ``overdamped`` | ``zero`` |
+        ``unstable``), ``zeta`` (NaN for zero modes and saddles), ``omega_n`` (rad/s),
+        ``roots``; nonzero modes by decreasing ω_n, then zero modes.
+    pairing_margin : float or None
+        The smallest |cos| (in the metric of M) between the shapes of two real roots paired
+        into one mode: 1 when each pair shares its shape (proportional damping, as at q* of
+        Coleman's design), small when the split of the real roots into modes is not fixed by
+        the dynamics; None with fewer than four real roots (nothing to choose).
+    """
+    n = M.shape[0]
+    lam = np.asarray(lam, dtype=complex)
+    scale = float(np.max(np.abs(lam))) if lam.size else 0.0
+    zero = np.abs(lam) <= ZERO_RTOL * scale
+    modes = [_mode(lam[i], lam[i].conjugate(), False) for i in range(lam.size) if not zero[i] and lam[i].imag > 0]
+    zeros = [i for i in range(lam.size) if zero[i]]
+    modes += [_mode(lam[zeros[2 * k]], lam[zeros[2 * k + 1]], True) for k in range(len(zeros) // 2)]
+    real = [i for i in range(lam.size) if not zero[i] and lam[i].imag == 0]
+    if len(zeros) % 2:  # damping without stiffness: a zero root and a real one
+        real.append(zeros[-1])
+    margin = None
+    if real:
+        X = V[:n, real]
+        G = X.conj().T @ M @ X
+        d = np.sqrt(np.abs(np.real(np.diag(G))))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            S = np.nan_to_num(np.abs(G) / np.outer(d, d))
+        order = sorted(((S[a, b], a, b) for a in range(len(real)) for b in range(a + 1, len(real))), reverse=True)
+        used: set[int] = set()
+        for sim, a, b in order:  # the most nearly parallel shapes first
+            if a in used or b in used:
+                continue
+            used.update((a, b))
+            if len(real) > 2:  # two real roots are one mode whatever their shapes
+                margin = float(sim) if margin is None else min(margin, float(sim))
+            i, j = real[a], real[b]
+            modes.append(_mode(lam[i], lam[j], bool(zero[i] or zero[j])))
+    live = sorted((x for x in modes if x["kind"] != "zero"), key=lambda x: -x["omega_n"])
+    return live + [x for x in modes if x["kind"] == "zero"], margin
+
+
+def check_modes(modes: list[dict], design: ModesDesign, xi_tol: float,
+                min_damping_ratio: float | None) -> dict:
+    """The record fields of one pose's modes against the design (what passes: the module's notes)."""
+    live = [x for x in modes if x["kind"] != "zero"]
+    n_zero = len(modes) - len(live)
+    zeta = np.array([x["zeta"] for x in live], dtype=float)
+    omega = np.array([x["omega_n"] for x in live], dtype=float)
+    k = min(zeta.size, design.xi.size)
+    err = np.abs(zeta[:k] - design.xi[:k])
+    err = np.where(np.isnan(err), math.inf, err)  # a mode without ζ (a saddle) misses any ξ
+    roots = np.concatenate([np.asarray(x["roots"]) for x in live]) if live else np.zeros(0)
+    max_re = float(np.max(roots.real)) if roots.size else -math.inf
+    stable = all(x["kind"] != "unstable" for x in live)
+    worst = int(np.argmax(err)) if err.size else None
+    with np.errstate(invalid="ignore"):
+        min_zeta = float(np.nanmin(zeta)) if np.any(np.isfinite(zeta)) else math.nan
+    why = []
+    if not stable:
+        why.append(f"unstable (max Re λ = {max_re:.3g} 1/s)")
+    if n_zero != design.n_zero:
+        why.append(f"{n_zero} zero mode(s) (no stiffness), the design has {design.n_zero}: the task loses rank here")
+    undamped = [i + 1 for i, x in enumerate(live) if x["kind"] == "undamped"]
+    if undamped:
+        why.append(f"undamped mode(s) {undamped}")
+    if worst is not None and not err[worst] <= xi_tol:
+        why.append(f"mode {worst + 1}: |ζ − ξ| = |{zeta[worst]:.4g} − {design.xi[worst]:.4g}| = {err[worst]:.3g} "
+                   f"> {xi_tol:g}")
+    if min_damping_ratio is not None and not min_zeta >= min_damping_ratio:
+        why.append(f"damping ratio {min_zeta:.3g} < {min_damping_ratio:g}")
+    ratio = float(err[worst]) / xi_tol if worst is not None and xi_tol > 0 else 0.0
+    if min_damping_ratio is not None and min_zeta > 0:
+        ratio = max(ratio, min_damping_ratio / min_zeta)
+    elif min_damping_ratio is not None:
+        ratio = math.inf
+    return {
+        "status": "fail" if why else "pass", "reason": "; ".join(why),
+        "zeta": [None if not math.isfinite(z) else float(z) for z in zeta],
+        "omega_n": omega.tolist(), "kinds": [x["kind"] for x in live],
+        "max_zeta_error": float(err[worst]) if worst is not None else None,
+        "worst_mode": None if worst is None else worst + 1,
+        "min_damping_ratio": min_zeta if math.isfinite(min_zeta) else None,
+        "omega_min": float(np.min(omega)) if omega.size else None,
+        "omega_max": float(np.max(omega)) if omega.size else None, "n_zero_modes": n_zero,
+        "max_real_pole": max_re if math.isfinite(max_re) else None, "stable": stable,
+        "ratio": ratio if math.isfinite(ratio) else None,
+    }
+
+
+def modes_chunk(task: dict) -> list[dict]:
+    """Certify one chunk of poses of a damping or modal design (a Dask task); one record per pose.
+
+    ``task`` holds ``doc`` (the result's ``method``, ``spec``, ``spec_dir``, ``poses``, gains,
+    reference), ``xi`` (an override or None), ``xi_tol``, ``min_damping_ratio``,
+    ``near_singular``, ``kind``, ``points``, ``start``, ``q_ref``, ``frame``, ``seed``.
+
+    A record has ``index`` (1-based), ``q`` (rad), ``status`` (``pass`` | ``fail`` |
+    ``ik_failed``), ``reason``, and at a reached pose ``zeta`` and ``omega_n`` (rad/s) of the
+    nonzero modes by decreasing ω_n, ``kinds``, ``max_zeta_error`` (max |ζ_i − ξ_i|),
+    ``worst_mode`` (its number), ``min_damping_ratio``, ``omega_min``, ``omega_max``,
+    ``n_zero_modes``, ``max_real_pole`` (1/s), ``stable``, ``ratio`` (the pose's miss against
+    its criteria: |ζ − ξ| / xi_tol, or min_damping_ratio / min ζ if larger; > 1 fails),
+    ``pairing_margin`` and ``ambiguous_pairing`` (see `pose_modes`),
+    ``cond_J`` and ``near_singular`` (task and modal designs); ``target`` and ``ik_error``
+    (m) for ee regions.
+    """
+    from impedance_synth.workflows.certify.checks import reach_points
+
+    doc = task["doc"]
+    design, robot = modes_design(doc, task.get("xi"))
+    spec, _, task_map = _built(design.method, doc["spec"], doc.get("spec_dir"))
+    pts = np.asarray(task["points"], dtype=float)
+    start = int(task["start"])
+    recs, qs, reached = reach_points(robot, task, pts, start)
+    idx = np.flatnonzero(reached)
+    if idx.size:
+        systems, As, conds = [], [], []
+        for i in idx:
+            M = robot.mass_matrix(qs[i])
+            K_q, D_q, c = joint_gains(design, spec, robot, task_map, qs[i])
+            systems.append((M, K_q, D_q))
+            As.append(state_matrix(M, K_q, D_q))
+            conds.append(c)
+        lam, V = np.linalg.eig(np.stack(As))
+        for j, i in enumerate(idx):
+            r = recs[i]
+            modes, margin = pose_modes(lam[j], V[j], systems[j][0])
+            r.update(check_modes(modes, design, task["xi_tol"], task["min_damping_ratio"]))
+            r["pairing_margin"] = margin
+            r["ambiguous_pairing"] = margin is not None and margin < PAIRING_MARGIN
+            r["cond_J"] = conds[j]
+            r["near_singular"] = bool(conds[j] is not None and not conds[j] <= task["near_singular"])
+    return recs
+
+
+# ------------------------------------------------------------------------------ the report
+def modes_severity(r: dict) -> tuple[float, float]:
+    """How badly a record misses, for sorting: (unstable first, then max |ζ − ξ|, then −min ζ)."""
+    e = r.get("max_zeta_error")
+    z = r.get("min_damping_ratio")
+    unstable = r.get("stable") is False
+    return (math.inf if unstable or e is None else float(e),
+            math.inf if z is None or not math.isfinite(z) else -float(z))
+
+
+@dataclass
+class ModesReport(RecordsMixin):
+    """Outcome of certifying a damping or modal design over a region.
+
+    Attributes
+    ----------
+    name : str
+    method : {"damping", "modal"}
+    region : Region
+    records : list of dict
+        One per pose (fields: `modes_chunk`).
+    design : dict
+        The result document certified.
+    xi : ndarray
+        The reference ratio of each nonzero mode (by decreasing ω_n), and ``xi_source`` where
+        it comes from.
+    xi_tol : float
+        Tolerance on |ζ − ξ|.
+    min_damping_ratio : float or None
+    n_zero : int
+        Zero modes the design has everywhere (its redundancy).
+    seed, grid, n_requested, timing, files, lost
+        As in `impedance_synth.workflows.certify.report.CertifyReport`.
+    """
+
+    name: str
+    method: str
+    region: Region
+    records: list[dict]
+    design: dict
+    xi: np.ndarray
+    xi_source: str
+    xi_tol: float
+    min_damping_ratio: float | None
+    n_zero: int
+    seed: int
+    grid: bool
+    n_requested: int
+    q_ref: np.ndarray | None = None
+    timing: dict = field(default_factory=dict)
+    files: dict = field(default_factory=dict)
+    lost: list = field(default_factory=list)
+    #: The map's colour (`impedance_synth.plotting.certify.plot_region_map`).
+    map_quantity = "max |ζ − ξ| / tolerance"
+
+    def _severity(self, r: dict) -> tuple[float, float]:
+        return modes_severity(r)
+
+    @property
+    def map_title(self) -> str:
+        return f"ξ within ±{self.xi_tol:g}"
+
+    def _linearised(self) -> list[dict]:
+        return [r for r in self.records if r["status"] in ("pass", "fail")]
+
+    @property
+    def worst(self) -> dict | None:
+        """The pose whose ζ is farthest from ξ (an unstable pose first), or None."""
+        lin = self._linearised()
+        return max(lin, key=modes_severity) if lin else None
+
+    @property
+    def least_damped(self) -> dict | None:
+        """The pose with the smallest damping ratio of any mode, or None."""
+        lin = [r for r in self._linearised() if r.get("min_damping_ratio") is not None
+               and math.isfinite(r["min_damping_ratio"])]
+        return min(lin, key=lambda r: r["min_damping_ratio"]) if lin else None
+
+    @property
+    def drift(self) -> dict:
+        """Over the region: max |ζ − ξ|, the range of ζ and of ω_n (rad/s), per mode and overall."""
+        lin = self._linearised()
+        out = {"max_zeta_error": None, "zeta_min": None, "zeta_max": None, "omega_min": None, "omega_max": None,
+               "per_mode": []}
+        if not lin:
+            return out
+        errs = [r["max_zeta_error"] for r in lin if r.get("max_zeta_error") is not None]
+        zs = [z for r in lin for z in r["zeta"] if z is not None]
+        ws = [w for r in lin for w in r["omega_n"]]
+        out.update(max_zeta_error=max(errs) if errs else None, zeta_min=min(zs) if zs else None,
+                   zeta_max=max(zs) if zs else None, omega_min=min(ws) if ws else None,
+                   omega_max=max(ws) if ws else None)
+        for i, x in enumerate(self.xi.tolist()):
+            zi = [r["zeta"][i] for r in lin if len(r["zeta"]) > i and r["zeta"][i] is not None]
+            wi = [r["omega_n"][i] for r in lin if len(r["omega_n"]) > i]
+            out["per_mode"].append({"mode": i + 1, "xi": x, "zeta_min": min(zi) if zi else None,
+                                    "zeta_max": max(zi) if zi else None, "omega_min": min(wi) if wi else None,
+                                    "omega_max": max(wi) if wi else None})
+        return out
+
+    @property
+    def n_ambiguous(self) -> int:
+        """Poses whose real roots pair into modes ambiguously (``ambiguous_pairing``)."""
+        return sum(bool(r.get("ambiguous_pairing")) for r in self.records)
+
+    @property
+    def meaning(self) -> str:
+        """What the certificate says, in words (also a line of `summary`)."""
+        extra = f" and every ζ ≥ {self.min_damping_ratio:g}" if self.min_damping_ratio is not None else ""
+        zero = (f"; the {self.n_zero} zero mode(s) of the redundancy (self-motion without stiffness or damping) "
+                "are expected and not certified" if self.n_zero else "")
+        exact = (" Coleman's ξ holds exactly only at q*: this states how far ζ drifts with the same K and D."
+                 if self.method == "damping" else "")
+        return (f"fixed gains with the set point at each pose: certified when every mode is stable and "
+                f"|ζ − ξ| ≤ {self.xi_tol:g}{extra} at every sampled pose (ξ: {self.xi_source}){zero}.{exact}")
+
+    def to_dict(self, max_listed: int = 20) -> dict:
+        """The report file ``<name>.certify.json``."""
+        return {
+            "name": self.name, "method": self.method, "passed": self.passed, "region": self.region.to_dict(),
+            "n_requested": self.n_requested, "n_poses": len(self.records), "seed": self.seed, "grid": self.grid,
+            "q_ref": None if self.q_ref is None else self.q_ref.tolist(),
+            "xi": self.xi.tolist(), "xi_source": self.xi_source, "xi_tol": self.xi_tol,
+            "min_damping_ratio": self.min_damping_ratio, "n_zero_modes_expected": self.n_zero,
+            "meaning": self.meaning, "counts": self.counts, "n_ambiguous_pairing": self.n_ambiguous,
+            "worst": self.worst, "least_damped": self.least_damped,
+            "drift": self.drift, "failing": self.failing[:max_listed],
+            "near_singular": [r for r in self.records if r.get("near_singular")][:max_listed],
+            "lost_chunks": [f"{x.key}: {x.reason}" for x in self.lost], "timing": self.timing, "files": self.files,
+        }
+
+    def plot(self, **kwargs):
+        """Map of a joint-space region: `impedance_synth.plotting.certify.plot_region_map`."""
+        from impedance_synth.plotting.certify import plot_region_map
+
+        return plot_region_map(self, **kwargs)
+
+    def summary(self) -> str:
+        """The report in a few lines of text."""
+        c = self.counts
+        lines = [f"{self.name}: {len(self.records)} poses of region {self.region.text!r}: "
+                 f"{c['pass']} pass, {c['fail']} fail, {c['ik_failed']} unreached, "
+                 f"{c['near_singular']} near-singular — {'CERTIFIED' if self.passed else 'NOT certified'}",
+                 self.meaning]
+        d = self.drift
+        w = self.worst
+        if w is not None:
+            e = w.get("max_zeta_error")
+            mode = w.get("worst_mode")
+            lines.append(f"worst pose {w['index']}: q = {np.round(w['q'], 4).tolist()}, max |ζ − ξ| = "
+                         f"{_num(e)} (mode {mode}: ζ = {_num(w['zeta'][mode - 1] if mode else None, 4)}, "
+                         f"ξ = {_num(self.xi[mode - 1] if mode else None, 4)}), min ζ = "
+                         f"{_num(w['min_damping_ratio'])}, ω_n {_num(w['omega_min'])}..{_num(w['omega_max'])} rad/s")
+        ld = self.least_damped
+        if ld is not None:
+            lines.append(f"least damped pose {ld['index']}: q = {np.round(ld['q'], 4).tolist()}, min ζ = "
+                         f"{_num(ld['min_damping_ratio'], 4)}")
+        if d["zeta_min"] is not None:
+            lines.append(f"over the region: ζ from {_num(d['zeta_min'], 4)} to {_num(d['zeta_max'], 4)} "
+                         f"(ξ = {', '.join(f'{x:.4g}' for x in sorted(set(self.xi.tolist())))}), ω_n from "
+                         f"{_num(d['omega_min'], 4)} to {_num(d['omega_max'], 4)} rad/s")
+        if self.n_ambiguous:
+            lines.append(f"{self.n_ambiguous} pose(s) with real roots whose split into modes is ambiguous (shapes "
+                         f"less parallel than |cos| {PAIRING_MARGIN:g}): their overdamped ζ (> 1) is one reading; "
+                         f"stability and every ζ < 1 are not affected")
+        return "\n".join(lines)
+
+
+def _num(x, digits: int = 3) -> str:
+    return "–" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}g}"
+
+
+def write_modes_csv(path: Path, records: list[dict], region: Region, n_modes: int) -> Path:
+    """Write the records as CSV (atomically), one row per pose.
+
+    Columns: ``index``, ``status``, ``q1 … qn`` (rad), for an ee region ``target_x/y/z`` (m) and
+    ``ik_error`` (m), then ``max_zeta_error``, ``worst_mode``, ``min_damping_ratio``,
+    ``omega_min``, ``omega_max`` (rad/s), ``n_zero_modes``, ``max_real_pole`` (1/s),
+    ``stable``, ``cond_J``, ``near_singular``, ``zeta_1 … zeta_m`` and ``omega_n_1 …
+    omega_n_m`` (rad/s, by decreasing ω_n), last ``reason``.  Undefined values are empty cells.
+    """
+    rows = []
+    for r in records:
+        row = {"index": r["index"], "status": r["status"]}
+        for i, v in enumerate(r.get("q") or []):
+            row[f"q{i + 1}"] = v
+        if region.kind == "ee":
+            for a, v in zip("xyz", r.get("target") or []):
+                row[f"target_{a}"] = v
+            row["ik_error"] = r.get("ik_error")
+        for f in ("max_zeta_error", "worst_mode", "min_damping_ratio", "omega_min", "omega_max", "n_zero_modes",
+                  "max_real_pole", "stable", "pairing_margin", "ambiguous_pairing", "cond_J", "near_singular"):
+            row[f] = r.get(f)
+        z, w = r.get("zeta") or [], r.get("omega_n") or []
+        for i in range(n_modes):
+            row[f"zeta_{i + 1}"] = z[i] if i < len(z) else None
+        for i in range(n_modes):
+            row[f"omega_n_{i + 1}"] = w[i] if i < len(w) else None
+        row["reason"] = r.get("reason")
+        rows.append(row)
+    return write_table(path, rows)
