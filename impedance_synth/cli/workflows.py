@@ -88,7 +88,7 @@ def sweep(
 def certify(
     result: Path = typer.Argument(..., help="result JSON (impedance-synth solve)"),
     region: str = typer.Option("limits", "--region", help="limits | box:q1=lo..hi,q2=… | "
-                               "ee:x=lo..hi,y=…,frame=NAME | a YAML file (see the docs of impedance_synth.workflows.certify)"),
+                               "ee:x=lo..hi,y=…,rz=lo..hi,frame=NAME | a YAML file (see the docs of impedance_synth.workflows.certify)"),
     n: int = typer.Option(1000, "-n", min=1, help="number of poses"),
     out: Path = typer.Option(Path("results"), "-o", "--out", help="folder of the record, table and report"),
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help="address of a running Dask scheduler"),

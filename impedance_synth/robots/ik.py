@@ -29,13 +29,15 @@ from typing import NamedTuple
 
 import numpy as np
 
-from impedance_synth.core.errors import InputError
+from impedance_synth.core.errors import DimensionError, InputError
 from impedance_synth.core.validate import as_vector
 
-__all__ = ["IK_TOL", "IKSolution", "damped_least_squares", "solve_ik"]
+__all__ = ["IK_TOL", "IK_ROTATION_TOL", "IKSolution", "damped_least_squares", "solve_ik", "pose_error"]
 
 #: Position error, m, below which `solve_ik` counts as converged.
 IK_TOL = 1e-6
+#: Rotation error, rad, below which `solve_ik` with a target ``rotation`` counts as converged.
+IK_ROTATION_TOL = 1e-6
 
 
 def damped_least_squares(J: np.ndarray, e: np.ndarray, damping: float) -> np.ndarray:
@@ -87,9 +89,27 @@ def _positive(name: str, v, *, integer: bool = False, zero: bool = False):
     return v
 
 
-def solve_ik(robot, frame: str, target, q0, *, tol: float = IK_TOL, max_iter: int = 200, damping: float = 1e-6,
+def _rotation_error(R_target: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """log(R_target Rᵀ), world axes, rad: the rotation that carries R to R_target."""
+    import pinocchio as pin
+
+    return np.array(pin.log3(R_target @ R.T))
+
+
+def pose_error(robot, frame: str, q, target, rotation=None) -> tuple[float, float]:
+    """(‖target − p(q)‖ in m, ‖log(rotation R(q)ᵀ)‖ in rad, 0 without ``rotation``) of ``frame`` at q."""
+    oMf = robot.frame_placement(q, frame)
+    e_p = float(np.linalg.norm(as_vector("target", target, 3) - np.asarray(oMf.translation)))
+    if rotation is None:
+        return e_p, 0.0
+    return e_p, float(np.linalg.norm(_rotation_error(np.asarray(rotation, dtype=float), np.asarray(oMf.rotation))))
+
+
+def solve_ik(robot, frame: str, target, q0, *, rotation=None, tol: float = IK_TOL,
+             rotation_tol: float = IK_ROTATION_TOL, max_iter: int = 200, damping: float = 1e-6,
              max_step: float = 0.3, restarts: int = 3, seed: int = 0) -> IKSolution:
-    """Joint vector placing the origin of ``frame`` at the world position ``target``.
+    """Joint vector placing the origin of ``frame`` at the world position ``target``
+    (and, with ``rotation``, the frame at that orientation).
 
     Closed-loop inverse kinematics by damped least squares, joint limits kept:
     ``q ← clip(q + Jᵀ (J Jᵀ + λ² I)⁻¹ e, lower, upper)`` with ``e = target − p(q)`` and
@@ -109,8 +129,15 @@ def solve_ik(robot, frame: str, target, q0, *, tol: float = IK_TOL, max_iter: in
         World position, m.
     q0 : array_like, shape (n,)
         First start, rad (clipped into the joint limits).
+    rotation : array_like, shape (3, 3), optional
+        Target orientation of the frame in the world.  The task is then the 6-D pose: the
+        error ``[target − p(q); log(rotation R(q)ᵀ)]`` (m; rad, world axes) against the
+        whole world-aligned frame Jacobian, whose angular rows give the world angular
+        velocity that the rotation error is corrected along.
     tol : float
         Position error, m, at which the iteration stops as converged.
+    rotation_tol : float
+        With ``rotation``: rotation error, rad, that convergence needs as well.
     max_iter : int
         Most steps per start.
     damping : float
@@ -126,7 +153,9 @@ def solve_ik(robot, frame: str, target, q0, *, tol: float = IK_TOL, max_iter: in
     -------
     IKSolution
         ``(q, error, converged)``; an unreachable target gives ``converged = False`` and
-        the pose closest to it that was found (no exception).
+        the pose closest to it that was found (no exception).  ``error`` is the position
+        error, m; with ``rotation``, "closest" weighs 1 rad as 1 m and `pose_error` gives
+        both errors of ``q``.
 
     Raises
     ------
@@ -139,6 +168,13 @@ def solve_ik(robot, frame: str, target, q0, *, tol: float = IK_TOL, max_iter: in
     """
     target = as_vector("target", target, 3)
     q0 = as_vector("q0", q0, robot.n)
+    if rotation is not None:
+        rotation = np.asarray(rotation, dtype=float)
+        if rotation.shape != (3, 3):
+            raise DimensionError(f"solve_ik: rotation must be a 3×3 matrix, got shape {rotation.shape}")
+        if not np.allclose(rotation.T @ rotation, np.eye(3), atol=1e-9) or np.linalg.det(rotation) <= 0:
+            raise InputError("solve_ik: rotation must be a rotation matrix (RᵀR = I, det R = 1)")
+        _positive("rotation_tol", rotation_tol)
     _positive("tol", tol)
     _positive("max_iter", max_iter, integer=True)
     _positive("max_step", max_step)
@@ -156,18 +192,28 @@ def solve_ik(robot, frame: str, target, q0, *, tol: float = IK_TOL, max_iter: in
         s[finite] = rng.uniform(lo[finite], hi[finite])
         s[circle] = rng.uniform(-math.pi, math.pi, int(circle.sum()))
         starts.append(s)
+    rows = slice(0, 3) if rotation is None else slice(0, 6)
+    best_p = math.inf
     for q in starts:
         q = q.copy()
         for _ in range(max_iter):
-            e = target - robot.frame_position(q, frame)
-            err = float(np.linalg.norm(e))
+            oMf = robot.frame_placement(q, frame)
+            e = target - np.asarray(oMf.translation)
+            e_p = float(np.linalg.norm(e))
+            e_r = 0.0
+            if rotation is not None:
+                e_rot = _rotation_error(rotation, np.asarray(oMf.rotation))
+                e_r = float(np.linalg.norm(e_rot))
+                e = np.concatenate([e, e_rot])
+            err = math.hypot(e_p, e_r)
             if err < best_e:
-                best_q, best_e = q.copy(), err
-            if err <= tol:
-                return IKSolution(best_q, best_e, True)
-            dq = damped_least_squares(robot.frame_jacobian(q, frame)[:3], e, damping)
+                best_q, best_e, best_p = q.copy(), err, e_p
+            if e_p <= tol and e_r <= rotation_tol:
+                return IKSolution(best_q, best_p, True)
+            dq = damped_least_squares(robot.frame_jacobian(q, frame)[rows], e, damping)
             step = float(np.max(np.abs(dq)))
             if step > max_step:
                 dq *= max_step / step
             q = np.clip(q + dq, lo, hi)
-    return IKSolution(best_q, best_e, best_e <= tol)
+    e_p, e_r = pose_error(robot, frame, best_q, target, rotation)
+    return IKSolution(best_q, e_p, bool(e_p <= tol and (rotation is None or e_r <= rotation_tol)))

@@ -48,8 +48,7 @@ def region_poses(spec, region, n: int = 50, *, seed: int = 0, grid: bool = False
         with its position).
     """
     from impedance_synth.methods.build import build_robot
-    from impedance_synth.robots.ik import solve_ik
-    from impedance_synth.workflows.certify.region import parse_region, sample_region
+    from impedance_synth.workflows.certify.region import parse_region, reach, sample_region
 
     problem = as_problem(spec)
     s = problem.spec
@@ -66,9 +65,10 @@ def region_poses(spec, region, n: int = 50, *, seed: int = 0, grid: bool = False
         return [Pose(f"region[{i + 1}]", tuple(float(v) for v in q)) for i, q in enumerate(pts)]
     out = []
     for i, target in enumerate(pts):
-        q, err, converged = solve_ik(robot, reg.frame, target, q_ref, seed=seed * 1_000_003 + i)
+        q, err, err_r, converged = reach(robot, reg, target, q_ref, seed=seed * 1_000_003 + i)
         if not converged:
-            raise InputError(f"region[{i + 1}]: the end-effector target {np.round(target, 6).tolist()} m of "
-                             f"{reg.frame!r} is not reached (position error {err:.3g} m)")
+            raise InputError(f"region[{i + 1}]: the end-effector target {np.round(target, 6).tolist()} "
+                             f"({', '.join(reg.labels)}; m, rad) of {reg.frame!r} is not reached (position error "
+                             f"{err:.3g} m, rotation error {err_r:.3g} rad)")
         out.append(Pose(f"region[{i + 1}]", tuple(float(v) for v in q)))
     return out

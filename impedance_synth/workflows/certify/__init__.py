@@ -83,6 +83,13 @@ poses are cut into chunks that run as Dask tasks (`impedance_synth.workflows.par
     kinematics (`impedance_synth.robots.ik.solve_ik`: damped least squares from the
     design's first pose, joint limits enforced at every step, seeded restarts); a
     position it cannot reach is reported with status ``ik_failed``;
+``ee:x=0.55..0.65,rx=-0.2..0.2,rz=-0.3..0.3,frame=NAME``
+    poses of a frame: with any of ``rx, ry, rz`` (rad) the box holds the frame's
+    orientation too, as the rotation vector log(R R_refᵀ) in world axes from its
+    orientation R_ref at the design's first pose (the convention of the
+    ``frame_orientation`` task map); unlisted rotations are held at 0.  Each pose is
+    reached by the same inverse kinematics on position and orientation, and the records
+    hold ``ik_rotation_error`` (rad) beside ``ik_error`` (m);
 ``region.yaml``
     a mapping with one key: ``limits: true``, ``box: {q1: [-0.5, 0.5], q3: 0.0,
     q4: limits}`` or ``ee: {frame: NAME, x: [0.5, 0.7], z: 0.5}``.

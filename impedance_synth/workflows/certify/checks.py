@@ -22,7 +22,7 @@ import numpy as np
 
 from impedance_synth.analysis.hinf_norm import AXIS_ATOL, system_hinf_norm
 from impedance_synth.core.errors import SpecError
-from impedance_synth.robots.ik import solve_ik
+from impedance_synth.workflows.certify.region import Region, reach
 from impedance_synth.workflows.parallel import stable_key
 
 __all__ = ["zoh_batch", "sampled_checks", "certify_poses", "certify_chunk", "reach_points", "NEAR_SINGULAR_CONDITION"]
@@ -330,16 +330,21 @@ def reach_points(robot, task: dict, pts: np.ndarray, start: int) -> tuple[list[d
     if task["kind"] == "ee":
         qs = np.empty((P, robot.n))
         reached = np.zeros(P, dtype=bool)
+        R_ref = task.get("rotation_ref")
+        region = Region("ee", pts[0], pts[0], [], task["frame"],
+                        rotation_ref=None if R_ref is None else np.asarray(R_ref, dtype=float))
         for i in range(P):
-            q, e, conv = solve_ik(robot, task["frame"], pts[i], task["q_ref"],
-                                  seed=task["seed"] * 1_000_003 + start + i)
+            q, e, e_r, conv = reach(robot, region, pts[i], task["q_ref"], seed=task["seed"] * 1_000_003 + start + i)
             qs[i], reached[i] = q, conv
             recs[i].update(target=pts[i].tolist(), ik_error=e)
+            if R_ref is not None:
+                recs[i]["ik_rotation_error"] = e_r
     else:
         qs, reached = pts, np.ones(P, dtype=bool)
     for i in range(P):
         recs[i]["q"] = qs[i].tolist()
     for i in np.flatnonzero(~reached):
+        rot = (f", {recs[i]['ik_rotation_error']:.3g} rad" if "ik_rotation_error" in recs[i] else "")
         recs[i].update(status="ik_failed", near_singular=False,
-                       reason=f"inverse kinematics did not reach the target (error {recs[i]['ik_error']:.3g} m)")
+                       reason=f"inverse kinematics did not reach the target (error {recs[i]['ik_error']:.3g} m{rot})")
     return recs, qs, reached

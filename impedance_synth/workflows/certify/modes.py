@@ -629,7 +629,7 @@ def _num(x, digits: int = 3) -> str:
 def write_modes_csv(path: Path, records: list[dict], region: Region, n_modes: int) -> Path:
     """Write the records as CSV (atomically), one row per pose.
 
-    Columns: ``index``, ``status``, ``q1 … qn`` (rad), for an ee region ``target_x/y/z`` (m) and
+    Columns: ``index``, ``status``, ``q1 … qn`` (rad), for an ee region ``target_x/y/z`` (m) (and ``target_rx/ry/rz``, rad, ``ik_rotation_error``) and
     ``ik_error`` (m), then ``max_zeta_error``, ``worst_mode``, ``min_damping_ratio``,
     ``omega_min``, ``omega_max`` (rad/s), ``n_zero_modes``, ``max_real_pole`` (1/s),
     ``stable``, ``cond_J``, ``near_singular``, ``zeta_1 … zeta_m`` and ``omega_n_1 …
@@ -641,9 +641,11 @@ def write_modes_csv(path: Path, records: list[dict], region: Region, n_modes: in
         for i, v in enumerate(r.get("q") or []):
             row[f"q{i + 1}"] = v
         if region.kind == "ee":
-            for a, v in zip("xyz", r.get("target") or []):
+            for a, v in zip(region.labels, r.get("target") or []):
                 row[f"target_{a}"] = v
             row["ik_error"] = r.get("ik_error")
+            if "ik_rotation_error" in r:
+                row["ik_rotation_error"] = r["ik_rotation_error"]
         for f in ("max_zeta_error", "worst_mode", "min_damping_ratio", "omega_min", "omega_max", "n_zero_modes",
                   "max_real_pole", "stable", "pairing_margin", "ambiguous_pairing", "cond_J", "near_singular"):
             row[f] = r.get(f)

@@ -2,7 +2,9 @@
 
 The region language (see `impedance_synth.workflows.certify` for the full syntax):
 ``limits``; ``box:q1=lo..hi,q2=v,q3=limits`` over joints; ``ee:x=lo..hi,…,frame=NAME``
-over positions of a frame; or a YAML file holding the same as a mapping.
+over positions of a frame, ``ee:x=…,rz=-0.3..0.3,frame=NAME`` over its position and
+orientation (rx, ry, rz: rotations about the world axes from its orientation at the
+reference pose, rad); or a YAML file holding the same as a mapping.
 `parse_region` reads it into a `Region`, `sample_region` draws points from it (joint
 vectors, or positions that the certification reaches by inverse kinematics).
 """
@@ -18,7 +20,7 @@ import numpy as np
 
 from impedance_synth.core.errors import SpecError
 
-__all__ = ["Region", "parse_region", "sample_region"]
+__all__ = ["Region", "parse_region", "sample_region", "reach"]
 
 
 @dataclass(frozen=True)
@@ -29,14 +31,20 @@ class Region:
     ----------
     kind : {"joints", "ee"}
     lo, hi : ndarray
-        Bounds per coordinate: (n,) joints, rad; or (3,) world x, y, z of ``frame``, m.
+        Bounds per coordinate: (n,) joints, rad; or (3,) world x, y, z of ``frame``, m; or,
+        when the region boxes the frame's orientation too, (6,): x, y, z (m) and rx, ry, rz,
+        the rotation vector log(R R_refᵀ) in world axes (rad), R_ref the frame's
+        orientation at the reference pose (the convention of
+        `impedance_synth.opspace.maps.FrameOrientation` with ``reference: {pose: q_ref}``).
         ``lo == hi`` holds a coordinate fixed.
     labels : list of str
-        ``q1 … qn`` or ``x, y, z``.
+        ``q1 … qn``, ``x, y, z`` or ``x, y, z, rx, ry, rz``.
     frame : str or None
-        The frame whose position is boxed (kind "ee").
+        The frame whose position (and orientation) is boxed (kind "ee").
     text : str
         The region as written.
+    rotation_ref : ndarray, shape (3, 3), or None
+        R_ref of a region with orientation coordinates.
     """
 
     kind: str
@@ -45,6 +53,16 @@ class Region:
     labels: list[str]
     frame: str | None = None
     text: str = ""
+    rotation_ref: np.ndarray | None = None
+
+    def target(self, point) -> tuple[np.ndarray, np.ndarray | None]:
+        """(world position, m; world orientation or None) of a point of an ``ee`` region."""
+        point = np.asarray(point, dtype=float)
+        if self.rotation_ref is None:
+            return point[:3], None
+        import pinocchio as pin
+
+        return point[:3], np.array(pin.exp3(point[3:6])) @ self.rotation_ref
 
     @property
     def varying(self) -> list[int]:
@@ -52,8 +70,11 @@ class Region:
         return [i for i in range(len(self.lo)) if self.hi[i] > self.lo[i]]
 
     def to_dict(self) -> dict:
-        return {"kind": self.kind, "text": self.text, "frame": self.frame, "labels": list(self.labels),
-                "lo": self.lo.tolist(), "hi": self.hi.tolist()}
+        d = {"kind": self.kind, "text": self.text, "frame": self.frame, "labels": list(self.labels),
+             "lo": self.lo.tolist(), "hi": self.hi.tolist()}
+        if self.rotation_ref is not None:
+            d["rotation_ref"] = self.rotation_ref.tolist()
+        return d
 
 
 def _value(text: str, where: str) -> float:
@@ -135,13 +156,27 @@ def _ee_region(robot, q_ref, entries: dict, default_frame: str | None, text: str
         p_ref = robot.frame_position(q_ref, str(frame))
     except KeyError as e:
         raise SpecError(f"region: {e}") from None
-    lo, hi = p_ref.copy(), p_ref.copy()
+    names = ["x", "y", "z", "rx", "ry", "rz"]
+    bad = [k for k in entries if k not in names]
+    if bad:
+        raise SpecError(f"region: ee coordinates are x, y, z (m), rx, ry, rz (rad) and frame, got {bad[0]!r}")
+    oriented = any(k in entries for k in ("rx", "ry", "rz"))
+    dim = 6 if oriented else 3
+    lo, hi = np.zeros(dim), np.zeros(dim)
+    lo[:3], hi[:3] = p_ref, p_ref
     for name, spec in entries.items():
-        if name not in ("x", "y", "z"):
-            raise SpecError(f"region: ee coordinates are x, y, z and frame, got {name!r}")
-        i = "xyz".index(name)
+        i = names.index(name)
         lo[i], hi[i] = _interval(spec, f"ee {name}", (lo[i], hi[i]))
-    return Region("ee", lo, hi, ["x", "y", "z"], str(frame), text)
+    R_ref = None
+    if oriented:
+        from impedance_synth.opspace.maps import MAX_ROTATION
+
+        far = float(np.linalg.norm(np.maximum(np.abs(lo[3:]), np.abs(hi[3:]))))
+        if far > MAX_ROTATION:
+            raise SpecError(f"region: ee rotations reach {far:.4g} rad from the reference pose's orientation, beyond "
+                            f"{MAX_ROTATION:.4g} rad (the log map is discontinuous at π)")
+        R_ref = np.array(robot.frame_placement(q_ref, str(frame)).rotation)
+    return Region("ee", lo, hi, names[:dim], str(frame), text, R_ref)
 
 
 def parse_region(region: str | Path | dict | None, robot, q_ref, *, default_frame: str | None = None) -> Region:
@@ -233,3 +268,27 @@ def sample_region(region: Region, n: int, *, seed: int = 0, grid: bool = False) 
     rng = np.random.default_rng(seed)
     u = rng.random((int(n), dim))
     return region.lo + u * (region.hi - region.lo)
+
+
+def reach(robot, region: Region, point, q_ref, *, seed: int = 0) -> tuple[np.ndarray, float, float, bool]:
+    """The joint vector that puts the frame of an ``ee`` region at one of its points.
+
+    Inverse kinematics (`impedance_synth.robots.ik.solve_ik`) from ``q_ref``, to the
+    position, and with orientation coordinates to the pose (`Region.target`).
+
+    Returns
+    -------
+    q : ndarray, shape (n,)
+        rad.
+    position_error : float
+        m.
+    rotation_error : float
+        rad (0 for a region of positions).
+    converged : bool
+    """
+    from impedance_synth.robots.ik import pose_error, solve_ik
+
+    position, rotation = region.target(point)
+    q, _, converged = solve_ik(robot, region.frame, position, q_ref, rotation=rotation, seed=seed)
+    e_p, e_r = pose_error(robot, region.frame, q, position, rotation)
+    return q, e_p, e_r, converged

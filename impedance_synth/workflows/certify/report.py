@@ -216,7 +216,7 @@ def _num(x, digits: int = 3) -> str:
 def write_records_csv(path: Path, records: list[dict], region: Region, sampled: bool = False) -> Path:
     """Write the records as CSV (atomically), one row per pose.
 
-    Columns: ``index``, ``status``, ``q1 … qn`` (rad), for an ee region ``target_x/y/z`` (m)
+    Columns: ``index``, ``status``, ``q1 … qn`` (rad), for an ee region ``target_x/y/z`` (m) (and ``target_rx/ry/rz``, rad, ``ik_rotation_error``)
     and ``ik_error`` (m), then ``hinf_norm``, ``ratio``, ``stable``, ``passive``,
     ``min_damping_ratio``, ``max_real_pole`` (1/s), ``cond_Jc``, ``near_singular``; with
     ``sampled`` also ``spectral_radius``, ``discrete_norm``, ``sampled_stable``; last
@@ -229,9 +229,11 @@ def write_records_csv(path: Path, records: list[dict], region: Region, sampled: 
         for i, v in enumerate(q):
             row[f"q{i + 1}"] = v
         if region.kind == "ee":
-            for a, v in zip("xyz", r.get("target") or []):
+            for a, v in zip(region.labels, r.get("target") or []):
                 row[f"target_{a}"] = v
             row["ik_error"] = r.get("ik_error")
+            if "ik_rotation_error" in r:
+                row["ik_rotation_error"] = r["ik_rotation_error"]
         for f in ("hinf_norm", "ratio", "stable", "passive", "min_damping_ratio", "max_real_pole", "cond_Jc",
                   "near_singular"):
             row[f] = r.get(f)

@@ -221,6 +221,8 @@ def certify(
     out_dir = Path(out_dir)
     options = {"near_singular": float(near_singular), "min_damping_ratio": min_damping_ratio, "kind": reg.kind,
                "frame": reg.frame, "q_ref": q_ref.tolist(), "seed": int(seed)}
+    if reg.rotation_ref is not None:  # a region of poses (position and orientation) of the frame
+        options["rotation_ref"] = reg.rotation_ref.tolist()
     rate = spec_model.synthesis.control_rate
     h = None
     if rate is not None:
@@ -392,6 +394,8 @@ def _certify_modes(doc: dict, name: str, region, n: int, *, out_dir, seed, grid,
                                     "modes")}
     options = {"xi": xi, "xi_tol": tol, "min_damping_ratio": min_damping_ratio, "near_singular": float(near_singular),
                "kind": reg.kind, "frame": reg.frame, "q_ref": design.q_ref.tolist(), "seed": int(seed)}
+    if reg.rotation_ref is not None:
+        options["rotation_ref"] = reg.rotation_ref.tolist()
     t1 = time.perf_counter()
     with RecordLog(out_dir / f"{name}.certify.jsonl") as log:
         with LazyClient(client, scheduler, workers, processes=processes) as c:
