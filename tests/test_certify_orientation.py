@@ -73,3 +73,15 @@ def test_certify_an_orientation_design_over_poses_of_the_tool(tmp_path):
         assert r["ik_error"] <= 1e-6 and r["ik_rotation_error"] <= 1e-6
     header = (tmp_path / "ur5_cartesian.certify.csv").read_text().splitlines()[0]
     assert "target_rz" in header and "ik_rotation_error" in header
+
+
+@pytest.mark.slow
+def test_a_pose_past_the_log_maps_cut_is_reported_with_the_maps_reason(tmp_path):
+    import impedance_synth as isx
+
+    result = isx.load(PROBLEMS / "ur5_cartesian.yaml").solve()
+    # turning the wrist by ≈ π rotates the tool by ≈ π from its reference orientation
+    rep = isx.certify(result, "box:q6=pi-0.05..pi", n=2, out_dir=tmp_path, workers=1)
+    assert not rep.passed
+    assert [r["status"] for r in rep.records] == ["singular", "singular"]
+    assert all("log map" in r["reason"] and "tool0" in r["reason"] for r in rep.records)

@@ -277,7 +277,9 @@ def certify_chunk(task: dict) -> list[dict]:
             r["damping_ratios"] = z[np.isfinite(z)].tolist()
             if res["singular"][j]:
                 r["status"] = "singular"
-                r["reason"] = (f"J_c singular or nearly so (condition number {r['cond_Jc']:.3g} > "
+                note = batch.notes[j] if batch.notes else ""
+                r["reason"] = (f"a task map is not defined there: {note}" if note else
+                               f"J_c singular or nearly so (condition number {r['cond_Jc']:.3g} > "
                                f"{spec.synthesis.max_jacobian_condition:.3g}): no linearisation")
             elif res["passed"][j]:
                 r["status"], r["reason"] = "pass", ""
