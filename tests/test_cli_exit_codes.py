@@ -126,9 +126,12 @@ def test_every_command_runs_inside_guarded():
     from typer.main import get_command
 
     names = set(get_command(app).commands)
-    assert {"solve", "verify", "demo", "problems", "sweep", "certify", "simulate", "compare"} <= names
+    assert {"solve", "verify", "demo", "problems", "sweep", "certify", "simulate", "compare", "compare-bounds", "export", "robot"} <= names
     for info in app.registered_commands:
         assert hasattr(info.callback, "__wrapped__"), info.callback  # `_guarded_command` wraps it
+    # one command per name: a second registration under a taken name would hide the first
+    given = [info.name or info.callback.__name__.replace("_", "-") for info in app.registered_commands]
+    assert len(given) == len(set(given)), sorted(given)
 
 
 def test_error_message_is_printed_literally(monkeypatch, tmp_path):

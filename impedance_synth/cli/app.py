@@ -21,7 +21,8 @@ app = _Typer(
 # One module per command group, each defining ``register(app)``.  Listed explicitly: no plugin
 # discovery, no star imports.  The design commands come first (the order of ``--help``).
 _COMMAND_MODULES: tuple[str, ...] = ("impedance_synth.cli.design", "impedance_synth.cli.workflows",
-                                     "impedance_synth.cli.sim", "impedance_synth.cli.robot")
+                                     "impedance_synth.cli.sim", "impedance_synth.cli.robot",
+                                     "impedance_synth.cli.compare")
 _COMMAND_MODULES += ("impedance_synth.cli.export",)
 
 for _name in _COMMAND_MODULES:

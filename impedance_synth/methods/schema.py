@@ -171,7 +171,26 @@ class FrameOrientationSpec(StrictModel):
     reference: OrientationReferenceSpec | None = None
 
 
-Component = Annotated[Union[FramePositionSpec, FrameHeightSpec, FrameOrientationSpec, JointsSpec],
+class NullspaceComponentSpec(StrictModel):
+    #: Joint coordinates along the null space of the Jacobian of ``of`` at ``pose``, rad (a redundant arm's
+    #: self-motion there); see `impedance_synth.opspace.maps.NullspaceCoordinates`.
+    type: Literal["nullspace"]
+    #: The task whose null space is measured (its components).
+    of: list[Annotated[Union[FramePositionSpec, FrameHeightSpec, FrameOrientationSpec, JointsSpec],
+                       Field(discriminator="type")]] = Field(min_length=1)
+    #: The pose q₀ of that Jacobian, rad (expressions allowed).
+    pose: list[Num] = Field(min_length=1)
+
+    @field_validator("pose", mode="after")
+    @classmethod
+    def _evaluate(cls, v):
+        from impedance_synth.core.expr import numbers
+
+        return numbers(v, None)
+
+
+Component = Annotated[Union[FramePositionSpec, FrameHeightSpec, FrameOrientationSpec, JointsSpec,
+                            NullspaceComponentSpec],
                       Field(discriminator="type")]
 
 
@@ -227,6 +246,17 @@ class SynthesisSpec(StrictModel):
     #: Rate of the digital controller, Hz (F_c held over each period, zero-order hold); None:
     #: a continuous-time controller, certified as such (verify then says so as a warning).
     control_rate: float | None = Field(default=None, gt=0)
+    #: How γ is met: ``lmi`` (LMI 2: one quadratic storage common to every pose's linearisation)
+    #: or ``exact`` (the true H∞ norm of each pose's linearisation, seeded by LMI 2, each pose
+    #: certified on its own; structure ``diagonal`` only).
+    bound: Literal["lmi", "exact"] = "lmi"
+
+    @model_validator(mode="after")
+    def _exact_needs_diagonal(self) -> "SynthesisSpec":
+        if self.bound == "exact" and self.structure != "diagonal":
+            raise InputError("bound: 'exact' designs diagonal k, b (structure: diagonal), not structure "
+                             f"{self.structure!r}")
+        return self
 
 
 class HinfSpec(StrictModel):

@@ -7,23 +7,29 @@ module, and assemble a `HinfResult`.  The CLI and the notebooks call it.
 
 from __future__ import annotations
 
+import json
 import math
 import time
+from collections import OrderedDict
 import warnings
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
+from impedance_synth.analysis.bounded_real import HAMILTONIAN_SAFETY, pose_certificates
 from impedance_synth.analysis.certificates import verify_design, verify_gains
+from impedance_synth.analysis.hinf_norm import hinf_norm
 from impedance_synth.core.claims import Claim, Report
 from impedance_synth.core.documents import RTOL, compare_documents, mismatch_text
 from impedance_synth.core.validate import as_matrix
 from impedance_synth.design.hinf import DEFAULT_MARGIN, SOLVERS, GainLimits, HinfDesign, certificate_design, lmi_matrix, synthesize
+from impedance_synth.design.hinf.exact import EXACT_MARGIN, exact_design, pose_norms, scale_of
+from impedance_synth.design.hinf.limits import ACTIVE_RTOL, Bounds
 from impedance_synth.design.sampled import sample_time_of
 from impedance_synth.core.errors import DimensionError, InputError, SpecError
 from impedance_synth.methods.base import check_options
-from impedance_synth.methods.hinf.result import HinfResult, PoseResult
+from impedance_synth.methods.hinf.result import HinfResult, PoseResult, certificate_text
 from impedance_synth.methods.build import Problem, build_problem, expand
 from impedance_synth.methods.schema import HinfSpec, load_spec, parse_spec
 
@@ -101,6 +107,7 @@ def _result(spec: HinfSpec, base_dir: Path | None, problem: Problem, design: Hin
         verification=report.to_dict(), control_rate=spec.synthesis.control_rate,
         worst_discrete_hinf_norm=None if dnorms is None else float(np.max(dnorms)),
         warnings=spec_warnings(spec, problem),
+        bound="lmi", proves=certificate_text("lmi", spec.synthesis.control_rate),
     )
 
 
@@ -153,6 +160,8 @@ def solve(spec: HinfSpec | dict, base_dir: Path | None = None, **options) -> Hin
         limits=gain_limits_of(spec, problem.h_c.dim), solver=solver or syn.solver,
         sample_time=sample_time_of(syn.control_rate), **kwargs,
     )
+    if syn.bound == "exact":
+        return _solve_exact(spec, base_dir, problem, design, objective, t0)
     t_verify = time.perf_counter()
     report = verify_design(problem.plants, design)
     t1 = time.perf_counter()
@@ -302,6 +311,16 @@ def verify(doc: dict, **options) -> Report:
        gain.  Also: the certificate meets the margin it states (to half of it: the solver
        meets it to its tolerance).
 
+    A result of ``synthesis.bound: exact`` (no common certificate: Q and L are null) is
+    re-solved from its spec (the LMI 2 seed, then the deterministic exact design); its stored
+    gains must equal the re-solved ones to `EXACT_GAINS_RTOL`, and every other number is then
+    recomputed from the stored gains (the seed's fields to `SEED_RTOL`) and compared as above.
+    Its claims are those of `exact_report`: :func:`~impedance_synth.analysis.certificates.verify_gains`
+    (k, b > 0, stability, the true norms against γ, passivity by Theorem 1), every pose's
+    bounded-real test at γ (:mod:`impedance_synth.analysis.bounded_real`), the gain limits and
+    the comparison with the LMI 2 seed.  Its ``timing`` (`EXACT_TIMING`), ``solver`` and
+    ``n_solves`` are provenance, checked for form.
+
     A hand-written gains file (``spec``, ``gains: {k, b}``, ``gamma``) is checked by the
     claims of :func:`impedance_synth.analysis.certificates.verify_gains`; other fields are
     rejected.
@@ -337,6 +356,8 @@ def verify(doc: dict, **options) -> Report:
     spec = parse_spec(doc["spec"], source="result spec")
     base = doc.get("spec_dir")
     problem = build_problem(spec, Path(base) if base else None)
+    if spec.synthesis.bound == "exact" and doc.get("certificate") is not None:
+        return _verify_exact(doc, spec, problem, Path(base) if base else None, gamma)
     if doc.get("certificate") is None:
         return _verify_gains_file(doc, problem, gamma, sample_time_of(spec.synthesis.control_rate))
     _check_provenance(doc, len(problem.plants))
@@ -388,3 +409,273 @@ def print_result(result: HinfResult, console) -> None:
     from impedance_synth.methods.hinf.report import print_hinf_result
 
     print_hinf_result(result, console)
+
+
+# --------------------------------------------------------------------------- bound: exact
+#: Relative tolerance of stored exact gains against the re-solve from the spec.  The
+#: optimisation is deterministic (SLSQP from the LMI 2 seed), so on one machine the two agree
+#: bit for bit; the tolerance absorbs another BLAS's round-off along the optimiser's path.
+EXACT_GAINS_RTOL = 1e-6
+#: Margins ρ tried in turn by the exact design (`_exact_solve`): the first whose per-pose
+#: certificates all decide is kept.
+EXACT_MARGINS = (EXACT_MARGIN, 1e-2, 5e-2)
+#: Exact designs re-solved by verify, kept by spec: checks of several results of one spec
+#: (the tamper corpus, a sweep's files) solve it once.
+RESOLVED_CACHE_SIZE = 4
+_resolved: OrderedDict = OrderedDict()
+#: Relative tolerance of the seed's fields (``exact.seed``: an LMI 2 re-solve, deterministic too).
+SEED_RTOL = 1e-6
+#: A pose binds an exact design when its norm is within this fraction of the target γ / (1 + ρ).
+EXACT_BINDING_RTOL = 1e-3
+#: Slack of the comparisons "no stiffer than LMI 2" and "no larger worst norm than LMI 2": the
+#: LMI 2 seed meets its gain limits only to the SDP solver's tolerance (measured: k = 1500.00001
+#: for k_max = 1500 on the 2-link min-γ problem), the exact design meets them exactly, and
+#: moving the seed onto them changes its norm by as much (8e-9 there).
+VS_LMI_RTOL = 1e-6
+#: Slack of the claim "gains within synthesis.gain_limits" (the exact design clips onto them).
+LIMITS_RTOL = 1e-9
+#: The fields of ``timing`` of an exact result: seconds (``total_s``, ``lmi_s`` for the LMI 2
+#: seed, ``exact_s`` for the optimisation and its per-pose tests, ``verify_s``) and counts
+#: (``n_solves`` SDPs of the seed; SLSQP ``iterations`` and ``evaluations`` of every pose's
+#: norm, of the design kept).
+EXACT_TIMING = ("total_s", "lmi_s", "exact_s", "verify_s", "n_solves", "iterations", "evaluations")
+
+
+def _bounds_of(spec: HinfSpec, n: int) -> Bounds:
+    return Bounds.resolve(gain_limits_of(spec, n), n)
+
+
+def _exact_solve(spec: HinfSpec, problem: Problem, seed: HinfDesign, objective: str):
+    """The exact design of ``spec`` from its LMI 2 ``seed`` (`impedance_synth.design.hinf.exact`).
+
+    Designed with the margins of `EXACT_MARGINS` in turn until every pose's bounded-real test
+    at the certified level decides (:func:`impedance_synth.analysis.bounded_real.pose_certificates`):
+    the test's resolution is set by the eigenvalues of H(γ) nearest the axis, whose distance
+    grows in proportion to the margin (measured on the iiwa 14 at γ = 10, in units of the
+    eigenvalues' error estimates: 21 with ρ = 1e-3 in continuous time; at 1 kHz 0.65 with
+    1e-3, 3.3 with 5e-3, 13 with 2e-2; over 50 poses around q*, 6.6 with 5e-2).  The
+    last design is returned whatever its test says (its claim then fails).  Deterministic:
+    verify's re-solve takes the same path.
+    """
+    n = problem.h_c.dim
+    h = sample_time_of(spec.synthesis.control_rate)
+    gamma = None if objective == "min_gamma" else float(spec.gamma)
+    for rho in EXACT_MARGINS:
+        ex = exact_design(problem.plants, gamma, seed.k, seed.b, objective=objective, limits=_bounds_of(spec, n),
+                          sample_time=h, margin=rho)
+        if all(c.holds for c in pose_certificates(problem.plants, ex.K, ex.gamma, sample_time=h)):
+            break
+    return ex
+
+
+def _seed_fields(problem: Problem, seed: HinfDesign, h: float | None) -> dict:
+    """What an exact result stores of its LMI 2 seed, the true norms by the analysis layer."""
+    out = {"k": seed.k.tolist(), "b": seed.b.tolist(), "gamma": float(seed.gamma), "scale": seed.scale,
+           "worst_hinf_norm": max(hinf_norm(P, seed.K) for P in problem.plants)}
+    if h is not None:
+        from impedance_synth.analysis.sampled import discrete_hinf_norm
+
+        out["worst_discrete_hinf_norm"] = max(discrete_hinf_norm(P, seed.K, h) for P in problem.plants)
+    return out
+
+
+def _exact_active_limits(k, b, bounds: Bounds) -> list[str]:
+    out = []
+    for name, v in (("k", k), ("b", b)):
+        for side in ("max", "min"):
+            lim = getattr(bounds, f"{name}_{side}")
+            if lim is None:
+                continue
+            for j, (x, l) in enumerate(zip(v, lim)):
+                if l > 0 and abs(x - l) <= ACTIVE_RTOL * l:
+                    out.append(f"{name}_{side}[{j + 1}]")
+    return out
+
+
+def exact_report(problem: Problem, k, b, gamma: float, *, sample_time: float | None, seed: dict | None = None,
+                 objective: str | None = None, bounds: Bounds | None = None):
+    """The independent verification of exact gains (a `GainReport` with more claims).
+
+    :func:`impedance_synth.analysis.certificates.verify_gains` (k, b > 0, stability, the true
+    norm of every pose against γ, passivity by Theorem 1), then every pose's bounded-real
+    test at γ (:func:`impedance_synth.analysis.bounded_real.pose_certificates`), the gain
+    limits met, and the comparison with the LMI 2 ``seed``: no stiffer (objective
+    "compliant") or no larger worst norm (objective "min_gamma").
+
+    Returns
+    -------
+    report : GainReport
+    certificates : list of BoundedRealCheck
+    """
+    plants = problem.plants
+    report = verify_gains(plants, k, b, gamma, sample_time=sample_time)
+    K = np.hstack([np.diag(k), np.diag(b)])
+    certs = pose_certificates(plants, K, gamma, sample_time=sample_time)
+    iw = int(np.nanargmin([c.axis_distance if math.isfinite(c.axis_distance) else -1.0 for c in certs]))
+    lab = plants[iw].label or f"pose {iw + 1}"
+    loop = "" if sample_time is None else f" (zero-order hold at {1.0 / sample_time:g} Hz)"
+    report.claims.append(Claim(
+        f"bounded-real certificate of every pose at γ{loop} (Hamiltonian test)", all(c.holds for c in certs),
+        f"smallest distance of an eigenvalue of H(γ = {gamma:.6g}) from the imaginary axis: "
+        f"{certs[iw].axis_distance:.3g} error estimates at {lab} (must exceed {HAMILTONIAN_SAFETY:g})",
+        id="pose_certificates"))
+    if bounds is not None and (bounds.k_max is not None or bounds.has_lower):
+        ok = True
+        for name, v in (("k", k), ("b", b)):
+            hi, lo = getattr(bounds, f"{name}_max"), getattr(bounds, f"{name}_min")
+            ok &= hi is None or bool(np.all(v <= np.asarray(hi) * (1 + LIMITS_RTOL)))
+            ok &= lo is None or bool(np.all(v >= np.asarray(lo) * (1 - LIMITS_RTOL)))
+        report.claims.append(Claim("gains within synthesis.gain_limits", ok,
+                                   f"k = {np.array2string(np.asarray(k), precision=6)}, "
+                                   f"b = {np.array2string(np.asarray(b), precision=6)}", id="gain_limits"))
+    if seed is not None and objective == "compliant":
+        s, s0 = scale_of(k, b, *_refs(bounds, len(k))), float(seed["scale"])
+        report.claims.append(Claim("no stiffer than the LMI 2 design (compliance scale)", bool(s <= s0 * (1 + VS_LMI_RTOL)),
+                                   f"s = {s:.6g} vs LMI 2 s = {s0:.6g} ({s0 / s:.3g} times softer)",
+                                   id="exact_vs_lmi"))
+    if seed is not None and objective == "min_gamma":
+        key = "worst_hinf_norm" if sample_time is None else "worst_discrete_hinf_norm"
+        w = float(np.max(report.norms if sample_time is None else report.discrete_norms))
+        w0 = float(seed[key])
+        report.claims.append(Claim("true worst norm no larger than the LMI 2 design's", bool(w <= w0 * (1 + VS_LMI_RTOL)),
+                                   f"{w:.6g} vs LMI 2 {w0:.6g}", id="exact_vs_lmi"))
+    return report, certs
+
+
+def _refs(bounds: Bounds | None, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """(k_ref, b_ref) of the compliance scale: the upper limits, else 1 in SI units."""
+    if bounds is not None and bounds.k_max is not None:
+        return np.asarray(bounds.k_max, float), np.asarray(bounds.b_max, float)
+    return np.ones(n), np.ones(n)
+
+
+def _exact_result(spec: HinfSpec, base_dir: Path | None, problem: Problem, k, b, objective: str, seed: dict,
+                  status: str, *, margin: float, solver: str, n_solves: int, timing: dict, t_start: float | None = None) -> HinfResult:
+    """The result of exact gains k, b: every number derived from them, the LMI 2 ``seed`` fields, the
+    optimiser's ``status``; ``solver``, ``n_solves`` and ``timing`` are provenance (with ``t_start``,
+    the ``perf_counter`` of the solve's start, ``total_s`` and ``verify_s`` are filled in)."""
+    k, b = np.asarray(k, dtype=float), np.asarray(b, dtype=float)
+    n = problem.h_c.dim
+    h = sample_time_of(spec.synthesis.control_rate)
+    bounds = _bounds_of(spec, n)
+    if objective == "min_gamma":
+        norms, _ = pose_norms(problem.plants, k, b, sample_time=h)
+        gamma = float(np.max(norms)) * (1.0 + margin)
+    else:
+        gamma = float(spec.gamma)
+    t0 = time.perf_counter()
+    report, certs = exact_report(problem, k, b, gamma, sample_time=h, seed=seed, objective=objective, bounds=bounds)
+    if t_start is not None:
+        timing = {**timing, "verify_s": time.perf_counter() - t0, "total_s": time.perf_counter() - t_start}
+    dnorms = report.discrete_norms
+    binding_norms = report.norms if h is None else dnorms
+    target = gamma / (1.0 + margin)
+    binding = [i for i, v in enumerate(binding_norms) if v >= (1.0 - EXACT_BINDING_RTOL) * target]
+    poses = []
+    for i, P in enumerate(problem.plants):
+        poses.append(PoseResult(
+            q=P.q.tolist(), z_c=P.z_c.tolist(), hinf_norm=float(report.norms[i]), label=P.label, lmi_max_eig=None,
+            cond_Jc=P.cond_Jc, spectral_radius=None if report.spectral_radii is None else float(report.spectral_radii[i]),
+            discrete_hinf_norm=None if dnorms is None else float(dnorms[i]), binding=i in binding))
+    k_ref, b_ref = _refs(bounds, n)
+    k_units, b_units = problem.units
+    K = np.hstack([np.diag(k), np.diag(b)])
+    return HinfResult(
+        name=spec.name, structure="diagonal", objective=objective, labels=problem.labels,
+        units={"k": k_units, "b": b_units}, k=k.tolist(), b=b.tolist(), K=K.tolist(), gamma=gamma,
+        gamma_requested=spec.gamma, status=status, solver=solver, poses=poses,
+        worst_hinf_norm=float(np.max(report.norms)), timing=timing, spec=spec.model_dump(mode="json"),
+        spec_dir=None if base_dir is None else str(base_dir), Q=None, L=None, margin=margin,
+        active_limits=_exact_active_limits(k, b, bounds), n_solves=n_solves,
+        verification=report.to_dict(), control_rate=spec.synthesis.control_rate,
+        worst_discrete_hinf_norm=None if dnorms is None else float(np.max(dnorms)),
+        warnings=spec_warnings(spec, problem), bound="exact", proves=certificate_text("exact", spec.synthesis.control_rate),
+        exact={"scale": scale_of(k, b, k_ref, b_ref) if objective == "compliant" else None,
+               "k_ref": k_ref.tolist(), "b_ref": b_ref.tolist(), "status": status, "seed": seed,
+               "certificates": [c.to_dict() for c in certs]},
+    )
+
+
+def _solve_exact(spec: HinfSpec, base_dir: Path | None, problem: Problem, seed: HinfDesign, objective: str,
+                 t0: float) -> HinfResult:
+    """solve for ``synthesis.bound: exact``: the LMI 2 ``seed`` (already solved), then the exact design."""
+    h = sample_time_of(spec.synthesis.control_rate)
+    t1 = time.perf_counter()
+    ex = _exact_solve(spec, problem, seed, objective)
+    timing = {"total_s": 0.0, "lmi_s": t1 - t0, "exact_s": time.perf_counter() - t1, "verify_s": 0.0, "n_solves": seed.n_solves,
+              "iterations": ex.iterations, "evaluations": ex.evaluations}
+    return _exact_result(spec, base_dir, problem, ex.k, ex.b, objective, _seed_fields(problem, seed, h), ex.status,
+                         margin=ex.margin, solver=seed.solver, n_solves=seed.n_solves, timing=timing, t_start=t0)
+
+
+def _check_exact_provenance(doc: dict) -> None:
+    solver = doc.get("solver")
+    if solver not in SOLVERS:
+        raise SpecError(f"result: solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
+    timing = doc.get("timing")
+    if not isinstance(timing, dict) or set(timing) != set(EXACT_TIMING):
+        raise SpecError(f"result: timing of an exact design must have exactly the fields {', '.join(EXACT_TIMING)}")
+    for key in ("total_s", "lmi_s", "exact_s", "verify_s"):
+        v = timing[key]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not v >= 0:
+            raise SpecError(f"result: timing.{key} must be a number of seconds >= 0, got {v!r}")
+    for where, v, low in (("n_solves", doc.get("n_solves"), 1), ("timing.n_solves", timing["n_solves"], 1),
+                          ("timing.iterations", timing["iterations"], 0),
+                          ("timing.evaluations", timing["evaluations"], 1)):
+        if isinstance(v, bool) or not isinstance(v, int) or v < low:
+            raise SpecError(f"result: {where} must be a whole number >= {low}, got {v!r}")
+    if doc["n_solves"] != timing["n_solves"]:
+        raise SpecError("result: n_solves and timing.n_solves must be equal (the SDPs of the LMI 2 seed)")
+    if doc.get("spec_dir") is not None and not isinstance(doc["spec_dir"], str):
+        raise SpecError("result: spec_dir must be a folder path or null")
+
+
+def _stored_gains(doc: dict, n: int) -> tuple[np.ndarray, np.ndarray]:
+    gains = _field(doc, "gains")
+    if not isinstance(gains, dict):
+        raise SpecError("result: gains must be a mapping")
+    out = []
+    for key in ("k", "b"):
+        try:
+            v = np.asarray(_field(gains, key, "result gains"), dtype=float)
+        except (TypeError, ValueError):
+            raise SpecError(f"result: gains.{key} must be a list of {n} numbers") from None
+        if v.shape != (n,) or not np.all(np.isfinite(v)):
+            raise SpecError(f"result: gains.{key} must be a list of {n} finite numbers")
+        out.append(v)
+    return out[0], out[1]
+
+
+def _verify_exact(doc: dict, spec: HinfSpec, problem: Problem, base: Path | None, gamma: float | None) -> Report:
+    """verify for ``synthesis.bound: exact`` (see `verify`)."""
+    _check_exact_provenance(doc)
+    n = problem.h_c.dim
+    k, b = _stored_gains(doc, n)
+    syn = spec.synthesis
+    objective = "min_gamma" if spec.gamma == "minimize" else syn.objective
+    h = sample_time_of(syn.control_rate)
+    kwargs = {} if syn.margin is None else {"margin": syn.margin}
+    key = json.dumps([doc["spec"], None if base is None else str(base)], sort_keys=True, default=str)
+    if key in _resolved:
+        _resolved.move_to_end(key)
+        seed, ex = _resolved[key]
+    else:
+        seed = synthesize(problem.plants, spec.gamma, structure="diagonal", objective=objective,
+                          limits=gain_limits_of(spec, n), solver=syn.solver, sample_time=h, **kwargs)
+        ex = _exact_solve(spec, problem, seed, objective)
+        if spec.robot.name != "urdf":  # a URDF file may change between two checks
+            _resolved[key] = (seed, ex)
+            while len(_resolved) > RESOLVED_CACHE_SIZE:
+                _resolved.popitem(last=False)
+    dev = max(float(np.max(np.abs(k - ex.k) / ex.k)), float(np.max(np.abs(b - ex.b) / ex.b)))
+    if not dev <= EXACT_GAINS_RTOL:
+        raise SpecError(f"result disagrees with its recomputation from the spec: gains.k, gains.b differ from the "
+                        f"exact design re-solved from the spec by {dev:.3g} (relative; allowed {EXACT_GAINS_RTOL:g})")
+    expected = _exact_result(spec, base, problem, k, b, objective, _seed_fields(problem, seed, h), ex.status,
+                             margin=ex.margin, solver=doc["solver"], n_solves=doc["n_solves"], timing=doc["timing"])
+    mismatches = compare_documents(doc, expected.to_dict(), skip=PROVENANCE, tolerances={"exact.seed": (SEED_RTOL, 0.0)})
+    if mismatches:
+        raise SpecError("result disagrees with its recomputation from the spec: " + mismatch_text(mismatches))
+    report, _ = exact_report(problem, k, b, expected.gamma if gamma is None else gamma, sample_time=h,
+                             seed=expected.exact["seed"], objective=objective, bounds=_bounds_of(spec, n))
+    return report

@@ -14,7 +14,9 @@ def print_hinf_result(result, console, *, title: str | None = None) -> None:
 
     ``title`` (default: the result's name, structure and objective) is shown literally.
     """
-    t = new_table(title or f"{result.name}: H∞ impedance design ({result.structure}, {result.objective})",
+    exact = getattr(result, "bound", "lmi") == "exact"
+    kind = f"{result.structure}, {result.objective}" + (", exact per-pose bound" if exact else "")
+    t = new_table(title or f"{result.name}: H∞ impedance design ({kind})",
                   ("coordinate", "stiffness k", "damping b"), left={"coordinate"})
     if result.k is not None:
         for i, lab in enumerate(result.labels):
@@ -24,15 +26,18 @@ def print_hinf_result(result, console, *, title: str | None = None) -> None:
         t.add_row("(full K, LMI 1)", f"‖K‖₂ = {fmt(float(np.linalg.norm(np.asarray(result.K), 2)), 5)}", "")
     console.print(t)
     rate = getattr(result, "control_rate", None)
+    last = "certificate (error estimates)" if exact else "max eig M̄"
     columns = ("pose", "q* (rad)", "H∞ norm" + (" (continuous)" if rate else ""),
-               *(("sampled ℓ2 gain", "spectral radius") if rate else ()), "γ bound", "max eig M̄")
-    p = new_table("L2 gain F_d → y: LMI bound and true H∞ norm per pose"
+               *(("sampled ℓ2 gain", "spectral radius") if rate else ()), "γ bound", last)
+    p = new_table(("L2 gain F_d → y: γ and true H∞ norm per pose, each pose certified on its own" if exact else
+                   "L2 gain F_d → y: LMI bound and true H∞ norm per pose")
                   + (f" (controller at {rate:g} Hz, zero-order hold)" if rate else ""), columns,
                   left={"pose", "q* (rad)"})
     for i, pose in enumerate(result.poses):
         sampled = [cell(pose.discrete_hinf_norm, 5), cell(pose.spectral_radius, 7)] if rate else []
+        tail = cell(result.exact["certificates"][i]["axis_distance"], 3) if exact else cell(pose.lmi_max_eig, 3)
         p.add_row(text(pose.label or str(i + 1)), text(fmt_vec(pose.q)), cell(pose.hinf_norm, 5), *sampled,
-                  cell(result.gamma, 5), cell(pose.lmi_max_eig, 3))
+                  cell(result.gamma, 5), tail)
     console.print(p)
     if not rate:
         console.print("[yellow]warning:[/] no synthesis.control_rate: certified for a continuous-time controller "
@@ -45,9 +50,24 @@ def print_hinf_result(result, console, *, title: str | None = None) -> None:
         f"worst H∞ norm {result.worst_hinf_norm:.6g}; active limits: {limits}; "
         f"verification: {claims_verdict(result.passed)}"
     )
+    proves = getattr(result, "proves", "")
+    if proves:
+        console.print(f"certificate: {text(proves)}")
+    if exact:
+        ex = result.exact
+        seed = ex["seed"]
+        line = (f"LMI 2 seed: γ bound {seed['gamma']:.6g}, worst H∞ norm {seed['worst_hinf_norm']:.6g}"
+                + (f", scale s {seed['scale']:.6g}" if seed.get("scale") is not None else ""))
+        if ex.get("scale") is not None:
+            line += f"; exact design: scale s {ex['scale']:.6g} ({seed['scale'] / ex['scale']:.3g} times softer)"
+        console.print(text(line + f"; optimisation {ex['status']}"))
     tm = result.timing
     names = ", ".join(pose.label or str(i + 1) for i, pose in enumerate(result.poses) if getattr(pose, "binding", False))
     if "working_set" in tm:
         console.print(f"binding poses: {text(names or 'none')}; working set {len(tm['working_set'])} of "
                       f"{len(result.poses)} poses after {tm.get('rounds', 1)} round(s)")
+    if exact:
+        console.print(f"time: {tm['total_s']:.3f} s total, {tm['lmi_s']:.3f} s for the LMI 2 seed ({tm['n_solves']} "
+                      f"solve(s)), {tm['exact_s']:.3f} s for the exact design ({tm['iterations']} iterations)")
+        return
     console.print(f"time: {tm['total_s']:.3f} s total, {tm['solver_s']:.3f} s in the solver ({tm['n_solves']} solve(s))")

@@ -16,7 +16,19 @@ from impedance_synth.core.claims import Claim
 from impedance_synth.core.jsonio import plain
 from impedance_synth.methods.base import Result
 
-__all__ = ["PoseResult", "HinfResult"]
+__all__ = ["PoseResult", "HinfResult", "certificate_text"]
+
+
+def certificate_text(bound: str, control_rate: float | None) -> str:
+    """What a result's certificate proves, for ``synthesis.bound`` and the control rate (Hz or None)."""
+    loop = ("the zero-order-hold loop at {:g} Hz".format(control_rate) if control_rate else
+            "the continuous-time loop")
+    if bound == "exact":
+        return (f"each pose's own bounded-real certificate (Hamiltonian test at γ) for {loop}: ‖F_d → y‖ < γ "
+                "at every pose's linearisation, each with a quadratic storage of its own; no storage common to "
+                "the poses")
+    return (f"one quadratic storage xᵀ Q⁻¹ x common to every pose's linearisation (LMI 2, eq. (8)) for {loop}: "
+            "‖F_d → y‖ < γ at every pose with the same storage")
 
 
 @dataclass
@@ -66,6 +78,18 @@ class HinfResult(Result):
     verification : dict or None
         The independent verification as the file stores it (``passed``, ``claims``, the
         certificate and gain checks); `claims` and `passed` are read from its claims.
+    bound : str
+        How γ is met (``synthesis.bound``): "lmi" (LMI 2's certificate Q, L) or "exact" (the
+        true norm of each pose, each with its own certificate; Q and L are None).
+    proves : str
+        What the certificate proves, in words (`certificate_text`).
+    exact : dict or None
+        ``bound: exact``: the compliance scale ``scale`` (objective "compliant") with its
+        references ``k_ref``, ``b_ref``; ``status`` of the optimisation ("seed", "optimised",
+        "safeguarded"); ``seed``, the LMI 2 design it started from (``k``, ``b``, its LMI
+        bound ``gamma``, ``scale`` and true ``worst_hinf_norm``); ``poses``, each pose's
+        bounded-real test at γ (``level``, ``max_pole_real``, ``axis_distance``, ``holds``,
+        :mod:`impedance_synth.analysis.bounded_real`).
     """
 
     method: ClassVar[str] = "hinf"
@@ -99,6 +123,12 @@ class HinfResult(Result):
     worst_discrete_hinf_norm: float | None = None
     #: Warnings about the spec (e.g. one scalar gain limit over coordinates of different units).
     warnings: list[str] = field(default_factory=list)
+    #: ``synthesis.bound``: "lmi" or "exact".
+    bound: str = "lmi"
+    #: What the certificate proves (`certificate_text`).
+    proves: str = ""
+    #: ``bound: exact``: scale, seed and per-pose certificates (see the class notes).
+    exact: dict | None = None
 
     @property
     def claims(self) -> list[Claim]:
@@ -126,12 +156,15 @@ class HinfResult(Result):
             "gamma_requested": self.gamma_requested,
             "labels": self.labels,
             "units": self.units,
-            "certificate": {"Q": self.Q, "L": self.L, "margin": self.margin},
+            "certificate": {"bound": self.bound, "Q": self.Q, "L": self.L, "margin": self.margin,
+                            "proves": self.proves},
             "active_limits": self.active_limits,
             "n_solves": self.n_solves,
             "warnings": self.warnings,
             "verification": self.verification,
         }
+        if self.exact is not None:
+            d["exact"] = self.exact
         return plain(d)
 
     def plot(self, ax=None, *, omega=None):

@@ -1,0 +1,579 @@
+"""Exact per-pose H∞ design of diagonal stiffness and damping (``synthesis.bound: exact``).
+
+LMI 2 (Larby & Forni §IV-C) makes the synthesis convex by asking for one storage ``xᵀ Q⁻¹ x``
+common to every pose's linearisation (7).  The bound it certifies is then conservative: its
+gains keep the true H∞ norm ``F_d → y`` of every pose well below γ.  Here the gains are chosen
+against the true norms instead:
+
+    find k, b > 0 (diagonal, eq. (3))  with  ‖G_i(k, b)‖∞ ≤ γ / (1 + ρ)  for every pose i,
+    G_i(s) = C_i (sI − A_i + B1_i [diag(k) diag(b)])⁻¹ B2_i                    (eq. (7), (7c))
+
+by nonsmooth local optimisation over ``x = (log k, log b)`` (positivity by the
+parametrisation), seeded by the LMI 2 design, in the manner of structured H∞ synthesis
+(Apkarian & Noll 2006; HIFOO, Burke et al. 2006): the max over poses is one smooth
+inequality per pose for scipy's SLSQP, and each pose's norm is differentiated through the
+singular vectors at its peak frequency (`peak_gradient`).  ρ = `EXACT_MARGIN` keeps the design
+strictly inside γ, so that a per-pose test at γ itself (the Hamiltonian of the bounded-real
+lemma, checked independently in :mod:`impedance_synth.analysis.bounded_real`) decides with room
+to spare.  Any k, b > 0 is passive (Larby & Forni, Theorem 1): no further condition is needed.
+
+Objectives, as for LMI 2 (:func:`impedance_synth.design.hinf.synthesize`):
+
+* ``feasibility`` — the LMI 2 gains themselves (they already meet γ; nothing to optimise);
+* ``compliant`` — minimise the scale s with ``k_j ≤ s k_ref_j``, ``b_j ≤ s b_ref_j``, where
+  ``(k_ref, b_ref) = (k_max, b_max)`` with gain limits (then s ≤ 1) and 1 in SI units without;
+  an epigraph in ``t = log s``;
+* ``min_gamma`` — minimise the worst true norm under the gain limits, an epigraph in
+  ``t = log γ``.
+
+The optimiser is deterministic (SLSQP from a deterministic seed), so a re-solve from the same
+spec returns the same gains.  After it stops, a safeguard makes the answer meet the target
+even where SLSQP stopped on a nonsmooth kink slightly outside it: the point on the segment (in
+log coordinates) from the optimiser's answer back to the seed that is nearest the answer and
+feasible, found by bisection (the seed is feasible).
+
+The peak-frequency routine (`peak_gain`) is written here, not taken from the analysis layer:
+it is the optimiser's inner loop, and the independent checks (SLICOT's ``ab13dd`` and the
+Hamiltonian test of the analysis layer) judge its answer.  With a control rate the norm is
+the ℓ2 gain of the zero-order-hold loop (:mod:`impedance_synth.design.sampled`), with the
+same gradient on the unit circle.
+
+Pure numpy and scipy.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.optimize
+
+from impedance_synth.core.errors import InputError
+from impedance_synth.design.sampled import zoh
+from impedance_synth.opspace.plant import LinearPlant
+
+__all__ = ["EXACT_MARGIN", "ExactDesign", "Peak", "exact_design", "peak_gain", "peak_gradient", "pose_norms",
+           "scale_of"]
+
+#: Relative margin ρ: the design meets ‖G_i‖∞ ≤ γ / (1 + ρ), its certificate is the test at γ.
+EXACT_MARGIN = 1e-3
+#: Relative accuracy of the peak gain (`peak_gain`).
+PEAK_RTOL = 1e-10
+#: SLSQP's stopping tolerance on the objective (t = log s or log γ: a relative change).
+OPT_FTOL = 1e-10
+#: SLSQP's iteration cap.
+OPT_MAXITER = 300
+#: Without gain limits, log k and log b are kept within these factors of the seed's gains
+#: (a finite box for the optimiser; not met on the problems shipped with the package).
+BOX_FACTORS = (1e-8, 1e4)
+#: Bisection steps of the safeguard (segment from the optimiser's answer back to the seed).
+SAFEGUARD_STEPS = 40
+#: Frequencies of the grid of the sampled-data peak search, per decade of θ (rad/sample).
+SAMPLED_GRID_PER_DECADE = 60
+#: The optimiser's answer replaces the seed only if it lowers the objective (log s or log γ) by
+#: more than this, i.e. makes s or γ smaller by a relative 1e-6: a smaller change is within the
+#: accuracy of the norms, and keeping the seed keeps "no worse than LMI 2" exact.
+IMPROVEMENT_MIN = 1e-6
+
+
+@dataclass(frozen=True)
+class Peak:
+    """The H∞ norm of one closed loop and where it is reached.
+
+    Attributes
+    ----------
+    norm : float
+        ``max_ω σ_max(G(jω))`` (continuous) or ``max_θ σ_max(G(e^{jθ}))`` (sampled), units of
+        y per unit of F_d; ``inf`` for an unstable loop.
+    omega : float
+        The peak frequency: rad/s (continuous) or rad/sample θ (sampled); NaN when unstable.
+    """
+
+    norm: float
+    omega: float
+
+
+def _check_rtol(rtol: float) -> float:
+    rtol = float(rtol)
+    if not (math.isfinite(rtol) and 0.0 < rtol < 1e-2):
+        raise InputError(f"rtol must be a number in (0, 0.01), got {rtol!r}")
+    return rtol
+
+
+def _sigma(A: np.ndarray, B: np.ndarray, C: np.ndarray, s: complex) -> float:
+    """σ_max(C (sI − A)⁻¹ B) at one complex point s."""
+    G = C @ np.linalg.solve(s * np.eye(A.shape[0]) - A, B)
+    return float(np.linalg.norm(G, 2))
+
+
+def peak_gain(A, B, C, *, rtol: float = PEAK_RTOL) -> Peak:
+    """H∞ norm and peak frequency of a continuous-time ``(A, B, C, 0)`` (Boyd–Balakrishnan).
+
+    A level γ lies below ‖G‖∞ iff the Hamiltonian ``H(γ) = [[A, BBᵀ/γ], [−CᵀC/γ, −Aᵀ]]`` has
+    eigenvalues ``jω`` on the imaginary axis, one for each frequency where a singular value of
+    ``G(jω)`` equals γ.  From a lower bound (σ_max at ω = 0 and at the poles' moduli and
+    imaginary parts) γ is raised to the largest σ_max at the midpoints of those frequencies
+    until ``H((1 + 2 rtol) γ)`` has none.
+
+    Parameters
+    ----------
+    A : array_like, shape (n, n)
+        Closed-loop state matrix, e.g. ``A − B1 K`` of eq. (7).
+    B : array_like, shape (n, m)
+    C : array_like, shape (p, n)
+    rtol : float
+        Relative accuracy of the norm.
+
+    Returns
+    -------
+    Peak
+        The norm and its frequency (rad/s); ``inf`` and NaN if A has an eigenvalue with
+        non-negative real part.
+
+    References
+    ----------
+    S. Boyd and V. Balakrishnan, Systems & Control Letters 15 (1990); N. A. Bruinsma and
+    M. Steinbuch, Systems & Control Letters 14 (1990).
+    """
+    A, B, C = (np.asarray(X, dtype=float) for X in (A, B, C))
+    rtol = _check_rtol(rtol)
+    poles = np.linalg.eigvals(A)
+    if np.any(poles.real >= 0.0):
+        return Peak(math.inf, math.nan)
+    cands = np.unique(np.concatenate([[0.0], np.abs(poles), np.abs(poles.imag)]))
+    vals = [_sigma(A, B, C, 1j * w) for w in cands]
+    i = int(np.argmax(vals))
+    glb, w_best = vals[i], float(cands[i])
+    if glb == 0.0:
+        return Peak(0.0, 0.0)
+    BB, CC = B @ B.T, C.T @ C
+    for _ in range(100):
+        g = (1.0 + 2.0 * rtol) * glb
+        H = np.block([[A, BB / g], [-CC / g, -A.T]])
+        ev = np.linalg.eigvals(H)
+        on_axis = np.abs(ev.real) <= 1e-6 * (np.abs(ev) + 1e-6 * np.linalg.norm(H, 1))
+        w = np.unique(np.abs(ev[on_axis].imag))
+        if w.size == 0:
+            break
+        mids = 0.5 * (w[:-1] + w[1:]) if w.size > 1 else w
+        vals = [_sigma(A, B, C, 1j * x) for x in mids]
+        j = int(np.argmax(vals))
+        if vals[j] <= glb * (1.0 + rtol):
+            break  # no progress: glb is within rtol of the peak
+        glb, w_best = vals[j], float(mids[j])
+    return Peak(glb, w_best)
+
+
+def _sampled_peak(Phi: np.ndarray, G2: np.ndarray, C: np.ndarray, *, rtol: float = PEAK_RTOL) -> Peak:
+    """ℓ2 gain and peak angle θ (rad/sample) of ``x⁺ = Φ x + Γ2 u, y = C x``.
+
+    A logarithmic grid of θ in (0, π] (`SAMPLED_GRID_PER_DECADE` per decade from 1e-6, with
+    θ = 0 and the poles' angles) evaluated through one eigendecomposition of Φ, then the three
+    best local maxima refined by a bounded scalar search.  A grid method: the design's answer is
+    judged by SLICOT's discrete norm in the analysis layer.
+    """
+    lam, V = np.linalg.eig(Phi)
+    if np.any(np.abs(lam) >= 1.0):
+        return Peak(math.inf, math.nan)
+    n_dec = 6
+    theta = np.concatenate([[0.0], np.pi * np.logspace(-n_dec, 0, n_dec * SAMPLED_GRID_PER_DECADE + 1),
+                            np.abs(np.angle(lam))])
+    theta = np.unique(np.clip(theta, 0.0, np.pi))
+    try:
+        Vi_B = np.linalg.solve(V, G2.astype(complex))
+        CV = C @ V
+        z = np.exp(1j * theta)
+        Gs = np.einsum("pk,wk,km->wpm", CV, 1.0 / (z[:, None] - lam[None, :]), Vi_B)
+        sig = np.linalg.norm(Gs, 2, axis=(1, 2))
+    except np.linalg.LinAlgError:
+        sig = np.array([_sigma(Phi, G2, C, np.exp(1j * t)) for t in theta])
+    best = Peak(float(sig[np.argmax(sig)]), float(theta[np.argmax(sig)]))
+    # local maxima of the grid, best first
+    interior = [i for i in range(len(theta)) if (i == 0 or sig[i] >= sig[i - 1]) and
+                (i == len(theta) - 1 or sig[i] >= sig[i + 1])]
+    for i in sorted(interior, key=lambda i: -sig[i])[:3]:
+        lo, hi = theta[max(i - 1, 0)], theta[min(i + 1, len(theta) - 1)]
+        if hi <= lo:
+            continue
+        res = scipy.optimize.minimize_scalar(lambda t: -_sigma(Phi, G2, C, np.exp(1j * t)), bounds=(lo, hi),
+                                             method="bounded", options={"xatol": rtol * max(hi, 1e-12)})
+        if -res.fun > best.norm:
+            best = Peak(float(-res.fun), float(res.x))
+    return best
+
+
+def _gains_matrix(k: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.hstack([np.diag(k), np.diag(b)])
+
+
+@dataclass(frozen=True)
+class _Loop:
+    """One pose's open loop in the form the norm is taken of: ``(A, B1, B2, C)`` and the kind."""
+
+    A: np.ndarray
+    B1: np.ndarray
+    B2: np.ndarray
+    C: np.ndarray
+    sampled: bool
+
+
+def _loop_of(plant: LinearPlant, h: float | None) -> _Loop:
+    if h is None:
+        return _Loop(plant.A, plant.B1, plant.B2, plant.C, False)
+    sp = zoh(plant, h)
+    return _Loop(sp.Phi, sp.G1, sp.G2, sp.C, True)
+
+
+def _peak_of(loop: _Loop, k, b) -> Peak:
+    Acl = loop.A - loop.B1 @ _gains_matrix(k, b)
+    return _sampled_peak(Acl, loop.B2, loop.C) if loop.sampled else peak_gain(Acl, loop.B2, loop.C)
+
+
+def _gradient_at(loop: _Loop, k, b, omega: float) -> tuple[float, np.ndarray, np.ndarray]:
+    """σ_max at the peak and its derivatives with respect to k and b (see `peak_gradient`)."""
+    n = len(k)
+    Acl = loop.A - loop.B1 @ _gains_matrix(k, b)
+    s = np.exp(1j * omega) if loop.sampled else 1j * omega
+    R_B2 = np.linalg.solve(s * np.eye(2 * n) - Acl, loop.B2)
+    G = loop.C @ R_B2
+    U, S, Vh = np.linalg.svd(G)
+    u, v = U[:, 0], Vh[0].conj()
+    # a = uᴴ C R B1 (a row of N), c = R B2 v (a column of 2N): dσ = −Re(a dK c)
+    a = np.linalg.solve((s * np.eye(2 * n) - Acl).T, loop.C.T @ u.conj()) @ loop.B1
+    c = R_B2 @ v
+    dk = -np.real(a * c[:n])
+    db = -np.real(a * c[n:])
+    return float(S[0]), dk, db
+
+
+def peak_gradient(plant: LinearPlant, k, b, *, sample_time: float | None = None) -> tuple[float, np.ndarray, np.ndarray]:
+    """‖G(k, b)‖∞ of one pose and its gradient with respect to the gains.
+
+    With ``A_cl = A − B1 K``, ``K = [diag(k) diag(b)]`` and ``R = (sI − A_cl)⁻¹`` at the peak
+    ``s* = jω*`` (sampled: ``e^{jθ*}`` with Φ, Γ1, Γ2 for A, B1, B2), the derivative of the
+    largest singular value of ``G = C R B2`` with left and right singular vectors u, v is
+
+        ∂σ/∂K_ij = −Re(a_i c_j),   a = uᴴ C R B1,   c = R B2 v,
+
+    (``dG = −C R B1 dK R B2``); the peak frequency's own motion does not enter at a stationary
+    peak (envelope theorem).  The gradient exists where σ_max is simple and reached at one
+    frequency; elsewhere this is one element of the Clarke subdifferential.
+
+    Parameters
+    ----------
+    plant : LinearPlant
+        Linearisation at a pose, eq. (7).
+    k, b : array_like, shape (N,)
+        Stiffness (N/m or N·m/rad) and damping (N·s/m or N·m·s/rad), > 0.
+    sample_time : float, optional
+        Sample time h (s) of a zero-order-hold controller; None: continuous time.
+
+    Returns
+    -------
+    norm : float
+        The norm (y per unit F_d); ``inf`` if the loop is unstable.
+    dk, db : ndarray, shape (N,)
+        ``∂‖G‖∞/∂k`` and ``∂‖G‖∞/∂b`` (NaN if unstable).
+    """
+    k, b = _gains("k", k, plant.n), _gains("b", b, plant.n)
+    loop = _loop_of(plant, sample_time)
+    pk = _peak_of(loop, k, b)
+    if not math.isfinite(pk.norm):
+        return math.inf, np.full(plant.n, math.nan), np.full(plant.n, math.nan)
+    sig, dk, db = _gradient_at(loop, k, b, pk.omega)
+    return max(sig, pk.norm), dk, db
+
+
+def pose_norms(plants: Sequence[LinearPlant], k, b, *, sample_time: float | None = None
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """Every pose's norm and peak frequency as the optimiser computes them (`peak_gain`).
+
+    The same numbers, bit for bit, as those `exact_design` bases its answer on (its γ for
+    objective "min_gamma" is ``max(norms) · (1 + margin)``).
+
+    Returns
+    -------
+    norms : ndarray, shape (n_poses,)
+    omegas : ndarray, shape (n_poses,)
+        rad/s (sampled: rad/sample).
+    """
+    plants = list(plants)
+    n = plants[0].n
+    k, b = _gains("k", k, n), _gains("b", b, n)
+    ev = _Evaluator([_loop_of(P, sample_time) for P in plants], n)
+    norms, _, om = ev.at(k, b)
+    return norms, om
+
+
+def _gains(name: str, v, n: int) -> np.ndarray:
+    a = np.asarray(v, dtype=float)
+    if a.shape != (n,) or not np.all(np.isfinite(a)) or not np.all(a > 0):
+        raise InputError(f"{name} must be {n} finite numbers > 0, got {np.asarray(v).tolist()!r}")
+    return a
+
+
+def scale_of(k, b, k_ref, b_ref) -> float:
+    """The compliance scale ``s = max_j max(k_j / k_ref_j, b_j / b_ref_j)`` (objective "compliant")."""
+    return float(max(np.max(np.asarray(k) / np.asarray(k_ref)), np.max(np.asarray(b) / np.asarray(b_ref))))
+
+
+@dataclass
+class ExactDesign:
+    """Outcome of `exact_design`: gains that meet γ at every pose's true norm.
+
+    Attributes
+    ----------
+    objective : str
+        "feasibility", "compliant" or "min_gamma".
+    k, b : ndarray, shape (N,)
+        Stiffness (N/m or N·m/rad) and damping (N·s/m or N·m·s/rad), > 0.
+    K : ndarray, shape (N, 2N)
+        ``[diag(k) diag(b)]``.
+    gamma : float
+        The bound met: the γ asked for, or (objective "min_gamma") the smallest worst norm
+        found times ``1 + margin``.  The per-pose certificate is the test at this level.
+    gamma_requested : float or None
+    norms : ndarray, shape (n_poses,)
+        Each pose's norm by `peak_gain` (the optimiser's own; the analysis layer recomputes it).
+    peak_omega : ndarray, shape (n_poses,)
+        Each pose's peak frequency, rad/s (sampled: rad/sample).
+    scale : float or None
+        Objective "compliant": s of the answer (`scale_of`).
+    k_ref, b_ref : ndarray, shape (N,)
+        The references of the scale.
+    margin : float
+        ρ: the design meets ``‖G_i‖∞ ≤ γ / (1 + ρ)`` (objectives "feasibility" and "compliant"
+        take the LMI 2 gains as they are when nothing better is found).
+    status : str
+        "seed" (the LMI 2 gains returned), "optimised" or "safeguarded" (the optimiser's answer
+        moved back towards the seed to meet the target).
+    message : str
+        SLSQP's message (empty for "feasibility").
+    iterations, evaluations : int
+        SLSQP iterations and evaluations of every pose's norm.
+    solve_time : float
+        Seconds in the optimisation.
+    sample_time : float or None
+    """
+
+    objective: str
+    k: np.ndarray
+    b: np.ndarray
+    K: np.ndarray
+    gamma: float
+    gamma_requested: float | None
+    norms: np.ndarray
+    peak_omega: np.ndarray
+    scale: float | None
+    k_ref: np.ndarray
+    b_ref: np.ndarray
+    margin: float
+    status: str
+    message: str = ""
+    iterations: int = 0
+    evaluations: int = 0
+    solve_time: float = 0.0
+    sample_time: float | None = None
+
+
+class _Evaluator:
+    """Every pose's norm and gradient at x = (log k, log b), cached by x."""
+
+    def __init__(self, loops: list[_Loop], n: int):
+        self.loops, self.n = loops, n
+        self.evaluations = 0
+        self._key = None
+        self._val = None
+
+    def __call__(self, x: np.ndarray):
+        return self.at(np.exp(x[: self.n]), np.exp(x[self.n: 2 * self.n]))
+
+    def at(self, k: np.ndarray, b: np.ndarray):
+        """(norms, gradients of log σ_i in (log k, log b), peak frequencies) at the gains k, b."""
+        key = k.tobytes() + b.tobytes()
+        if key != self._key:
+            norms, grads, omegas = [], [], []
+            for loop in self.loops:
+                pk = _peak_of(loop, k, b)
+                if not math.isfinite(pk.norm):
+                    norms.append(math.inf)
+                    grads.append(np.zeros(2 * self.n))
+                    omegas.append(math.nan)
+                    continue
+                sig, dk, db = _gradient_at(loop, k, b, pk.omega)
+                s = max(sig, pk.norm)
+                norms.append(s)
+                grads.append(np.concatenate([dk * k, db * b]) / s)  # ∂ log σ / ∂ (log k, log b)
+                omegas.append(pk.omega)
+            self.evaluations += 1
+            self._key, self._val = key, (np.array(norms), np.array(grads), np.array(omegas))
+        return self._val
+
+
+def _box(n, k0, b0, limits) -> list[tuple[float | None, float | None]]:
+    """Bounds on (log k, log b): the gain limits, else `BOX_FACTORS` around the seed."""
+    lo_f, hi_f = BOX_FACTORS
+    out = []
+    for name, g0 in (("k", k0), ("b", b0)):
+        gmax = None if limits is None else getattr(limits, f"{name}_max")
+        gmin = None if limits is None else getattr(limits, f"{name}_min")
+        for j in range(n):
+            hi = math.log(gmax[j]) if gmax is not None else math.log(g0[j] * hi_f)
+            lo = math.log(gmin[j]) if gmin is not None and gmin[j] > 0 else math.log(g0[j] * lo_f)
+            out.append((min(lo, hi), hi))
+    return out
+
+
+def exact_design(
+    plants: Sequence[LinearPlant],
+    gamma: float | None,
+    k0,
+    b0,
+    *,
+    objective: str,
+    limits=None,
+    sample_time: float | None = None,
+    margin: float = EXACT_MARGIN,
+) -> ExactDesign:
+    """Diagonal k, b > 0 with every pose's true H∞ norm F_d → y within γ, seeded by LMI 2.
+
+    Parameters
+    ----------
+    plants : sequence of LinearPlant
+        The linearisations P_i of eq. (7), equal dimensions.
+    gamma : float or None
+        The bound γ > 0; None for objective "min_gamma".
+    k0, b0 : array_like, shape (N,)
+        The seed: the LMI 2 gains of the same task (they meet γ).
+    objective : {"feasibility", "compliant", "min_gamma"}
+        See the module notes.
+    limits : object, optional
+        Gain limits resolved per coordinate (``k_max, b_max, k_min, b_min``: arrays of N or
+        None, as :class:`impedance_synth.design.hinf.limits.Bounds`).  Imposed exactly, as
+        bounds on log k and log b.
+    sample_time : float, optional
+        Sample time h (s): the norms are the ℓ2 gains of the zero-order-hold loops.
+    margin : float
+        ρ > 0 (`EXACT_MARGIN`).
+
+    Returns
+    -------
+    ExactDesign
+
+    Raises
+    ------
+    InputError
+        Bad objective, γ, seed or margin, or a seed that does not meet the target (the LMI 2
+        gains of the same task always do).
+    """
+    plants = list(plants)
+    if not plants:
+        raise InputError("plants must hold at least one LinearPlant, got an empty sequence")
+    n = plants[0].n
+    k0, b0 = _gains("k0", k0, n), _gains("b0", b0, n)
+    if objective not in ("feasibility", "compliant", "min_gamma"):
+        raise InputError(f"objective must be feasibility, compliant or min_gamma, got {objective!r}")
+    if (gamma is None) != (objective == "min_gamma"):
+        raise InputError("gamma must be None exactly for objective 'min_gamma'")
+    margin = float(margin)
+    if not (math.isfinite(margin) and 0.0 < margin < 0.1):
+        raise InputError(f"margin must be a number in (0, 0.1), got {margin!r}")
+    if limits is not None and getattr(limits, "k_max", None) is not None:
+        k_ref, b_ref = np.asarray(limits.k_max, float), np.asarray(limits.b_max, float)
+    else:
+        k_ref, b_ref = np.ones(n), np.ones(n)
+    t0 = time.perf_counter()
+    loops = [_loop_of(P, sample_time) for P in plants]
+    ev = _Evaluator(loops, n)
+    x0 = np.log(np.concatenate([k0, b0]))
+    norms0, _, om0 = ev(x0)
+    if not np.all(np.isfinite(norms0)):
+        raise InputError("the seed gains do not stabilise every pose")
+    target = None if gamma is None else float(gamma) / (1.0 + margin)
+
+    def finish(x, status, message="", iterations=0):
+        # the seed's own numbers where x is the seed (exp(log k) may differ from k in the last bit)
+        k, b = (k0, b0) if np.array_equal(x, x0) else (np.exp(x[:n]), np.exp(x[n:2 * n]))
+        norms, _, om = ev.at(k, b)
+        g = float(gamma) if gamma is not None else float(np.max(norms)) * (1.0 + margin)
+        return ExactDesign(
+            objective=objective, k=k, b=b, K=_gains_matrix(k, b), gamma=g,
+            gamma_requested=None if gamma is None else float(gamma), norms=norms, peak_omega=om,
+            scale=scale_of(k, b, k_ref, b_ref) if objective == "compliant" else None, k_ref=k_ref, b_ref=b_ref,
+            margin=margin, status=status, message=message, iterations=iterations, evaluations=ev.evaluations,
+            solve_time=time.perf_counter() - t0, sample_time=sample_time,
+        )
+
+    if objective == "feasibility":
+        return finish(x0, "seed")
+
+    box = _box(n, k0, b0, limits)
+    lo = np.array([b_[0] for b_ in box])
+    hi = np.array([b_[1] for b_ in box])
+    x0c = np.clip(x0, lo, hi)
+    log_ref = np.log(np.concatenate([k_ref, b_ref]))
+    if objective == "compliant":
+        t_start = float(np.max(x0c - log_ref))
+
+        def objective_of(x):  # the scale of the gains, log s
+            return float(np.max(x - log_ref))
+
+        def pose_cons(z):  # log target − log σ_i ≥ 0
+            norms, _, _ = ev(z[:2 * n])
+            return math.log(target) - np.log(norms)
+
+        def pose_jac(z):
+            _, grads, _ = ev(z[:2 * n])
+            return np.hstack([-grads, np.zeros((len(loops), 1))])
+    else:
+        t_start = float(np.log(np.max(norms0)))
+
+        def objective_of(x):
+            return float(np.log(np.max(ev(x)[0])))
+
+        def pose_cons(z):  # t − log σ_i ≥ 0
+            norms, _, _ = ev(z[:2 * n])
+            return z[-1] - np.log(norms)
+
+        def pose_jac(z):
+            _, grads, _ = ev(z[:2 * n])
+            return np.hstack([-grads, np.ones((len(loops), 1))])
+
+    cons = [{"type": "ineq", "fun": pose_cons, "jac": pose_jac}]
+    if objective == "compliant":
+        # t − (x_j − log ref_j) ≥ 0: the scale bounds every gain
+        Jl = np.hstack([-np.eye(2 * n), np.ones((2 * n, 1))])
+        cons.append({"type": "ineq", "fun": lambda z: z[-1] - (z[:2 * n] - log_ref), "jac": lambda z: Jl})
+    z0 = np.concatenate([x0c, [t_start]])
+    with np.errstate(all="ignore"):
+        res = scipy.optimize.minimize(
+            lambda z: z[-1], z0, jac=lambda z: np.concatenate([np.zeros(2 * n), [1.0]]), method="SLSQP",
+            bounds=box + [(None, None)], constraints=cons, options={"maxiter": OPT_MAXITER, "ftol": OPT_FTOL},
+        )
+    x = np.clip(res.x[:2 * n], lo, hi)
+
+    def feasible(x):
+        norms = ev(x)[0]
+        return bool(np.all(np.isfinite(norms))) and (target is None or bool(np.max(norms) <= target))
+
+    seed_ok = feasible(x0c)
+    status = "optimised"
+    if not feasible(x):
+        if not seed_ok:
+            return finish(x0, "seed", str(res.message), int(res.nit))
+        # bisection on the segment x + λ (x0c − x): the feasible point nearest x
+        lo_l, hi_l = 0.0, 1.0
+        for _ in range(SAFEGUARD_STEPS):
+            mid = 0.5 * (lo_l + hi_l)
+            if feasible(x + mid * (x0c - x)):
+                hi_l = mid
+            else:
+                lo_l = mid
+        x = x + hi_l * (x0c - x)
+        status = "safeguarded"
+    if seed_ok and objective_of(x) > objective_of(x0c) - IMPROVEMENT_MIN:
+        return finish(x0c, "seed", str(res.message), int(res.nit))
+    return finish(x, status, str(res.message), int(res.nit))

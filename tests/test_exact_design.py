@@ -1,0 +1,341 @@
+"""The exact per-pose H∞ design (``synthesis.bound: exact``): gradient, targets, verify, tampering.
+
+Reference values come from outside the optimiser: the norms from the analysis layer's SLICOT
+routine and its Boyd–Balakrishnan bisection (`impedance_synth.analysis.hinf_norm`), the
+gradient from central finite differences of those norms, the 2-link y-stiffness from the static
+gain W1/k (Larby & Forni §V-A weights), and the iiwa benchmark from a bisection, in this file,
+on one common factor applied to the LMI 2 gains.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import time
+import warnings
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from impedance_synth.analysis.bounded_real import bilinear, hamiltonian_test, pose_certificates
+from impedance_synth.analysis.hinf_norm import hinf_norm, hinf_norm_hamiltonian, system_hinf_norm
+from impedance_synth.analysis.sampled import discrete_hinf_norm, discretize
+from impedance_synth.cli.app import app
+from impedance_synth.core.errors import InputError, SpecError
+from impedance_synth.design.hinf.exact import exact_design, peak_gain, peak_gradient, scale_of
+from impedance_synth.methods.build import build_problem
+from impedance_synth.methods.hinf import PROVENANCE, solve, verify
+from impedance_synth.methods.hinf.compare import compare
+from impedance_synth.methods.schema import load_spec, parse_spec
+from paths import PROBLEMS
+from tamper import tampered
+
+SKIP = ("spec",) + tuple(sorted(PROVENANCE))
+
+
+def _spec(name: str, **synthesis) -> tuple[dict, object]:
+    spec, base = load_spec(PROBLEMS / name)
+    data = spec.model_dump(mode="json")
+    data["synthesis"].update(synthesis)
+    return data, base
+
+
+def _solve(name: str, **synthesis):
+    data, base = _spec(name, **synthesis)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return solve(data, base)
+
+
+def _claim(result, start: str):
+    """The stored claim of a result whose name starts with ``start`` (stored claims keep no id)."""
+    return next(c for c in result.claims if c.name.startswith(start))
+
+
+def _doc(result) -> dict:
+    return json.loads(json.dumps(result.to_dict()))
+
+
+@pytest.fixture(scope="module")
+def two_link_plants():
+    data, base = _spec("larby_two_link_gamma0p1.yaml")
+    return build_problem(parse_spec(data), base).plants
+
+
+@pytest.fixture(scope="module")
+def iiwa_plants():
+    data, base = _spec("larby_iiwa14_gamma10.yaml")
+    return build_problem(parse_spec(data), base).plants
+
+
+@pytest.fixture(scope="module")
+def two_link_exact():
+    return _solve("larby_two_link_gamma0p1.yaml", bound="exact", objective="compliant")
+
+
+@pytest.fixture(scope="module")
+def two_link_lmi():
+    return _solve("larby_two_link_gamma0p1.yaml", objective="compliant")
+
+
+@pytest.fixture(scope="module")
+def iiwa_both():
+    return (_solve("larby_iiwa14_gamma10.yaml", objective="compliant"),
+            _solve("larby_iiwa14_gamma10.yaml", bound="exact", objective="compliant"))
+
+
+# ----------------------------------------------------------------------------- the norm and its gradient
+def _fd_gradient(norm, k, b, rel=1e-6):
+    """Central differences of ``norm(k, b)`` in each k_i and b_i."""
+    out = []
+    for which in (0, 1):
+        g = np.zeros(len(k))
+        for i in range(len(k)):
+            kk, bb = k.copy(), b.copy()
+            x = (kk, bb)[which]
+            h = rel * x[i]
+            x[i] += h
+            up = norm(kk, bb)
+            x[i] -= 2 * h
+            g[i] = (up - norm(kk, bb)) / (2 * h)
+        out.append(g)
+    return out
+
+
+@pytest.mark.parametrize("k, b", [
+    ([50.0, 80.0], [3.0, 4.0]),        # lightly damped: the peak is a resonance
+    ([100.0, 150.0], [60.0, 90.0]),    # overdamped: the peak is at ω = 0 (static gain)
+])
+def test_gradient_matches_finite_differences_two_link(two_link_plants, k, b):
+    k, b = np.array(k), np.array(b)
+    for P in two_link_plants:
+        norm, dk, db = peak_gradient(P, k, b)
+        assert norm == pytest.approx(hinf_norm(P, np.hstack([np.diag(k), np.diag(b)])), rel=1e-8)
+        fk, fb = _fd_gradient(lambda kk, bb: hinf_norm(P, np.hstack([np.diag(kk), np.diag(bb)])), k, b)
+        scale = max(np.max(np.abs(fk)), np.max(np.abs(fb)))
+        np.testing.assert_allclose(dk, fk, rtol=1e-4, atol=1e-6 * scale)
+        np.testing.assert_allclose(db, fb, rtol=1e-4, atol=1e-6 * scale)
+
+
+def test_gradient_matches_finite_differences_iiwa(iiwa_plants):
+    P = iiwa_plants[0]
+    k = np.array([300.0, 200.0, 250.0, 50.0, 20.0, 100.0, 5.0])
+    b = np.array([40.0, 30.0, 35.0, 20.0, 2.0, 10.0, 0.5])
+    norm, dk, db = peak_gradient(P, k, b)
+    fk, fb = _fd_gradient(lambda kk, bb: hinf_norm(P, np.hstack([np.diag(kk), np.diag(bb)])), k, b)
+    scale = max(np.max(np.abs(fk)), np.max(np.abs(fb)))
+    np.testing.assert_allclose(dk, fk, rtol=1e-3, atol=1e-5 * scale)
+    np.testing.assert_allclose(db, fb, rtol=1e-3, atol=1e-5 * scale)
+
+
+def test_sampled_gradient_matches_finite_differences(two_link_plants):
+    h = 1e-3
+    P = two_link_plants[1]
+    k, b = np.array([50.0, 80.0]), np.array([3.0, 4.0])
+    norm, dk, db = peak_gradient(P, k, b, sample_time=h)
+    f = lambda kk, bb: discrete_hinf_norm(P, np.hstack([np.diag(kk), np.diag(bb)]), h)  # noqa: E731
+    assert norm == pytest.approx(f(k, b), rel=1e-7)
+    fk, fb = _fd_gradient(f, k, b)
+    scale = max(np.max(np.abs(fk)), np.max(np.abs(fb)))
+    np.testing.assert_allclose(dk, fk, rtol=1e-3, atol=1e-5 * scale)
+    np.testing.assert_allclose(db, fb, rtol=1e-3, atol=1e-5 * scale)
+
+
+def test_peak_gain_agrees_with_slicot_and_the_analysis_bisection():
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        n, m, p = 6, 2, 3
+        A = rng.normal(size=(n, n))
+        A -= (np.max(np.linalg.eigvals(A).real) + rng.uniform(0.05, 1.0)) * np.eye(n)
+        B, C = rng.normal(size=(n, m)), rng.normal(size=(p, n))
+        pk = peak_gain(A, B, C)
+        assert pk.norm == pytest.approx(system_hinf_norm(A, B, C), rel=1e-8)
+        assert pk.norm == pytest.approx(hinf_norm_hamiltonian(A, B, C), rel=1e-6)
+        G = C @ np.linalg.solve(1j * pk.omega * np.eye(n) - A, B)
+        assert np.linalg.norm(G, 2) == pytest.approx(pk.norm, rel=1e-12)  # the frequency is where it is reached
+    assert math.isinf(peak_gain(np.eye(2), np.ones((2, 1)), np.ones((1, 2))).norm)
+
+
+# ----------------------------------------------------------------------------- the per-pose certificate
+def test_hamiltonian_test_decides_either_side_of_the_norm():
+    rng = np.random.default_rng(5)
+    A = rng.normal(size=(5, 5))
+    A -= (np.max(np.linalg.eigvals(A).real) + 0.3) * np.eye(5)
+    B, C = rng.normal(size=(5, 2)), rng.normal(size=(2, 5))
+    g = system_hinf_norm(A, B, C)
+    assert hamiltonian_test(A, B, C, level=1.01 * g).holds
+    assert not hamiltonian_test(A, B, C, level=0.99 * g).holds
+    assert not hamiltonian_test(A + 2.0 * np.abs(np.max(np.linalg.eigvals(A).real)) * np.eye(5) + np.eye(5), B, C,
+                                level=1e6).holds  # unstable
+
+
+def test_bilinear_map_keeps_the_sampled_norm(two_link_plants):
+    h = 1e-3
+    K = np.hstack([np.diag([50.0, 80.0]), np.diag([3.0, 4.0])])
+    for P in two_link_plants:
+        sysd = discretize(P, K, h)
+        Ac, Bc, Cc, Dc = bilinear(sysd.A, sysd.B, sysd.C)
+        assert hinf_norm_hamiltonian(Ac, Bc, Cc, Dc) == pytest.approx(discrete_hinf_norm(P, K, h), rel=1e-6)
+
+
+# ----------------------------------------------------------------------------- targets
+def test_two_link_compliant_no_worse_than_lmi(two_link_exact, two_link_lmi, two_link_plants):
+    ex, lmi = two_link_exact, two_link_lmi
+    assert ex.passed and ex.bound == "exact" and ex.Q is None
+    s_ex, s_lmi = scale_of(ex.k, ex.b, [1, 1], [1, 1]), scale_of(lmi.k, lmi.b, [1, 1], [1, 1])
+    assert s_ex <= s_lmi
+    K = np.array(ex.K)
+    norms = [hinf_norm_hamiltonian(P.A - P.B1 @ K, P.B2, P.C) for P in two_link_plants]
+    assert max(norms) <= 0.1
+    # the y-coordinate is bound by the static gain W1_y / k_y = 10 / k_y ≤ γ = 0.1: k_y ≥ 100 N/m
+    assert 100.0 <= ex.k[1] <= 100.0 * 1.01
+    assert np.all(np.array(ex.k) > 0) and np.all(np.array(ex.b) > 0)
+
+
+def test_iiwa_compliant_is_50_times_softer(iiwa_both, iiwa_plants):
+    lmi, ex = iiwa_both
+    assert lmi.passed and ex.passed
+    ones = np.ones(7)
+    s_lmi, s_ex = scale_of(lmi.k, lmi.b, ones, ones), scale_of(ex.k, ex.b, ones, ones)
+    assert s_ex * 50.0 <= s_lmi
+    P = iiwa_plants[0]
+    K = np.array(ex.K)
+    assert hinf_norm_hamiltonian(P.A - P.B1 @ K, P.B2, P.C) <= 10.0
+    assert pose_certificates(iiwa_plants, K, 10.0)[0].holds
+    # at least as soft as the softest common factor c on LMI 2's own gains (bisection on c)
+    Klmi = np.array(lmi.K)
+    lo, hi = 1e-6, 1.0
+    for _ in range(60):
+        c = math.sqrt(lo * hi)
+        lo, hi = (lo, c) if hinf_norm(P, c * Klmi) <= 10.0 else (c, hi)
+    assert s_ex <= hi * s_lmi
+
+
+def test_min_gamma_no_larger_than_lmi():
+    lmi = _solve("larby_two_link_min_gamma.yaml")
+    ex = _solve("larby_two_link_min_gamma.yaml", bound="exact")
+    assert ex.passed and ex.objective == "min_gamma"
+    assert ex.worst_hinf_norm <= lmi.worst_hinf_norm * (1 + 1e-6)  # the seed meets its limits to 1e-8
+    g = ex.spec["synthesis"]["gain_limits"]
+    assert np.all(np.array(ex.k) <= np.array(g["k_max"]) * (1 + 1e-9))
+    assert np.all(np.array(ex.b) <= np.array(g["b_max"]) * (1 + 1e-9))
+
+
+def test_feasibility_returns_the_lmi_gains(two_link_plants):
+    lmi = _solve("larby_two_link_gamma0p1.yaml")
+    ex = _solve("larby_two_link_gamma0p1.yaml", bound="exact")
+    assert ex.status == "seed" and ex.passed
+    np.testing.assert_array_equal(ex.k, lmi.k)
+    np.testing.assert_array_equal(ex.b, lmi.b)
+
+
+def test_sampled_exact_design_meets_the_sampled_gamma():
+    ex = _solve("larby_two_link_gamma10.yaml", bound="exact", objective="compliant", control_rate=100.0)
+    assert ex.passed
+    K = np.array(ex.K)
+    data, base = _spec("larby_two_link_gamma10.yaml")
+    plants = build_problem(parse_spec(data), base).plants
+    assert max(discrete_hinf_norm(P, K, 0.01) for P in plants) <= 10.0
+    assert _claim(ex, "bounded-real certificate").holds and _claim(ex, "no stiffer than").holds
+    assert ex.exact["scale"] < ex.exact["seed"]["scale"]
+
+
+# ----------------------------------------------------------------------------- verify
+def test_verify_passes_and_is_deterministic(two_link_exact):
+    doc = _doc(two_link_exact)
+    rep = verify(doc)
+    assert rep.passed
+    assert rep.claim("pose_certificates").holds and rep.claim("exact_vs_lmi").holds
+    again = _doc(_solve("larby_two_link_gamma0p1.yaml", bound="exact", objective="compliant"))
+    assert again["gains"] == doc["gains"]  # bit for bit
+
+
+def test_every_edit_of_an_exact_result_is_caught(two_link_exact):
+    doc = _doc(two_link_exact)
+    edits = list(tampered(doc, skip=SKIP))
+    assert len(edits) > 50
+    survivors = []
+    for path, d in edits:
+        try:
+            if verify(d).passed:
+                survivors.append(path)
+        except SpecError:
+            pass
+    assert survivors == []
+
+
+def test_named_edits_of_an_exact_result_are_caught(two_link_exact):
+    doc = _doc(two_link_exact)
+    cases = {
+        "gains softer": lambda d: d["gains"].__setitem__("k", [0.9 * x for x in d["gains"]["k"]]),
+        "K softer": lambda d: d["gains"]["K"][0].__setitem__(0, 0.5 * d["gains"]["K"][0][0]),
+        "scale": lambda d: d["exact"].__setitem__("scale", 1.0),
+        "seed scale": lambda d: d["exact"]["seed"].__setitem__("scale", 1e6),
+        "certificate": lambda d: d["exact"]["certificates"][0].__setitem__("holds", False),
+        "bound": lambda d: d["certificate"].__setitem__("bound", "lmi"),
+        "proves": lambda d: d["certificate"].__setitem__("proves", "everything"),
+        "a common Q": lambda d: d["certificate"].__setitem__("Q", [[1.0, 0.0], [0.0, 1.0]]),
+        "timing field": lambda d: d["timing"].__setitem__("note", 1.0),
+    }
+    for what, fn in cases.items():
+        d = copy.deepcopy(doc)
+        fn(d)
+        with pytest.raises(SpecError):
+            verify(d)
+
+
+def test_spec_rejects_exact_with_full_structure():
+    data, _ = _spec("larby_two_link_gamma10.yaml", bound="exact", structure="full")
+    with pytest.raises(SpecError, match="bound"):
+        parse_spec(data)
+    with pytest.raises(InputError):
+        exact_design([], 1.0, [1.0], [1.0], objective="compliant")
+
+
+# ----------------------------------------------------------------------------- compare and time
+def test_compare_command_prints_both_designs():
+    res = CliRunner().invoke(app, ["compare-bounds", str(PROBLEMS / "larby_two_link_gamma0p1.yaml"), "--objective",
+                                   "compliant"], env={"COLUMNS": "160"})
+    assert res.exit_code == 0, res.output
+    assert "exact" in res.output and "LMI 2" in res.output and "none (per pose)" in res.output
+
+
+def test_compare_function(two_link_plants):
+    data, base = _spec("larby_two_link_gamma0p1.yaml", objective="compliant")
+    comp = compare(data, base)
+    assert comp.passed and comp.softer >= 1.0
+    assert comp.exact.worst_hinf_norm <= 0.1
+
+
+@pytest.mark.slow
+def test_iiwa_50_poses_time_against_lmi():
+    data, base = _spec("larby_iiwa14_gamma10.yaml", objective="compliant")
+    rng = np.random.default_rng(0)
+    q0 = np.array(data["poses"][0])
+    data["poses"] = [q0.tolist()] + [(q0 + rng.uniform(-0.2, 0.2, 7)).tolist() for _ in range(49)]
+    data["pose_labels"] = [f"p{i + 1}" for i in range(50)]
+    t0 = time.perf_counter()
+    lmi = solve(copy.deepcopy(data), base)
+    t_lmi = time.perf_counter() - t0
+    data["synthesis"]["bound"] = "exact"
+    t0 = time.perf_counter()
+    ex = solve(data, base)
+    t_ex = time.perf_counter() - t0
+    assert lmi.passed and ex.passed
+    assert scale_of(ex.k, ex.b, np.ones(7), np.ones(7)) * 50 <= scale_of(lmi.k, lmi.b, np.ones(7), np.ones(7))
+    assert t_ex <= 10.0 * t_lmi + 5.0, (t_ex, t_lmi)
+
+
+def test_verify_of_an_exact_result_against_another_gamma(two_link_exact, tmp_path):
+    doc = _doc(two_link_exact)
+    rep = verify(doc, gamma=0.05)  # the design meets 0.1, not 0.05: the norm and the certificate fail
+    assert not rep.passed
+    assert not rep.claim("hinf_norm").holds and not rep.claim("pose_certificates").holds
+    assert verify(doc, gamma=0.2).passed
+    path = tmp_path / "exact.json"
+    path.write_text(json.dumps(doc))
+    res = CliRunner().invoke(app, ["verify", str(path)])
+    assert res.exit_code == 0, res.output
+    assert "bounded-real certificate" in res.output
