@@ -23,7 +23,7 @@ def test_docs_build_without_warnings(tmp_path):
                          capture_output=True, text=True, env={**os.environ, "MPLBACKEND": "Agg"})
     assert run.returncode == 0, run.stderr[-6000:]
     for page in ("index", "getting_started", "spec", "cli", "methods/hinf", "api/testing", "export",
-                 "notebooks/your_own_arm",
+                 "notebooks/your_own_arm", "notebooks/conservatism",
                  "notebooks/larby_simulation", "notebooks/flexible_joint"):
         assert (out / f"{page}.html").is_file(), page
     spec = (out / "spec.html").read_text()
