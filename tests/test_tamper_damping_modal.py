@@ -234,7 +234,7 @@ def shipped(method: str) -> list[str]:
 
 def test_shipped_problems_are_listed():
     assert shipped("damping") == sorted(f"coleman_panda_C{i}" for i in range(1, 12))
-    assert shipped("modal") == ["saldarriaga_panda_circle", "saldarriaga_panda_modal"]
+    assert shipped("modal") == ["saldarriaga_panda_circle", "saldarriaga_panda_circle_nullspace", "saldarriaga_panda_modal"]
 
 
 @pytest.mark.parametrize("problem", shipped("damping") + shipped("modal"))

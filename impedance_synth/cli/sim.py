@@ -118,6 +118,11 @@ def print_sim(res, console) -> None:
         literal(console, f"L2 gain ‖y‖₂/‖F_d‖₂ = {fmt(g['measured'])}   linear prediction "
                          f"{fmt(g['linear_prediction'])}   linear H∞ norm at q* {fmt(g['hinf_norm'])}   "
                          f"γ {fmt(g['gamma'])}")
+    sm = res.metrics.get("self_motion")
+    if sm:
+        literal(console, f"self-motion: max null-space drift ‖(I − J⁺J)(q − q_d)‖ {fmt(sm['max_nullspace_drift'])} rad, "
+                         f"final {fmt(sm['final_nullspace_drift'])} rad; max joint deviation "
+                         f"{fmt(sm['max_joint_deviation'])} rad")
     literal(console, f"peak torque {fmt(res.metrics['peak_torque']['max'])} N·m;  "
                      f"simulated {res.t[-1]:.3g} s in {res.wall_time:.3g} s of wall time")
 

@@ -14,6 +14,18 @@ redundant arm)::
     K_C = (Jᵀ)* (K_q - K_G - K_B) J*   (20)
     C_C = (Jᵀ)* C_q J*                 (21)
 
+On a redundant arm (m < n) JᵀK_C J and JᵀC_C J have rank m: the self-motion (the ZP
+modes of the modal analysis) has neither stiffness nor damping.  `nullspace_impedance`
+adds joint terms that act on the null space of J only::
+
+    K_N = NᵀK_n N,  C_N = NᵀD_n N,   N = I − J̄J,  J̄ = M⁻¹Jᵀ(JM⁻¹Jᵀ)⁻¹
+
+with the dynamically consistent inverse J̄ of Khatib (`nullspace_projector`): the torque
+Nᵀτ₀ causes no acceleration of the task (J M⁻¹Nᵀ = 0) and a task force Jᵀf none of
+the self-motion (N M⁻¹Jᵀ = 0), so that at rest the Cartesian modes are those of
+K_C, C_C alone and the null-space modes those of ZᵀMZ s̈ + ZᵀD_nZ ṡ + ZᵀK_nZ s = 0
+(Z an orthonormal basis of the null space of J).
+
 ``f`` is the Cartesian wrench of eq. (4), τ = Jᵀ f, in the same coordinates
 as the rows of J.  With a `Robot`, J is the frame Jacobian in
 ``LOCAL_WORLD_ALIGNED`` axes (rows v_x, v_y, v_z, ω_x, ω_y, ω_z), J̇ its time
@@ -25,6 +37,9 @@ References
 ----------
 C. Saldarriaga, J. J. Patiño, C. G. Helguero, I. Kao, "Joint-Based Robotic
 Impedance Control Transformations: An Experimental Study", §3, eqs. (17)–(21).
+O. Khatib, "A unified approach for motion and force control of robot manipulators: the
+operational space formulation", IEEE J. Robotics and Automation 3(1), 1987 (the dynamically
+consistent inverse and null space).
 """
 
 from __future__ import annotations
@@ -45,6 +60,10 @@ __all__ = [
     "damping_stiffness",
     "jacobian_derivatives",
     "robot_joint_impedance",
+    "nullspace_projector",
+    "nullspace_basis",
+    "nullspace_impedance",
+    "with_nullspace",
 ]
 
 
@@ -64,6 +83,9 @@ class JointImpedance:
         Geometric stiffness of the wrench (17) (zeros if no wrench).
     K_B : ndarray, shape (n, n)
         JᵀC_C J̇ (zeros if no joint velocity).
+    K_N, C_N : ndarray, shape (n, n), or None
+        The null-space stiffness NᵀK_n N (N·m/rad) and damping NᵀD_n N (N·m·s/rad)
+        included in K_q and C_q (`with_nullspace`); None without.
     """
 
     K_q: np.ndarray
@@ -71,6 +93,8 @@ class JointImpedance:
     K_J: np.ndarray
     K_G: np.ndarray
     K_B: np.ndarray
+    K_N: np.ndarray | None = None
+    C_N: np.ndarray | None = None
 
 
 def _jacobian(J, n: int | None = None) -> np.ndarray:
@@ -268,3 +292,94 @@ def robot_joint_impedance(robot, q, frame: str, K_C, C_C, *, f=None, qd=None):
     Jdot = None if qd is None else robot.frame_jacobian_dot(q, qd, frame)
     K_G = None if f is None else geometric_stiffness(jacobian_derivatives(robot, q, frame), f)
     return cartesian_to_joint(J, K_C, C_C, Jdot=Jdot, K_G=K_G), J, Jdot
+
+
+def nullspace_projector(J, M=None) -> np.ndarray:
+    """N = I − J̄J, shape (n, n): the projector on the null space of J (Khatib 1987).
+
+    With M, J̄ = M⁻¹Jᵀ(JM⁻¹Jᵀ)⁻¹ is the dynamically consistent inverse (the
+    `generalized_inverse` weighted by M): Nᵀ projects torques so that they cause no
+    acceleration of the task, J M⁻¹Nᵀ = 0.  Without M, J̄ = J⁺ (Moore–Penrose) and N is
+    the orthogonal projector (what franka_example_controllers' Cartesian impedance
+    example uses).  Either way J N = 0, N² = N and rank N = n − rank J.
+
+    Parameters
+    ----------
+    J : array_like, shape (m, n)
+        Full row rank m < n.
+    M : array_like, shape (n, n), optional
+        Joint inertia, kg·m² (symmetric positive definite).
+
+    Returns
+    -------
+    ndarray, shape (n, n)
+
+    Raises
+    ------
+    InputError
+        J is not of full row rank (a singular pose) or not wide (m ≥ n has no null space).
+    """
+    J = _jacobian(J)
+    m, n = J.shape
+    if m >= n:
+        raise InputError(f"J: a null space needs more joints than task rows; J is {m}×{n}")
+    return np.eye(n) - generalized_inverse(J, M) @ J
+
+
+def nullspace_basis(J, *, rtol: float = 1e-10) -> np.ndarray:
+    """Z, shape (n, n − m): an orthonormal basis of the null space of J (from its SVD).
+
+    Columns are signed so that each one's entry of largest magnitude is positive (the basis
+    is then a function of J alone, not of the SVD routine).
+
+    Raises
+    ------
+    InputError
+        J is not of full row rank or not wide.
+    """
+    J = _jacobian(J)
+    m, n = J.shape
+    if m >= n:
+        raise InputError(f"J: a null space needs more joints than task rows; J is {m}×{n}")
+    _, s, Vt = np.linalg.svd(J)
+    if s[-1] <= rtol * s[0]:
+        raise InputError("J must have full row rank for its null space; singular values "
+                         + ", ".join(f"{v:.3g}" for v in s))
+    Z = Vt[m:].T.copy()
+    for k in range(Z.shape[1]):
+        if Z[np.argmax(np.abs(Z[:, k])), k] < 0:
+            Z[:, k] = -Z[:, k]
+    return Z
+
+
+def nullspace_impedance(J, M, K_n, D_n) -> tuple[np.ndarray, np.ndarray]:
+    """(K_N, C_N) = (NᵀK_n N, NᵀD_n N), N the dynamically consistent `nullspace_projector`.
+
+    Parameters
+    ----------
+    J : array_like, shape (m, n)
+        Task Jacobian at the pose, m < n.
+    M : array_like, shape (n, n)
+        Joint inertia at the pose, kg·m².
+    K_n, D_n : array_like, shape (n, n)
+        Joint-space null-space stiffness (N·m/rad) and damping (N·m·s/rad); symmetric
+        positive semi-definite for a passive term.
+
+    Returns
+    -------
+    K_N, C_N : ndarray, shape (n, n)
+        Symmetric when K_n, D_n are; they vanish on the range of M⁻¹Jᵀ.
+    """
+    J = _jacobian(J)
+    n = J.shape[1]
+    K_n = as_matrix("K_n", K_n, (n, n))
+    D_n = as_matrix("D_n", D_n, (n, n))
+    N = nullspace_projector(J, as_matrix("M", M, (n, n)))
+    return N.T @ K_n @ N, N.T @ D_n @ N
+
+
+def with_nullspace(imp: JointImpedance, J, M, K_n, D_n) -> JointImpedance:
+    """``imp`` with the null-space terms added: K_q + NᵀK_n N, C_q + NᵀD_n N (`nullspace_impedance`)."""
+    K_N, C_N = nullspace_impedance(J, M, K_n, D_n)
+    return JointImpedance(K_q=imp.K_q + K_N, C_q=imp.C_q + C_N, K_J=imp.K_J, K_G=imp.K_G, K_B=imp.K_B,
+                          K_N=K_N, C_N=C_N)

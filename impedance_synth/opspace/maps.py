@@ -21,7 +21,8 @@ from impedance_synth.core.errors import SingularPoseError, SpecError, UnknownFra
 from impedance_synth.core.expr import ExpressionError, evaluate
 from impedance_synth.robots.robot import Robot
 
-__all__ = ["TaskMap", "FramePosition", "FrameHeight", "FrameOrientation", "JointCoordinates", "Stack", "AXES",
+__all__ = ["TaskMap", "FramePosition", "FrameHeight", "FrameOrientation", "JointCoordinates", "NullspaceCoordinates",
+           "Stack", "AXES",
            "MAX_ROTATION", "reference_rotation"]
 
 #: Cartesian axis names and their row in a frame Jacobian.
@@ -340,6 +341,72 @@ class JointCoordinates(TaskMap):
         return {"type": "joints", "joints": list(self.joints)}
 
 
+class NullspaceCoordinates(TaskMap):
+    """Joint coordinates along the null space of a task's Jacobian at a fixed pose (rad).
+
+        s = Zᵀ (q − q₀),   J = Zᵀ (constant),   J̇ = 0,
+
+    with Z, shape (n, r), an orthonormal basis of the null space of J_t(q₀), the Jacobian of
+    the task ``of`` at the pose q₀ (r = n − rank J_t; from the SVD of J_t, each column signed
+    so that its entry of largest magnitude is positive).  On a redundant arm these are the
+    coordinates of its self-motion at q₀: stacked under the task they complete it to a square
+    operation space whose Jacobian [J_t; Zᵀ] at q₀ has the singular values of J_t and r ones
+    (the rows of Zᵀ are orthonormal and orthogonal to those of J_t), as Larby & Forni §V-B
+    complete theirs with chosen joints.  Away from q₀ the null space of J_t(q) turns and the
+    coordinates are no longer exactly the self-motion; J stays well conditioned while the
+    rows of J_t(q) stay far from the span of Zᵀ.
+
+    Each coordinate is a unit-norm combination of the joint angles (kind ``"angular"``, rad,
+    for revolute joints): a spring on it has stiffness in N·m/rad.
+
+    Parameters
+    ----------
+    robot : Robot
+    task : TaskMap
+        The task whose null space is measured (e.g. the 6-D pose of the hand).
+    pose : array_like, shape (n,)
+        q₀, rad.
+    rtol : float
+        J_t(q₀) must have full row rank: smallest singular value > rtol · largest.
+    """
+
+    def __init__(self, robot: Robot, task: TaskMap, pose, *, rtol: float = 1e-8, spec: list[dict] | None = None):
+        q0 = np.asarray(pose, dtype=float)
+        if q0.shape != (robot.n,):
+            raise SpecError(f"nullspace: pose: expected {robot.n} joint values, got {q0.size}")
+        Jt = np.asarray(task.jacobian(q0), dtype=float)
+        m, n = Jt.shape
+        if m >= n:
+            raise SpecError(f"nullspace: the task has {m} coordinates for {n} joints, so no null space")
+        _, sv, Vt = np.linalg.svd(Jt)
+        if sv[-1] <= rtol * sv[0]:
+            raise SingularPoseError(
+                "nullspace: the task's Jacobian is singular at the pose (singular values "
+                + ", ".join(f"{v:.3g}" for v in sv) + "): its null space is not defined",
+                q=q0, condition_number=float(sv[0] / max(sv[-1], 1e-300)))
+        Z = Vt[m:].T.copy()
+        for k in range(Z.shape[1]):
+            if Z[np.argmax(np.abs(Z[:, k])), k] < 0:
+                Z[:, k] = -Z[:, k]
+        self.robot, self.task, self.pose, self.Z = robot, task, q0, Z
+        self._spec = spec if spec is not None else task.describe()
+        r = Z.shape[1]
+        self.labels = ["nullspace" if r == 1 else f"nullspace.{k + 1}" for k in range(r)]
+        self.kinds = ["angular"] * r
+
+    def value(self, q):
+        return self.Z.T @ (np.asarray(q, dtype=float) - self.pose)
+
+    def jacobian(self, q):
+        return self.Z.T.copy()
+
+    def jacobian_dot(self, q, qd):
+        return np.zeros_like(self.Z.T)
+
+    def _describe(self):
+        return {"type": "nullspace", "of": list(self._spec), "pose": self.pose.tolist()}
+
+
 class Stack(TaskMap):
     """Several components stacked into one task vector, in the order given."""
 
@@ -378,8 +445,9 @@ def build_map(robot: Robot, components: Sequence[dict]) -> Stack:
 
     Each component is a dict with ``type`` one of ``frame_position``
     (``frame``, ``axes``), ``frame_height`` (``frame``), ``frame_orientation``
-    (``frame``, optional ``reference``: see `FrameOrientation`) or ``joints``
-    (``joints``: 1-based numbers or names).
+    (``frame``, optional ``reference``: see `FrameOrientation`), ``joints``
+    (``joints``: 1-based numbers or names) or ``nullspace`` (``of``: a list of
+    components, ``pose``: q₀ in rad; see `NullspaceCoordinates`).
     """
     built: list[TaskMap] = []
     for i, c in enumerate(components):
@@ -393,10 +461,17 @@ def build_map(robot: Robot, components: Sequence[dict]) -> Stack:
                 built.append(FrameOrientation(robot, c["frame"], c.get("reference")))
             elif kind == "joints":
                 built.append(JointCoordinates(robot, c["joints"]))
+            elif kind == "nullspace":
+                of = c["of"]
+                if not of or any(isinstance(x, dict) and x.get("type") == "nullspace" for x in of):
+                    raise SpecError(f"component {i + 1} (nullspace): 'of' must list the task's components "
+                                    "(not another nullspace)")
+                pose = _numbers(f"component {i + 1} (nullspace): pose", c["pose"], robot.n)
+                built.append(NullspaceCoordinates(robot, build_map(robot, of), pose, spec=[dict(x) for x in of]))
             else:
                 raise SpecError(
                     f"component {i + 1}: unknown type {kind!r}; expected frame_position, frame_height, "
-                    "frame_orientation or joints"
+                    "frame_orientation or joints (or nullspace)"
                 )
         except UnknownFrameError:
             raise

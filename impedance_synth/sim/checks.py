@@ -25,6 +25,7 @@ from impedance_synth.sim.controllers.base import Controller
 from impedance_synth.sim.disturbances import Disturbance
 from impedance_synth.sim.kinematics import TaskKinematics
 from impedance_synth.sim.metrics import (MOVE_ATOL, NO_EXCITATION, Performance, coordinate_metrics,
+                                         self_motion_metrics,
                                          cumulative_trapezoid, l2_norm, l2_norm_held)
 from impedance_synth.sim.result import SimResult
 
@@ -251,5 +252,8 @@ def analyse(res: SimResult, controller: Controller, perf: Performance | None, di
                                 f"spectral radius of the zero-order-hold closed loop (7) at "
                                 f"{rate:g} Hz = {rho:.6f}", required=False))
     metrics.update(coordinate_metrics(res, excited=excited))
+    self_motion = self_motion_metrics(res, controller)
+    if self_motion is not None:
+        metrics["self_motion"] = self_motion
     res.metrics = metrics
     res.checks = checks

@@ -39,7 +39,8 @@ import numpy as np
 from impedance_synth.core.validate import as_vector
 from impedance_synth.core.errors import SpecError
 from impedance_synth.opspace.plant import state_matrix
-from impedance_synth.opspace.maps import (AXES, FrameHeight, FrameOrientation, FramePosition, JointCoordinates, Stack,
+from impedance_synth.opspace.maps import (AXES, FrameHeight, FrameOrientation, FramePosition, JointCoordinates,
+                                         NullspaceCoordinates, Stack,
                                           TaskMap)
 
 __all__ = ["Pulse", "Disturbance", "TaskForce", "FrameWrench", "larby_fig4", "larby_fig6",
@@ -231,6 +232,11 @@ class TaskForce(Disturbance):
                     r = np.zeros(m)
                     r[row + i] = 1.0
                     self.channels.append(_Channel("joint", h_d.robot.joint_index(j), r))
+            elif isinstance(c, NullspaceCoordinates):  # s = Zᵀ(q − q₀): τ = Z F_d on the joints
+                for j in range(h_d.robot.n):
+                    r = np.zeros(m)
+                    r[row:row + c.dim] = c.Z[j]
+                    self.channels.append(_Channel("joint", j, r))
             else:
                 raise SpecError(f"TaskForce: cannot apply a force along a {type(c).__name__} coordinate")
             row += c.dim

@@ -19,7 +19,7 @@ from impedance_synth.opspace.maps import TaskMap
 from impedance_synth.sim.kinematics import TaskKinematics
 
 __all__ = ["Performance", "segment_metrics", "coordinate_metrics", "cumulative_trapezoid", "l2_norm",
-           "l2_norm_held", "SETTLING_BAND", "MIN_MOVE", "MOVE_ATOL", "NO_EXCITATION"]
+           "l2_norm_held", "self_motion_metrics", "SETTLING_BAND", "MIN_MOVE", "MOVE_ATOL", "NO_EXCITATION"]
 
 #: Settling band, fraction of the change of a coordinate within a segment.
 SETTLING_BAND = 0.02
@@ -199,3 +199,51 @@ def coordinate_metrics(res, *, excited: bool) -> dict:
         "peak_torque": {"per_joint": np.max(np.abs(res.tau), axis=0).tolist() if T else [],
                         "max": float(np.max(np.abs(res.tau))) if T else 0.0},
     }
+
+
+def self_motion_metrics(res, controller) -> dict | None:
+    """The self-motion of a redundant arm along a run: the joint deviation and its null-space part.
+
+    With the joint reference q_d(t) of the controller (`Controller.joint_reference`) and the
+    Jacobian J(q) of its task (`Controller.task_jacobian`, m < n rows), at every sample
+
+        δq = q − q_d(t),   drift = ‖(I − J⁺J) δq‖₂  (rad),
+
+    the Euclidean norm of the part of the joint deviation in the null space of J(q) (J⁺ the
+    Moore–Penrose inverse, so I − J⁺J is the orthogonal projector; a metric, not a control law,
+    hence not weighted by M).  It is the motion the task does not see: on a redundant arm
+    whose joint impedance JᵀK_C J has no null-space term it drifts, and a null-space stiffness
+    holds it.
+
+    Parameters
+    ----------
+    res : SimResult
+    controller : Controller
+
+    Returns
+    -------
+    dict or None
+        ``definition``; ``max_nullspace_drift`` and ``final_nullspace_drift`` (rad);
+        ``max_joint_deviation`` (max over the run and the joints of |q_i − q_d,i|, rad) and
+        ``joint_deviation_peak`` (per joint, rad); None without a joint reference, a task
+        Jacobian, or a null space (m ≥ n).
+    """
+    if res.t.size == 0:
+        return None
+    Q = np.asarray(res.q, dtype=float)
+    q_ref = controller.joint_reference(res.t)
+    J0 = controller.task_jacobian(Q[0])
+    if q_ref is None or J0 is None or J0.shape[0] >= J0.shape[1]:
+        return None
+    dev = Q - np.asarray(q_ref, dtype=float)
+    n = Q.shape[1]
+    drift = np.empty(Q.shape[0])
+    for k, (q, d) in enumerate(zip(Q, dev)):
+        J = np.asarray(controller.task_jacobian(q), dtype=float)
+        drift[k] = float(np.linalg.norm(d - np.linalg.pinv(J) @ (J @ d)))
+    peak = np.max(np.abs(dev), axis=0)
+    return {"definition": "‖(I − J⁺J)(q − q_d)‖₂, rad: the joint deviation's part in the null space of the "
+                          "task Jacobian J(q)",
+            "max_nullspace_drift": float(np.max(drift)), "final_nullspace_drift": float(drift[-1]),
+            "max_joint_deviation": float(np.max(peak)), "joint_deviation_peak": peak.tolist(),
+            "null_space_dim": int(n - np.linalg.matrix_rank(J0))}

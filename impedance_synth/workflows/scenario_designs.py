@@ -292,11 +292,13 @@ def _task_space_controller(spec, design: Design, robot, q_star, K, D, xi, sim):
                 return design_damping(operational_space_inertia(robot.mass_matrix(q), task.jacobian(q)), K, xi).D
         elif approach != "naive":  # the naive D does not depend on the pose
             raise SpecError("simulation.online: only the proposed and naive designs can be recomputed online")
+    ns = (design.doc or {}).get("nullspace")
+    ns = None if ns is None else (np.asarray(ns["K_n"], dtype=float), np.asarray(ns["D_n"], dtype=float))
     if spec.potential is not None:
         names = list(task.labels)
-        return TaskPotential(robot, task, potential_of(spec, m, x_star, robot, names), Dx, q_star)
-    if callable(Dx):
-        return TaskPotential(robot, task, QuadraticPotential(K, x_star), Dx, q_star)
+        return TaskPotential(robot, task, potential_of(spec, m, x_star, robot, names), Dx, q_star, nullspace=ns)
+    if callable(Dx) or ns is not None:
+        return TaskPotential(robot, task, QuadraticPotential(K, x_star), Dx, q_star, nullspace=ns)
     return OpSpaceImpedance(robot, task, K, Dx, x_star)
 
 
@@ -325,5 +327,8 @@ def modal_parts(design: Design, sim: SimulationSpec):
     else:
         reference = JointTrajectory(np.array([0.0]), q[None, :], np.zeros((1, n)))  # held: q_d = q at all t
     mapping = spec.mapping if sim.mapping == "design" else sim.mapping
-    ctrl = JointImpedanceTracking(robot, spec.frame, K_C, C_C, reference, with_KB=mapping == "complete")
+    ns = getattr(spec, "nullspace", None)
+    ctrl = JointImpedanceTracking(robot, spec.frame, K_C, C_C, reference, with_KB=mapping == "complete",
+                                  nullspace=None if ns is None else (matrix_of("nullspace.stiffness", ns.stiffness, n),
+                                                                     matrix_of("nullspace.damping", ns.damping, n)))
     return robot, ctrl, q

@@ -23,7 +23,8 @@ Conventions
 * The modes are ordered like the singular values of (10): σ_mk,1 ≥ … ≥ σ_mk,n,
   i.e. highest natural frequency first; ξ_i belongs to the i-th mode in that order.
 * Remark 2: the same construction holds in task space with the
-  operational-space inertia Λ in place of M (`design_task_space_damping`).
+  operational-space inertia Λ in place of M (`design_task_space_damping`); on a redundant arm, the
+  null-space damping of the self-motion for the same ξ (`design_nullspace_damping`).
 
 References
 ----------
@@ -39,7 +40,8 @@ from impedance_synth.design.damping.coleman import (DampingDesign, damping_ratio
 from impedance_synth.design.damping.potentials import (GradientPotential, LogCoshPotential, Potential, PowerPotential,
                                                        QuadraticPotential, SumPotential, coleman_c11_potential,
                                                        complex_step_hessian, design_from_potential)
-from impedance_synth.design.damping.task_space import design_task_space_damping, operational_space_inertia
+from impedance_synth.design.damping.task_space import (design_nullspace_damping, design_task_space_damping,
+                                                       operational_space_inertia)
 
 __all__ = [
     "DampingDesign",
@@ -53,6 +55,7 @@ __all__ = [
     "inertia_shaped_design",
     "operational_space_inertia",
     "design_task_space_damping",
+    "design_nullspace_damping",
     "linearized_closed_loop",
     "Potential",
     "QuadraticPotential",

@@ -162,7 +162,7 @@ def _sym_pd(X: np.ndarray) -> bool:
 
 
 def cartesian_element_study(M, J, K_C, C_C, elements: Sequence[tuple[int, int]], values, *,
-                            matrix: str = "C_C", Jdot=None, K_G=None,
+                            matrix: str = "C_C", Jdot=None, K_G=None, nullspace=None,
                             zero_tol: float | None = None) -> ModalStudy:
     """Parameter study of elements of C_C (or K_C): ζ_i(v), ω_n,i(v) of the joint-space closed loop.
 
@@ -188,6 +188,9 @@ def cartesian_element_study(M, J, K_C, C_C, elements: Sequence[tuple[int, int]],
         J̇ at the pose and joint velocity, for K_B.
     K_G : array_like, shape (n, n), optional
         Geometric stiffness from an external wrench, eq. (17) (independent of K_C, C_C).
+    nullspace : (K_N, C_N), arrays of shape (n, n), optional
+        Null-space stiffness and damping added to K_q and C_q at every value
+        (`impedance_synth.design.mapping.nullspace_impedance`; independent of K_C, C_C).
 
     Returns
     -------
@@ -219,7 +222,13 @@ def cartesian_element_study(M, J, K_C, C_C, elements: Sequence[tuple[int, int]],
         X = with_value(v)
         KC, CC = (K_C, X) if matrix == "C_C" else (X, C_C)
         imp = cartesian_to_joint(J, KC, CC, Jdot=Jdot, K_G=K_G)
-        return M, imp.K_q, imp.C_q
+        if nullspace is None:
+            return M, imp.K_q, imp.C_q
+        return M, imp.K_q + K_N, imp.C_q + C_N
+
+    if nullspace is not None:
+        K_N = as_matrix("K_N", nullspace[0], (n, n))
+        C_N = as_matrix("C_N", nullspace[1], (n, n))
 
     label = f"{matrix}(" + "; ".join(f"{i + 1},{j + 1}" for i, j in elements) + ")"
     return study_modes(values, system, label=label, positive_definite=lambda v: _sym_pd(with_value(v)),

@@ -31,7 +31,21 @@ joint stiffness and damping Jᵀ K J and Jᵀ D J at q*::
 With an explicit inertia ``M`` give the task Jacobian ``J`` (m×n) at q* instead
 of ``task``.  A redundant task (m < n) leaves n - m joint directions without
 stiffness or damping: the joint-space closed loop has the m designed modes and
-n - m zero modes.
+n - m zero modes, unless the spec gives the self-motion its own impedance::
+
+    nullspace:
+      stiffness: 20               # K_n, N·m/rad (a number × I, a diagonal or n×n)
+      xi: 0.8                     # the null-space modes' damping ratio; or  damping: D_n (N·m·s/rad)
+
+The joint matrices gain NᵀK_n N and NᵀD_n N, N = I − J̄J with the dynamically
+consistent J̄ = M⁻¹Jᵀ(JM⁻¹Jᵀ)⁻¹ (posture q*), which at q* decouples the self-motion
+q = Z s (Z the null space of J) from the task: (ZᵀMZ) s̈ + (ZᵀD_nZ) ṡ + (ZᵀK_nZ) s = 0.
+With ``xi``, D_n is Proposition 1 applied to that equation, so ξ means for the null-space
+modes what it means for the task modes: each one's damping ratio.  The result then has
+``nullspace`` (``projector``, ``K_n``, ``D_n``, ``xi`` or None, ``K_N`` = NᵀK_n N,
+``C_N`` = NᵀD_n N, and the null-space ``modes``); ``task.K_q`` and ``task.D_q`` include
+K_N and C_N, and no mode is zero.  The simulated law adds
+τ_n = −N(q)ᵀ(K_n N(q)(q − q*) + D_n N(q) q̇) (`impedance_synth.sim.controllers.TaskPotential`).
 
 ``potential`` is a sum of terms, each in q̃ = q - q*:
 

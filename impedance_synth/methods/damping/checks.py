@@ -15,7 +15,8 @@ from scipy.optimize import linear_sum_assignment
 
 from impedance_synth.core.claims import Claim, Report
 from impedance_synth.core.errors import SpecError
-from impedance_synth.methods.common import REBUILD_RTOL, doc_array, doc_square, rel_diff, spd_detail, stored_method
+from impedance_synth.methods.common import (REBUILD_RTOL, doc_array, doc_square, matrix_of, rel_diff, spd_detail,
+                                            stored_method)
 from impedance_synth.methods.damping.model import build_system, design_of
 from impedance_synth.methods.damping.schema import DampingSpec, parse_spec
 from impedance_synth.methods.damping.tolerances import GROUP_TOL, MODES_TOL, TASK_EIG_RTOL, ZETA_TOL
@@ -124,9 +125,18 @@ def _verify_task(doc: dict, M: np.ndarray, K: np.ndarray, D: np.ndarray) -> list
         err = float("inf")
     claims.append(Claim("Λ = (J M_q⁻¹ Jᵀ)⁻¹", err <= REBUILD_RTOL,
                         f"stored M vs the inertia of the task seen through J: relative difference {err:.2e}"))
-    err = max(rel_diff(K_q, J.T @ K @ J), rel_diff(D_q, J.T @ D @ J))
-    claims.append(Claim("joint matrices Jᵀ K J, Jᵀ D J", err <= REBUILD_RTOL,
-                        f"stored K_q, D_q vs Jᵀ K J, Jᵀ D J: relative difference {err:.2e}"))
+    ns = doc.get("nullspace")
+    K_N = C_N = np.zeros((n_q, n_q))
+    null_lam = np.zeros(0, dtype=complex)
+    if ns is not None:
+        nsm, ns_claims, null_lam = _verify_nullspace(ns, J, M_q)
+        claims += ns_claims
+        K_N, C_N = nsm["K_N"], nsm["C_N"]
+    err = max(rel_diff(K_q, J.T @ K @ J + K_N), rel_diff(D_q, J.T @ D @ J + C_N))
+    plus = ("", "") if ns is None else (" + K_N", " + C_N")
+    claims.append(Claim("joint matrices Jᵀ K J, Jᵀ D J" + (" + null-space terms" if ns is not None else ""),
+                        err <= REBUILD_RTOL,
+                        f"stored K_q, D_q vs Jᵀ K J{plus[0]}, Jᵀ D J{plus[1]}: relative difference {err:.2e}"))
     lam_x = np.linalg.eigvals(state_matrix(M, K, D)) if spd_detail("M", M)[0] else None
     if lam_x is not None:
         A_q = state_matrix(M_q, K_q, D_q)
@@ -136,13 +146,76 @@ def _verify_task(doc: dict, M: np.ndarray, K: np.ndarray, D: np.ndarray) -> list
         scale = max(1.0, float(np.max(np.abs(lam_x))))
         err = float(np.max(cost[r, c])) / scale
         rest = np.delete(lam_q, c)
-        zero_tol = 10 * math.sqrt(np.finfo(float).eps * np.linalg.norm(A_q, 2))
-        worst_zero = float(np.max(np.abs(rest), initial=0.0))
-        claims.append(Claim("joint-space loop has the task modes", err <= TASK_EIG_RTOL and worst_zero <= zero_tol,
-                            f"eigenvalues of [[0, I], [-M_q⁻¹K_q, -M_q⁻¹D_q]] vs the task-space ones: max relative "
-                            f"difference {err:.2e} (≤ {TASK_EIG_RTOL:g}); the other {rest.size} (the redundancy, "
-                            f"n - m = {n_q - m} zero modes) within {worst_zero:.2e} of 0 (≤ {zero_tol:.2e})"))
+        if ns is None:
+            zero_tol = 10 * math.sqrt(np.finfo(float).eps * np.linalg.norm(A_q, 2))
+            worst_zero = float(np.max(np.abs(rest), initial=0.0))
+            claims.append(Claim("joint-space loop has the task modes", err <= TASK_EIG_RTOL and worst_zero <= zero_tol,
+                                f"eigenvalues of [[0, I], [-M_q⁻¹K_q, -M_q⁻¹D_q]] vs the task-space ones: max relative "
+                                f"difference {err:.2e} (≤ {TASK_EIG_RTOL:g}); the other {rest.size} (the redundancy, "
+                                f"n - m = {n_q - m} zero modes) within {worst_zero:.2e} of 0 (≤ {zero_tol:.2e})"))
+        else:
+            if rest.size == null_lam.size and rest.size:
+                cost = np.abs(null_lam[:, None] - rest[None, :])
+                r2, c2 = linear_sum_assignment(cost)
+                err_n = float(np.max(cost[r2, c2])) / max(1.0, float(np.max(np.abs(lam_q))))
+            else:
+                err_n = float("inf")
+            claims.append(Claim("joint-space loop has the task and null-space modes",
+                                err <= TASK_EIG_RTOL and err_n <= TASK_EIG_RTOL,
+                                f"eigenvalues of [[0, I], [-M_q⁻¹K_q, -M_q⁻¹D_q]] vs the task-space ones: max relative "
+                                f"difference {err:.2e}; the other {rest.size} vs those of the self-motion "
+                                f"(ZᵀM_qZ, ZᵀK_nZ, ZᵀD_nZ): {err_n:.2e} (≤ {TASK_EIG_RTOL:g})"))
     return claims
+
+
+def _verify_nullspace(ns, J: np.ndarray, M_q: np.ndarray):
+    """The stored null-space block: K_N = NᵀK_nN, C_N = NᵀD_nN, its modes, and ζ = ξ if it has ξ.
+
+    N is built as Z(ZᵀM_qZ)⁻¹ZᵀM_q from scipy's null-space basis Z of J, not as the design's
+    I − J̄J; the self-motion's eigenvalues are those of (ZᵀM_qZ, ZᵀK_nZ, ZᵀD_nZ).
+
+    Returns
+    -------
+    (matrices, claims, eigenvalues of the self-motion)
+    """
+    from scipy.linalg import null_space
+
+    if not isinstance(ns, dict):
+        raise SpecError("result: nullspace must be an object (projector, K_n, D_n, xi, K_N, C_N, modes)")
+    if ns.get("projector") != "dynamically_consistent":
+        raise SpecError(f"result: nullspace.projector must be 'dynamically_consistent', got {ns.get('projector')!r}")
+    n_q = J.shape[1]
+    nsm = {k: doc_array(ns, k, (n_q, n_q), where="result nullspace") for k in ("K_n", "D_n", "K_N", "C_N")}
+    Z = null_space(J)
+    r = Z.shape[1]
+    if r == 0:
+        return nsm, [Claim("null-space terms", False, f"J ({J.shape[0]}×{n_q}) has no null space")], np.zeros(0)
+    N = Z @ np.linalg.solve(Z.T @ M_q @ Z, Z.T @ M_q)
+    err = max(rel_diff(nsm["K_N"], N.T @ nsm["K_n"] @ N), rel_diff(nsm["C_N"], N.T @ nsm["D_n"] @ N))
+    claims = [Claim("null-space terms", err <= REBUILD_RTOL,
+                    f"stored K_N, C_N vs NᵀK_n N, NᵀD_n N with N = Z(ZᵀM_qZ)⁻¹ZᵀM_q ({r} null-space direction(s) "
+                    f"of J): relative difference {err:.2e}")]
+    M_s, K_s, D_s = Z.T @ M_q @ Z, Z.T @ nsm["K_n"] @ Z, Z.T @ nsm["D_n"] @ Z
+    lam = np.linalg.eigvals(state_matrix(M_s, K_s, D_s))
+    modes = ns.get("modes")
+    if not isinstance(modes, list) or len(modes) != r or not all(isinstance(md, dict) for md in modes):
+        raise SpecError(f"result: nullspace.modes must be a list of {r} modes (each with zeta and omega_n)")
+    zeta, omega = _stored_modes({"modes": modes}, r)
+    xi_raw = ns.get("xi")
+    xi = np.full(r, np.nan) if xi_raw is None else doc_array(ns, "xi", (r,), where="result nullspace")
+    if np.all(np.isfinite(zeta)) and np.all(omega > 0):
+        modes_err, xi_err = _modes_vs_eigenvalues(lam, zeta, omega, np.nan_to_num(xi, nan=-1.0))
+    else:
+        modes_err = xi_err = float("inf")
+    claims.append(Claim("null-space modes", modes_err <= MODES_TOL and float(np.max(lam.real)) < 0,
+                        f"eigenvalues of the self-motion (ZᵀM_qZ, ZᵀK_nZ, ZᵀD_nZ) vs the roots of the stored "
+                        f"nullspace.modes: max error {modes_err:.2e} (≤ {MODES_TOL:g}); largest real part "
+                        f"{float(np.max(lam.real)):.6g} 1/s"))
+    if xi_raw is not None:
+        claims.append(Claim("null-space damping ratios", xi_err <= ZETA_TOL,
+                            f"ζ of the self-motion's eigenvalues vs the stored nullspace.xi: max |ζ - ξ| = "
+                            f"{xi_err:.2e} (≤ {ZETA_TOL:g})"))
+    return nsm, claims, lam
 
 
 def _verify_against_spec(doc: dict, spec: DampingSpec, M: np.ndarray, K: np.ndarray, xi: np.ndarray) -> list[Claim]:
@@ -168,6 +241,25 @@ def _verify_against_spec(doc: dict, spec: DampingSpec, M: np.ndarray, K: np.ndar
         err = max(rel_diff(J, model.J), rel_diff(M_q, model.M_q))
         claims.append(Claim("J and M_q of the spec", err <= REBUILD_RTOL,
                             f"stored J, M_q vs J(q*), M(q*) rebuilt from {where}: relative difference {err:.2e}"))
+    ns, stored_ns = spec.nullspace, doc.get("nullspace")
+    if ns is not None or stored_ns is not None:
+        if ns is None or not isinstance(stored_ns, dict):
+            raise SpecError("result: nullspace is stored without one in the spec, or the other way round")
+        n_q = model.M_q.shape[0]
+        K_n = doc_array(stored_ns, "K_n", (n_q, n_q), where="result nullspace")
+        errs = {"K_n": rel_diff(K_n, matrix_of("nullspace.stiffness", ns.stiffness, n_q))}
+        if ns.damping is not None:
+            D_n = doc_array(stored_ns, "D_n", (n_q, n_q), where="result nullspace")
+            errs["D_n"] = rel_diff(D_n, matrix_of("nullspace.damping", ns.damping, n_q))
+        else:
+            r = n_q - model.J.shape[0]
+            xi_s = np.atleast_1d(np.asarray(ns.xi, dtype=float))
+            xi_s = np.full(r, xi_s[0]) if xi_s.size == 1 else xi_s
+            stored_xi = stored_ns.get("xi")
+            errs["xi"] = 0.0 if isinstance(stored_xi, list) and np.array_equal(np.asarray(stored_xi, dtype=float), xi_s) \
+                else float("inf")
+        claims.append(Claim("null-space terms of the spec", max(errs.values()) <= REBUILD_RTOL,
+                            "stored vs the spec's nullspace: " + ", ".join(f"{k} {e:.2e}" for k, e in errs.items())))
     return claims
 
 

@@ -31,7 +31,7 @@ from impedance_synth.methods.common import (
     verify_document,
 )
 from impedance_synth.methods.damping.checks import SPECLESS_FIELDS, independent_checks
-from impedance_synth.methods.damping.model import build_system, design_of, linearise_robot
+from impedance_synth.methods.damping.model import NullspaceTerms, build_system, design_of, linearise_robot, nullspace_of
 from impedance_synth.methods.damping.result import DampingResult
 from impedance_synth.methods.damping.schema import DampingSpec, load_spec, parse_spec
 from impedance_synth.methods.damping.tolerances import (
@@ -148,6 +148,7 @@ def solve(spec: DampingSpec | dict, base_dir: Path | None = None, **options) -> 
     model = build_system(spec, base_dir)
     robot, q_star, M, xi, n = model.robot, model.q_star, model.M, model.xi, model.n
     design = design_of(spec, model)
+    ns = nullspace_of(spec, model)
     t_design = time.perf_counter()
 
     # the closed loop in joint space, linearised independently of the design where a robot is given
@@ -155,10 +156,13 @@ def solve(spec: DampingSpec | dict, base_dir: Path | None = None, **options) -> 
     if model.space == "task":
         joint = cartesian_to_joint(model.J, design.K, design.D)  # Jᵀ K_x J, Jᵀ D_x J
         K_q, D_q = joint.K_q, joint.C_q
+        if ns is not None:  # + NᵀK_nN, NᵀD_nN
+            K_q, D_q = K_q + ns.K_N, D_q + ns.C_N
     else:
         K_q, D_q = design.K, design.D
     model_A = state_matrix(M_q, K_q, D_q)
     if robot is not None:
+        gradient = model.joint_gradient
         if model.task_map is None:
             damping = design.D
         else:
@@ -166,12 +170,25 @@ def solve(spec: DampingSpec | dict, base_dir: Path | None = None, **options) -> 
 
             def damping(q, qd):
                 Jq = h.jacobian(q)
-                return Jq.T @ (design.D @ (Jq @ qd))
+                tau = Jq.T @ (design.D @ (Jq @ qd))
+                if ns is not None:
+                    N = ns.projector(robot.mass_matrix(q), Jq)
+                    tau = tau + N.T @ (ns.D_n @ (N @ qd))
+                return tau
 
-        A = linearise_robot(robot, q_star, model.joint_gradient, damping)
+            if ns is not None:
+                def with_nullspace_spring(q):
+                    N = ns.projector(robot.mass_matrix(q), h.jacobian(q))
+                    return model.joint_gradient(q) + N.T @ (ns.K_n @ (N @ (q - q_star)))
+
+                gradient = with_nullspace_spring
+
+        A = linearise_robot(robot, q_star, gradient, damping)
         lin_method = "central differences of the forward dynamics (ABA) of the nonlinear closed loop (2)"
         if model.task_map is not None:
             lin_method += " with τ = g - J(q)ᵀ(∂V_d/∂x + D_x J(q) q̇)"
+            if ns is not None:
+                lin_method += " - N(q)ᵀ(K_n N(q)(q - q*) + D_n N(q) q̇)"
     else:
         A = model_A
         lin_method = ("eq. (14) with the given M (no robot: the model is the linearisation)" if model.space == "joint"
@@ -228,9 +245,26 @@ def solve(spec: DampingSpec | dict, base_dir: Path | None = None, **options) -> 
         Claim("stable", max_re < 0.0, f"largest real part of the closed-loop eigenvalues {max_re:.4g} 1/s"
               + (f" ({closed.n_zero} zero mode(s) of the redundancy left out)" if closed.n_zero else "")),
     ]
-    if model.space == "task":
+    ns_modes = None
+    if model.space == "task" and ns is None:
         claims.append(Claim("zero modes = redundancy", closed.n_zero == n_q - n,
                             f"{closed.n_zero} zero mode(s) in the joint-space closed loop; n - m = {n_q} - {n}"))
+    elif ns is not None:
+        ns_matched = _match_nullspace(ns, closed, matched)
+        ns_modes = []
+        for i, j in enumerate(ns_matched):
+            md = closed.modes[j].to_dict()
+            md.update(predicted_zeta=float(ns.predicted_zeta[i]), predicted_omega_n=float(ns.predicted_omega_n[i]),
+                      xi=None if ns.xi is None else float(ns.xi[i]))
+            ns_modes.append(md)
+        z_err = max(abs(closed.modes[j].zeta - ns.predicted_zeta[i]) for i, j in enumerate(ns_matched))
+        w_err = max(abs(closed.modes[j].omega_n - ns.predicted_omega_n[i]) / ns.predicted_omega_n[i]
+                    for i, j in enumerate(ns_matched))
+        what = "ξ of nullspace.xi" if ns.xi is not None else "ζ of (ZᵀMZ, ZᵀK_nZ, ZᵀD_nZ)"
+        claims.append(Claim("null-space modes", closed.n_zero == 0 and z_err <= ZETA_TOL and w_err <= ZETA_TOL,
+                            f"{closed.n_zero} zero mode(s) in the joint-space closed loop; its {len(ns_matched)} "
+                            f"null-space mode(s) vs the {what}: max |ζ - ζ_pred| = {z_err:.2e}, max relative ω_n "
+                            f"error {w_err:.2e} (≤ {ZETA_TOL:g})"))
     task = None
     if model.space == "task":
         task = {"labels": model.labels, "x_star": model.x_star, "J": model.J, "M_q": M_q, "K_q": K_q, "D_q": D_q,
@@ -245,7 +279,25 @@ def solve(spec: DampingSpec | dict, base_dir: Path | None = None, **options) -> 
         checks=claims, spec=spec.model_dump(mode="json"),
         timing={"total_s": t1 - t0, "design_s": t_design - t0},
         space=model.space, task=task, spec_dir=None if base_dir is None else str(base_dir),
+        nullspace=None if ns is None else {
+            "projector": "dynamically_consistent", "K_n": ns.K_n, "D_n": ns.D_n,
+            "xi": None if ns.xi is None else ns.xi, "K_N": ns.K_N, "C_N": ns.C_N, "modes": ns_modes},
     )
+
+
+def _match_nullspace(ns: NullspaceTerms, closed: ModalAnalysis, taken: list[int]) -> list[int]:
+    """The closed-loop modes (not matched to a task mode) matched to the predicted null-space modes."""
+    free = [j for j in range(len(closed.modes)) if j not in taken]
+    cost = np.empty((ns.predicted_omega_n.size, len(free)))
+    for i in range(cost.shape[0]):
+        for k, j in enumerate(free):
+            md = closed.modes[j]
+            if md.kind == "zero" or not np.isfinite(md.zeta):
+                cost[i, k] = 1e6
+            else:
+                cost[i, k] = math.log(md.omega_n / ns.predicted_omega_n[i]) ** 2 + (md.zeta - ns.predicted_zeta[i]) ** 2
+    r, c = linear_sum_assignment(cost)
+    return [free[int(k)] for k in c[np.argsort(r)]]
 
 
 def solve_file(path: str | Path, **options) -> DampingResult:
@@ -258,7 +310,8 @@ def solve_file(path: str | Path, **options) -> DampingResult:
 # --------------------------------------------------------------------------- verify
 #: Array fields of a damping document compared with `MATRIX_ATOL_REL` (see `matrix_tolerances`).
 _DAMPING_ARRAYS = ("M", "K", "D", "W", "phi", "sigma_mk", "sigma_D", "comparison.D", "task.J", "task.M_q",
-                   "task.K_q", "task.D_q", "task.x_star")
+                   "task.K_q", "task.D_q", "task.x_star", "nullspace.K_n", "nullspace.D_n", "nullspace.K_N",
+                   "nullspace.C_N")
 
 
 def verify(doc: dict, **options) -> Report:
@@ -317,7 +370,11 @@ def damping_mismatches(doc: dict, rec: dict) -> list[Mismatch]:
     if isinstance(cs, dict) and isinstance(cs.get("modes"), list):
         for a, b in zip(cs["modes"], cr.get("modes") or []):
             settle_kind(a, b)
-    out = compare_documents(stored, rec, skip=set(PROVENANCE) | {"modes"}, tolerances=tol)
+    ns_out = []
+    if isinstance(stored.get("nullspace"), dict) and isinstance(rec.get("nullspace"), dict):
+        rec = copy.deepcopy(rec)
+        ns_out = compare_modes(stored["nullspace"].pop("modes", None), rec["nullspace"].pop("modes"), "nullspace.modes")
+    out = compare_documents(stored, rec, skip=set(PROVENANCE) | {"modes"}, tolerances=tol) + ns_out
     modes = rec["modes"]
     clustered = {i for i, a in enumerate(modes) for j, b in enumerate(modes) if i != j and a["xi"] == b["xi"]
                  and abs(a["predicted_omega_n"] - b["predicted_omega_n"]) <= CLUSTER_RTOL * a["predicted_omega_n"]}

@@ -4,6 +4,8 @@
   Jacobian, ξ and the potential V_d of a spec (`DampingModel`);
 * `design_of`: the design of the spec's approach (Proposition 1, the naive eq. 19, or the
   inertia-shaped K = φ⁻¹ Σ_K φ⁻ᵀ);
+* `nullspace_of`: the null-space stiffness and damping of a task-space design on a redundant
+  arm (`NullspaceTerms`);
 * `linearise_robot`: the nonlinear closed loop (2) linearised at (q*, 0) by central
   differences of the forward dynamics, independently of the design.
 """
@@ -15,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from impedance_synth.core.errors import DimensionError, SingularPoseError, SpecError, UnknownFrameError
+from impedance_synth.core.errors import DimensionError, InputError, SingularPoseError, SpecError, UnknownFrameError
 from impedance_synth.core.validate import check_spd
 from impedance_synth.design.damping import (
     DampingDesign,
@@ -24,15 +26,18 @@ from impedance_synth.design.damping import (
     QuadraticPotential,
     SumPotential,
     design_damping,
+    design_nullspace_damping,
     inertia_shaped_design,
     naive_design,
     operational_space_inertia,
 )
+from impedance_synth.design.mapping import nullspace_basis, nullspace_impedance, nullspace_projector
+from impedance_synth.design.modal import modal_analysis
 from impedance_synth.methods.common import matrix_of
 from impedance_synth.methods.damping.schema import DampingSpec
 
-__all__ = ["DampingModel", "build_system", "design_of", "joint_index", "linearise_robot", "potential_of",
-           "FD_STEP"]
+__all__ = ["DampingModel", "NullspaceTerms", "build_system", "design_of", "joint_index", "linearise_robot",
+           "nullspace_of", "potential_of", "FD_STEP"]
 
 #: Step of the central differences of the forward dynamics (rad, rad/s).
 FD_STEP = 1e-6
@@ -239,6 +244,78 @@ def design_of(spec: DampingSpec, model: DampingModel) -> DampingDesign:
         raise
     except ValueError as e:
         raise SpecError(f"{spec.approach}: {e}") from None
+
+
+@dataclass
+class NullspaceTerms:
+    """The null-space terms of a task-space design at q* (see `TaskNullspaceSpec`).
+
+    Attributes
+    ----------
+    K_n, D_n : ndarray, shape (n, n)
+        Joint-space null-space stiffness (N·m/rad) and damping (N·m·s/rad); D_n designed
+        from ``xi`` or given.
+    xi : ndarray, shape (r,), or None
+        The prescribed damping ratios of the r = n − m null-space modes (by decreasing ω_n).
+    K_N, C_N : ndarray, shape (n, n)
+        NᵀK_nN and NᵀD_nN at q*, N the dynamically consistent projector.
+    predicted_zeta, predicted_omega_n : ndarray, shape (r,)
+        The modes of the self-motion (ZᵀMZ, ZᵀK_nZ, ZᵀD_nZ), by decreasing ω_n.
+    """
+
+    K_n: np.ndarray
+    D_n: np.ndarray
+    xi: np.ndarray | None
+    K_N: np.ndarray
+    C_N: np.ndarray
+    predicted_zeta: np.ndarray
+    predicted_omega_n: np.ndarray
+
+    def projector(self, M, J) -> np.ndarray:
+        """N = I − J̄J at another state (M, J), for the nonlinear law."""
+        return nullspace_projector(J, M)
+
+
+def nullspace_of(spec: DampingSpec, model: DampingModel) -> NullspaceTerms | None:
+    """The spec's null-space terms at q* (None without ``nullspace``); `SpecError` naming the field."""
+    ns = spec.nullspace
+    if ns is None:
+        return None
+    J, M_q = model.J, model.M_q
+    m, n_q = J.shape
+    if m >= n_q:
+        raise SpecError(f"nullspace: the task has {m} coordinates for {n_q} joints, so no null space")
+    K_n = matrix_of("nullspace.stiffness", ns.stiffness, n_q)
+    try:
+        Z = nullspace_basis(J)
+        r = Z.shape[1]
+        K_s = Z.T @ K_n @ Z
+        if not np.allclose(K_n, K_n.T, rtol=0, atol=1e-12 * max(1.0, float(np.max(np.abs(K_n))))) \
+                or np.linalg.eigvalsh(0.5 * (K_s + K_s.T))[0] <= 0:
+            raise SpecError("nullspace.stiffness: expected a symmetric K_n, positive definite on the null space "
+                            "of J(q*) (ZᵀK_nZ > 0)")
+        xi = None
+        if ns.xi is not None:
+            xi = np.atleast_1d(np.asarray(ns.xi, dtype=float))
+            if xi.size not in (1, r):
+                raise SpecError(f"nullspace.xi: expected one damping ratio or {r} (one per null-space mode), "
+                                f"got {xi.size}")
+            xi = np.full(r, xi[0]) if xi.size == 1 else xi
+            D_n, des = design_nullspace_damping(M_q, J, K_n, xi)
+            zeta_p, omega_p = des.predicted_zeta, des.predicted_omega_n
+        else:
+            D_n = matrix_of("nullspace.damping", ns.damping, n_q)
+            an = modal_analysis(Z.T @ M_q @ Z, K_s, Z.T @ D_n @ Z)
+            order = np.argsort([-md.omega_n for md in an.modes], kind="stable")
+            zeta_p = np.array([an.modes[i].zeta for i in order], dtype=float)
+            omega_p = np.array([an.modes[i].omega_n for i in order], dtype=float)
+        K_N, C_N = nullspace_impedance(J, M_q, K_n, D_n)
+    except SpecError:
+        raise
+    except (InputError, ValueError) as e:
+        raise SpecError(f"nullspace: {e}") from None
+    return NullspaceTerms(K_n=K_n, D_n=D_n, xi=xi, K_N=K_N, C_N=C_N, predicted_zeta=zeta_p,
+                          predicted_omega_n=omega_p)
 
 
 def linearise_robot(robot, q_star: np.ndarray, gradient, damping, h: float = FD_STEP) -> np.ndarray:

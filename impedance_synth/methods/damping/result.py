@@ -67,6 +67,9 @@ class DampingResult(Result):
     #: Task space only: ``labels``, ``x_star``, ``J``, ``M_q``, ``K_q`` = JᵀK_xJ, ``D_q`` = JᵀD_xJ, ``n_zero_modes``.
     task: dict | None = None
     spec_dir: str | None = None
+    #: Task space with ``nullspace``: ``projector``, ``K_n``, ``D_n``, ``xi`` (or None), ``K_N`` = NᵀK_nN,
+    #: ``C_N`` = NᵀD_nN (included in ``task.K_q``, ``task.D_q``) and the null-space ``modes``; None without.
+    nullspace: dict | None = None
 
     @property
     def claims(self) -> list[Claim]:
@@ -110,4 +113,5 @@ class DampingResult(Result):
             "W": d.W, "sigma_mk": d.sigma_mk, "sigma_D": d.sigma_D, "phi": d.phi,
             "comparison": self.comparison,
             "linearisation": self.linearisation,
+            **({} if self.nullspace is None else {"nullspace": self.nullspace}),
         })

@@ -15,7 +15,8 @@ from impedance_synth.core.expr import numbers
 from impedance_synth.methods.common import MatrixIn, number_fields
 from impedance_synth.methods.schema import Component, Num, RobotSpec, StrictModel, read_yaml, validate_spec
 
-__all__ = ["QuadraticTerm", "LogCoshTerm", "PowerTerm", "PotentialSpec", "DampingSpec", "parse_spec", "load_spec"]
+__all__ = ["QuadraticTerm", "LogCoshTerm", "PowerTerm", "PotentialSpec", "TaskNullspaceSpec", "DampingSpec",
+           "parse_spec", "load_spec"]
 
 
 class QuadraticTerm(StrictModel):
@@ -67,6 +68,36 @@ class PotentialSpec(StrictModel):
     terms: list[Term] = Field(min_length=1)
 
 
+class TaskNullspaceSpec(StrictModel):
+    """Stiffness and damping of a redundant arm's self-motion in a task-space design (``space: task``).
+
+    K_q and D_q gain NᵀK_n N and NᵀD_n N, N = I − J̄J with the dynamically consistent
+    J̄ = M⁻¹Jᵀ(JM⁻¹Jᵀ)⁻¹; the posture is q*.  Give ``damping`` (D_n) or ``xi``: with ``xi``,
+    D_n is designed by Proposition 1 on the self-motion (inertia ZᵀMZ, stiffness ZᵀK_nZ, Z
+    the null space of J(q*)), so that every null-space mode has the damping ratio ξ, as the
+    task modes have theirs (`impedance_synth.design.damping.design_nullspace_damping`).
+    """
+
+    #: K_n, N·m/rad: one number (× I), a diagonal (n numbers) or an n×n matrix.
+    stiffness: MatrixIn
+    #: D_n, N·m·s/rad (instead of xi): one number (× I), a diagonal or an n×n matrix.
+    damping: MatrixIn | None = None
+    #: Damping ratio of the null-space modes (instead of damping): one, or one per mode (by decreasing ω_n).
+    xi: Union[Num, list[Num], None] = None
+
+    _num = number_fields("stiffness", "damping", "xi", optional=True)
+
+    @model_validator(mode="after")
+    def _one(self) -> TaskNullspaceSpec:
+        if (self.damping is None) == (self.xi is None):
+            raise InputError("give exactly one of damping (D_n, N·m·s/rad) or xi (the null-space modes' damping ratio)")
+        if self.xi is not None:
+            vals = self.xi if isinstance(self.xi, list) else [self.xi]
+            if not vals or any(not (v > 0) for v in vals):
+                raise InputError(f"xi: damping ratios must be positive, got {self.xi}")
+        return self
+
+
 class DampingSpec(StrictModel):
     """A damping-ratio design task (``method: damping``)."""
 
@@ -98,6 +129,8 @@ class DampingSpec(StrictModel):
     task: list[Component] | None = None
     #: Explicit task Jacobian J(q*), m×n; with an explicit M.
     J: list[list[Num]] | None = None
+    #: ``space: task`` on a redundant arm: stiffness and damping (or ξ) of the self-motion.
+    nullspace: TaskNullspaceSpec | None = None
     #: Time-domain scenario; validated by the simulation layer, not here.
     simulation: dict[str, Any] | None = None
 
@@ -128,7 +161,7 @@ class DampingSpec(StrictModel):
             raise InputError("approach: inertia_shaped goes with sigma_K (K = φ⁻¹ Σ_K φ⁻ᵀ), and sigma_K "
                              "with approach: inertia_shaped")
         if self.space == "joint":
-            given = [f for f in ("task", "J") if getattr(self, f) is not None]
+            given = [f for f in ("task", "J", "nullspace") if getattr(self, f) is not None]
             if given:
                 raise InputError(f"{' and '.join(given)} apply only to space: task")
         elif self.robot is not None:

@@ -12,6 +12,10 @@ A spec reads::
     wrench: [0, 0, -10, 0, 0, 0]  # optional f (N, N·m) → K_G (17); needs a robot (or give K_G)
     qd: [...]                     # optional q̇ (rad/s) → K_B = JᵀC_C J̇; needs a robot (or give J_dot)
     mapping: complete             # complete (18) | classical (JᵀK_C J only)
+    nullspace:                    # optional, a redundant arm (J of m < n rows): the self-motion's
+      stiffness: 20               # K_n, N·m/rad (a number × I, a diagonal or n×n), and
+      damping: 3.5                # D_n, N·m·s/rad: K_q += NᵀK_n N, C_q += NᵀD_n N, N = I − J̄J with the
+                                  # dynamically consistent J̄ = M⁻¹Jᵀ(JM⁻¹Jᵀ)⁻¹; no ZP mode is left
     study:                        # optional parameter study (Fig. 7)
       matrix: C_C                 # C_C | K_C
       element: [3, 5]             # (row, col) from 1, or axis names [z, ry]; or a list of elements
@@ -38,7 +42,9 @@ and ``positive_definite`` per value, ``flags``; None without a study) are a
 contract.  Also: ``K_J``, ``K_G``, ``K_B``, ``M``, ``J``, ``J_dot`` (None
 without a joint velocity), ``K_C``, ``C_C``, ``n_zero_modes``, ``pairing``,
 ``robot``, ``poses`` (``[{"q": q}]`` in rad with a robot, empty with explicit
-matrices), ``frame``, ``verification``, the validated ``spec`` and ``spec_dir``.
+matrices), ``frame``, ``verification``, the validated ``spec`` and ``spec_dir``; with a
+``nullspace``, the field ``nullspace`` (``projector`` = "dynamically_consistent", ``K_n``,
+``D_n``, and ``K_N`` = NᵀK_n N, ``C_N`` = NᵀD_n N, both included in K_q and C_q).
 
 `verify` recomputes the whole document from its stored spec and compares every
 field (but `PROVENANCE`), and re-checks the stored matrices, modes and study

@@ -80,13 +80,25 @@ def independent_checks(doc: dict) -> Report:
         for key in ("K_G", "K_B"):
             mats[key] = doc_array(doc, key, (n, n)) if doc.get(key) is not None else np.zeros((n, n))
         mats["J_dot"] = doc_array(doc, "J_dot", (m, n)) if doc.get("J_dot") is not None else None
-        K_ref = J.T @ mats["K_C"] @ J + mats["K_G"] + mats["K_B"]
-        err = max(rel_diff(K_q, K_ref), rel_diff(C_q, J.T @ mats["C_C"] @ J))
+        mats["K_N"] = mats["C_N"] = np.zeros((n, n))
+        ns = doc.get("nullspace")
+        if ns is not None:
+            nsm = _stored_nullspace(ns, n)
+            claims.append(_check_nullspace(M, J, nsm))
+            mats["K_N"], mats["C_N"] = nsm["K_N"], nsm["C_N"]
+        K_ref = J.T @ mats["K_C"] @ J + mats["K_G"] + mats["K_B"] + mats["K_N"]
+        err = max(rel_diff(K_q, K_ref), rel_diff(C_q, J.T @ mats["C_C"] @ J + mats["C_N"]))
+        plus = ("" if ns is None else " + K_N", "" if ns is None else " + C_N")
         claims.append(Claim("mapping (18)–(19)", err <= REBUILD_RTOL,
-                            f"stored K_q, C_q vs JᵀK_C J + K_G + K_B, JᵀC_C J: relative difference {err:.2e}"))
+                            f"stored K_q, C_q vs JᵀK_C J + K_G + K_B{plus[0]}, JᵀC_C J{plus[1]}: "
+                            f"relative difference {err:.2e}"))
         if mats["J_dot"] is not None:
             err = rel_diff(mats["K_B"], J.T @ mats["C_C"] @ mats["J_dot"])
             claims.append(Claim("K_B = JᵀC_C J̇", err <= REBUILD_RTOL, f"relative difference {err:.2e}"))
+    if doc.get("nullspace") is not None and not mats:
+        raise SpecError("result: nullspace needs J, K_C and C_C to be re-checked")
+    if doc.get("nullspace") is not None and ok_m:
+        claims.append(_no_undamped_mode(M, K_q, C_q))
     if doc.get("study") is not None:
         if not mats:
             raise SpecError("result: a study needs J, K_C and C_C to be re-checked")
@@ -102,6 +114,13 @@ def independent_checks(doc: dict) -> Report:
                  ("K_G", mats.get("K_G"), np.zeros((n, n)) if K_G_s is None else K_G_s)]
         if Jdot_s is not None:
             pairs.append(("J_dot", mats.get("J_dot"), Jdot_s))
+        stored_ns = doc.get("nullspace")
+        if spec.nullspace is not None or stored_ns is not None:
+            if spec.nullspace is None or stored_ns is None:
+                raise SpecError("result: nullspace is stored without one in the spec, or the other way round")
+            nsm = _stored_nullspace(stored_ns, n)
+            pairs += [("nullspace.K_n", nsm["K_n"], matrix_of("nullspace.stiffness", spec.nullspace.stiffness, n)),
+                      ("nullspace.D_n", nsm["D_n"], matrix_of("nullspace.damping", spec.nullspace.damping, n))]
         errs = {k: (float("inf") if a is None else rel_diff(a, b)) for k, a, b in pairs}
         where = f"{spec.robot.name} at q" if spec.robot is not None else "the spec's matrices"
         claims.append(Claim("matrices of the spec", max(errs.values()) <= REBUILD_RTOL,
@@ -204,8 +223,8 @@ def _verify_study(st: dict, M: np.ndarray, mats: dict) -> list[Claim]:
         K_B = np.zeros((n, n)) if mats["J_dot"] is None else J.T @ C_C @ mats["J_dot"]
         if mats["J_dot"] is None and matrix == "K_C":
             K_B = mats["K_B"]
-        K_q = J.T @ K_C @ J + mats["K_G"] + K_B
-        C_q = J.T @ C_C @ J
+        K_q = J.T @ K_C @ J + mats["K_G"] + K_B + mats["K_N"]
+        C_q = J.T @ C_C @ J + mats["C_N"]
         A = state_matrix(M, K_q, C_q)
         lam = np.linalg.eigvals(A)
         tol = eig_tol(A, lam, STUDY_RTOL)
@@ -252,6 +271,44 @@ def _verify_study(st: dict, M: np.ndarray, mats: dict) -> list[Claim]:
                     + (f"; stable wrong at {', '.join(stable_wrong[:5])}" if stable_wrong else "")
                     + (f"; positive definite wrong at {', '.join(pd_wrong[:5])}" if pd_wrong else ""))]
     return claims
+
+
+def _stored_nullspace(ns, n: int) -> dict:
+    """The stored ``nullspace`` block: its projector name and four n×n matrices."""
+    if not isinstance(ns, dict):
+        raise SpecError("result: nullspace must be an object (projector, K_n, D_n, K_N, C_N)")
+    if ns.get("projector") != "dynamically_consistent":
+        raise SpecError(f"result: nullspace.projector must be 'dynamically_consistent', got {ns.get('projector')!r}")
+    return {k: doc_array(ns, k, (n, n), where="result nullspace") for k in ("K_n", "D_n", "K_N", "C_N")}
+
+
+def _check_nullspace(M: np.ndarray, J: np.ndarray, nsm: dict) -> Claim:
+    """K_N = NᵀK_n N and C_N = NᵀD_n N with N the M-orthogonal projector on the null space of J.
+
+    N is built here as Z(ZᵀMZ)⁻¹ZᵀM from scipy's null-space basis Z, not as I − J̄J with
+    J̄ = M⁻¹Jᵀ(JM⁻¹Jᵀ)⁻¹ as the design does: the same projector by another formula.
+    """
+    from scipy.linalg import null_space
+
+    Z = null_space(J)
+    if Z.shape[1] == 0:
+        return Claim("null-space terms", False, f"J ({J.shape[0]}×{J.shape[1]}) has no null space")
+    N = Z @ np.linalg.solve(Z.T @ M @ Z, Z.T @ M)
+    err = max(rel_diff(nsm["K_N"], N.T @ nsm["K_n"] @ N), rel_diff(nsm["C_N"], N.T @ nsm["D_n"] @ N))
+    return Claim("null-space terms", err <= REBUILD_RTOL,
+                 f"stored K_N, C_N vs NᵀK_n N, NᵀD_n N with N = Z(ZᵀMZ)⁻¹ZᵀM ({Z.shape[1]} null-space "
+                 f"direction(s) of J): relative difference {err:.2e}")
+
+
+def _no_undamped_mode(M: np.ndarray, K_q: np.ndarray, C_q: np.ndarray) -> Claim:
+    """Every eigenvalue of A (23) in the open left half plane: no zero, undamped or unstable mode."""
+    A = state_matrix(M, K_q, C_q)
+    lam = np.linalg.eigvals(A)
+    worst = lam[np.argmax(lam.real)]
+    margin = -float(worst.real) / max(1.0, float(np.max(np.abs(lam))))
+    return Claim("no undamped mode", margin > EIG_RTOL,
+                 f"with the null-space terms every eigenvalue of A has Re λ < 0 (ζ > 0, ω_n > 0): the largest "
+                 f"Re λ is {worst.real:.6g} 1/s (at |λ| = {abs(worst):.6g} 1/s)")
 
 
 def eig_tol(A: np.ndarray, lam: np.ndarray, rtol: float) -> float:

@@ -16,7 +16,8 @@ from scipy.optimize import linear_sum_assignment
 
 from impedance_synth.core.claims import Claim, Report
 from impedance_synth.core.documents import compare_documents
-from impedance_synth.design.mapping import cartesian_to_joint, joint_to_cartesian
+from impedance_synth.core.errors import InputError, SpecError
+from impedance_synth.design.mapping import cartesian_to_joint, joint_to_cartesian, nullspace_basis, with_nullspace
 from impedance_synth.design.modal import ModalAnalysis, cartesian_element_study, modal_analysis
 from impedance_synth.methods.base import check_options
 from impedance_synth.methods.common import (
@@ -39,6 +40,7 @@ from impedance_synth.methods.modal.model import build_system, study_elements
 from impedance_synth.methods.modal.result import ModalResult
 from impedance_synth.methods.modal.schema import ModalSpec, load_spec, parse_spec
 from impedance_synth.methods.modal.tolerances import EIG_RTOL, ROUND_TRIP_RTOL
+from impedance_synth.opspace.plant import state_matrix
 
 __all__ = ["solve", "solve_file", "verify", "modal_mismatches"]
 
@@ -87,6 +89,16 @@ def solve(spec: ModalSpec | dict, base_dir: Path | None = None, **options) -> Mo
     K_C = matrix_of("K_C", spec.K_C, m)
     C_C = matrix_of("C_C", spec.C_C, m)
     imp = cartesian_to_joint(J, K_C, C_C, Jdot=Jdot, K_G=K_G)
+    K_n = D_n = None
+    if spec.nullspace is not None:
+        if m >= n:
+            raise SpecError(f"nullspace: J is {m}×{n}, it has no null space (needs fewer task rows than joints)")
+        K_n = matrix_of("nullspace.stiffness", spec.nullspace.stiffness, n)
+        D_n = matrix_of("nullspace.damping", spec.nullspace.damping, n)
+        try:
+            imp = with_nullspace(imp, J, M, K_n, D_n)
+        except InputError as e:
+            raise SpecError(f"nullspace: {e}") from None
     an = modal_analysis(M, imp.K_q, imp.C_q, zero_tol=spec.zero_tol)
 
     study = elements = None
@@ -94,7 +106,8 @@ def solve(spec: ModalSpec | dict, base_dir: Path | None = None, **options) -> Mo
         elements = study_elements(spec.study, m)
         values = spec.study.value_array()
         study = cartesian_element_study(M, J, K_C, C_C, elements, values, matrix=spec.study.matrix,
-                                        Jdot=Jdot, K_G=K_G, zero_tol=spec.zero_tol)
+                                        Jdot=Jdot, K_G=K_G, zero_tol=spec.zero_tol,
+                                        nullspace=None if imp.K_N is None else (imp.K_N, imp.C_N))
 
     # independent checks
     ok_eig, eig_err = _eig_check(an)
@@ -109,12 +122,17 @@ def solve(spec: ModalSpec | dict, base_dir: Path | None = None, **options) -> Mo
                         f"ζ = -Re λ/|λ|, ω_n = |λ| recomputed: max difference {worst:.2e}"))
     rank_J = int(np.linalg.matrix_rank(J))
     exact_zp = not np.any(imp.K_G) and not np.any(imp.K_B)
-    claims.append(Claim("ZP modes = redundancy", an.n_zero == n - rank_J,
-                        f"{an.n_zero} zero mode(s); n - rank J = {n} - {rank_J} = {n - rank_J}"
-                        + ("" if exact_zp else " (K_G or K_B present: ZP modes need not stay at zero)"),
-                        required=exact_zp))
+    if imp.K_N is None:
+        claims.append(Claim("ZP modes = redundancy", an.n_zero == n - rank_J,
+                            f"{an.n_zero} zero mode(s); n - rank J = {n} - {rank_J} = {n - rank_J}"
+                            + ("" if exact_zp else " (K_G or K_B present: ZP modes need not stay at zero)"),
+                            required=exact_zp))
+    else:
+        claims.append(_nullspace_claim(an, M, J, K_n, D_n))
     if rank_J == min(m, n) and m <= n:
-        K_back, C_back = joint_to_cartesian(J, imp.K_q, imp.C_q, K_G=imp.K_G, K_B=imp.K_B)
+        K_task = imp.K_q if imp.K_N is None else imp.K_q - imp.K_N
+        C_task = imp.C_q if imp.C_N is None else imp.C_q - imp.C_N
+        K_back, C_back = joint_to_cartesian(J, K_task, C_task, K_G=imp.K_G, K_B=imp.K_B)
         rt = max(float(np.max(np.abs(K_back - K_C))) / max(1.0, float(np.max(np.abs(K_C)))),
                  float(np.max(np.abs(C_back - C_C))) / max(1.0, float(np.max(np.abs(C_C)))))
         claims.append(Claim("mapping round trip", rt <= ROUND_TRIP_RTOL,
@@ -127,7 +145,27 @@ def solve(spec: ModalSpec | dict, base_dir: Path | None = None, **options) -> Mo
         checks=claims, spec=spec.model_dump(mode="json"), robot=None if robot is None else robot.name,
         poses=[] if spec.q is None else [{"q": [float(v) for v in spec.q]}], frame=spec.frame,
         timing={"total_s": t1 - t0}, J_dot=Jdot, spec_dir=None if base_dir is None else str(base_dir),
+        K_n=K_n, D_n=D_n,
     )
+
+
+def _nullspace_claim(an: ModalAnalysis, M, J, K_n, D_n) -> Claim:
+    """No zero mode and every null-space mode damped: the modes of ZᵀMZ s̈ + ZᵀD_nZ ṡ + ZᵀK_nZ s = 0 are modes of A.
+
+    With the dynamically consistent N the self-motion q = Z s decouples from the task at
+    rest (J M⁻¹Nᵀ = 0), so its eigenvalues, from the (n−m)-dimensional system alone, must
+    be eigenvalues of the full A (23); required: no zero mode and Re λ < 0 for them.
+    """
+    Z = nullspace_basis(J)
+    r = Z.shape[1]
+    lam_ns = np.linalg.eigvals(state_matrix(Z.T @ M @ Z, Z.T @ K_n @ Z, Z.T @ D_n @ Z))
+    lam = an.eigenvalues
+    err = float(max(np.min(np.abs(lam - l)) for l in lam_ns))
+    tol = eig_tol(an.A, lam, EIG_RTOL)
+    damped = bool(np.all(lam_ns.real < 0))
+    return Claim("null-space modes", an.n_zero == 0 and damped and err <= tol,
+                 f"{an.n_zero} zero mode(s); the {r} null-space mode(s) of (ZᵀMZ, ZᵀK_nZ, ZᵀD_nZ) have "
+                 f"max Re λ = {float(np.max(lam_ns.real)):.4g} 1/s and are eigenvalues of A to {err:.2e} 1/s")
 
 
 def solve_file(path: str | Path, **options) -> ModalResult:
@@ -139,7 +177,8 @@ def solve_file(path: str | Path, **options) -> ModalResult:
 
 # --------------------------------------------------------------------------- verify
 #: Array fields of a modal document compared with `MATRIX_ATOL_REL` (see `matrix_tolerances`).
-_MODAL_ARRAYS = ("M", "J", "J_dot", "K_C", "C_C", "K_J", "K_G", "K_B", "K_q", "C_q")
+_MODAL_ARRAYS = ("M", "J", "J_dot", "K_C", "C_C", "K_J", "K_G", "K_B", "K_q", "C_q",
+                 "nullspace.K_n", "nullspace.D_n", "nullspace.K_N", "nullspace.C_N")
 
 
 
@@ -188,7 +227,8 @@ def _specless_fields(doc: dict) -> dict:
     """The fields a modal document without a spec may hold: the mapping and a study go with J, K_C, C_C."""
     allowed = dict(SPECLESS_FIELDS)
     if all(doc.get(k) is not None for k in ("J", "K_C", "C_C")):
-        allowed.update(SPECLESS_MAPPING, **SPECLESS_STUDY)
+        allowed.update(SPECLESS_MAPPING, **SPECLESS_STUDY,
+                       nullspace={"projector": None, "K_n": None, "D_n": None, "K_N": None, "C_N": None})
         if doc.get("J_dot") is not None:
             allowed.update(J_dot=None, K_B=None)
     return allowed

@@ -48,4 +48,6 @@ def print_result(result: ModalResult, console) -> None:
 
     print_claims(result.report, console, title="independent checks")
     verdict = "[green]every claim holds[/]" if result.passed else "[red]a claim fails[/]"
+    if result.impedance.K_N is not None:
+        console.print("null space: K_q and C_q include NᵀK_n N and NᵀD_n N (N = I − J̄J, J̄ = M⁻¹Jᵀ(JM⁻¹Jᵀ)⁻¹)")
     console.print(f"{result.n_zero} zero (ZP) mode(s); stable: {result.analysis.stable}; verification: {verdict}")

@@ -40,6 +40,9 @@ class ModalResult(Result):
         The pose ``{"q": q}`` (rad) with a robot; none with explicit matrices.
     checks : list of Claim
         The solve's own checks (`claims`).
+    K_n, D_n : ndarray, shape (n, n), or None
+        Null-space stiffness (N·m/rad) and damping (N·m·s/rad) of the spec; their projections
+        K_N = NᵀK_n N, C_N = NᵀD_n N are ``impedance.K_N``, ``impedance.C_N`` (in K_q, C_q).
     """
 
     method: ClassVar[str] = "modal"
@@ -63,6 +66,9 @@ class ModalResult(Result):
     timing: dict = field(default_factory=dict)
     J_dot: np.ndarray | None = None
     spec_dir: str | None = None
+    #: The spec's null-space stiffness K_n and damping D_n, shape (n, n), or None.
+    K_n: np.ndarray | None = None
+    D_n: np.ndarray | None = None
 
     @property
     def claims(self) -> list[Claim]:
@@ -98,9 +104,18 @@ class ModalResult(Result):
             "flags": st.flags,
         }
 
-    def to_dict(self) -> dict:
-        """JSON: ``method``, ``K_q``, ``C_q``, ``modes`` and ``study`` are a contract."""
+    def nullspace_dict(self) -> dict | None:
+        """The null-space terms: K_n, D_n, K_N = NᵀK_n N, C_N = NᵀD_n N, and which inverse N uses."""
         imp = self.impedance
+        if imp.K_N is None:
+            return None
+        return {"projector": "dynamically_consistent", "K_n": self.K_n, "D_n": self.D_n,
+                "K_N": imp.K_N, "C_N": imp.C_N}
+
+    def to_dict(self) -> dict:
+        """JSON: ``method``, ``K_q``, ``C_q``, ``modes`` and ``study`` are a contract; ``nullspace`` only with one."""
+        imp = self.impedance
+        extra = {} if imp.K_N is None else {"nullspace": self.nullspace_dict()}
         return result_document(self, {
             "K_q": imp.K_q,
             "C_q": imp.C_q,
@@ -114,4 +129,5 @@ class ModalResult(Result):
             "M": self.M, "J": self.J, "K_C": self.K_C, "C_C": self.C_C,
             "J_dot": self.J_dot,
             "robot": self.robot, "poses": self.poses, "frame": self.frame,
+            **extra,
         })

@@ -16,7 +16,7 @@ from impedance_synth.core.expr import numbers
 from impedance_synth.methods.common import MatrixIn, RangeSpec, number_fields
 from impedance_synth.methods.schema import Num, RobotSpec, StrictModel, read_yaml, validate_spec
 
-__all__ = ["StudySpec", "ModalSpec", "parse_spec", "load_spec", "MAX_STUDY_VALUES"]
+__all__ = ["StudySpec", "NullspaceSpec", "ModalSpec", "parse_spec", "load_spec", "MAX_STUDY_VALUES"]
 
 #: Most values of a study (one modal analysis each).
 MAX_STUDY_VALUES = 100_000
@@ -55,6 +55,23 @@ class StudySpec(StrictModel):
         return np.asarray(self.values, dtype=float)
 
 
+class NullspaceSpec(StrictModel):
+    """Joint stiffness and damping of a redundant arm's self-motion, projected on the null space of J.
+
+    K_q gains NᵀK_n N and C_q gains NᵀD_n N, N = I − J̄J with the dynamically consistent
+    inverse J̄ = M⁻¹Jᵀ(JM⁻¹Jᵀ)⁻¹ (`impedance_synth.design.mapping.nullspace_projector`).
+    The posture the null-space spring pulls to is the joint reference: the pose q of the
+    modal analysis, q_d(t) in a tracking simulation.
+    """
+
+    #: K_n, N·m/rad: one number (× I), a diagonal (n numbers) or an n×n matrix.
+    stiffness: MatrixIn
+    #: D_n, N·m·s/rad: one number (× I), a diagonal (n numbers) or an n×n matrix.
+    damping: MatrixIn
+
+    _num = number_fields("stiffness", "damping")
+
+
 class ModalSpec(StrictModel):
     """A joint-based impedance task for modal analysis (``method: modal``)."""
 
@@ -88,6 +105,8 @@ class ModalSpec(StrictModel):
     qd: list[Num] | None = None
     #: ``complete`` (eq. 18) or ``classical`` (JᵀK_C J only).
     mapping: Literal["complete", "classical"] = "complete"
+    #: Null-space stiffness and damping of a redundant arm (J of m < n rows); none by default.
+    nullspace: NullspaceSpec | None = None
     #: Optional parameter study (Fig. 7).
     study: StudySpec | None = None
     #: |λ| below which a mode counts as zero (a ZP mode of the redundancy); default relative to the spectrum.

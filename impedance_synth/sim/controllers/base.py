@@ -78,6 +78,16 @@ class Controller(ABC):
         moving one; None (the default) for a fixed reference."""
         return None
 
+    def joint_reference(self, t: np.ndarray) -> np.ndarray | None:
+        """The joint reference q_d at the times t, shape (T, n), rad, of a controller that has one
+        (for the self-motion metric, `impedance_synth.sim.metrics.self_motion_metrics`); None by default."""
+        return None
+
+    def task_jacobian(self, q) -> np.ndarray | None:
+        """The Jacobian J(q), shape (m, n), of the task whose null space is the arm's self-motion; None
+        (the default) for a controller without one."""
+        return None
+
     def gravity_torque(self, q) -> np.ndarray | float:
         """g(q) = ∂V/∂q, shape (n,), N·m, with ``gravity_compensation`` (0 without).
 
