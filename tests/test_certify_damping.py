@@ -281,3 +281,24 @@ def test_python_entry_takes_a_result_object(client, tmp_path):
     res = solve_damping_file(PROBLEMS / "coleman_panda_C4.yaml")
     rep = isx.certify(res, region="box:q1=0.25", n=1, out_dir=tmp_path, client=client, progress=False)
     assert isinstance(rep, cz.ModesReport) and rep.passed
+
+
+def test_a_nullspace_design_is_certified_with_its_self_motion_damped(tmp_path):
+    """The modal circle design with null-space terms: no zero mode anywhere, and at the design
+    pose the joint gains certify rebuilds (its own N(q)) are the stored K_q, C_q."""
+    import numpy as np
+
+    import impedance_synth as isx
+    from impedance_synth.workflows.certify.modes import _built, joint_gains, modes_design
+
+    result = isx.load(PROBLEMS / "saldarriaga_panda_circle_nullspace.yaml").solve()
+    doc = json.loads(json.dumps(result.to_dict()))
+    design, robot = modes_design(doc)
+    assert design.n_zero == 0 and design.K_n is not None
+    spec, _, task_map = _built("modal", doc["spec"], doc.get("spec_dir"))
+    K_q, C_q, _ = joint_gains(design, spec, robot, task_map, design.q_ref)
+    np.testing.assert_allclose(K_q, np.asarray(doc["K_q"]), rtol=1e-9, atol=1e-9 * np.abs(K_q).max())
+    np.testing.assert_allclose(C_q, np.asarray(doc["C_q"]), rtol=1e-9, atol=1e-9 * np.abs(C_q).max())
+    rep = isx.certify(result, "box:q1=-0.2..0.2,q3=-0.2..0.2", n=8, out_dir=tmp_path, workers=1)
+    assert all(r["n_zero_modes"] == 0 for r in rep.records)
+    assert all(r["min_damping_ratio"] > 0 for r in rep.records)

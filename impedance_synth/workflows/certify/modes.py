@@ -127,6 +127,11 @@ class ModesDesign:
     frame : str or None
         The frame of a modal design, or the first ``frame_position`` of a task (the default
         frame of ``ee`` regions).
+    K_n, D_n : ndarray, shape (n, n), or None
+        The null-space stiffness and damping of a redundant task or modal design
+        (``nullspace`` of the result): at a pose q the controller adds N(q)ᵀK_nN(q) and
+        N(q)ᵀD_nN(q), N = I − J̄J with the dynamically consistent J̄ = M⁻¹Jᵀ(JM⁻¹Jᵀ)⁻¹;
+        the design then has no zero mode.
     """
 
     method: str
@@ -138,6 +143,8 @@ class ModesDesign:
     q_ref: np.ndarray
     n_zero: int
     frame: str | None
+    K_n: np.ndarray | None = None
+    D_n: np.ndarray | None = None
 
 
 def _matrix(doc: dict, key: str, m: int | None = None) -> np.ndarray:
@@ -213,15 +220,26 @@ def modes_design(doc: dict, xi: float | None = None) -> tuple[ModesDesign, objec
             raise SpecError(f"xi: a positive damping ratio is expected, got {xi!r}")
         ref = np.full(m if method == "damping" else 0, float(xi))
         source = f"ξ = {float(xi):g} given for every mode"
-    n_zero = max(0, n - m)
-    design = ModesDesign(str(method), space, K, D, ref, source, q_ref, n_zero, frame)
-    if method == "modal" and xi is None:
+    ns = doc.get("nullspace")
+    K_n = D_n = None
+    if ns is not None:
+        if not isinstance(ns, dict):
+            raise SpecError("result: nullspace must be a mapping with K_n and D_n")
+        K_n, D_n = _matrix(ns, "K_n", n), _matrix(ns, "D_n", n)
+    n_zero = 0 if ns is not None else max(0, n - m)
+    design = ModesDesign(str(method), space, K, D, ref, source, q_ref, n_zero, frame, K_n, D_n)
+    if ns is not None and method == "damping" and xi is None:
+        # The task modes have the design's ξ, the self-motion modes the ratio of the null-space
+        # terms: both are read off the design's own loop at its pose, as for a modal design.
+        design.xi_source = ("the ζ of the design's gains at its pose: ξ for the task modes, the null-space "
+                            "term's for the self-motion")
+    if (method == "modal" or ns is not None) and xi is None:
         M = robot.mass_matrix(q_ref)
         K_q, D_q, _ = joint_gains(design, spec, robot, task_map, q_ref)
         lam, V = np.linalg.eig(state_matrix(M, K_q, D_q))
         live = [x for x in pose_modes(lam, V, M)[0] if x["kind"] != "zero"]
         design.xi = np.array([x["zeta"] for x in live], dtype=float)
-    elif xi is not None and method == "modal":
+    elif xi is not None and (method == "modal" or ns is not None):
         design.xi = np.full(n - n_zero, float(xi))
     return design, robot
 
@@ -276,9 +294,12 @@ def joint_gains(design: ModesDesign, spec, robot, task_map, q: np.ndarray) -> tu
         return design.K, design.D, None
     if design.space == "task":
         J = task_map.jacobian(q)
-        return J.T @ design.K @ J, J.T @ design.D @ J, float(np.linalg.cond(J))
+        K_q, C_q = J.T @ design.K @ J, J.T @ design.D @ J
+        K_q, C_q = _with_nullspace(design, robot, J, q, K_q, C_q)
+        return K_q, C_q, float(np.linalg.cond(J))
     J = robot.frame_jacobian(q, spec.frame)
     K_q, C_q = J.T @ design.K @ J, J.T @ design.D @ J
+    K_q, C_q = _with_nullspace(design, robot, J, q, K_q, C_q)
     if spec.mapping == "complete":
         if spec.wrench is not None:
             from impedance_synth.design.mapping import geometric_stiffness, jacobian_derivatives
@@ -288,6 +309,20 @@ def joint_gains(design: ModesDesign, spec, robot, task_map, q: np.ndarray) -> tu
         if spec.qd is not None:
             K_q = K_q + J.T @ design.D @ robot.frame_jacobian_dot(q, np.asarray(spec.qd, dtype=float), spec.frame)
     return K_q, C_q, float(np.linalg.cond(J))
+
+
+def _with_nullspace(design: ModesDesign, robot, J: np.ndarray, q: np.ndarray, K_q: np.ndarray, C_q: np.ndarray):
+    """K_q + NᵀK_nN, C_q + NᵀD_nN at q (N = I − J̄J, J̄ = M⁻¹Jᵀ(JM⁻¹Jᵀ)⁻¹), or K_q, C_q without K_n.
+
+    Written here from the formula rather than taken from the design code, so that the
+    check does not reuse what it checks (the tests compare the two at the design pose).
+    """
+    if design.K_n is None:
+        return K_q, C_q
+    M = robot.mass_matrix(q)
+    Minv_JT = np.linalg.solve(M, J.T)
+    N = np.eye(M.shape[0]) - Minv_JT @ np.linalg.solve(J @ Minv_JT, J)
+    return K_q + N.T @ design.K_n @ N, C_q + N.T @ design.D_n @ N
 
 
 def _mode(la: complex, lb: complex, zero: bool) -> dict:

@@ -392,6 +392,8 @@ def _certify_modes(doc: dict, name: str, region, n: int, *, out_dir, seed, grid,
     out_dir = Path(out_dir)
     core = {f: doc.get(f) for f in ("method", "spec", "spec_dir", "poses", "space", "K", "D", "xi", "K_C", "C_C",
                                     "modes")}
+    if doc.get("nullspace") is not None:  # the null-space terms, which every pose's loop includes
+        core["nullspace"] = doc["nullspace"]
     options = {"xi": xi, "xi_tol": tol, "min_damping_ratio": min_damping_ratio, "near_singular": float(near_singular),
                "kind": reg.kind, "frame": reg.frame, "q_ref": design.q_ref.tolist(), "seed": int(seed)}
     if reg.rotation_ref is not None:
