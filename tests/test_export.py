@@ -384,3 +384,21 @@ def test_cli_exit_codes_of_refusals(results, tmp_path):
     tampered.write_text(json.dumps(doc))
     r = runner.invoke(app, ["export", str(tampered), "-f", "neutral"])
     assert r.exit_code == 2 and "is refused" in r.output
+
+
+def test_a_nullspace_impedance_is_exported(tmp_path):
+    """A Panda Cartesian design with K_n = 20 I, D_n = 3.5 I: the neutral file holds K_n and D_n, the
+    franka file writes nullspace_stiffness = 20 and says how its null-space law differs."""
+    spec = tmp_path / "panda_ns.yaml"
+    spec.write_text(panda_modal("panda_ns", "[20, 30, 40, 3, 4, 5]") + "nullspace: {stiffness: 20, damping: 3.5}\n")
+    doc = _doc(_solve(spec, tmp_path))
+    neutral = _body(export(doc, "neutral").text)["nullspace"]
+    assert neutral["K_n"] == doc["nullspace"]["K_n"] and neutral["D_n"] == doc["nullspace"]["D_n"]
+    assert neutral["projector"] == "dynamically_consistent"
+    exported = export(doc, "franka_cartesian_impedance")
+    assert _body(exported.text)["dynamic_reconfigure_compliance_param_node"]["nullspace_stiffness"] == 20.0
+    assert any("nullspace_stiffness 20" in w and "pseudo-inverse" in w for w in exported.warnings)
+    assert not any("neither stiffness nor damping" in w for w in exported.warnings)
+    spec.write_text(panda_modal("panda_ns", "[20, 30, 40, 3, 4, 5]") + "nullspace: {stiffness: 200, damping: 3.5}\n")
+    with pytest.raises(SpecError, match="nullspace_stiffness = 200"):
+        export(_doc(_solve(spec, tmp_path)), "franka_cartesian_impedance")

@@ -107,6 +107,11 @@ class ExportDesign:
         Number of claims of the verification the design passed.
     components : list of dict
         The spec's operation-space (or task) components, where the coordinates come from them.
+    nullspace : dict or None
+        A redundant design's null-space impedance (the result's ``nullspace``): ``K_n``, ``D_n``
+        (n×n, N·m/rad, N·m·s/rad) and the ``projector`` its N = I − J̄J uses
+        (``dynamically_consistent``: J̄ = M⁻¹Jᵀ(JM⁻¹Jᵀ)⁻¹); the controller adds
+        −Nᵀ(K_n N (q − q_n) + D_n N q̇).  None without.
     """
 
     name: str
@@ -123,6 +128,7 @@ class ExportDesign:
     joint_space: dict = field(default_factory=dict)
     n_claims: int = 0
     components: list[dict] = field(default_factory=list)
+    nullspace: dict | None = None
 
     @property
     def labels(self) -> list[str]:
@@ -307,6 +313,14 @@ def _modal(doc: dict, spec, robot) -> ExportDesign:
                         _matrix(doc, "K_C", m), _matrix(doc, "C_C", m), poses, cert, joint_space=joint)
 
 
+def _nullspace(doc: dict, robot) -> dict | None:
+    ns = doc.get("nullspace")
+    if ns is None:
+        return None
+    n = robot.n if robot is not None else np.asarray(ns.get("K_n")).shape[0]
+    return {"projector": ns.get("projector"), "K_n": _matrix(ns, "K_n", n), "D_n": _matrix(ns, "D_n", n)}
+
+
 _DESIGNS = {"hinf": _hinf, "damping": _damping, "modal": _modal}
 
 
@@ -341,6 +355,7 @@ def design_of(doc: dict, *, report=None) -> ExportDesign:
     except KeyError as e:
         raise SpecError(f"result: missing field {e.args[0]!r}") from None
     design.robot = robot
+    design.nullspace = _nullspace(doc, robot)
     design.robot_spec = doc["spec"].get("robot") if isinstance(doc.get("spec"), dict) else None
     design.n_claims = 0 if report is None else len(report.claims)
     return design

@@ -33,6 +33,7 @@ FORMAT = "franka_cartesian_impedance"
 #: Upper ends of the dynamic-reconfigure ranges (franka_example_controllers/cfg/compliance_param.cfg).
 TRANSLATIONAL_MAX = 400.0  # N/m
 ROTATIONAL_MAX = 30.0      # N·m/rad
+NULLSPACE_MAX = 100.0      # N·m/rad
 
 #: Largest relative spread of the three translational (or rotational) stiffnesses held as one value.
 ISOTROPY_TOL = 1e-6
@@ -93,6 +94,17 @@ def franka_document(design: ExportDesign) -> tuple[dict, list[str], list[str]]:
                             f"{unit} (dynamic_reconfigure would clamp it)")
         values[name] = v
     values["nullspace_stiffness"] = 0.0
+    ns = design.nullspace
+    if ns is not None:
+        K_n = np.asarray(ns["K_n"], dtype=float)
+        k_n = float(np.mean(np.diag(K_n)))
+        if np.max(np.abs(K_n - k_n * np.eye(K_n.shape[0]))) > ISOTROPY_TOL * max(abs(k_n), 1e-300):
+            raise SpecError(f"format {FORMAT}: nullspace_stiffness is one value for every joint; the design's K_n "
+                            "is not a multiple of the identity (export as neutral, which holds it)")
+        if not 0.0 <= k_n <= NULLSPACE_MAX:
+            raise SpecError(f"format {FORMAT}: nullspace_stiffness = {k_n:.6g} N·m/rad is outside the controller's "
+                            f"range [0, {NULLSPACE_MAX:g}] N·m/rad (dynamic_reconfigure would clamp it)")
+        values["nullspace_stiffness"] = k_n
 
     warnings: list[str] = []
     comments = [
@@ -122,9 +134,17 @@ def franka_document(design: ExportDesign) -> tuple[dict, list[str], list[str]]:
             + (f", and the certificate (γ = {cert['gamma']:.6g}) is for the design's damping, not the controller's"
                if isinstance(cert.get("gamma"), (int, float)) else ""))
         comments += [f"  {line}" for line in lines]
-    if robot.n > 6:
+    if robot.n > 6 and ns is None:
         warnings.append(f"nullspace_stiffness 0: the design sets no null-space impedance, so the arm's self-motion "
                         f"({robot.n - 6} degree(s) of freedom) has neither stiffness nor damping, as in the design")
+    elif ns is not None:
+        d_n = np.diag(np.asarray(ns["D_n"], dtype=float))
+        warnings.append(
+            f"nullspace_stiffness {values['nullspace_stiffness']:.6g} N·m/rad: the controller projects with the plain "
+            "pseudo-inverse on one side, τ_n = (I − JᵀJ⁺ᵀ)(k_n (q_n − q) − 2√k_n q̇), while the design uses the "
+            f"dynamically consistent N on both sides, and its damping is 2√k_n = {2 * np.sqrt(values['nullspace_stiffness']):.4g} "
+            f"N·m·s/rad against the design's D_n (diagonal {', '.join(f'{v:.4g}' for v in d_n)}): the self-motion's "
+            "impedance is close to the design's, not equal")
     doc = {
         "cartesian_impedance_example_controller": {
             "type": "franka_example_controllers/CartesianImpedanceExampleController",

@@ -78,6 +78,12 @@ def neutral_document(design: ExportDesign, source: str | None = None) -> dict:
                                          "K_q = JᵀK J, D_q = JᵀD J (N·m/rad, N·m·s/rad)",
                               **({"joints": names} if names else {}),
                               "K_q": design.joint_space["K_q"], "D_q": design.joint_space["D_q"]}
+    if design.nullspace is not None:
+        ns = design.nullspace
+        doc["nullspace"] = {"meaning": "the self-motion's impedance: τ_n = −Nᵀ(K_n N (q − q_n) + D_n N q̇), "
+                                       "N = I − J̄J at the current pose, q_n the design pose",
+                            "projector": ns["projector"], "K_n": ns["K_n"], "K_n_unit": "N·m/rad",
+                            "D_n": ns["D_n"], "D_n_unit": "N·m·s/rad"}
     doc["poses"] = [{"label": p["label"], "q": p["q"], "unit": "rad"} for p in design.poses]
     doc["certificate"] = design.certificate
     return plain(doc)
