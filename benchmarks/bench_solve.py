@@ -25,6 +25,16 @@ Three measurements, printed as markdown tables and written to
    baseline.  ``--only-working-set`` runs this measurement alone.
 4. **``impedance-synth demo``** as a subprocess (what ``make demo`` runs), wall time including
    the interpreter start and the imports.
+5. **Solvers on the scaled problem** (``SOLVER_CASES``; ``--solver-cases``): ``synthesize`` with
+   constraint generation and ``scaled=True`` at fixed γ = 10 (no limits) and min γ (the limits
+   above), on the poses of 3., each answer re-checked by ``analysis.certificates.verify_design``
+   (LMI at margin 0, true H∞ norm and passivity at every pose) and against the gain limits; a
+   min-γ answer is *correct* when it passes and its γ* is within ``GAMMA_MATCH_RTOL`` (1e-4) of
+   the baseline's.  Ratios are against the baseline of 3., measured in the same run.
+6. **Profile of one min-γ solve** (default solver, ``--profile-poses``, default 50): cProfile's
+   cumulative seconds of its parts (presolve, conic data, solver, batched checks, design).
+
+``--only-solvers`` runs 3., 5. and 6. alone.
 
 Poses.  Pose 1 is the paper's q*; the others are q* + U(−0.3, 0.3) rad on every joint from a
 seeded generator, and a draw whose J_c(q) has a 2-norm condition number above 1e3 is rejected
@@ -548,6 +558,168 @@ def table_working_set(rows) -> str:
 
 
 # --------------------------------------------------------------------------------------------
+# 4. Solvers on the scaled problem, and where the time of one solve goes
+# --------------------------------------------------------------------------------------------
+
+#: (label, solver, solver_options) of the solver comparison.  CVXOPT's default KKT solver is its
+#: Cholesky one ("chol"); "CVXOPT ldl" (its LDLᵀ one) is 16× slower at fixed γ, 50 poses (measured),
+#: and SCS is given an iteration cap, since without one it runs for minutes on min γ.
+SOLVER_CASES = (
+    ("CVXOPT", "CVXOPT", {}),
+    ("CVXOPT ldl", "CVXOPT", {"kktsolver": "ldl"}),
+    ("SDPA", "SDPA", {}),
+    ("CLARABEL", "CLARABEL", {}),
+    ("SCS", "SCS", {"max_iters": 5000}),
+)
+#: The cases run by default.
+DEFAULT_SOLVER_CASES = ("CVXOPT", "SDPA", "CLARABEL", "SCS")
+#: γ* of a solver must match the baseline's to this (relative) to count as correct.
+GAMMA_MATCH_RTOL = 1e-4
+#: A gain may exceed its limit by this much (relative) and still count as within it.
+LIMIT_RTOL = 1e-6
+
+
+def check_answer(plants, d, k_max, b_max) -> dict:
+    """The independent check of a design: ``verify_design`` (LMI re-check at margin 0, true H∞ norm and
+    passivity at every pose; frequency grid, no KYP) and the gain limits, if any."""
+    from impedance_synth.analysis.certificates import verify_design
+
+    rep = verify_design(plants, d, kyp=False)
+    within = True
+    if k_max is not None:
+        within = bool(np.all(d.k <= k_max * (1 + LIMIT_RTOL)) and np.all(d.b <= b_max * (1 + LIMIT_RTOL)))
+    return {"verified": bool(rep.passed), "within_limits": within}
+
+
+def bench_solvers(doc, sizes, spread, max_cond, seed, baselines: dict, cases, log) -> list[dict]:
+    """Every solver of ``cases`` by ``synthesize`` (constraint generation, scaled) at fixed γ and min γ.
+
+    Fixed γ is the problem's γ = 10 without limits (scaled too, ``scaled=True``); min γ is under the
+    limits of the working-set comparison.  ``baselines`` maps a pose count to the baseline's
+    (wall s, γ*) measured in the same run; a min-γ answer is correct when it passes `check_answer`
+    and its γ* is within `GAMMA_MATCH_RTOL` of the baseline's.
+    """
+    from impedance_synth.design.hinf import GainLimits, synthesize
+    from impedance_synth.design.hinf.sdp import resolve_solver
+    from impedance_synth.methods.build import build_problem
+    from impedance_synth.methods.schema import parse_spec
+
+    poses, _ = sample_poses(doc, max(sizes), spread=spread, max_cond=max_cond, seed=seed)
+    rows = []
+    for n in sizes:
+        plants = build_problem(parse_spec(case_spec(doc, poses[:n], "min"))).plants
+        for label, solver, opts in cases:
+            try:
+                resolve_solver(solver)
+            except ValueError as e:
+                rows.append({"n_poses": n, "solver": label, "objective": "—", "status": f"not installed ({e})"})
+                continue
+            for objective in ("fixed", "min"):
+                log(f"solvers: {label}, {objective} γ, {n} poses ...")
+                row = {"n_poses": n, "solver": label, "objective": objective}
+                lim = None if objective == "fixed" else GainLimits(k_max=K_MAX, b_max=B_MAX)
+                gamma = GAMMA_FIXED if objective == "fixed" else "minimize"
+                t0 = time.perf_counter()
+                try:
+                    with warnings.catch_warnings():
+                        warnings.simplefilter("ignore")
+                        d = synthesize(plants, gamma, limits=lim, solver=solver, solver_options=dict(opts),
+                                       scaled=True)
+                except Exception as e:  # noqa: BLE001 - a failure is data
+                    row.update(status=f"failed: {type(e).__name__}", wall_s=time.perf_counter() - t0,
+                               error=str(e)[:200])
+                    rows.append(row)
+                    continue
+                wall = time.perf_counter() - t0
+                row.update(status=d.status, wall_s=wall, solver_s=d.solve_time, gamma=d.gamma, rounds=d.rounds,
+                           n_solves=d.n_solves, working_set=len(d.working_set))
+                row.update(check_answer(plants, d, *((None, None) if lim is None else (K_MAX, B_MAX))))
+                base = baselines.get(n)
+                if base is not None:
+                    row["baseline_s"] = base[0]
+                    row["speedup"] = base[0] / wall
+                    if objective == "min":
+                        row["gamma_rel_diff"] = d.gamma / base[1] - 1.0
+                ok = row["verified"] and row["within_limits"]
+                if objective == "min":
+                    ok = ok and base is not None and abs(row["gamma_rel_diff"]) <= GAMMA_MATCH_RTOL
+                row["correct"] = bool(ok)
+                rows.append(row)
+                log(f"  {d.status}, {wall:.2f} s, γ = {d.gamma:.7g}, correct {row['correct']}")
+    return rows
+
+
+def table_solvers(rows) -> str:
+    lines = ["| poses | solver | γ | status | wall s | solver s | SDPs | γ* (rel. to baseline) | verified | within "
+             "limits | correct | baseline / wall |", "|" + "---|" * 12]
+    for r in rows:
+        g = f"{GAMMA_FIXED:g}" if r["objective"] == "fixed" else ("min" if r["objective"] == "min" else "—")
+        if "wall_s" not in r or "gamma" not in r:
+            lines.append(f"| {r['n_poses']} | {r['solver']} | {g} | {r['status']} |" + " |" * 8)
+            continue
+        rel = f" ({r['gamma_rel_diff']:+.1e})" if "gamma_rel_diff" in r else ""
+        lines.append(
+            f"| {r['n_poses']} | {r['solver']} | {g} | {r['status']} | {r['wall_s']:.2f} | {r['solver_s']:.2f} "
+            f"| {r['n_solves']} | {r['gamma']:.7g}{rel} | {'yes' if r['verified'] else '**no**'} "
+            f"| {'yes' if r['within_limits'] else '**no**'} | {'yes' if r['correct'] else '**no**'} "
+            f"| {_f(r.get('speedup'), '.1f')}× |")
+    return "\n".join(lines)
+
+
+#: Functions whose cumulative time the profile of one solve reports, with what they do.
+PROFILE_PARTS = (
+    ("impedance_synth/design/hinf/sdp.py", "reference_point", "presolve for the first scaling (1 pose, loose)"),
+    ("impedance_synth/design/hinf/sdp.py", "pose_data", "conic data of each pose's M̄ (once per pose)"),
+    ("impedance_synth/design/hinf/sdp.py", "scaling", "scale factors"),
+    ("impedance_synth/design/hinf/sdp.py", "violation", "constraint check of each answer"),
+    ("impedance_synth/design/hinf/sdp.py", "_cvxopt", "CVXOPT conelp"),
+    ("impedance_synth/design/hinf/sdp.py", "_sdpa", "SDPA"),
+    ("impedance_synth/design/hinf/lmi.py", "max_eigs", "batched λ_max(M̄_i) of every pose (rounds, design)"),
+    ("impedance_synth/design/hinf/lmi.py", "certified_robustly", "round-off-robust certification test"),
+    ("impedance_synth/design/hinf/certificate.py", "make_design", "design from the certificate"),
+)
+
+
+def bench_profile(doc, n_poses, spread, max_cond, seed, solver, log) -> dict:
+    """cProfile of one min-γ ``synthesize`` (constraint generation) at ``n_poses`` poses: cumulative
+    seconds of the parts in `PROFILE_PARTS` (they nest: the presolve includes a CVXOPT solve)."""
+    import cProfile
+    import pstats
+
+    from impedance_synth.design.hinf import GainLimits, synthesize
+    from impedance_synth.methods.build import build_problem
+    from impedance_synth.methods.schema import parse_spec
+
+    log(f"profile of one min-γ solve ({solver}, {n_poses} poses) ...")
+    poses, _ = sample_poses(doc, n_poses, spread=spread, max_cond=max_cond, seed=seed)
+    plants = build_problem(parse_spec(case_spec(doc, poses, "min"))).plants
+    lim = GainLimits(k_max=K_MAX, b_max=B_MAX)
+    prof = cProfile.Profile()
+    t0 = time.perf_counter()
+    prof.enable()
+    d = synthesize(plants, "minimize", limits=lim, solver=solver)
+    prof.disable()
+    wall = time.perf_counter() - t0
+    stats = pstats.Stats(prof).stats
+    parts = {}
+    for path, func, what in PROFILE_PARTS:
+        cum = sum(v[3] for (f, _line, name), v in stats.items() if f.endswith(path) and name == func)
+        calls = sum(v[1] for (f, _line, name), v in stats.items() if f.endswith(path) and name == func)
+        parts[f"{func}: {what}"] = {"s": cum, "calls": calls}
+    return {"solver": solver, "n_poses": n_poses, "wall_s": wall, "rounds": d.rounds, "n_solves": d.n_solves,
+            "gamma": d.gamma, "parts": parts}
+
+
+def table_profile(pr: dict) -> str:
+    lines = ["| part | calls | s | share of the solve |", "|---|---|---|---|"]
+    for k, v in pr["parts"].items():
+        if v["calls"]:
+            lines.append(f"| {k} | {v['calls']} | {v['s']:.3f} | {100 * v['s'] / pr['wall_s']:.0f} % |")
+    lines.append(f"| **one min-γ synthesize (profiled)** | | {pr['wall_s']:.3f} | 100 % |")
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------------------------
 # Report
 # --------------------------------------------------------------------------------------------
 
@@ -634,6 +806,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--ws-spread", type=float, default=WS_SPREAD,
                     help=f"pose spread of the working-set comparison, rad (default {WS_SPREAD})")
     ap.add_argument("--only-working-set", action="store_true", help="run the working-set comparison alone")
+    ap.add_argument("--solver-cases", default=",".join(DEFAULT_SOLVER_CASES),
+                    help="solvers of the solver comparison (labels of SOLVER_CASES; empty skips it)")
+    ap.add_argument("--profile-poses", type=int, default=WS_SIZES[0],
+                    help=f"poses of the profile of one min-γ solve (default {WS_SIZES[0]}; 0 skips it)")
+    ap.add_argument("--only-solvers", action="store_true",
+                    help="run the working-set comparison (for the baseline), the solver comparison and the profile")
     ap.add_argument("--out", type=Path, default=DEFAULT_OUT, help="JSON output (default benchmarks/results/)")
     ap.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
     if "--quick" in (sys.argv[1:] if argv is None else argv):
@@ -650,10 +828,32 @@ def main(argv: list[str] | None = None) -> int:
     t_start = time.perf_counter()
     doc = base_spec()
     ws_rows = bench_working_set(doc, a.ws_sizes, a.ws_spread, a.max_cond, a.seed, log)
+    ws_title = ("### constraint generation over poses vs every pose vs plain cvxpy + CVXOPT (min γ, "
+                f"k_max = {K_MAX:g}, b_max = {B_MAX:g}; poses q* ± {a.ws_spread:g} rad; wall s, one run each)\n")
     if a.only_working_set:
-        print("### constraint generation over poses vs every pose vs plain cvxpy + CVXOPT (min γ, "
-              f"k_max = {K_MAX:g}, b_max = {B_MAX:g}; poses q* ± {a.ws_spread:g} rad; wall s)\n")
+        print(ws_title)
         print(table_working_set(ws_rows))
+        return 0
+    labels = [x.strip() for x in a.solver_cases.split(",") if x.strip()]
+    cases = [c for c in SOLVER_CASES if c[0] in labels]
+    baselines = {r["n_poses"]: (r["baseline"]["wall_s"], r["baseline"]["gamma"]) for r in ws_rows}
+    solver_rows = bench_solvers(doc, a.ws_sizes, a.ws_spread, a.max_cond, a.seed, baselines, cases, log) if cases else []
+    profile = (bench_profile(doc, a.profile_poses, a.ws_spread, a.max_cond, a.seed, DEFAULT_SOLVER, log)
+               if a.profile_poses > 0 else None)
+    solver_title = (f"### solvers on the scaled problem by `synthesize` (constraint generation; fixed γ = {GAMMA_FIXED:g} "
+                    f"without limits, min γ under k_max = {K_MAX:g}, b_max = {B_MAX:g}; poses q* ± {a.ws_spread:g} rad; "
+                    "baseline: plain cvxpy + CVXOPT on every pose, min γ, same run)\n")
+    profile_title = ("### where the time of one min-γ solve goes ({solver}, {n_poses} poses, {rounds} rounds, "
+                     "cProfile, cumulative)\n")
+    if a.only_solvers:
+        print(ws_title)
+        print(table_working_set(ws_rows))
+        if solver_rows:
+            print("\n" + solver_title)
+            print(table_solvers(solver_rows))
+        if profile:
+            print("\n" + profile_title.format(**profile))
+            print(table_profile(profile))
         return 0
     poses, pose_stats = sample_poses(doc, max(max(a.sizes), a.bisect_poses, a.stages_poses, 1), spread=a.spread,
                                      max_cond=a.max_cond, seed=a.seed)
@@ -677,9 +877,14 @@ def main(argv: list[str] | None = None) -> int:
     if bisect:
         print(f"\n### min γ directly vs bisection on γ (relative tolerance {BISECT_RTOL:g}, `synthesize` only)\n")
         print(table_bisection(bisect))
-    print(f"\n### constraint generation over poses vs every pose vs plain cvxpy + CVXOPT (min γ, poses q* ± "
-          f"{a.ws_spread:g} rad; wall s, one run each)\n")
+    print("\n" + ws_title)
     print(table_working_set(ws_rows))
+    if solver_rows:
+        print("\n" + solver_title)
+        print(table_solvers(solver_rows))
+    if profile:
+        print("\n" + profile_title.format(**profile))
+        print(table_profile(profile))
     if demo:
         runs = ", ".join(f"{w:.2f}" for w in demo["runs_s"])
         print(f"\n### `impedance-synth demo` (subprocess, imports included): {runs} s; median "
@@ -695,7 +900,7 @@ def main(argv: list[str] | None = None) -> int:
         "settings": {"sizes": list(a.sizes), "solvers": solvers, "budget_s": a.budget, "gamma_fixed": GAMMA_FIXED,
                      "gain_limits": {"k_max": K_MAX, "b_max": B_MAX}, "bisect_rtol": BISECT_RTOL,
                      "bisect_poses": a.bisect_poses, "stages_poses": a.stages_poses, "poses": pose_stats},
-        "scale": scale, "working_set": ws_rows, "stages": stages, "bisection": bisect, "demo": demo, "targets": tg,
+        "scale": scale, "working_set": ws_rows, "solvers": solver_rows, "profile": profile, "stages": stages, "bisection": bisect, "demo": demo, "targets": tg,
         "environment": {**_versions(), "commit": commit, "loadavg_start": load0, "loadavg_end": load1},
         "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
     }

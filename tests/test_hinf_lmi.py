@@ -23,8 +23,6 @@ from impedance_synth.design.hinf import (
     lmi_matrix,
     synthesize,
 )
-from impedance_synth.design.hinf.limits import Bounds
-from impedance_synth.design.hinf.sdp import build_sdp
 from impedance_synth.opspace.plant import LinearPlant
 from impedance_synth.core.errors import DimensionError, InfeasibleError, SolverFailedError
 from two_link_reference import POSES, W1, W2, plant_from, two_link_lambda, two_link_plants
@@ -240,10 +238,23 @@ def test_compliant_with_limits_scales_them(plants):
         synthesize(plants, 1e-3, objective="compliant", limits=LIMITS)
 
 
-def test_compliant_problem_is_dpp(plants):
-    bounds = Bounds.resolve(None, 2)
-    sdp = build_sdp(plants, "diagonal", 1.0, bounds, 1e-6, compliant_ref=(np.ones(2), np.ones(2)))
-    assert isinstance(sdp.scale, cp.Parameter) and sdp.problem.is_dcp(dpp=True)
+def test_compliant_bisection_builds_each_pose_once(plants, monkeypatch):
+    # Every step of the bisection on s reuses the poses' conic data: s only rewrites the rows of
+    # the compliance condition (the SDP is never rebuilt from scratch).
+    from impedance_synth.design.hinf import sdp
+
+    built = []
+    orig = sdp.LmiProgram.pose_data
+
+    def counting(self, i):
+        if i not in self._pose:
+            built.append(i)
+        return orig(self, i)
+
+    monkeypatch.setattr(sdp.LmiProgram, "pose_data", counting)
+    c = synthesize(plants, 1.0, objective="compliant", limits=LIMITS)
+    assert c.certified and c.n_solves > 5
+    assert sorted(built) == list(range(len(plants)))
 
 
 # ------------------------------------------------------------------------------------------
@@ -288,8 +299,10 @@ def test_full_coupled_plants_cvxopt_retry():
 # ------------------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("solver", ["CLARABEL", "cvxopt", "SCS"])
+@pytest.mark.parametrize("solver", ["CLARABEL", "cvxopt", "SCS", "SDPA"])
 def test_every_solver_fixed_gamma(plants, solver):
+    if solver.upper() not in cp.installed_solvers():
+        pytest.skip(f"{solver} is not installed")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # SCS may report an inaccurate solution
         d = synthesize(plants, 1.0, solver=solver)

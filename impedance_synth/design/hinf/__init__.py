@@ -12,7 +12,8 @@ the robot passive (Theorem 1).
 
 γ enters (8) linearly, so the smallest γ is one semidefinite programme, not a bisection.
 
-Everything here is pure math: numpy in, dataclasses out; cvxpy builds and solves the SDP.
+Everything here is pure math: numpy in, dataclasses out; the SDP's data are built with numpy and
+handed to the solvers (CVXOPT and SDPA directly, the others through cvxpy).
 The modules, bottom to top:
 
 * `limits` — `GainLimits` and the limits a design sits on;
@@ -20,7 +21,9 @@ The modules, bottom to top:
   (`lmi_matrix`, stacked over poses by `lmi_stack`) and cvxpy; `lmi_gamma`; the round-off-robust
   certification test;
 * `working_set` — constraint generation over the poses (working set, batched check, binding poses);
-* `sdp` — the cvxpy problem (variables, structure, limits, one M̄ per pose) and its solve;
+* `conic` — affine matrix functions of the LMI variables, from which the SDP takes its data;
+* `sdp` — the conic programme (variables, structure, limits, one M̄ per pose, built once per
+  pose), its scaling and the solvers' interfaces;
 * `certificate` — `HinfDesign` and the design a certificate (Q, L, γ) states;
 * `solve` — the solve paths: one SDP, min γ, the compliance bisection;
 * `diagnose` — what binds when a γ is infeasible;

@@ -47,15 +47,16 @@ class HinfDesign:
     L : ndarray, shape (N, 2N)
         LMI variable ``L = K Q``.
     status : str
-        cvxpy status of the final solve ("optimal", "optimal_inaccurate").
+        Status of the final solve, in cvxpy's words ("optimal", "optimal_inaccurate").
     solver : str
         Solver name.
     solve_time : float
-        Seconds inside the solver, summed over all solves (cvxpy's
-        ``solver_stats.solve_time``; wall time of ``Problem.solve`` minus compilation when the
-        solver does not report it).
+        Seconds in the solver calls, summed over all solves, the presolve that sets the first
+        scaling included (wall time of CVXOPT's ``conelp`` or SDPA's ``sdpap.solve``; cvxpy's
+        ``solver_stats.solve_time`` for the solvers called through cvxpy).
     setup_time : float
-        Seconds spent building the cvxpy problem and compiling it, summed over all solves.
+        Seconds spent building the conic data (each pose's once) and scaling it, summed over
+        all solves.
     margin : float
         The absolute margin ε of the strict inequalities.
     active_limits : list of str

@@ -1,9 +1,10 @@
 """The matrix M̄ of Larby & Forni's LMI (8) and its sampled-data counterpart, written once.
 
 `lmi_blocks` describes the blocks of the matrix that must be negative definite, in operations
-that numpy arrays and cvxpy expressions share (``@``, ``.T``, ``+``, scalar ``*``); numpy
-assembles it (`lmi_matrix`, for the re-checks) and cvxpy constrains it (`lmi_constraints`, in
-the SDP) from that one description.  Also here: the smallest γ a given (Q, L) certifies
+that numpy arrays and affine functions of the LMI variables share (``@``, ``.T``, ``+``, scalar
+``*``; :class:`impedance_synth.design.hinf.conic.Affine`); numpy assembles it (`lmi_matrix`, for
+the re-checks) and the SDP takes its conic data from it
+(:class:`impedance_synth.design.hinf.sdp.LmiProgram`), from that one description.  Also here: the smallest γ a given (Q, L) certifies
 (`lmi_gamma`), and the round-off-robust certification test of a returned answer.
 """
 
@@ -11,7 +12,6 @@ from __future__ import annotations
 
 import math
 
-import cvxpy as cp
 import numpy as np
 
 from impedance_synth.core.errors import InputError, InputTypeError
@@ -20,7 +20,7 @@ from impedance_synth.design.sampled import zoh
 from impedance_synth.opspace.plant import LinearPlant
 
 __all__ = ["CERTIFICATE_RTOL", "DEFAULT_MARGIN", "certified_robustly", "check_gamma", "jacobi_scaled",
-           "lmi_blocks", "lmi_constraints", "lmi_gamma", "lmi_matrix", "lmi_stack", "max_eigs",
+           "lmi_blocks", "lmi_gamma", "lmi_matrix", "lmi_stack", "max_eigs",
            "robust_margin"]
 
 
@@ -99,27 +99,27 @@ def lmi_matrix(plant: LinearPlant, gamma: float, Q, L, *, sample_time: float | N
 
 
 def lmi_blocks(plant: LinearPlant, gamma, Q, L, *, sample_time: float | None = None, AQ=None) -> list[list]:
-    """The blocks of the matrix that must be negative definite, for numpy or cvxpy operands.
+    """The blocks of the matrix that must be negative definite, for numpy or `Affine` operands.
 
     Parameters
     ----------
     plant : LinearPlant
         Linearisation ``P`` (eq. (7)), N coordinates, m disturbance inputs, p outputs.
-    gamma : float or cvxpy expression
+    gamma : float or Affine
         γ (a variable when γ is minimised).
-    Q : ndarray or cvxpy expression, shape (2N, 2N)
-    L : ndarray or cvxpy expression, shape (N, 2N)
+    Q : ndarray or Affine, shape (2N, 2N)
+    L : ndarray or Affine, shape (N, 2N)
     sample_time : float, optional
         Sample time h (s) of a zero-order-hold controller: the blocks of ``−M_d`` (see
         :func:`lmi_matrix`) instead of those of ``M̄`` (8).
-    AQ : ndarray or cvxpy expression, optional
+    AQ : ndarray or Affine, optional
         ``plant.A @ Q`` when the caller already has it (continuous time; poses of eq. (7)
         share one A, so the SDP forms it once).
 
     Returns
     -------
     list of list
-        Rows of blocks, for ``np.block`` or ``cvxpy.bmat``.
+        Rows of blocks, for ``np.block`` or :func:`impedance_synth.design.hinf.conic.affine_block`.
     """
     m, p = plant.n_inputs, plant.n_outputs
     Z_mp = np.zeros((m, p))
@@ -140,22 +140,6 @@ def lmi_blocks(plant: LinearPlant, gamma, Q, L, *, sample_time: float | None = N
         [-d.G2.T, np.zeros((m, n2)), -gamma * np.eye(m), Z_mp],
         [np.zeros((p, n2)), -CQ, Z_mp.T, -gamma * np.eye(p)],
     ]
-
-
-def lmi_constraints(plants, Q, L, gamma, margin: float, *, sample_time: float | None = None) -> list[cp.Constraint]:
-    """``M̄(P_i, γ, Q, L) ⪯ −margin·I`` for every plant, as cvxpy constraints (`lmi_blocks`)."""
-    AQ_cache: dict[bytes, cp.Expression] = {}
-    cons = []
-    for P in plants:
-        AQ = None
-        if sample_time is None:
-            key = P.A.tobytes()
-            if key not in AQ_cache:
-                AQ_cache[key] = P.A @ Q
-            AQ = AQ_cache[key]
-        M = cp.bmat(lmi_blocks(P, gamma, Q, L, sample_time=sample_time, AQ=AQ))
-        cons.append(M << -float(margin) * np.eye(M.shape[0]))
-    return cons
 
 
 def lmi_gamma(plant: LinearPlant, Q, L, *, sample_time: float | None = None) -> float:

@@ -13,14 +13,13 @@ from __future__ import annotations
 import math
 import warnings
 
-import cvxpy as cp
 import numpy as np
 
 from impedance_synth.core.errors import InfeasibleError, SolverFailedError
 from impedance_synth.design.hinf.certificate import HinfDesign, make_design
 from impedance_synth.design.hinf.limits import Bounds
 from impedance_synth.design.hinf.lmi import certified_robustly, robust_margin
-from impedance_synth.design.hinf.sdp import INFEASIBLE, SOLVED, build_sdp, run_sdp, sdp_values
+from impedance_synth.design.hinf.sdp import INFEASIBLE, OPTIMAL_INACCURATE, SOLVED, LmiProgram
 from impedance_synth.design.hinf.working_set import WorkingSet, generate
 
 __all__ = ["COMPLIANT_RTOL", "GAMMA_BISECTION_RTOL", "compliant", "geometric_search", "min_gamma", "rate_text",
@@ -48,24 +47,29 @@ def rate_text(h) -> str:
 
 
 def solve_direct(plants, structure, obj, g_req, bounds, limits, margin, name, options, h,
-                 ws: WorkingSet | None = None) -> HinfDesign:
+                 ws: WorkingSet | None = None, program: LmiProgram | None = None,
+                 scaled: bool | None = None) -> HinfDesign:
     """One SDP (fixed γ or min γ) by constraint generation over the poses of ``ws``
     (`impedance_synth.design.hinf.working_set`; default: a fresh working set), solved again with
-    a relative margin if round-off needs it.  Infeasible on the working set is infeasible."""
+    a relative margin if round-off needs it.  Infeasible on the working set is infeasible.
+    ``program`` (default: a new one, scaled unless the objective is "feasibility", see
+    `impedance_synth.design.hinf.synthesize`) keeps every pose's conic data from solve to solve."""
     ws = WorkingSet.start(plants) if ws is None else ws
+    if program is None:
+        scaled = obj != "feasibility" if scaled is None else scaled
+        program = LmiProgram(plants, structure, bounds, margin, sample_time=h, scaled=scaled)
     what = (f"{'LMI 2' if structure == 'diagonal' else 'LMI 1'} with {len(plants)} pose(s), "
             f"{gamma_text(g_req)}{rate_text(h)}")
     lmi_margin = margin
     solve_time = setup_time = 0.0
     status = None
 
-    def solve_on(subset):
+    def solve_on(active):
         nonlocal solve_time, setup_time, status
-        sdp = build_sdp(subset, structure, g_req, bounds, margin, lmi_margin=lmi_margin, sample_time=h)
         ws.solves += 1
-        out = run_sdp(sdp, name, options, what)
+        out = program.solve(active, name, options, gamma=g_req, lmi_margin=lmi_margin, what=what)
         solve_time += out.solve_time
-        setup_time += sdp.build_time + out.compile_time
+        setup_time += out.setup_time
         status = out.status
         if out.status in INFEASIBLE:
             raise InfeasibleError(
@@ -74,7 +78,7 @@ def solve_direct(plants, structure, obj, g_req, bounds, limits, margin, name, op
             )
         if out.status not in SOLVED:
             raise SolverFailedError(f"{name} returned status {out.status!r} on {what}")
-        return sdp_values(sdp)
+        return out.Q, out.L, out.gamma
 
     for _ in range(1 + CERTIFICATE_RETRIES):
         Q, L, g = generate(ws, plants, solve_on, lmi_margin, h)
@@ -82,7 +86,7 @@ def solve_direct(plants, structure, obj, g_req, bounds, limits, margin, name, op
             break
         # The certificate is within round-off: solve again with a margin relative to ‖M̄‖.
         lmi_margin = 2.0 * robust_margin(plants, g, Q, L, h)
-    if status == cp.OPTIMAL_INACCURATE:
+    if status == OPTIMAL_INACCURATE:
         warnings.warn(f"{name} returned 'optimal_inaccurate' on {what}; re-check the design", RuntimeWarning,
                       stacklevel=2)
     design = make_design(
@@ -99,7 +103,7 @@ def solve_direct(plants, structure, obj, g_req, bounds, limits, margin, name, op
 
 
 def min_gamma(plants, structure, bounds, limits, margin, name, options, h, *, start: float = 1.0,
-              ws: WorkingSet | None = None) -> HinfDesign:
+              ws: WorkingSet | None = None, scaled: bool | None = None) -> HinfDesign:
     """min γ in one SDP; if the solver stops on it, a geometric bisection on γ instead.
 
     Sampled at a fixed rate without gain limits, the smallest γ sits where the gains are at the
@@ -111,8 +115,10 @@ def min_gamma(plants, structure, bounds, limits, margin, name, options, h, *, st
     ``ws`` (default: a fresh one), which carries over from step to step.
     """
     ws = WorkingSet.start(plants) if ws is None else ws
+    program = LmiProgram(plants, structure, bounds, margin, sample_time=h, scaled=scaled is not False)
     try:
-        return solve_direct(plants, structure, "min_gamma", None, bounds, limits, margin, name, options, h, ws)
+        return solve_direct(plants, structure, "min_gamma", None, bounds, limits, margin, name, options, h, ws,
+                            program)
     except SolverFailedError:
         pass
     best: HinfDesign | None = None
@@ -120,7 +126,8 @@ def min_gamma(plants, structure, bounds, limits, margin, name, options, h, *, st
     def feasible(g: float) -> bool:
         nonlocal best
         try:
-            d = solve_direct(plants, structure, "feasibility", g, bounds, limits, margin, name, options, h, ws)
+            d = solve_direct(plants, structure, "feasibility", g, bounds, limits, margin, name, options, h, ws,
+                             program)
         except (InfeasibleError, SolverFailedError):
             return False
         if not d.certified:
@@ -170,12 +177,12 @@ def geometric_search(feasible, start: float, rtol: float, *, cap: float, floor: 
 
 
 def compliant(plants, gamma, bounds: Bounds, limits, margin, solver, options, h=None,
-              ws: WorkingSet | None = None) -> HinfDesign:
+              ws: WorkingSet | None = None, scaled: bool | None = None) -> HinfDesign:
     """Bisection on the compliance scale s (objective "compliant"); see synthesize's notes.
 
     Each step is constraint generation over the poses at that s; the working set ``ws``
-    (default: a fresh one) carries over from step to step, and the SDP on it (s a
-    ``cvxpy.Parameter``) is built again only when the set grows.
+    (default: a fresh one) carries over from step to step, and so does the programme: every
+    pose's conic data is computed once, s only rewrites the rows of the compliance condition.
     """
     ws = WorkingSet.start(plants) if ws is None else ws
     n = plants[0].n
@@ -186,36 +193,26 @@ def compliant(plants, gamma, bounds: Bounds, limits, margin, solver, options, h=
         k_ref, b_ref = np.ones(n), np.ones(n)
         s_cap = 1e12
     setup_time = solve_time = 0.0
-    built: dict = {}  # the SDP of the current working set
+    program = LmiProgram(plants, "diagonal", bounds, margin, compliant_ref=(k_ref, b_ref), sample_time=h,
+                         scaled=scaled is not False)
     what = f"LMI 2 with {len(plants)} pose(s), γ = {gamma:g}{rate_text(h)}, compliance scale"
     best = None  # (s, Q, L, status)
-
-    def sdp_of(subset):
-        nonlocal setup_time
-        key = tuple(ws.active)
-        if built.get("key") != key:
-            sdp = build_sdp(subset, "diagonal", gamma, bounds, margin, compliant_ref=(k_ref, b_ref), sample_time=h)
-            built.update(key=key, sdp=sdp)
-            setup_time += sdp.build_time
-        return built["sdp"]
 
     def feasible(s: float) -> bool:
         nonlocal best
         status = None
 
-        def solve_on(subset):
+        def solve_on(active):
             nonlocal setup_time, solve_time, status
-            sdp = sdp_of(subset)
-            sdp.scale.value = s
             ws.solves += 1
             try:
-                out = run_sdp(sdp, solver, options, f"{what} s = {s:g}")
+                out = program.solve(active, solver, options, gamma=gamma, scale=s, what=f"{what} s = {s:g}")
             except SolverFailedError:
                 return None
-            setup_time += out.compile_time
+            setup_time += out.setup_time
             solve_time += out.solve_time
             status = out.status
-            return sdp_values(sdp) if out.status in SOLVED else None
+            return (out.Q, out.L, out.gamma) if out.status in SOLVED else None
 
         vals = generate(ws, plants, solve_on, margin, h)
         if vals is None:
@@ -235,7 +232,7 @@ def compliant(plants, gamma, bounds: Bounds, limits, margin, solver, options, h=
             status="infeasible", solver=solver,
         )
     s_best, Q, L, status = best
-    if status == cp.OPTIMAL_INACCURATE:
+    if status == OPTIMAL_INACCURATE:
         warnings.warn(
             f"{solver} returned 'optimal_inaccurate' at the chosen compliance scale; re-check the design",
             RuntimeWarning, stacklevel=3,

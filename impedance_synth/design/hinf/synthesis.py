@@ -75,6 +75,7 @@ def synthesize(
     sample_time: float | None = None,
     working_set: bool = True,
     progress: Callable[[Round], None] | None = None,
+    scaled: bool | None = None,
 ) -> HinfDesign:
     """Synthesise a state feedback ``K = L Q⁻¹`` with L2 gain below γ at every pose.
 
@@ -99,10 +100,12 @@ def synthesize(
         Physical bounds on the gains (below).
     margin : float
         Absolute margin ε ≥ 0 of the strict inequalities (below).
-    solver : {"CVXOPT", "CLARABEL", "SCS", "MOSEK"}, optional
-        Case-insensitive; default :data:`impedance_synth.design.hinf.sdp.DEFAULT_SOLVER`.  MOSEK only when installed.
+    solver : {"CVXOPT", "CLARABEL", "SCS", "SDPA", "MOSEK"}, optional
+        Case-insensitive; default :data:`impedance_synth.design.hinf.sdp.DEFAULT_SOLVER`.  SDPA
+        (``pip install sdpa-python``) and MOSEK only when installed.
     solver_options : dict, optional
-        Keyword arguments passed to ``cvxpy.Problem.solve``.
+        Options of the solver: CVXOPT's ``solvers.options`` keys (and ``kktsolver``), SDPA's
+        ``sdpap`` parameters, or keyword arguments of ``cvxpy.Problem.solve`` for the others.
     sample_time : float, optional
         Sample time h = 1 / control rate (s) of a digital controller that holds ``F_c`` over
         each period.  Given, every pose's M̄ is the sampled-data LMI of :func:`impedance_synth.design.hinf.lmi_matrix`
@@ -116,6 +119,10 @@ def synthesize(
         Called after every round of constraint generation with a
         `impedance_synth.design.hinf.working_set.Round` (rounds, working-set size, SDPs, γ, the
         largest λ_max(M̄_i) over every pose): what a progress line shows.
+    scaled : bool, optional
+        Solve the SDPs in scaled coordinates (below).  Default: scaled for the objectives
+        "min_gamma" and "compliant", as posed for "feasibility" (whose answer is the solver's
+        feasible point, which depends on the coordinates it is solved in).
 
     Returns
     -------
@@ -181,20 +188,36 @@ def synthesize(
     ``k_j ≤ s k_ref_j`` and ``b_j ≤ s b_ref_j`` for every j, where
     ``(k_ref, b_ref) = (k_max, b_max)`` when limits are given (then s ≤ 1) and 1 N/m,
     1 N·s/m (SI units) otherwise.  Through the linear condition above this is bilinear in s and
-    Q, so s is bisected geometrically: each step is a feasibility SDP with s a
-    ``cvxpy.Parameter`` (the problem is DPP and is compiled once), a bracket is found by
+    Q, so s is bisected geometrically: each step is a feasibility SDP in which s only
+    rewrites the rows of the compliance condition (the poses' data are built once), a bracket is found by
     factors of 10, and the bisection stops when ``s_hi / s_lo − 1 ≤ COMPLIANT_RTOL``.  A step
     counts as feasible only when the solver returns a solution *and* the numpy re-assembly of
     every ``M̄`` is negative definite; a step the solver cannot decide counts as infeasible,
     so the returned design (at the smallest feasible s found) is always certified.
 
-    **Solvers.**  CVXOPT (default) was the fastest and the most accurate on this problem
-    class, and it certifies infeasibility near the boundary (see :data:`impedance_synth.design.hinf.sdp.DEFAULT_SOLVER`).  When
-    its Cholesky KKT solver stops ("singular KKT matrix", seen on LMI 1) and no ``kktsolver``
-    was given, the solve is repeated once with ``kktsolver="qr"``.  LMI 1 over poses that
+    **Solvers.**  CVXOPT (default) is the fastest whose answers pass the independent checks on
+    this problem class, and it certifies infeasibility near the boundary (measured, see
+    :data:`impedance_synth.design.hinf.sdp.DEFAULT_SOLVER`).  CVXOPT and SDPA are called on the
+    conic data directly, Clarabel, SCS and MOSEK through a vectorised cvxpy model of the same
+    data.  When CVXOPT's Cholesky KKT solver stops ("singular KKT matrix", seen on LMI 1) and no
+    ``kktsolver`` was given, the solve is repeated once with its LDL one.  LMI 1 over poses that
     share one Λ (e.g. a single pose) without a norm bound has a line of solutions
-    (``L2 → L2 + Λ S`` with S skew leaves every M̄ unchanged); CVXOPT fails on such a
-    rank-deficient problem, use CLARABEL there.
+    (``L2 → L2 + Λ S`` with S skew leaves every M̄ unchanged); CVXOPT may fail on such a
+    rank-deficient problem, use CLARABEL there.  A solver's answer that violates the
+    programme's constraints by more than ``VIOLATION_TOL`` (relative) counts as a solver failure,
+    whatever its status.
+
+    **Scaling** (:mod:`impedance_synth.design.hinf.sdp`).  The SDP is solved in coordinates
+    ``x = D x̃`` with every LMI block congruence-scaled (``W F W``, W diagonal and positive) and
+    every linear row divided by a positive number: a bijection of the feasible set, so the
+    returned Q, L, γ are in physical units and every margin ε keeps its physical meaning
+    (``M̄ ⪯ −εI`` becomes ``W M̄ W ⪯ −εW²``).  D and W come from the size of the variables and of
+    the blocks at a reference point: the previous answer of the same programme (the last round,
+    the last bisection step), first a loose unscaled CVXOPT solve on one pose.  It halves the
+    iterations of CVXOPT on the iiwa problem and makes SDPA's answers usable there; the optimum
+    γ* is the same (tests).  A feasibility SDP at fixed γ (objective "feasibility") has no unique
+    answer; it is solved as posed unless ``scaled=True``, so its gains do not change with the
+    scaling.
 
     **Constraint generation over poses** (`impedance_synth.design.hinf.working_set`).  At the
     optimum almost every pose's LMI is slack, so the SDP is solved on a working set of poses
@@ -242,13 +265,16 @@ def synthesize(
     h = sample_time
     if progress is not None and not callable(progress):
         raise InputTypeError(f"progress must be callable, got {type(progress).__name__}")
+    if scaled is not None and not isinstance(scaled, bool):
+        raise InputTypeError(f"scaled must be True, False or None, got {scaled!r}")
     ws = WorkingSet.start(plants, working_set, progress)
     try:
         if obj == "compliant":
-            return compliant(plants, g_req, bounds, limits, margin, name, options, h, ws)
+            return compliant(plants, g_req, bounds, limits, margin, name, options, h, ws, scaled=scaled)
         if obj == "min_gamma":
-            return min_gamma(plants, structure, bounds, limits, margin, name, options, h, ws=ws)
-        return solve_direct(plants, structure, obj, g_req, bounds, limits, margin, name, options, h, ws)
+            return min_gamma(plants, structure, bounds, limits, margin, name, options, h, ws=ws, scaled=scaled)
+        return solve_direct(plants, structure, obj, g_req, bounds, limits, margin, name, options, h, ws,
+                            scaled=scaled)
     except InfeasibleError as e:
         if g_req is None or e.diagnosis is not None:
             raise

@@ -163,14 +163,14 @@ class WorkingSet:
 def generate(ws: WorkingSet, plants, solve_on: Callable, margin: float, sample_time=None):
     """Constraint generation: ``solve_on(subset)`` until every pose holds with ``margin``.
 
-    ``solve_on`` takes the working set's plants and returns ``(Q, L, γ)``, or None when that
+    ``solve_on`` takes the working set's pose indices (sorted) and returns ``(Q, L, γ)``, or None when that
     SDP gave no answer (then None is returned; infeasibility is the caller's to report or
     raise).  After each answer every pose's ``λ_max(M̄_i)`` is computed and the violated poses
     join the set (`WorkingSet.grow`); the answer on which no pose outside the set is violated
     is returned.
     """
     while True:
-        vals = solve_on(ws.subset(plants))
+        vals = solve_on(list(ws.active))
         ws.rounds += 1
         if vals is None:
             ws.report(None, None)
