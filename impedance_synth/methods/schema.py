@@ -235,7 +235,7 @@ class SynthesisSpec(StrictModel):
     structure: Literal["diagonal", "full"] = "diagonal"
     #: ``feasibility``: any point of the LMI; ``compliant``: the smallest gains meeting gamma.
     objective: Literal["feasibility", "compliant"] = "feasibility"
-    #: cvxpy solver: ``CVXOPT`` (default), ``CLARABEL``, ``SCS`` or ``MOSEK`` (if installed).
+    #: Solver: ``CVXOPT`` (default), ``CLARABEL``, ``SCS``, ``SDPA`` (sdpa-python) or ``MOSEK`` (if installed).
     solver: str | None = None
     #: Strict LMIs imposed as ≼ −margin·I (absolute; default 1e-6).
     margin: float | None = Field(default=None, gt=0)
