@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 
+import numpy as np
+
 from impedance_synth.core.errors import InfeasibleError, InputError, InputTypeError
 from impedance_synth.design.hinf.certificate import HinfDesign, check_plants
 from impedance_synth.design.hinf.diagnose import diagnose
@@ -60,6 +62,21 @@ def _resolve_problem(gamma, objective, structure, bounds: Bounds, sampled: bool 
                 f"with infinite gains; pass limits={need}"
             )
     return g, obj
+
+
+#: A continuous-time closed-loop pole with real part above −STABILITY_FLOOR (1/s) counts as at the
+#: imaginary axis for the choice between the scaled and the unscaled answer (`synthesize`): 100
+#: times the tolerance of the independent checks (`impedance_synth.analysis.hinf_norm.AXIS_ATOL`,
+#: 1e-8), a time constant of about 12 days.
+STABILITY_FLOOR = 1e-6
+
+
+def _near_axis(plants, K, h) -> bool:
+    """Whether A − B1 K has a pole within `STABILITY_FLOOR` of the imaginary axis at some pose
+    (continuous time only; a sampled design's stability is its LMI's and its check's)."""
+    if h is not None:
+        return False
+    return any(float(np.max(np.linalg.eigvals(P.A - P.B1 @ K).real)) > -STABILITY_FLOOR for P in plants)
 
 
 def synthesize(
@@ -217,7 +234,14 @@ def synthesize(
     iterations of CVXOPT on the iiwa problem and makes SDPA's answers usable there; the optimum
     γ* is the same (tests).  A feasibility SDP at fixed γ (objective "feasibility") has no unique
     answer; it is solved as posed unless ``scaled=True``, so its gains do not change with the
-    scaling.
+    scaling.  The scaled programme reaches the optimum more closely, and where the optimum is
+    flat along a gain it may drive that gain to ~0 (the iiwa's elbow-height stiffness under
+    k ≤ 2000, b ≤ 20000 at 120 poses), which leaves a closed-loop pole within round-off of the
+    imaginary axis: certified by the LMI with its margin, but an arm that does not hold that
+    coordinate, and one that the independent checks call unstable.  With the default
+    ``scaled=None`` such an answer (a continuous-time pole with real part above
+    ``-STABILITY_FLOOR``) is solved again unscaled and replaced when that answer keeps its poles
+    clear of the axis.
 
     **Constraint generation over poses** (`impedance_synth.design.hinf.working_set`).  At the
     optimum almost every pose's LMI is slack, so the SDP is solved on a working set of poses
@@ -267,14 +291,22 @@ def synthesize(
         raise InputTypeError(f"progress must be callable, got {type(progress).__name__}")
     if scaled is not None and not isinstance(scaled, bool):
         raise InputTypeError(f"scaled must be True, False or None, got {scaled!r}")
-    ws = WorkingSet.start(plants, working_set, progress)
-    try:
+    def run(scaled_now):
+        ws = WorkingSet.start(plants, working_set, progress)
         if obj == "compliant":
-            return compliant(plants, g_req, bounds, limits, margin, name, options, h, ws, scaled=scaled)
+            return compliant(plants, g_req, bounds, limits, margin, name, options, h, ws, scaled=scaled_now)
         if obj == "min_gamma":
-            return min_gamma(plants, structure, bounds, limits, margin, name, options, h, ws=ws, scaled=scaled)
+            return min_gamma(plants, structure, bounds, limits, margin, name, options, h, ws=ws, scaled=scaled_now)
         return solve_direct(plants, structure, obj, g_req, bounds, limits, margin, name, options, h, ws,
-                            scaled=scaled)
+                            scaled=scaled_now)
+
+    try:
+        design = run(scaled)
+        if scaled is None and obj in ("compliant", "min_gamma") and _near_axis(plants, design.K, h):
+            plain = run(False)
+            if not _near_axis(plants, plain.K, h):
+                return plain
+        return design
     except InfeasibleError as e:
         if g_req is None or e.diagnosis is not None:
             raise
