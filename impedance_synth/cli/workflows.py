@@ -108,7 +108,7 @@ def certify(
     add_per_round: int = typer.Option(3, "--add-per-round", min=1, help="poses added per round"),
     quiet: bool = typer.Option(False, "-q", "--quiet", help="no progress bar"),
     xi_tol: Optional[float] = typer.Option(None, "--xi-tol", help="damping and modal designs: the largest "
-                                           "|ζ − ξ| that passes (default 0.1; inf: only --min-damping-ratio)"),
+                                           "deviation of ζ from ξ (either sign) that passes (default 0.1; inf: only --min-damping-ratio)"),
     xi: Optional[float] = typer.Option(None, "--xi", help="damping and modal designs: one reference damping "
                                        "ratio for every mode instead of the design's ξ (or a modal result's ζ)"),
 ) -> None:

@@ -17,7 +17,7 @@ __all__ = ["Affine", "affine_block"]
 
 
 class Affine:
-    """``F(x) = C[0] + Σ_k x_k C[k+1]`` for x of length K; ``C`` has shape (K + 1, *shape).
+    """``F(x) = C[0] + Σ_k x_k C[k+1]`` for x of length K; ``C`` has shape ``(K + 1, *shape)``.
 
     Parameters
     ----------

@@ -56,11 +56,11 @@ class RecordsMixin:
 class CertifyReport(RecordsMixin):
     """Outcome of `impedance_synth.workflows.certify.certify`: every pose's record, the worst pose, and the rounds.
 
+    ``passed`` (a property): every sampled pose passes with the final design, and no chunk was lost.
+
     Attributes
     ----------
     name : str
-    passed : bool
-        Every sampled pose passes (with the final design).
     gamma : float
         The bound checked: on the sampled loop's ℓ2 gain with a control rate, on the
         continuous-time H∞ norm without.
