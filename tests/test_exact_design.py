@@ -339,3 +339,30 @@ def test_verify_of_an_exact_result_against_another_gamma(two_link_exact, tmp_pat
     res = CliRunner().invoke(app, ["verify", str(path)])
     assert res.exit_code == 0, res.output
     assert "bounded-real certificate" in res.output
+
+
+@pytest.mark.slow
+def test_certify_an_exact_design_over_a_region_and_resynthesize(tmp_path):
+    """certify checks an exact design at region poses like an LMI design, and --resynthesize
+    re-solves it exactly with the failing poses added; the norms it records are the independent ones."""
+    import yaml
+
+    import impedance_synth as isx
+
+    doc = yaml.safe_load((PROBLEMS / "larby_iiwa14_gamma10.yaml").read_text())
+    doc["synthesis"] = {**(doc.get("synthesis") or {}), "objective": "compliant", "bound": "exact"}
+    result = isx.load(doc, base_dir=PROBLEMS).solve()
+    region = "box:q2=0.3..0.7,q4=-1.8..-1.3"
+    first = isx.certify(result, region, n=12, out_dir=tmp_path / "a", workers=1)
+    assert not first.passed  # soft gains designed at q* only: some region poses exceed γ
+    again = isx.certify(result, region, n=12, out_dir=tmp_path / "b", workers=1, resynthesize=True)
+    assert again.passed and len(again.rounds) >= 2
+    assert again.design["certificate"]["bound"] == "exact"
+    assert isx.verify(again.design).passed
+    k, b = np.array(again.design["gains"]["k"]), np.array(again.design["gains"]["b"])
+    plants = build_problem(parse_spec(again.design["spec"]), PROBLEMS).plants
+    K = np.hstack([np.diag(k), np.diag(b)])
+    worst = max(hinf_norm(P, K) for P in plants)
+    assert worst <= 10.0  # the re-solved design meets γ at every pose it now holds
+    for r in again.records[:3]:
+        assert r["hinf_norm"] <= 10.0
