@@ -402,3 +402,17 @@ def test_a_nullspace_impedance_is_exported(tmp_path):
     spec.write_text(panda_modal("panda_ns", "[20, 30, 40, 3, 4, 5]") + "nullspace: {stiffness: 200, damping: 3.5}\n")
     with pytest.raises(SpecError, match="nullspace_stiffness = 200"):
         export(_doc(_solve(spec, tmp_path)), "franka_cartesian_impedance")
+
+
+def test_an_hinf_design_with_a_nullspace_coordinate(tmp_path):
+    """panda_cartesian_nullspace.yaml: the neutral file holds the self-motion coordinate with its gains;
+    a Cartesian controller refuses it, naming it."""
+    doc = _doc(_solve(PROBLEMS / "panda_cartesian_nullspace.yaml", tmp_path))
+    body = _body(export(doc, "neutral").text)
+    coords = {c["label"]: c for c in body["coordinates"]}
+    assert coords["nullspace"]["type"] == "nullspace" and coords["nullspace"]["unit"] == "rad"
+    gains = {g["coordinate"]: g for g in body["gains"]}
+    assert gains["nullspace"]["stiffness"] == doc["gains"]["k"][6]
+    assert gains["nullspace"]["stiffness_unit"] == "N·m/rad"
+    with pytest.raises(SpecError, match="nullspace"):
+        export(doc, "franka_cartesian_impedance")

@@ -197,8 +197,9 @@ def component_coordinates(components: list[dict], robot) -> list[Coordinate]:
     Parameters
     ----------
     components : list of dict
-        The spec's components (``type`` ``frame_position``, ``frame_orientation``, ``frame_height``
-        or ``joints``).
+        The spec's components (``type`` ``frame_position``, ``frame_orientation``, ``frame_height``,
+        ``joints`` or ``nullspace``: the joint motion along the null space of the other components'
+        Jacobian at a pose, rad).
     robot : Robot or None
         Needed for ``joints`` components (names and numbers).
 
@@ -225,9 +226,18 @@ def component_coordinates(components: list[dict], robot) -> list[Coordinate]:
             for j in c.get("joints") or []:
                 name = robot.joint_names[robot.joint_index(j)]
                 out.append(Coordinate(name, "angular", "joints", None, name))
+        elif kind == "nullspace":
+            if robot is None:
+                raise SpecError(f"operation_space component {i + 1} (nullspace): needs the robot")
+            from impedance_synth.opspace import build_map
+
+            r = robot.n - build_map(robot, c.get("of") or []).dim
+            for k in range(r):
+                label = "nullspace" if r == 1 else f"nullspace.{k + 1}"
+                out.append(Coordinate(label, "angular", "nullspace", None, None))
         else:
             raise SpecError(f"operation_space component {i + 1}: unknown type {kind!r}; expected frame_position, "
-                            "frame_orientation, frame_height or joints")
+                            "frame_orientation, frame_height, joints or nullspace")
     return out
 
 
