@@ -23,9 +23,8 @@ from impedance_synth.design.hinf import (
     lmi_matrix,
     synthesize,
 )
-from impedance_synth.opspace.plant import LinearPlant
 from impedance_synth.core.errors import DimensionError, InfeasibleError, SolverFailedError
-from two_link_reference import POSES, W1, W2, plant_from, two_link_lambda, two_link_plants
+from two_link_reference import POSES, W1, W2, plant_from, random_plants, two_link_lambda, two_link_plants
 
 # Named tolerances.
 SOLVER_AGREE_RTOL = 1e-2  # min γ of two interior-point solvers
@@ -37,19 +36,6 @@ NORM_RTOL = 1e-6  # python-control (slycot) against the Hamiltonian iteration
 
 LIMITS = GainLimits(k_max=1000.0, b_max=200.0)  # N/m, N·s/m
 
-
-
-def random_plants(n: int, m: int, n_poses: int, seed: int) -> list[LinearPlant]:
-    """Well-conditioned random plants: Λ with eigenvalues in [0.5, 5] kg, T near a selection."""
-    rng = np.random.default_rng(seed)
-    S = np.eye(n)[:m]
-    out = []
-    for i in range(n_poses):
-        R, _ = np.linalg.qr(rng.standard_normal((n, n)))
-        Lam = R @ np.diag(rng.uniform(0.5, 5.0, n)) @ R.T
-        T = S + 0.2 * rng.standard_normal((m, n))
-        out.append(plant_from(Lam, T, np.eye(m), 0.1 * np.eye(m), f"pose {i}"))
-    return out
 
 
 @pytest.fixture(scope="module")

@@ -25,25 +25,13 @@ from impedance_synth.design.hinf.conic import Affine, affine_block
 from impedance_synth.design.hinf.limits import Bounds
 from impedance_synth.design.hinf.lmi import lmi_blocks, max_eigs
 from impedance_synth.design.hinf.sdp import LmiProgram, scaling, violation
-from two_link_reference import plant_from, two_link_plants
+from two_link_reference import random_plants, two_link_plants
 
 GAMMA_RTOL = 1e-5  # γ* of the scaled and the unscaled solve (both interior-point, tolerance ~1e-6)
 DATA_RTOL = 1e-12  # conic data against numpy assembly (round-off only)
 MARGIN_RTOL = 1e-3  # a margin ε imposed by the solver, met to its feasibility tolerance
 
 LIMITS = GainLimits(k_max=1000.0, b_max=200.0)
-
-
-def random_plants(n: int, m: int, n_poses: int, seed: int):
-    """Random well-conditioned plants: Λ with eigenvalues in [0.5, 5] kg, T near a selection."""
-    rng = np.random.default_rng(seed)
-    S = np.eye(n)[:m]
-    out = []
-    for i in range(n_poses):
-        R, _ = np.linalg.qr(rng.standard_normal((n, n)))
-        Lam = R @ np.diag(rng.uniform(0.5, 5.0, n)) @ R.T
-        out.append(plant_from(Lam, S + 0.2 * rng.standard_normal((m, n)), np.eye(m), 0.1 * np.eye(m), f"pose {i}"))
-    return out
 
 
 # ------------------------------------------------------------------------------------------

@@ -56,3 +56,16 @@ def plant_from(Lam, T, W1, W2, label="") -> LinearPlant:
 def two_link_plants() -> list[LinearPlant]:
     """The three plants of §V-A (disturbance at the end effector: T = I)."""
     return [plant_from(two_link_lambda(q), np.eye(2), W1, W2, name) for name, q in POSES.items()]
+
+
+def random_plants(n: int, m: int, n_poses: int, seed: int) -> list:
+    """Well-conditioned random plants: Λ with eigenvalues in [0.5, 5] kg, T near a selection."""
+    rng = np.random.default_rng(seed)
+    S = np.eye(n)[:m]
+    out = []
+    for i in range(n_poses):
+        R, _ = np.linalg.qr(rng.standard_normal((n, n)))
+        Lam = R @ np.diag(rng.uniform(0.5, 5.0, n)) @ R.T
+        T = S + 0.2 * rng.standard_normal((m, n))
+        out.append(plant_from(Lam, T, np.eye(m), 0.1 * np.eye(m), f"pose {i}"))
+    return out

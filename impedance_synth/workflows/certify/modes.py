@@ -75,7 +75,7 @@ import numpy as np
 from impedance_synth.core.errors import SpecError
 from impedance_synth.opspace.plant import state_matrix
 from impedance_synth.workflows.certify.region import Region
-from impedance_synth.workflows.certify.report import RecordsMixin
+from impedance_synth.workflows.certify.report import RecordsMixin, pose_columns
 from impedance_synth.workflows.parallel import stable_key
 from impedance_synth.workflows.sweep.table import write_table
 
@@ -672,15 +672,7 @@ def write_modes_csv(path: Path, records: list[dict], region: Region, n_modes: in
     """
     rows = []
     for r in records:
-        row = {"index": r["index"], "status": r["status"]}
-        for i, v in enumerate(r.get("q") or []):
-            row[f"q{i + 1}"] = v
-        if region.kind == "ee":
-            for a, v in zip(region.labels, r.get("target") or []):
-                row[f"target_{a}"] = v
-            row["ik_error"] = r.get("ik_error")
-            if "ik_rotation_error" in r:
-                row["ik_rotation_error"] = r["ik_rotation_error"]
+        row = pose_columns(r, region)
         for f in ("max_zeta_error", "worst_mode", "min_damping_ratio", "omega_min", "omega_max", "n_zero_modes",
                   "max_real_pole", "stable", "pairing_margin", "ambiguous_pairing", "cond_J", "near_singular"):
             row[f] = r.get(f)

@@ -213,6 +213,21 @@ def _num(x, digits: int = 3) -> str:
     return "∞" if x is None or (isinstance(x, float) and math.isinf(x)) else f"{x:.{digits}g}"
 
 
+def pose_columns(r: dict, region) -> dict:
+    """The first columns of a record's CSV row: ``index``, ``status``, ``q1 … qn`` (rad) and, for an
+    ``ee`` region, ``target_<coordinate>`` (m, rad), ``ik_error`` (m) and ``ik_rotation_error`` (rad)."""
+    row = {"index": r["index"], "status": r["status"]}
+    for i, v in enumerate(r.get("q") or []):
+        row[f"q{i + 1}"] = v
+    if region.kind == "ee":
+        for a, v in zip(region.labels, r.get("target") or []):
+            row[f"target_{a}"] = v
+        row["ik_error"] = r.get("ik_error")
+        if "ik_rotation_error" in r:
+            row["ik_rotation_error"] = r["ik_rotation_error"]
+    return row
+
+
 def write_records_csv(path: Path, records: list[dict], region: Region, sampled: bool = False) -> Path:
     """Write the records as CSV (atomically), one row per pose.
 
@@ -224,16 +239,7 @@ def write_records_csv(path: Path, records: list[dict], region: Region, sampled: 
     """
     rows = []
     for r in records:
-        row = {"index": r["index"], "status": r["status"]}
-        q = r.get("q") or []
-        for i, v in enumerate(q):
-            row[f"q{i + 1}"] = v
-        if region.kind == "ee":
-            for a, v in zip(region.labels, r.get("target") or []):
-                row[f"target_{a}"] = v
-            row["ik_error"] = r.get("ik_error")
-            if "ik_rotation_error" in r:
-                row["ik_rotation_error"] = r["ik_rotation_error"]
+        row = pose_columns(r, region)
         for f in ("hinf_norm", "ratio", "stable", "passive", "min_damping_ratio", "max_real_pole", "cond_Jc",
                   "near_singular"):
             row[f] = r.get(f)
