@@ -2,7 +2,8 @@
 
 ``verify_design`` and ``verify_gains`` run the passivity test of every pose at once by default
 (``positive_real_checks``: stacked frequency responses, stacked poles, the storage of Theorem 1
-re-checked in one batch); ``batched=False`` runs ``is_positive_real`` pose by pose.  Both must
+re-checked in one batch, the grids screened by a modal evaluation with LU where it decides, blocks
+of poses in worker processes); ``batched=False`` runs ``is_positive_real`` pose by pose.  Both must
 give the same report: the same verdict, the same claims and the same detail texts, on the
 2-link problems of Larby & Forni §V-A and on random poses of the iiwa 14 hybrid problem (§V-B),
 for designs that pass and for gains that fail.

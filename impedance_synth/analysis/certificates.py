@@ -20,15 +20,19 @@ The report types are in :mod:`impedance_synth.analysis.reports` and importable f
 from __future__ import annotations
 
 import math
+import multiprocessing
+import os
 from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
 from impedance_synth.analysis.hinf_norm import _check_K, hinf_norm
 from impedance_synth.analysis.lmi import gain_matrix, lmi_gamma, lmi_matrix
-from impedance_synth.analysis.positive_real import frequency_grid, frequency_verdict, kyp_residual_many, kyp_test
+from impedance_synth.analysis.positive_real import (frequency_grid, frequency_verdict, frequency_verdicts_screened,
+                                                    kyp_residual_many, kyp_test)
 from impedance_synth.analysis.realization import (SplitRealization, finish_split, frequency_response_grid,
-                                                  frequency_response_many, split_parts)
+                                                  frequency_response_many, modal_forms, screened_peaks, split_parts)
 from impedance_synth.analysis.reports import DesignReport, GainReport, LmiCertificateCheck, PassivityCheck
 from impedance_synth.analysis.sampled import discrete_hinf_norm, spectral_radius
 from impedance_synth.core.claims import Claim
@@ -68,6 +72,12 @@ NORM_VS_LMI_RTOL = 1e-6
 #: Poses per block of :func:`positive_real_checks` (its memory: about 0.3 MB per pose of the
 #: 7-DoF problem, for the frequency responses of a block).
 POSE_BLOCK = 256
+#: Worker processes of the batched checks (:func:`positive_real_checks` and the H∞ norms of
+#: :func:`verify_design`) when they have at least two blocks of :data:`POSE_BLOCK` poses; 1
+#: runs them in this process.  Workers are forked (where the platform forks; never from a
+#: daemonic process), so the plants are inherited, not sent; each block's results come back
+#: pickled.  The results do not depend on the number of workers.
+WORKERS = min(2, os.cpu_count() or 1)
 #: Attributes :func:`verify_design` reads from a design (a :class:`~impedance_synth.design.hinf.HinfDesign`).
 DESIGN_ATTRIBUTES = ("gamma", "Q", "L", "K", "structure")
 
@@ -310,15 +320,21 @@ def positive_real_checks(
     kyp: bool = True,
     solver: str | None = "CVXOPT",
     physical: bool = True,
+    workers: int | None = None,
 ) -> list[PassivityCheck]:
     """:func:`is_positive_real` at many poses, with their frequency responses in batches.
 
     The same checks, claims and numbers as ``[is_positive_real(P, K, ...) for P in plants]``:
-    each pose keeps its own minimal split realization and refined grid, but the responses at
+    each pose keeps its own minimal split realization and refined grid, but the LU responses at
     the (pose, ω) pairs of :data:`POSE_BLOCK` poses at a time are solved in stacked, bounded batches
-    (:func:`~impedance_synth.analysis.realization.frequency_response_many`), and per block the
+    (:func:`~impedance_synth.analysis.realization.frequency_response_many`), and only at the
+    frequencies where a modal evaluation of the rest says the peak or the minimum of
+    ``λ_min(G + Gᴴ)`` can be, with the modal error checked
+    (:func:`~impedance_synth.analysis.realization.screened_peaks`,
+    :func:`~impedance_synth.analysis.positive_real.frequency_verdicts_screened`); per block the
     closed-loop poles are one stacked eigenvalue computation and Theorem 1's storage is
     re-checked at every pose at once (:func:`~impedance_synth.analysis.positive_real.kyp_residual_many`).
+    Blocks run in :data:`WORKERS` processes.
 
     Parameters
     ----------
@@ -328,18 +344,60 @@ def positive_real_checks(
         State feedback.
     omega, n_omega, kyp, solver, physical
         As for :func:`is_positive_real`.
+    workers : int, optional
+        Worker processes over blocks of :data:`POSE_BLOCK` poses (default :data:`WORKERS`).
 
     Returns
     -------
     list of PassivityCheck
         One per plant, in order.
     """
-    plants = list(plants)
-    checks: list[PassivityCheck] = []
-    for start in range(0, len(plants), POSE_BLOCK):  # memory: the responses of one block at a time
-        checks += _positive_real_checks(plants[start:start + POSE_BLOCK], K, omega=omega, n_omega=n_omega, kyp=kyp,
-                                        solver=solver, physical=physical, respond=frequency_response_many)
-    return checks
+    return _map_blocks(_checks_block, list(plants), K, workers,
+                       dict(omega=omega, n_omega=n_omega, kyp=kyp, solver=solver, physical=physical))
+
+
+def _checks_block(plants, K, options) -> list[PassivityCheck]:
+    return _positive_real_checks(plants, K, respond=frequency_response_many, screen=True, **options)
+
+
+def _norms_block(plants, K, options) -> list[float]:
+    return [hinf_norm(P, K) for P in plants]
+
+
+#: What forked workers of :func:`_map_blocks` inherit: (function, plants, K, options).
+_INHERITED: tuple | None = None
+
+
+def _run_inherited(bounds: tuple[int, int]) -> list:
+    fn, plants, K, options = _INHERITED
+    return fn(plants[bounds[0]:bounds[1]], K, options)
+
+
+def _map_blocks(fn, plants: list, K, workers: int | None, options: dict) -> list:
+    """``fn(block, K, options)`` over blocks of :data:`POSE_BLOCK` plants, concatenated in order.
+
+    In :data:`WORKERS` forked processes (or ``workers``) when there are two blocks or more and
+    the platform forks; otherwise in this process.  Memory: one block's frequency responses
+    per process at a time.
+    """
+    global _INHERITED
+    blocks = [(s, min(s + POSE_BLOCK, len(plants))) for s in range(0, len(plants), POSE_BLOCK)]
+    n_workers = min(WORKERS if workers is None else int(workers), len(blocks))
+    out: list = []
+    # a daemonic process (a Dask or multiprocessing worker) may not have children
+    if (n_workers < 2 or "fork" not in multiprocessing.get_all_start_methods()
+            or multiprocessing.current_process().daemon):
+        for start, stop in blocks:
+            out += fn(plants[start:stop], K, options)
+        return out
+    _INHERITED = (fn, plants, K, options)
+    try:
+        with ProcessPoolExecutor(max_workers=n_workers, mp_context=multiprocessing.get_context("fork")) as pool:
+            for part in pool.map(_run_inherited, blocks):
+                out += part
+    finally:
+        _INHERITED = None
+    return out
 
 
 def _respond_each(systems, omegas) -> list[np.ndarray | None]:
@@ -360,8 +418,13 @@ def _poles(As: list[np.ndarray]) -> list[np.ndarray]:
     return [np.linalg.eigvals(A) for A in As]
 
 
-def _positive_real_checks(plants, K, *, omega, n_omega, kyp, solver, physical, respond) -> list[PassivityCheck]:
-    """The passivity test of :func:`is_positive_real` at every plant; ``respond`` evaluates responses."""
+def _positive_real_checks(plants, K, *, omega, n_omega, kyp, solver, physical, respond,
+                          screen: bool = False) -> list[PassivityCheck]:
+    """The passivity test of :func:`is_positive_real` at every plant; ``respond`` evaluates responses.
+
+    ``screen``: the peaks and the frequency test from modal forms, with LU where it decides
+    (:func:`~impedance_synth.analysis.positive_real.frequency_verdicts_screened`).
+    """
     Ks = [_check_K(P, K) for P in plants]
     ports = [_port(P) for P in plants]
     As = [P.A - P.B1 @ Ki for P, Ki in zip(plants, Ks)]
@@ -369,17 +432,29 @@ def _positive_real_checks(plants, K, *, omega, n_omega, kyp, solver, physical, r
     # split realizations: the frequency responses their scales are measured from, all at once
     parts = [split_parts((A, B, Cp)) for A, (Cp, B) in zip(As, ports)]
     todo = [i for i, pt in enumerate(parts) if not isinstance(pt, SplitRealization)]
-    G_peak = respond([parts[i].rest for i in todo], [parts[i].peak_omega for i in todo])
+    # the rest's peak: by LU where a modal evaluation says it can be (batched path), else everywhere
+    modal = modal_forms([parts[i].A_S for i in todo]) if screen else [None] * len(todo)
+    peaks = (screened_peaks([parts[i].rest for i in todo], [parts[i].peak_omega for i in todo], modal, respond=respond)
+             if screen else [None] * len(todo))
+    by_lu = [j for j, pk in enumerate(peaks) if pk is None]
+    G_peak = [None] * len(todo)
+    for j, G in zip(by_lu, respond([parts[todo[j]].rest for j in by_lu], [parts[todo[j]].peak_omega for j in by_lu])):
+        G_peak[j] = G
     G_near = respond([parts[i].full for i in todo], [parts[i].near_omega for i in todo])
     sps = list(parts)
     for j, i in enumerate(todo):
-        if G_peak[j] is None or G_near[j] is None:
+        if (peaks[j] is None and G_peak[j] is None) or G_near[j] is None:
             raise np.linalg.LinAlgError("Singular matrix")  # as split_realization
-        sps[i] = finish_split(parts[i], G_peak[j], G_near[j])
+        sps[i] = finish_split(parts[i], G_peak[j], G_near[j], peak=peaks[j])
     # the frequency test: each pose's refined grid, all responses at once
     grids = [frequency_grid(sp, omega=omega, n_omega=n_omega, rtol=PASSIVITY_RTOL) for sp in sps]
-    Gs = respond([(sp.A_S, sp.B_S, sp.C_S, sp.D) for sp in sps], grids)
-    fts = [frequency_verdict(sp, w, G, rtol=PASSIVITY_RTOL) for sp, w, G in zip(sps, grids, Gs)]
+    if screen:
+        modal_of = dict(zip(todo, modal))
+        fts = frequency_verdicts_screened(sps, grids, [modal_of.get(i) for i in range(len(sps))],
+                                          rtol=PASSIVITY_RTOL, respond=respond)
+    else:
+        Gs = respond([(sp.A_S, sp.B_S, sp.C_S, sp.D) for sp in sps], grids)
+        fts = [frequency_verdict(sp, w, G, rtol=PASSIVITY_RTOL) for sp, w, G in zip(sps, grids, Gs)]
     # KYP: Theorem 1's storage at every pose at once, the LMI where it does not pass
     kyp_res = [(None, "not_run", None)] * len(plants)
     if kyp:
@@ -459,7 +534,8 @@ def _check_norms(plants, K, gamma, *, passivity: bool, passivity_required: bool,
     checks: list[PassivityCheck] = []
     sampled = sample_time is not None
     if finite:
-        norms = np.array([hinf_norm(P, K) for P in plants])
+        norms = np.array(_map_blocks(_norms_block, plants, K, None, {}) if batched else
+                         [hinf_norm(P, K) for P in plants])
         poles = _poles([P.A - P.B1 @ K for P in plants]) if batched else [
             np.linalg.eigvals(P.A - P.B1 @ K) for P in plants]
         rates = [float(np.max(lam.real)) for lam in poles]

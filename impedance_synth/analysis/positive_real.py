@@ -14,7 +14,30 @@ Larby & Forni Theorem 1).
   P a solver returned or one known in closed form (a physical storage function);
   :func:`kyp_residual_many` for a stack of them.
 * :func:`frequency_grid`, :func:`frequency_verdict` — the two halves of :func:`frequency_test`
-  around its frequency responses, for callers that evaluate many systems at once.
+  around its frequency responses, for callers that evaluate many systems at once;
+  :func:`frequency_verdicts_screened` — the verdicts of many systems with most frequencies
+  screened by a modal evaluation and the deciding ones evaluated as :func:`frequency_test` does.
+
+Screened verdicts (many systems)
+--------------------------------
+On the ~450 frequencies of a grid the LU solves of ``(jωI − A_S) X = B_S`` are most of the cost of
+:func:`frequency_test`.  :func:`frequency_verdicts_screened` evaluates every frequency from the
+eigendecomposition of ``A_S`` instead (``A_S`` is balanced, so its eigenvectors are well
+conditioned; :func:`~impedance_synth.analysis.realization.modal_forms` refuses ``κ(V) > 10⁴``) and
+then, by LU as :func:`frequency_test` does, every frequency where the smallest eigenvalue
+``λ_f(ω)`` of the modal ``½(G + Gᴴ)`` is within ``2e`` of its minimum, ``e = SCREEN_RTOL · max_ω ‖G‖_F``.
+If the two evaluations differ by at most e, every other frequency has an LU eigenvalue above
+``min λ_f + e``, which an evaluated frequency reaches: the minimum and its frequency are those of
+the LU evaluation of the whole grid, number for number.  That premise is checked, not assumed:
+at every evaluated frequency and at every :data:`PROBE_STRIDE`-th one, the two responses must
+agree to ``e/2`` (Frobenius norm, which bounds the eigenvalue difference); otherwise, and for a
+system without a modal form, the whole grid is evaluated by LU.  The peak ``max_ω ‖Y_S(jω)‖₂``
+is found the same way: LU at the frequencies where the modal bounds of
+:func:`~impedance_synth.analysis.realization.peak_candidates`, widened by e, allow it.  So the
+screened verdicts, minima, frequencies and peaks are those of :func:`frequency_verdict` on the
+LU responses of the whole grid, digit for digit; only the work differs (on the iiwa 14
+problem about 100 of 445 frequencies per pose go to LU).  The modal evaluation only decides
+where *not* to look, and each such decision is backed by the checked error bound.
 
 How imaginary-axis poles are handled
 ------------------------------------
@@ -47,8 +70,9 @@ import cvxpy as cp
 import numpy as np
 import scipy.linalg as sla
 
-from impedance_synth.analysis.realization import (SplitRealization, frequency_response_grid, max_norm2,
-                                                  pole_moduli, split_realization)
+from impedance_synth.analysis.realization import (PROBE_STRIDE, SCREEN_RTOL, ModalForm, SplitRealization,
+                                                  frequency_response_grid, frequency_response_many, max_norm2,
+                                                  modal_response, peak_candidates, pole_moduli, split_realization)
 from impedance_synth.core.claims import Claim
 
 __all__ = [
@@ -58,6 +82,7 @@ __all__ = [
     "frequency_test",
     "frequency_grid",
     "frequency_verdict",
+    "frequency_verdicts_screened",
     "kyp_test",
     "kyp_residual",
     "kyp_residual_many",
@@ -230,17 +255,53 @@ def frequency_verdict(sp: SplitRealization, w_all: np.ndarray, G: np.ndarray | N
     rtol : float
         As for :func:`frequency_test`.
     """
-    delta = rtol * sp.delta_unit  # in the scaled units of sp
-    omegas, res_min, simple = _residues(sp)
     if G is None:
         G = np.full((w_all.size,) + sp.D.shape, np.nan, complex)
     peak = max_norm2(G) if w_all.size else 0.0
     fmin, wmin = math.inf, math.nan
     if sp.rhp == 0 and w_all.size:
-        lam_min = np.linalg.eigvalsh(0.5 * (G + np.conj(np.swapaxes(G, 1, 2))))[:, 0]
+        lam_min = _lambda_min(G)
         i_min = int(np.argmin(lam_min))
         fmin, wmin = float(lam_min[i_min]), float(w_all[i_min])
-    elif sp.rhp:
+    return _outcome(sp, w_all, fmin, wmin, peak, rtol)
+
+
+def _lambda_min(G: np.ndarray) -> np.ndarray:
+    """``λ_min(½(G + Gᴴ))`` of a stack, shape (W,)."""
+    return np.linalg.eigvalsh(0.5 * (G + np.conj(np.swapaxes(G, 1, 2))))[:, 0]
+
+
+def _lambda_min_screened(G: np.ndarray, e: float, n_seed: int = 8) -> np.ndarray:
+    """:func:`_lambda_min` where it can be within ``2e`` of the minimum, +inf elsewhere.
+
+    ``u``, the smallest ``λ_min`` at the ``n_seed`` frequencies of smallest diagonal entry, bounds
+    the minimum from above.  A frequency where the diagonally scaled ``H − (u + 2e)I``
+    (``H = ½(G + Gᴴ)``, scaled by ``diag(H − (u + 2e)I)^(−1/2)``, a congruence) is strictly
+    diagonally dominant with a positive diagonal has ``λ_min(H) > u + 2e`` (Gershgorin's theorem)
+    and is not computed.
+    """
+    H = 0.5 * (G + np.conj(np.swapaxes(G, 1, 2)))
+    d = np.real(np.diagonal(H, axis1=1, axis2=2))
+    seed = np.argsort(np.min(d, axis=1))[:n_seed]
+    lam = np.full(G.shape[0], np.inf)
+    lam[seed] = np.linalg.eigvalsh(H[seed])[:, 0]
+    t = float(np.min(lam[seed])) + 2.0 * e
+    dt = d - t
+    pos = np.all(dt > 0.0, axis=1)
+    r = np.where(dt > 0.0, 1.0 / np.sqrt(np.where(dt > 0.0, dt, 1.0)), 0.0)
+    S = np.abs(H) * r[:, :, None] * r[:, None, :]
+    off = np.sum(S, axis=2) - np.abs(d) * r * r
+    rest = ~(pos & np.all(off < 1.0 - 1e-9, axis=1))
+    rest[seed] = False
+    lam[rest] = np.linalg.eigvalsh(H[rest])[:, 0]
+    return lam
+
+
+def _outcome(sp: SplitRealization, w_all, fmin: float, wmin: float, peak: float, rtol: float) -> FrequencyTest:
+    """The FrequencyTest of ``sp`` from the minimum of ``½λ_min`` on its grid and the peak (scaled units)."""
+    delta = rtol * sp.delta_unit  # in the scaled units of sp
+    omegas, res_min, simple = _residues(sp)
+    if sp.rhp:
         fmin = -math.inf
     # residues are in units of (Y / scale)·rad/s: compare with the characteristic frequency
     res_ok = bool(simple and (omegas.size == 0 or res_min >= -RESIDUE_RTOL * sp.wc))
@@ -250,6 +311,79 @@ def frequency_verdict(sp: SplitRealization, w_all: np.ndarray, G: np.ndarray | N
         simple=simple, residues_ok=res_ok, min_eig=float(fmin) * sp.scale, omega_at_min=wmin, delta=delta * sp.scale, scale=sp.scale,
         n_frequencies=int(w_all.size), peak=peak * sp.scale,
     )
+
+
+def frequency_verdicts_screened(sps, grids, modal, *, rtol: float = PR_RTOL, respond=frequency_response_many,
+                                stride: int | None = None) -> list[FrequencyTest]:
+    """:func:`frequency_verdict` of many systems, most frequencies screened by a modal evaluation.
+
+    The same verdict, minimum, frequency of the minimum and peak as ``frequency_verdict(sp, w, G)``
+    with G evaluated by LU on the whole grid, number for number; see "Screened verdicts" in
+    the module notes for the argument and its checks.
+
+    Parameters
+    ----------
+    sps : sequence of SplitRealization
+    grids : sequence of ndarray, shape (W_i,)
+        :func:`frequency_grid` of each, rad/s.
+    modal : sequence of ModalForm or None
+        :func:`~impedance_synth.analysis.realization.modal_forms` of each ``sp.A_S``; None: the
+        whole grid by LU.
+    rtol : float
+        As for :func:`frequency_test`.
+    respond : callable
+        ``respond(systems, omegas) -> list of ndarray or None``, the LU evaluation
+        (:func:`~impedance_synth.analysis.realization.frequency_response_many`).
+    stride : int, optional
+        Probe stride (default :data:`PROBE_STRIDE`).
+
+    Returns
+    -------
+    list of FrequencyTest
+    """
+    stride = PROBE_STRIDE if stride is None else int(stride)
+    n = len(sps)
+    out: list[FrequencyTest | None] = [None] * n
+    full: list[int] = []  # evaluated by LU on the whole grid
+    screened = []  # (i, Gf, λ_f, e, candidates, probes)
+    for i, (sp, w, mf) in enumerate(zip(sps, grids, modal)):
+        if not isinstance(mf, ModalForm) or sp.rhp or w.size == 0 or sp.A_S.shape[0] == 0:
+            full.append(i)
+            continue
+        Gf = modal_response(mf, sp.B_S, sp.C_S, sp.D, w)
+        if not np.all(np.isfinite(Gf)):
+            full.append(i)
+            continue
+        e = SCREEN_RTOL * float(np.sqrt(np.max(np.sum((Gf.real ** 2 + Gf.imag ** 2).reshape(w.size, -1), axis=1))))
+        lam_f = _lambda_min_screened(Gf, e)
+        cand = np.flatnonzero(lam_f <= float(np.min(lam_f)) + 2.0 * e)
+        pc = peak_candidates(Gf, e)
+        probes = np.union1d(np.union1d(cand, pc), np.arange(0, w.size, stride))
+        screened.append((i, Gf, lam_f, e, pc, cand, probes))
+    Gx = respond([(sps[i].A_S, sps[i].B_S, sps[i].C_S, sps[i].D) for i, *_ in screened],
+                 [grids[i][probes] for i, *_, probes in screened]) if screened else []
+    for (i, Gf, lam_f, e, pc, cand, probes), G in zip(screened, Gx):
+        if G is None:
+            full.append(i)
+            continue
+        dev = np.sqrt(np.sum(np.abs(G - Gf[probes]) ** 2, axis=(1, 2)))
+        lam_x = _lambda_min(G)
+        lam_p = lam_f[probes]
+        known = np.isfinite(lam_p)  # the others were screened out by Gershgorin's theorem
+        if not (np.all(dev <= 0.5 * e) and np.all(np.abs(lam_x[known] - lam_p[known]) <= 0.5 * e)):
+            full.append(i)  # the premise of the screen does not hold: no screen
+            continue
+        at = np.isin(probes, cand)
+        j = int(np.argmin(lam_x[at]))  # candidates in grid order: the first minimum, as argmin on the grid
+        k = int(probes[at][j])
+        peak = float(np.max(np.linalg.norm(G[np.isin(probes, pc)], 2, axis=(1, 2))))
+        out[i] = _outcome(sps[i], grids[i], float(lam_x[at][j]), float(grids[i][k]), peak, rtol)
+    full.sort()
+    Gs = (respond([(sps[i].A_S, sps[i].B_S, sps[i].C_S, sps[i].D) for i in full], [grids[i] for i in full])
+          if full else [])
+    for i, G in zip(full, Gs):
+        out[i] = frequency_verdict(sps[i], grids[i], G, rtol=rtol)
+    return out
 
 
 def frequency_test(sys, *, omega=None, n_omega: int = 400, rtol: float = PR_RTOL, realization=None) -> FrequencyTest:

@@ -13,13 +13,18 @@ What the positive-real test of :mod:`impedance_synth.analysis.positive_real` run
   is measured from, so that many realizations share one batched evaluation.
 * :func:`frequency_response`, :func:`frequency_response_grid` — ``C (jωI − A)⁻¹ B + D``;
   :func:`frequency_response_many` — the same for many systems at once, in bounded batches.
+* :func:`modal_forms`, :func:`modal_response` — the same responses from an eigendecomposition
+  ``A = V Λ V⁻¹``: ``G(jω) = Σ_k (C v_k)(w_kᵀ B) / (jω − λ_k) + D``, one matrix product for all
+  frequencies of a system instead of one LU factorisation per frequency.  Only for a
+  well-conditioned V (:data:`MODAL_KAPPA_MAX`); callers use them to *screen* frequencies and
+  evaluate the ones that decide a result with :func:`frequency_response_many`
+  (:func:`impedance_synth.analysis.positive_real.frequency_verdicts_screened`).
 * :func:`pole_moduli` — the moduli of the nonzero poles.
 """
 
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass
 
 import control
@@ -43,6 +48,11 @@ __all__ = [
     "finish_split",
     "pole_moduli",
     "max_norm2",
+    "peak_candidates",
+    "ModalForm",
+    "modal_forms",
+    "modal_response",
+    "screened_peaks",
 ]
 
 #: A pole λ ≠ 0 is on the imaginary axis if ``|Re λ| ≤ AXIS_RTOL · |λ|`` (plus a round-off floor).
@@ -51,6 +61,22 @@ AXIS_RTOL = 1e-9
 AXIS_FLOOR = 1e4
 #: Largest number of (system, frequency) pairs :func:`frequency_response_many` solves at once.
 FREQUENCY_CHUNK = 2000
+#: Largest condition number ``‖V‖_F ‖V⁻¹‖_F`` of the eigenvector matrix for which
+#: :func:`modal_forms` returns a modal form (above it: None, evaluate by LU).  A balanced
+#: Hurwitz realization of a damped mechanical port has ``κ ≈ 1–10``; a critically damped mode
+#: (a Jordan block) drives it to ``1/√eps`` and beyond.
+MODAL_KAPPA_MAX = 1e4
+#: Frequencies per matrix product in :func:`modal_response`.  A (450, 13) × (13, 36) complex
+#: product is handed to several BLAS threads, which on a loaded 2-core machine costs 1.2 ms
+#: against 0.05 ms for the same product in blocks of 64 rows (measured, OpenBLAS 0.3.31).
+MODAL_ROWS = 64
+#: Screening tolerance of the modal evaluations, relative to the largest response: a modal and
+#: an LU response must agree to half of it where both are computed (measured on the iiwa 14
+#: problem: 7e-10), and frequencies are screened out only by more than it.
+SCREEN_RTOL = 1e-8
+#: Every PROBE_STRIDE-th frequency of a screened evaluation is also evaluated by LU, to check
+#: the modal one across the band.
+PROBE_STRIDE = 32
 
 # --------------------------------------------------------------------------------------------
 # Systems
@@ -130,17 +156,45 @@ class SplitRealization:
         return self.rest_scale if self.rest_scale > 0 else 1.0
 
 
-def _minimal(sys: control.StateSpace) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    A, B, C, D = (np.asarray(x, dtype=float) for x in (sys.A, sys.B, sys.C, sys.D))
+def _arrays(sys) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(A, B, C, D)`` of a square system, as float arrays (:func:`square_system` without building one)."""
+    if isinstance(sys, (tuple, list)) and len(sys) in (3, 4):
+        A = as_matrix("A", sys[0])
+        B = as_matrix("B", sys[1], (A.shape[0], None))
+        C = as_matrix("C", sys[2], (None, A.shape[0]))
+        D = np.zeros((C.shape[0], B.shape[1])) if len(sys) == 3 else as_matrix("D", sys[3], (C.shape[0], B.shape[1]))
+        if C.shape[0] != B.shape[1]:
+            raise DimensionError(f"an admittance is square: got {C.shape[0]} outputs for {B.shape[1]} inputs")
+        return A, B, C, D
+    ss = square_system(sys)
+    return tuple(np.asarray(x, dtype=float) for x in (ss.A, ss.B, ss.C, ss.D))
+
+
+def _minreal(A, B, C) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``control.minreal`` of ``(A, B, C)``: SLICOT ``tb01pd`` called as python-control calls it.
+
+    Called directly (as :mod:`impedance_synth.analysis.hinf_norm` calls ``ab13dd``): the batched
+    checks reduce thousands of realizations and python-control builds three ``StateSpace``
+    objects around each call.  Same routine, same arguments, same numbers.
+    """
+    from slycot import tb01pd
+
+    n, m, p = A.shape[0], B.shape[1], C.shape[0]
+    Bw = np.empty((n, max(m, p)))
+    Bw[:, :m] = B
+    Cw = np.empty((max(p, m), n))
+    Cw[:p, :] = C
+    Ar, Br, Cr, nr = tb01pd(n, m, p, A, Bw, Cw, tol=None)
+    return Ar[:nr, :nr], Br[:nr, :m], Cr[:p, :nr]
+
+
+def _minimal(A, B, C, D) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     if A.shape[0] == 0:
         return A, B, C, D
     # diagonal scaling first: the joint stiffness (1e6) and the masses (1) differ by decades
     _, (s, _perm) = sla.matrix_balance(A, permute=False, separate=True)
     A, B, C = A * (1.0 / s)[:, None] * s[None, :], B / s[:, None], C * s[None, :]
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        red = control.minreal(control.ss(A, B, C, D), verbose=False)
-    A, B, C = (np.asarray(x, dtype=float) for x in (red.A, red.B, red.C))
+    A, B, C = (np.asarray(x, dtype=float) for x in _minreal(A, B, C))
     if A.shape[0]:
         _, (s, _perm) = sla.matrix_balance(A, permute=False, separate=True)
         A, B, C = A * (1.0 / s)[:, None] * s[None, :], B / s[:, None], C * s[None, :]
@@ -269,8 +323,7 @@ def split_parts(sys) -> _SplitParts | SplitRealization:
 
     Returns the finished :class:`SplitRealization` when Y has no states (nothing to evaluate).
     """
-    sys = square_system(sys)
-    A, B, C, D = _minimal(sys)
+    A, B, C, D = _minimal(*_arrays(sys))
     nx, m = A.shape[0], B.shape[1]
     if nx == 0:
         scale = max(float(np.linalg.norm(D, 2)), np.finfo(float).tiny)
@@ -282,9 +335,10 @@ def split_parts(sys) -> _SplitParts | SplitRealization:
     axis = _on_axis(lam, normA)
     rhp = int(np.sum((lam.real > 0) & ~axis))
 
-    def select(re, im):
-        z = complex(re, im)
-        return bool(_on_axis(np.array([z]), normA)[0])
+    floor = AXIS_FLOOR * np.finfo(float).eps * max(normA, 1.0)
+
+    def select(re, im):  # _on_axis of one eigenvalue (called by LAPACK for each: kept scalar)
+        return abs(re) <= AXIS_RTOL * abs(complex(re, im)) + floor
 
     T, Zs, sdim = sla.schur(A, output="real", sort=select)
     nL = int(sdim)
@@ -309,20 +363,24 @@ def split_parts(sys) -> _SplitParts | SplitRealization:
     return _SplitParts(A, B, C, D, A_L, B_L, C_L, A_S, B_S, C_S, lam, axis, rhp, wc, peak_w[peak_w > 0], near)
 
 
-def finish_split(parts: _SplitParts, G_peak: np.ndarray, G_near: np.ndarray) -> SplitRealization:
+def finish_split(parts: _SplitParts, G_peak: np.ndarray | None, G_near: np.ndarray, *,
+                 peak: float | None = None) -> SplitRealization:
     """:func:`split_realization` from :func:`split_parts` and the responses at its frequencies.
 
     Parameters
     ----------
     parts : _SplitParts
-    G_peak : ndarray, shape (len(parts.peak_omega), m, m)
-        ``parts.rest`` at ``parts.peak_omega``.
+    G_peak : ndarray, shape (len(parts.peak_omega), m, m), or None
+        ``parts.rest`` at ``parts.peak_omega`` (None when ``peak`` is given).
     G_near : ndarray, shape (len(parts.near_omega), m, m)
         ``parts.full`` at ``parts.near_omega``.
+    peak : float, optional
+        ``max ‖G_peak‖₂`` when the caller has it (from a modal evaluation, units of Y).
     """
-    # the largest norm, without nan (the norms were maximised one by one from 0)
-    finite = ~np.any(np.isnan(G_peak), axis=(1, 2))
-    peak = max(max_norm2(G_peak[finite]), 0.0) if np.any(finite) else 0.0
+    if peak is None:
+        # the largest norm, without nan (the norms were maximised one by one from 0)
+        finite = ~np.any(np.isnan(G_peak), axis=(1, 2))
+        peak = max(max_norm2(G_peak[finite]), 0.0) if np.any(finite) else 0.0
     near = np.linalg.norm(G_near, 2, axis=(1, 2)) if G_near.shape[0] else np.zeros(0)
     typical = near[(near > 0) & np.isfinite(near)]
     full_c = float(np.exp(np.mean(np.log(typical)))) if typical.size else 0.0
@@ -434,20 +492,174 @@ def max_norm2(G: np.ndarray) -> float:
     """``max_k ‖G[k]‖₂`` of a stack of matrices, shape (K, p, m); nan if any entry is nan.
 
     The same number as ``np.max(np.linalg.norm(G, 2, axis=(1, 2)))`` with singular values
-    computed only where the maximum can be: ``‖X‖_F / √min(p, m) ≤ ‖X‖₂ ≤ ‖X‖_F``, so a matrix
-    whose Frobenius norm is below ``max_k ‖G[k]‖_F / √min(p, m)`` (with a margin for
-    round-off) cannot reach it.
+    computed only at :func:`peak_candidates`.
     """
     if G.shape[0] == 0:
         raise ValueError("max_norm2 of an empty stack")
-    F = np.sqrt(np.sum(np.abs(G) ** 2, axis=(1, 2)))
-    if not np.all(np.isfinite(F)):
-        return float(np.max(np.linalg.norm(G, 2, axis=(1, 2))))
-    keep = F >= 0.999 * float(np.max(F)) / math.sqrt(max(min(G.shape[1:]), 1))
-    return float(np.max(np.linalg.norm(G[keep], 2, axis=(1, 2))))
+    return float(np.max(np.linalg.norm(G[peak_candidates(G)], 2, axis=(1, 2))))
+
+
+def peak_candidates(G: np.ndarray, slack: float = 0.0) -> np.ndarray:
+    """Indices k where ``‖G[k]‖₂`` can be ``max_k ‖G[k]‖₂``, also after an error of up to ``slack``.
+
+    Every ``‖G[k]‖₂`` is at least the largest column or row norm of ``G[k]`` (the norm of the
+    matrix where that is largest bounds the maximum from below) and at most
+    ``min(‖G[k]‖_F, √(‖G[k]‖₁ ‖G[k]‖_∞))`` and, with ``M = G[k]ᴴ G[k]``, at most
+    ``‖M⁸‖_F^(1/16)`` (``‖M⁸‖_F ≥ λ_max(M)⁸``, within a factor ``min(p, m)^(1/16)``).  A matrix
+    whose upper bound is below the lower bound (with a margin for round-off) cannot reach the
+    maximum; with ``slack > 0`` the bounds are widened by it, so that the candidates of a
+    computed ``G`` hold the maximum of any ``G'`` with ``‖G'[k] − G[k]‖₂ ≤ slack`` at every k.
+
+    Parameters
+    ----------
+    G : ndarray, shape (K, p, m)
+    slack : float
+        Error bound of G in the 2-norm (units of G).
+
+    Returns
+    -------
+    ndarray of int
+        Sorted indices (all of them when G is not finite).
+    """
+    K = G.shape[0]
+    A2 = G.real ** 2 + G.imag ** 2
+    F = np.sqrt(np.sum(A2.reshape(K, -1), axis=1))
+    if K == 0 or not np.all(np.isfinite(F)):
+        return np.arange(K)
+    A = np.sqrt(A2)
+    upper = np.minimum(F, np.sqrt(np.max(np.sum(A, axis=1), axis=1) * np.max(np.sum(A, axis=2), axis=1)))
+    line = np.maximum(np.max(np.sum(A2, axis=1), axis=1), np.max(np.sum(A2, axis=2), axis=1))
+    i0 = int(np.argmax(line))
+    lower = (1.0 - 1e-9) * max(float(np.sqrt(line[i0])), float(np.linalg.norm(G[i0], 2))) - 2.0 * slack
+    keep = np.flatnonzero(upper >= lower)
+    if keep.size > 8 and lower > 0.5 * float(np.max(upper)):
+        top = float(np.max(F[keep]))
+        Gk = G[keep] / top  # entries ≤ 1, and λ_max(M) ≥ 1/(4 min(p, m)²) on these: no underflow
+        M = np.conj(np.swapaxes(Gk, 1, 2)) @ Gk
+        for _ in range(3):
+            M = M @ M
+        upper8 = np.sqrt(np.sqrt(np.sqrt(np.sqrt(np.sqrt(np.sum((M.real ** 2 + M.imag ** 2).reshape(keep.size, -1),
+                                                                   axis=1)))))) * top
+        keep = keep[upper8 * (1.0 + 1e-12) >= lower]
+    return keep
+
+
+@dataclass
+class ModalForm:
+    """``A = V diag(λ) W`` with ``W = V⁻¹`` (complex), for :func:`modal_response`."""
+
+    lam: np.ndarray
+    V: np.ndarray
+    W: np.ndarray
+    kappa: float
+
+
+def modal_forms(As) -> list[ModalForm | None]:
+    """Eigendecompositions of many square matrices (stacked where they share a shape).
+
+    Parameters
+    ----------
+    As : sequence of ndarray, shape (n, n) each
+
+    Returns
+    -------
+    list of ModalForm or None
+        None for an empty matrix, a non-finite decomposition or an eigenvector matrix with
+        ``‖V‖_F ‖V⁻¹‖_F > MODAL_KAPPA_MAX`` (nearly defective: the modal sum would lose
+        digits to cancellation).
+    """
+    out: list[ModalForm | None] = [None] * len(As)
+    groups: dict[tuple, list[int]] = {}
+    for i, A in enumerate(As):
+        if A.shape[0]:
+            groups.setdefault(A.shape, []).append(i)
+    for members in groups.values():
+        stack = np.stack([As[i] for i in members])
+        if not np.all(np.isfinite(stack)):
+            continue
+        lam, V = np.linalg.eig(stack)
+        with np.errstate(all="ignore"):
+            try:
+                W = np.linalg.inv(V)
+            except np.linalg.LinAlgError:  # one of them singular: each on its own
+                W = np.stack([np.linalg.pinv(v) for v in V])
+            kappa = np.linalg.norm(V, axis=(1, 2)) * np.linalg.norm(W, axis=(1, 2))
+        for j, i in enumerate(members):
+            if np.isfinite(kappa[j]) and kappa[j] <= MODAL_KAPPA_MAX:
+                out[i] = ModalForm(lam[j], V[j], W[j], float(kappa[j]))
+    return out
+
+
+def modal_response(mf: ModalForm, B, C, D, omega) -> np.ndarray:
+    """``Σ_k (C v_k)(w_kᵀ B) / (jω − λ_k) + D`` at every ω of ``omega``, shape (len(omega), p, m).
+
+    ``C (jωI − A)⁻¹ B + D`` from the modal form of A: one ``(W, n) × (n, p·m)`` product.  Its
+    round-off grows with ``mf.kappa``; it agrees with :func:`frequency_response_grid` to round-off
+    for a well-conditioned V but not digit for digit.
+    """
+    omega = np.asarray(omega, dtype=float).ravel()
+    CV, WB = C @ mf.V, mf.W @ B
+    p, m = C.shape[0], B.shape[1]
+    # complex R: a product of complex and real arrays does not go through BLAS
+    R = (CV.T[:, :, None] * WB[:, None, :]).reshape(mf.lam.size, p * m).astype(complex, copy=False)
+    X = 1.0 / (1j * omega[:, None] - mf.lam[None, :])
+    G = np.empty((omega.size, p * m), complex)
+    for start in range(0, omega.size, MODAL_ROWS):  # small products: one BLAS thread, no hand-off
+        G[start:start + MODAL_ROWS] = X[start:start + MODAL_ROWS] @ R
+    return G.reshape(omega.size, p, m) + D
 
 
 def pole_moduli(poles: np.ndarray) -> np.ndarray:
     """``|λ|`` of the poles, without those below ``1e-8`` of the largest (the poles at s = 0), 1/s."""
     mags = np.abs(np.asarray(poles))
     return mags[mags > 1e-8 * float(np.max(mags))] if mags.size and np.max(mags) > 0 else mags[:0]
+
+
+def screened_peaks(systems, omegas, modal, *, respond=None, stride: int = PROBE_STRIDE) -> list[float | None]:
+    """``max_ω ‖G(jω)‖₂`` of many systems by LU, at the frequencies where a modal evaluation says it can be.
+
+    For each system with a modal form, the modal responses at all its frequencies give the
+    :func:`peak_candidates` for an error ``e = SCREEN_RTOL · max_ω ‖G(jω)‖_F``; those (and every
+    ``stride``-th frequency, as a check) are evaluated by LU (``respond``).  If the two
+    evaluations agree to ``e/2`` there (Frobenius norm), the maximum over the candidates is
+    ``max_norm2`` of the LU responses at all frequencies, number for number.
+
+    Parameters
+    ----------
+    systems : sequence of tuple (A, B, C, D)
+    omegas : sequence of ndarray
+        Frequencies of each, rad/s.
+    modal : sequence of ModalForm or None
+        :func:`modal_forms` of each A.
+    respond : callable, optional
+        LU evaluation, ``respond(systems, omegas)`` (default :func:`frequency_response_many`).
+    stride : int
+
+    Returns
+    -------
+    list of float or None
+        The peak (≥ 0), or None where there is no modal form, the modal responses are not
+        finite, LU fails or the check fails (the caller then evaluates every frequency by LU).
+    """
+    respond = frequency_response_many if respond is None else respond
+    out: list[float | None] = [None] * len(systems)
+    jobs = []
+    for i, (sysm, w, mf) in enumerate(zip(systems, omegas, modal)):
+        w = np.asarray(w, dtype=float)
+        if not isinstance(mf, ModalForm) or w.size == 0:
+            continue
+        Gf = modal_response(mf, *sysm[1:], w)
+        F = np.sqrt(np.sum((Gf.real ** 2 + Gf.imag ** 2).reshape(w.size, -1), axis=1))
+        if not np.all(np.isfinite(F)):
+            continue
+        e = SCREEN_RTOL * float(np.max(F))
+        pc = peak_candidates(Gf, e)
+        probes = np.union1d(pc, np.arange(0, w.size, stride))
+        jobs.append((i, Gf, e, pc, probes))
+    Gx = respond([systems[i] for i, *_ in jobs], [np.asarray(omegas[i], dtype=float)[pr] for i, *_, pr in jobs])
+    for (i, Gf, e, pc, probes), G in zip(jobs, Gx):
+        if G is None or not np.all(np.isfinite(G)):
+            continue
+        if np.all(np.sqrt(np.sum(np.abs(G - Gf[probes]) ** 2, axis=(1, 2))) <= 0.5 * e):
+            out[i] = max(float(np.max(np.linalg.norm(G[np.isin(probes, pc)], 2, axis=(1, 2)))), 0.0)
+    return out
