@@ -137,3 +137,21 @@ def test_every_shipped_problem_verifies(name):
     doc = _doc(name)
     report = verify(doc)
     assert report.passed, [str(c) for c in report.claims if c.required and not c.holds]
+
+
+def test_round_off_in_the_passivity_minimum_is_not_an_edit(two_link):
+    """The grid minimum of λ_min(G + Gᴴ) is round-off near 0 (G(0) = 0): a file written where it
+    came out with other digits still verifies, while a value moved by more than the shift δ is caught."""
+    import copy
+
+    check = two_link["verification"]["gains"]["passivity"][0]
+    delta = check["delta"]
+    assert abs(check["freq_min_eig"]) <= delta  # round-off here
+    other_machine = copy.deepcopy(two_link)
+    other_machine["verification"]["gains"]["passivity"][0]["freq_min_eig"] += 0.5 * delta
+    assert verify(other_machine).passed
+    moved = copy.deepcopy(two_link)
+    moved["verification"]["gains"]["passivity"][0]["freq_min_eig"] -= 10 * delta
+    assert _caught(moved)
+    detail = next(c for c in two_link["verification"]["claims"] if c["name"].startswith("passive at"))["detail"]
+    assert "within ±δ of 0" in detail

@@ -588,7 +588,7 @@ def _check_norms(plants, K, gamma, *, passivity: bool, passivity_required: bool,
         if not passivity_required:
             name += " (not guaranteed by LMI 1)"
         claims.append(Claim(name, not bad,
-                            f"min λ_min(G + Gᴴ) on the grid = {fmin:.3g} (max ‖G‖ ≤ {fscale:.3g}, "
+                            f"min λ_min(G + Gᴴ) on the grid {_min_text(fmin, fdelta)} (max ‖G‖ ≤ {fscale:.3g}, "
                             f"shift δ ≤ {fdelta:.3g}){kyp_txt}"
                             + (f"; fails at {', '.join(bad)}" if bad else ""), required=passivity_required,
                             id="positive_real"))
@@ -597,6 +597,15 @@ def _check_norms(plants, K, gamma, *, passivity: bool, passivity_required: bool,
         labels=labels, K=K, passivity=checks, sample_time=sample_time, spectral_radii=radii,
         discrete_norms=dnorms,
     )
+
+
+def _min_text(fmin: float, delta: float) -> str:
+    """The grid minimum of λ_min(G + Gᴴ) in a claim: its value, or "within ±δ of 0" where it is
+    smaller than the shift δ, i.e. round-off whose digits differ from machine to machine (the
+    verdict is taken against −2δ, so such a value holds either way)."""
+    if math.isfinite(fmin) and abs(fmin) <= delta:
+        return "within ±δ of 0"
+    return f"= {fmin:.3g}"
 
 
 def verify_gains(

@@ -281,13 +281,18 @@ def _tolerances(design: HinfDesign, problem: Problem, report) -> dict:
     eig_atol = 1e-12 * mscale  # round-off of an eigenvalue of M̄
     kscale = float(np.max(np.abs(report.certificate.K))) if np.all(np.isfinite(report.certificate.K)) else 1.0
     fscale = max([c.freq_scale for c in report.gains.passivity] or [0.0])
+    # The minimum of λ_min(G + Gᴴ) over the grid is round-off where G(0) = 0 (the velocity port at
+    # ω = 0): of the order of 1e-9 … 6e-8 of the scale for LU solves, so another BLAS prints other
+    # digits.  Its verdict is taken against −2δ (δ = 1e-6 · scale), so a stored value is compared
+    # to δ: closer than that it cannot change the verdict.
+    fdelta = max([c.delta for c in report.gains.passivity] or [0.0])
     return {
         "gains": (GAINS_RTOL, GAINS_RTOL * kscale),
         "verification.certificate.K": (GAINS_RTOL, GAINS_RTOL * kscale),
         "verification.gains.K": (GAINS_RTOL, GAINS_RTOL * kscale),
         "poses[].lmi_max_eig": (RTOL, eig_atol),
         "verification.certificate.max_eig": (RTOL, eig_atol),
-        "verification.gains.passivity[].freq_min_eig": (RTOL, 1e-9 * fscale),
+        "verification.gains.passivity[].freq_min_eig": (RTOL, max(1e-9 * fscale, fdelta)),
     }
 
 
