@@ -18,13 +18,16 @@ infinite norm.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
-import control
 import numpy as np
 
 from impedance_synth.core.errors import DimensionError, InputError
 from impedance_synth.core.validate import as_matrix
 from impedance_synth.opspace.plant import LinearPlant
+
+if TYPE_CHECKING:  # annotations only; python-control is imported where it is used
+    import control
 
 __all__ = ["AXIS_ATOL", "closed_loop", "hinf_norm", "system_hinf_norm", "hinf_norm_hamiltonian"]
 
@@ -105,6 +108,8 @@ def closed_loop(plant: LinearPlant, K) -> control.StateSpace:
     control.StateSpace
         2N states, m inputs ``F_d`` (N or N·m), p outputs ``y`` (weighted).
     """
+    import control  # here, not at import: python-control loads scipy.signal and matplotlib
+
     K = _check_K(plant, K)
     return control.ss(plant.A - plant.B1 @ K, plant.B2, plant.C, np.zeros((plant.n_outputs, plant.n_inputs)))
 

@@ -66,7 +66,6 @@ import math
 import warnings
 from dataclasses import dataclass, field
 
-import cvxpy as cp
 import numpy as np
 import scipy.linalg as sla
 
@@ -487,6 +486,8 @@ def kyp_test(sys, *, rtol: float = PR_RTOL, solver: str | None = None, realizati
     -------
     KypTest
     """
+    import cvxpy as cp  # here, not at import: only the KYP LMI needs it
+
     sp = realization or split_realization(sys)
     solvers = (solver,) if solver else DEFAULT_SOLVERS
     delta = rtol * sp.delta_unit

@@ -26,13 +26,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import control
 import numpy as np
 import scipy.linalg as sla
 
 from impedance_synth.core.errors import DimensionError, InputTypeError
 from impedance_synth.core.validate import as_matrix
+
+if TYPE_CHECKING:  # annotations only; python-control is imported where it is used
+    import control
 
 __all__ = [
     "AXIS_RTOL",
@@ -95,6 +98,8 @@ def as_statespace(sys) -> control.StateSpace:
     -------
     control.StateSpace
     """
+    import control  # here, not at import: python-control loads scipy.signal and matplotlib
+
     if isinstance(sys, control.StateSpace):
         return sys
     if isinstance(sys, control.TransferFunction):

@@ -15,13 +15,16 @@ Re-derived from the definitions with python-control, never from the design code:
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
-import control
 import numpy as np
 
 from impedance_synth.analysis.hinf_norm import system_hinf_norm
 from impedance_synth.opspace.plant import LinearPlant
 from impedance_synth.core.errors import InputError
+
+if TYPE_CHECKING:  # annotations only; python-control is imported where it is used
+    import control
 
 __all__ = ["discretize", "spectral_radius", "discrete_hinf_norm", "sampled_lmi_matrix", "open_loop_zoh"]
 
@@ -35,6 +38,8 @@ def _check_h(h: float) -> float:
 
 def open_loop_zoh(plant: LinearPlant, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(Φ, Γ1, Γ2)``: the plant (7) with both inputs held over a period h (python-control)."""
+    import control  # here, not at import: python-control loads scipy.signal and matplotlib
+
     h = _check_h(h)
     B = np.hstack([plant.B1, plant.B2])
     sysd = control.sample_system(control.ss(plant.A, B, plant.C, np.zeros((plant.n_outputs, B.shape[1]))),
@@ -55,6 +60,8 @@ def discretize(plant: LinearPlant, K, h: float) -> control.StateSpace:
     h : float
         Sample time, s.
     """
+    import control  # here, not at import: python-control loads scipy.signal and matplotlib
+
     Phi, G1, G2 = open_loop_zoh(plant, h)
     K = np.asarray(K, dtype=float)
     return control.ss(Phi - G1 @ K, G2, plant.C, np.zeros((plant.n_outputs, plant.n_inputs)), h)
