@@ -227,3 +227,11 @@ def test_max_eigs_of_the_answer_match_the_programme():
     assert out.status == "optimal" and np.max(lam) <= -1e-6 * (1 - MARGIN_RTOL)
     M = np.block(lmi_blocks(plants[0], out.gamma, out.Q, out.L))
     assert np.linalg.eigvalsh(0.5 * (M + M.T))[-1] == pytest.approx(lam[0], rel=1e-9)
+
+
+def test_the_fallback_floor_is_above_the_checks_tolerance():
+    """An answer the independent checks would call unstable is always solved again unscaled."""
+    from impedance_synth.analysis.hinf_norm import AXIS_ATOL
+    from impedance_synth.design.hinf.synthesis import STABILITY_FLOOR
+
+    assert AXIS_ATOL < STABILITY_FLOOR <= 10 * AXIS_ATOL

@@ -65,10 +65,11 @@ def _resolve_problem(gamma, objective, structure, bounds: Bounds, sampled: bool 
 
 
 #: A continuous-time closed-loop pole with real part above −STABILITY_FLOOR (1/s) counts as at the
-#: imaginary axis for the choice between the scaled and the unscaled answer (`synthesize`): 100
-#: times the tolerance of the independent checks (`impedance_synth.analysis.hinf_norm.AXIS_ATOL`,
-#: 1e-8), a time constant of about 12 days.
-STABILITY_FLOOR = 1e-6
+#: imaginary axis for the choice between the scaled and the unscaled answer (`synthesize`): twice
+#: the tolerance of the independent checks (`impedance_synth.analysis.hinf_norm.AXIS_ATOL`, 1e-8),
+#: so that only an answer those checks would reject is solved again (the unscaled solve costs
+#: several times the scaled one; a test keeps the two constants in this order).
+STABILITY_FLOOR = 2e-8
 
 
 def _near_axis(plants, K, h) -> bool:
