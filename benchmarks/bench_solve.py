@@ -579,6 +579,46 @@ GAMMA_MATCH_RTOL = 1e-4
 LIMIT_RTOL = 1e-6
 
 
+def bench_cli(doc, sizes, spread, max_cond, seed, baselines: dict, log) -> list[dict]:
+    """``impedance-synth solve`` of the working-set problem as a subprocess (interpreter start,
+    imports, spec, linearisation, design, independent verification, the file) against the
+    in-process baseline of the same run (issue 11's target: CLI wall time, imports included)."""
+    import tempfile
+
+    import yaml
+
+    rows = []
+    for n in sizes:
+        poses, _ = sample_poses(doc, n, spread=spread, max_cond=max_cond, seed=seed)
+        spec = case_spec(doc, poses, "min")
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / "spec.yaml"
+            path.write_text(yaml.safe_dump(spec))
+            log(f"CLI solve, {n} poses")
+            t0 = time.perf_counter()
+            run = subprocess.run(demo_command()[:-1] + ["solve", str(path), "-o", tmp, "-q"],
+                                 capture_output=True, text=True)
+            wall = time.perf_counter() - t0
+            out = json.loads((Path(tmp) / f"{spec['name']}.json").read_text()) if run.returncode == 0 else {}
+        base_wall, base_gamma = baselines.get(n, (None, None))
+        rows.append({"n_poses": n, "wall_s": wall, "returncode": run.returncode, "gamma": out.get("gamma"),
+                     "method_s": (out.get("timing") or {}).get("total_s"),
+                     "verify_s": (out.get("timing") or {}).get("verify_s"), "baseline_s": base_wall,
+                     "baseline_gamma": base_gamma,
+                     "ratio": None if base_wall is None or run.returncode else base_wall / wall})
+    return rows
+
+
+def table_cli(rows) -> str:
+    out = ["| poses | `impedance-synth solve` wall | of which design + verify | verify | baseline (in-process) "
+           "| baseline / CLI | γ* vs baseline |", "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        rel = (f"{r['gamma'] / r['baseline_gamma'] - 1:+.1e}" if r["gamma"] and r["baseline_gamma"] else "—")
+        out.append(f"| {r['n_poses']} | {_f(r['wall_s'])} s | {_f(r['method_s'])} s | {_f(r['verify_s'])} s | "
+                   f"{_f(r['baseline_s'])} s | {_f(r['ratio'])}× | {rel} |")
+    return "\n".join(out)
+
+
 def check_answer(plants, d, k_max, b_max) -> dict:
     """The independent check of a design: ``verify_design`` (LMI re-check at margin 0, true H∞ norm and
     passivity at every pose; frequency grid, no KYP) and the gain limits, if any."""
@@ -838,6 +878,9 @@ def main(argv: list[str] | None = None) -> int:
     cases = [c for c in SOLVER_CASES if c[0] in labels]
     baselines = {r["n_poses"]: (r["baseline"]["wall_s"], r["baseline"]["gamma"]) for r in ws_rows}
     solver_rows = bench_solvers(doc, a.ws_sizes, a.ws_spread, a.max_cond, a.seed, baselines, cases, log) if cases else []
+    cli_rows = bench_cli(doc, a.ws_sizes, a.ws_spread, a.max_cond, a.seed, baselines, log)
+    cli_title = ("### `impedance-synth solve` on the command line (a subprocess: start-up, imports, spec, "
+                 "linearisation, design, verification) against the in-process baseline of the same run\n")
     profile = (bench_profile(doc, a.profile_poses, a.ws_spread, a.max_cond, a.seed, DEFAULT_SOLVER, log)
                if a.profile_poses > 0 else None)
     solver_title = (f"### solvers on the scaled problem by `synthesize` (constraint generation; fixed γ = {GAMMA_FIXED:g} "
@@ -851,6 +894,8 @@ def main(argv: list[str] | None = None) -> int:
         if solver_rows:
             print("\n" + solver_title)
             print(table_solvers(solver_rows))
+        print("\n" + cli_title)
+        print(table_cli(cli_rows))
         if profile:
             print("\n" + profile_title.format(**profile))
             print(table_profile(profile))
@@ -882,6 +927,8 @@ def main(argv: list[str] | None = None) -> int:
     if solver_rows:
         print("\n" + solver_title)
         print(table_solvers(solver_rows))
+    print("\n" + cli_title)
+    print(table_cli(cli_rows))
     if profile:
         print("\n" + profile_title.format(**profile))
         print(table_profile(profile))
@@ -900,7 +947,7 @@ def main(argv: list[str] | None = None) -> int:
         "settings": {"sizes": list(a.sizes), "solvers": solvers, "budget_s": a.budget, "gamma_fixed": GAMMA_FIXED,
                      "gain_limits": {"k_max": K_MAX, "b_max": B_MAX}, "bisect_rtol": BISECT_RTOL,
                      "bisect_poses": a.bisect_poses, "stages_poses": a.stages_poses, "poses": pose_stats},
-        "scale": scale, "working_set": ws_rows, "solvers": solver_rows, "profile": profile, "stages": stages, "bisection": bisect, "demo": demo, "targets": tg,
+        "scale": scale, "working_set": ws_rows, "solvers": solver_rows, "cli": cli_rows, "profile": profile, "stages": stages, "bisection": bisect, "demo": demo, "targets": tg,
         "environment": {**_versions(), "commit": commit, "loadavg_start": load0, "loadavg_end": load1},
         "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
     }
