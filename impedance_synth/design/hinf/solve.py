@@ -104,7 +104,8 @@ def solve_direct(plants, structure, obj, g_req, bounds, limits, margin, name, op
 
 def min_gamma(plants, structure, bounds, limits, margin, name, options, h, *, start: float = 1.0,
               ws: WorkingSet | None = None, scaled: bool | None = None) -> HinfDesign:
-    """min γ in one SDP; if the solver stops on it, a geometric bisection on γ instead.
+    """min γ in one SDP (scaled, then, with the default ``scaled=None``, as posed); if the solver
+    stops on both, a geometric bisection on γ instead.
 
     Sampled at a fixed rate without gain limits, the smallest γ sits where the gains are at the
     edge of the held loop's stability, and the γ-minimising SDP is badly scaled there (measured:
@@ -121,6 +122,16 @@ def min_gamma(plants, structure, bounds, limits, margin, name, options, h, *, st
                             program)
     except SolverFailedError:
         pass
+    if scaled is None:
+        # The scaled programme reaches the optimum more closely; where it is flat along a gain it
+        # can end on an answer that is not certified (the iiwa at 10⁴ poses: a stiffness of 1e-10
+        # and a pole at +2e-10 1/s).  The programme as posed is tried before bisecting on γ.
+        plain = LmiProgram(plants, structure, bounds, margin, sample_time=h, scaled=False)
+        try:
+            return solve_direct(plants, structure, "min_gamma", None, bounds, limits, margin, name, options, h,
+                                ws, plain)
+        except SolverFailedError:
+            pass
     best: HinfDesign | None = None
 
     def feasible(g: float) -> bool:
