@@ -888,7 +888,9 @@ def main(argv: list[str] | None = None) -> int:
                     "baseline: plain cvxpy + CVXOPT on every pose, min γ, same run)\n")
     profile_title = ("### where the time of one min-γ solve goes ({solver}, {n_poses} poses, {rounds} rounds, "
                      "cProfile, cumulative)\n")
-    if a.only_solvers:
+
+    def print_scale_sections() -> None:
+        """The working-set, solver, command-line and profile tables (both modes print them)."""
         print(ws_title)
         print(table_working_set(ws_rows))
         if solver_rows:
@@ -899,6 +901,9 @@ def main(argv: list[str] | None = None) -> int:
         if profile:
             print("\n" + profile_title.format(**profile))
             print(table_profile(profile))
+
+    if a.only_solvers:
+        print_scale_sections()
         return 0
     poses, pose_stats = sample_poses(doc, max(max(a.sizes), a.bisect_poses, a.stages_poses, 1), spread=a.spread,
                                      max_cond=a.max_cond, seed=a.seed)
@@ -922,16 +927,8 @@ def main(argv: list[str] | None = None) -> int:
     if bisect:
         print(f"\n### min γ directly vs bisection on γ (relative tolerance {BISECT_RTOL:g}, `synthesize` only)\n")
         print(table_bisection(bisect))
-    print("\n" + ws_title)
-    print(table_working_set(ws_rows))
-    if solver_rows:
-        print("\n" + solver_title)
-        print(table_solvers(solver_rows))
-    print("\n" + cli_title)
-    print(table_cli(cli_rows))
-    if profile:
-        print("\n" + profile_title.format(**profile))
-        print(table_profile(profile))
+    print()
+    print_scale_sections()
     if demo:
         runs = ", ".join(f"{w:.2f}" for w in demo["runs_s"])
         print(f"\n### `impedance-synth demo` (subprocess, imports included): {runs} s; median "
