@@ -10,9 +10,11 @@ from __future__ import annotations
 
 import copy
 import random
-from collections.abc import Iterator
+from collections.abc import Callable, Iterable, Iterator
 
-__all__ = ["leaves", "tampered", "edit_value"]
+from impedance_synth.core.errors import SpecError
+
+__all__ = ["leaves", "tampered", "edit_value", "caught", "survivors"]
 
 
 def leaves(doc, path: tuple = ()) -> Iterator[tuple[tuple, object]]:
@@ -78,3 +80,16 @@ def tampered(doc: dict, *, skip: tuple[str, ...] = (), per_list: int = 3, seed: 
                 node = node[p]
             node[path[-1]] = edit_value(node[path[-1]])
             yield path_text(path), d
+
+
+def caught(verify: Callable[[dict], object], doc: dict) -> bool:
+    """True if ``verify`` rejects ``doc`` (SpecError) or returns a report that does not pass."""
+    try:
+        return not verify(doc).passed
+    except SpecError:
+        return True
+
+
+def survivors(edits: Iterable[tuple[str, dict]], verify: Callable[[dict], object]) -> list[str]:
+    """The paths of the edits (``tampered``'s pairs) that ``verify`` does not catch."""
+    return [path for path, doc in edits if not caught(verify, doc)]

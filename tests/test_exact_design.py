@@ -30,7 +30,7 @@ from impedance_synth.methods.hinf import PROVENANCE, solve, verify
 from impedance_synth.methods.hinf.compare import compare
 from impedance_synth.methods.schema import load_spec, parse_spec
 from paths import PROBLEMS
-from tamper import tampered
+from tamper import survivors, tampered
 
 SKIP = ("spec",) + tuple(sorted(PROVENANCE))
 
@@ -256,14 +256,7 @@ def test_every_edit_of_an_exact_result_is_caught(two_link_exact):
     doc = _doc(two_link_exact)
     edits = list(tampered(doc, skip=SKIP))
     assert len(edits) > 50
-    survivors = []
-    for path, d in edits:
-        try:
-            if verify(d).passed:
-                survivors.append(path)
-        except SpecError:
-            pass
-    assert survivors == []
+    assert survivors(edits, verify) == []
 
 
 def test_named_edits_of_an_exact_result_are_caught(two_link_exact):

@@ -15,7 +15,7 @@ import math
 import numpy as np
 import pytest
 from scipy.linalg import null_space
-from tamper import tampered
+from tamper import survivors, tampered
 
 from impedance_synth.core.errors import InputError, SingularPoseError, SpecError
 from impedance_synth.design.damping import design_nullspace_damping
@@ -132,15 +132,7 @@ def test_modal_nullspace_verifies_and_every_edit_is_caught(appendix):
     corpus = [(p, e) for p, e in tampered(doc, skip=("spec",) + spec_modal.PROVENANCE, per_list=6)
               if p.startswith(("nullspace", "K_q", "C_q", "modes", "n_zero_modes"))]
     assert len(corpus) >= 50 and sum(p.startswith("nullspace") for p, _ in corpus) >= 20
-    survivors = []
-    for path, edited in corpus:
-        try:
-            ok = spec_modal.verify(edited).passed
-        except SpecError:
-            ok = False
-        if ok:
-            survivors.append(path)
-    assert not survivors
+    assert not survivors(corpus, spec_modal.verify)
     # a hand-written result (no spec): the independent claims alone check the null-space block
     bare = {k: doc[k] for k in ("method", "name", "M", "K_q", "C_q", "J", "K_C", "C_C", "K_G", "nullspace")}
     bare["modes"] = [{k: m[k] for k in ("kind", "zeta", "omega_n", "eigenvalues")} for m in doc["modes"]]
@@ -376,12 +368,4 @@ def test_explicit_task_space_nullspace_every_edit_is_caught():
     M, J = np.array(spec["M"], dtype=float), np.array(spec["J"], dtype=float)
     z = null_space(J)[:, 0]
     assert doc["nullspace"]["modes"][0]["omega_n"] == pytest.approx(math.sqrt(10 * (z @ z) / (z @ M @ z)), rel=1e-12)
-    survivors = []
-    for path, edited in tampered(doc, skip=("spec",) + spec_damping.PROVENANCE):
-        try:
-            ok = spec_damping.verify(edited).passed
-        except SpecError:
-            ok = False
-        if ok:
-            survivors.append(path)
-    assert not survivors
+    assert not survivors(tampered(doc, skip=("spec",) + spec_damping.PROVENANCE), spec_damping.verify)

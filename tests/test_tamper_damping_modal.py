@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from damping_reference import TASK_2LINK
-from tamper import tampered
+from tamper import caught as caught_by, tampered
 from typer.testing import CliRunner
 
 from impedance_synth.cli.app import app
@@ -61,11 +61,8 @@ def write(tmp_path, doc, name="result.json"):
 
 
 def caught(module, doc) -> bool:
-    """True if ``verify`` rejects ``doc`` (SpecError) or returns a report that does not pass."""
-    try:
-        return not module.verify(doc).passed
-    except SpecError:
-        return True
+    """True if the method's ``verify`` rejects ``doc`` (`tamper.caught`)."""
+    return caught_by(module.verify, doc)
 
 
 # --------------------------------------------------------------------------- the corpus

@@ -11,7 +11,7 @@ from typer.testing import CliRunner
 from impedance_synth.cli.app import app
 from impedance_synth.core.errors import SpecError
 from impedance_synth.methods.hinf import PROVENANCE, solve_file, verify
-from tamper import tampered
+from tamper import caught, survivors, tampered
 from paths import PROBLEMS
 
 
@@ -37,10 +37,7 @@ def ur5_sampled() -> dict:
 
 
 def _caught(doc: dict) -> bool:
-    try:
-        return not verify(doc).passed
-    except SpecError:
-        return True
+    return caught(verify, doc)
 
 
 @pytest.mark.parametrize("which", ["two_link", "ur5_sampled"])
@@ -49,8 +46,7 @@ def test_every_edit_is_caught(which, request):
     assert verify(doc).passed
     edits = list(tampered(doc, skip=SKIP))
     assert len(edits) > 100
-    survivors = [path for path, d in edits if not _caught(d)]
-    assert survivors == []
+    assert survivors(edits, verify) == []
 
 
 def test_the_contract_fields_named_in_the_issue_are_caught(two_link):

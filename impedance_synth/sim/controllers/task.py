@@ -82,6 +82,8 @@ class TaskPotential(Controller):
             return 0.0
         M = pin.crba(self.robot.model, self._gdata, q)
         M = np.triu(M) + np.triu(M, 1).T
+        # N = I − J̄J of `design.mapping.nullspace_projector`, written out: that function validates
+        # its arguments (an SVD of J, an SPD check of M) at every call, which a 1 kHz loop pays for.
         MiJt = np.linalg.solve(M, J.T)
         N = np.eye(self.n) - MiJt @ np.linalg.solve(J @ MiJt, J)
         return -N.T @ (self.K_n @ (N @ (q - self.q_star)) + self.D_n @ (N @ qd))
