@@ -15,6 +15,7 @@ import pytest
 from scipy.linalg import solve_continuous_lyapunov
 
 from impedance_synth.analysis import lmi as analysis_lmi
+from impedance_synth.core.errors import DimensionError
 from impedance_synth.design import hinf as design_lmi
 from impedance_synth.design.hinf import synthesize
 from two_link_reference import plant_from, two_link_plants
@@ -111,3 +112,58 @@ def test_bad_input_is_named():
         analysis_lmi.lmi_matrix(P, float("nan"), Q, L)
     with pytest.raises(ValueError, match="Q"):
         analysis_lmi.lmi_matrix(P, 1.0, np.eye(3), L)
+
+
+def _poses_of(rng, count: int):
+    """``count`` plants of one 4-DoF robot-like shape (random Λ per pose, one T) and a certificate of the first."""
+    R, _ = np.linalg.qr(rng.standard_normal((4, 4)))
+    T = rng.standard_normal((3, 4))
+    plants = []
+    for i in range(count):
+        Lam = R @ np.diag(rng.uniform(0.5, 5.0, 4)) @ R.T
+        plants.append(plant_from(Lam, T, np.eye(3), 0.1 * np.eye(3), f"p{i}"))
+    Q, L = _random_certificate(rng, plants[0])
+    return plants, Q, L
+
+
+@pytest.mark.parametrize("sample_time", [None, H])
+def test_stacked_assemblies_equal_the_pose_by_pose_ones(sample_time):
+    """``lmi_matrices`` / ``lmi_stack`` and ``lmi_gammas`` of both layers, against the pose-by-pose
+    functions of the same layer, at every pose (some certified, some not)."""
+    plants, Q, L = _poses_of(np.random.default_rng(7), 9)
+    Ma = analysis_lmi.lmi_matrices(plants, 0.7, Q, L, sample_time=sample_time)
+    Md = design_lmi.lmi.lmi_stack(plants, 0.7, Q, L, sample_time)
+    for i, P in enumerate(plants):
+        _assert_same_matrix(Ma[i], analysis_lmi.lmi_matrix(P, 0.7, Q, L, sample_time=sample_time))
+        M = design_lmi.lmi_matrix(P, 0.7, Q, L, sample_time=sample_time)
+        _assert_same_matrix(Md[i], 0.5 * (M + M.T))
+    ga = analysis_lmi.lmi_gammas(plants, Q, L, sample_time=sample_time)
+    gd = design_lmi.lmi.lmi_gammas(plants, Q, L, sample_time=sample_time)
+    ref = np.array([analysis_lmi.lmi_gamma(P, Q, L, sample_time=sample_time) for P in plants])
+    assert np.isfinite(ref).sum() >= 1
+    for got in (ga, gd):
+        assert np.array_equal(np.isinf(got), np.isinf(ref))
+        np.testing.assert_allclose(got[np.isfinite(ref)], ref[np.isfinite(ref)], rtol=GAMMA_RTOL)
+
+
+def test_stacked_max_eigs_by_chunks_and_cached_stacks(monkeypatch):
+    """Chunked `max_eigs` equals one eigenvalue computation per pose; the cached stacks of one list of
+    plants are not reused for another list (same length, other plants)."""
+    rng = np.random.default_rng(8)
+    plants, Q, L = _poses_of(rng, 7)
+    others, _, _ = _poses_of(rng, 7)
+    monkeypatch.setattr(design_lmi.lmi, "STACK_CHUNK", 3)
+    for pl in (plants, others, plants):
+        lam = design_lmi.lmi.max_eigs(pl, 2.0, Q, L)
+        ref = [np.linalg.eigvalsh(0.5 * (M + M.T))[-1] for M in (design_lmi.lmi_matrix(P, 2.0, Q, L) for P in pl)]
+        np.testing.assert_allclose(lam, ref, rtol=1e-12, atol=1e-12 * float(np.max(np.abs(ref))))
+
+
+def test_plants_of_different_shapes_are_not_stacked():
+    rng = np.random.default_rng(9)
+    (P1,), Q, L = _poses_of(rng, 1)
+    R, _ = np.linalg.qr(rng.standard_normal((4, 4)))
+    P2 = plant_from(R @ np.diag([1.0, 2.0, 3.0, 4.0]) @ R.T, rng.standard_normal((2, 4)), np.eye(2), 0.1 * np.eye(2))
+    for f in (lambda: analysis_lmi.lmi_matrices([P1, P2], 1.0, Q, L), lambda: analysis_lmi.lmi_gammas([P1, P2], Q, L)):
+        with pytest.raises(DimensionError, match=r"one shape \(N, m, p\)"):
+            f()

@@ -28,7 +28,7 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 from impedance_synth.analysis.hinf_norm import _check_K, hinf_norm
-from impedance_synth.analysis.lmi import gain_matrix, lmi_gamma, lmi_matrix
+from impedance_synth.analysis.lmi import gain_matrix, lmi_gammas, lmi_matrices
 from impedance_synth.analysis.positive_real import (frequency_grid, frequency_verdict, frequency_verdicts_screened,
                                                     kyp_residual_many, kyp_test)
 from impedance_synth.analysis.realization import (SplitRealization, finish_split, frequency_response_grid,
@@ -69,6 +69,9 @@ STORAGE_RTOL = 1e-9
 CONSISTENCY_RTOL = 1e-8
 #: Relative slack of "true norm ≤ smallest γ certified by Q, L" (accuracy of the norm).
 NORM_VS_LMI_RTOL = 1e-6
+#: Poses per stacked LMI re-check of :func:`check_lmi_certificate` (bounds its memory: 2048 × 28 × 28
+#: doubles, 13 MB, at 7 DoF).
+LMI_CHUNK = 2048
 #: Poses per block of :func:`positive_real_checks` (its memory: about 0.3 MB per pose of the
 #: 7-DoF problem, for the frequency responses of a block).
 POSE_BLOCK = 256
@@ -153,27 +156,26 @@ def check_lmi_certificate(
 
     max_eig = np.empty(len(plants))
     ok = True
-    worst = 0
-    for i, P in enumerate(plants):
-        M = lmi_matrix(P, g, Qs, L, sample_time=sample_time)
-        M = 0.5 * (M + M.T)
-        lam = np.linalg.eigvalsh(M)
-        max_eig[i] = lam[-1]
+    for start in range(0, len(plants), LMI_CHUNK):
+        M = lmi_matrices(plants[start:start + LMI_CHUNK], g, Qs, L, sample_time=sample_time)
+        M = 0.5 * (M + np.swapaxes(M, 1, 2))
+        lam = np.linalg.eigvalsh(M)[:, -1]
+        max_eig[start:start + M.shape[0]] = lam
         # Round-off is judged on the Jacobi-scaled S M̄ S, S = diag(|M̄_jj|)^(-1/2): a congruence,
         # so M̄ ≺ 0 ⇔ S M̄ S ≺ 0, with every block on one scale whatever the size of Q and L.
-        d = np.sqrt(np.abs(np.diag(M)))
-        d[d == 0.0] = 1.0
-        lam_s = np.linalg.eigvalsh(M / np.outer(d, d))
-        if not (lam[-1] < -margin and lam_s[-1] < -EIG_RTOL * float(np.max(np.abs(lam_s)))):
+        d = np.sqrt(np.abs(np.diagonal(M, axis1=1, axis2=2)))
+        d = np.where(d == 0.0, 1.0, d)
+        lam_s = np.linalg.eigvalsh(M / (d[:, :, None] * d[:, None, :]))
+        if not np.all((lam < -margin) & (lam_s[:, -1] < -EIG_RTOL * np.max(np.abs(lam_s), axis=1))):
             ok = False
-        if max_eig[i] > max_eig[worst]:
-            worst = i
+    worst = int(np.argmax(max_eig))
     lab = plants[worst].label or f"pose {worst + 1}"
     name = "M̄(P_i, γ, Q, L) ≺ 0 at every pose" if sample_time is None else (
         "sampled-data M̄_d(P_i, γ, Q, L) ≺ 0 at every pose")
     claims.append(Claim(name, ok, f"max λ_max = {max_eig[worst]:.6g} at {lab} (γ = {g:.6g}, margin {margin:g})",
                         id="lmi_certificate"))
-    gamma_lmi = max(lmi_gamma(P, Qs, L, sample_time=sample_time) for P in plants)
+    gamma_lmi = max(float(np.max(lmi_gammas(plants[s:s + LMI_CHUNK], Qs, L, sample_time=sample_time)))
+                    for s in range(0, len(plants), LMI_CHUNK))
     K = gain_matrix(Qs, L)
     k = b = None
     offdiag_rel = None

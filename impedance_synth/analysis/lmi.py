@@ -8,6 +8,7 @@ The checks of :mod:`impedance_synth.analysis.certificates` evaluate a returned c
   zero-order-hold controller at period h);
 * :func:`lmi_gamma` — the smallest γ that given ``Q, L`` certify at one linearisation, by the
   Schur complement of the γ blocks;
+* :func:`lmi_matrices`, :func:`lmi_gammas` — the same at many poses at once (stacked arrays);
 * :func:`gain_matrix` — ``K = L Q⁻¹ = L P`` of eq. (7c), with ``P = Q⁻¹`` of eq. (9), so that
   ``[K1 K2] = [L1 L2] P`` is eq. (10).
 
@@ -24,11 +25,11 @@ import math
 import numpy as np
 
 from impedance_synth.analysis.sampled import sampled_lmi_matrix
-from impedance_synth.core.errors import InputError
+from impedance_synth.core.errors import DimensionError, InputError
 from impedance_synth.core.validate import as_matrix
 from impedance_synth.opspace.plant import LinearPlant
 
-__all__ = ["lmi_matrix", "lmi_gamma", "gain_matrix"]
+__all__ = ["lmi_matrix", "lmi_matrices", "lmi_gamma", "lmi_gammas", "gain_matrix"]
 
 
 def _check(plant: LinearPlant, Q, L) -> tuple[np.ndarray, np.ndarray]:
@@ -125,6 +126,69 @@ def lmi_gamma(plant: LinearPlant, Q, L, *, sample_time: float | None = None) -> 
         return math.inf
     Y = np.linalg.solve(U, G)  # Gᵀ (−X)⁻¹ G = Yᵀ Y
     return float(np.linalg.norm(Y, 2) ** 2)
+
+
+def lmi_matrices(plants, gamma: float, Q, L, *, sample_time: float | None = None) -> np.ndarray:
+    """:func:`lmi_matrix` of every plant, stacked: shape (P, s, s).
+
+    Continuous time: the blocks are written into one array from batched products (``A_i Q`` of
+    every pose in one ``matmul``); with a sample time :func:`lmi_matrix` pose by pose.
+
+    Parameters
+    ----------
+    plants : sequence of LinearPlant
+        Linearisations of one shape (N, m, p).
+    gamma, Q, L, sample_time
+        As for :func:`lmi_matrix`.
+
+    Returns
+    -------
+    ndarray, shape (P, 2N + m + p, 2N + m + p) (or (P, 4N + m + p, ·) with a sample time)
+    """
+    plants = list(plants)
+    g = _gamma(gamma)
+    Q, L = _check(plants[0], Q, L)
+    shapes = sorted({(P.n, P.n_inputs, P.n_outputs) for P in plants})
+    if len(shapes) != 1:
+        raise DimensionError(f"plants must share one shape (N, m, p) to be stacked, got {shapes}")
+    if sample_time is not None:
+        return np.stack([lmi_matrix(P, g, Q, L, sample_time=sample_time) for P in plants])
+    A = np.stack([P.A for P in plants])
+    B1 = np.stack([P.B1 for P in plants])
+    B2 = np.stack([P.B2 for P in plants])
+    C = np.stack([P.C for P in plants])
+    n2, m, p = A.shape[1], B2.shape[2], C.shape[1]
+    CQ = C @ Q
+    M = np.zeros((len(plants), n2 + m + p, n2 + m + p))
+    M[:, :n2, :n2] = Q @ np.swapaxes(A, 1, 2) - L.T @ np.swapaxes(B1, 1, 2) + A @ Q - B1 @ L
+    M[:, :n2, n2:n2 + m] = B2
+    M[:, :n2, n2 + m:] = np.swapaxes(CQ, 1, 2)
+    M[:, n2:n2 + m, :n2] = np.swapaxes(B2, 1, 2)
+    M[:, n2 + m:, :n2] = CQ
+    d = np.arange(n2, n2 + m + p)
+    M[:, d, d] = -g
+    return M
+
+
+def lmi_gammas(plants, Q, L, *, sample_time: float | None = None) -> np.ndarray:
+    """:func:`lmi_gamma` of every plant, shape (P,), from :func:`lmi_matrices` with batched factorisations.
+
+    Where some pose's ``−X`` is not positive definite (its γ is ``inf``) every pose is done by
+    :func:`lmi_gamma` on its own.
+    """
+    plants = list(plants)
+    Q, L = _check(plants[0], Q, L)
+    Qs = 0.5 * (Q + Q.T)
+    M1 = lmi_matrices(plants, 1.0, Qs, L, sample_time=sample_time)
+    k = M1.shape[1] - plants[0].n_inputs - plants[0].n_outputs
+    X = M1[:, :k, :k]
+    negX = -0.5 * (X + np.swapaxes(X, 1, 2))
+    try:
+        U = np.linalg.cholesky(negX)
+    except np.linalg.LinAlgError:
+        return np.array([lmi_gamma(P, Qs, L, sample_time=sample_time) for P in plants])
+    Y = np.linalg.solve(U, M1[:, :k, k:])
+    return np.linalg.norm(Y, 2, axis=(1, 2)) ** 2
 
 
 def gain_matrix(Q, L) -> np.ndarray:

@@ -16,7 +16,7 @@ import numpy as np
 from impedance_synth.core.errors import DimensionError, InputError, InputTypeError
 from impedance_synth.core.validate import as_matrix
 from impedance_synth.design.hinf.limits import ACTIVE_RTOL, Bounds, GainLimits, active_limits
-from impedance_synth.design.hinf.lmi import lmi_gamma, max_eigs
+from impedance_synth.design.hinf.lmi import lmi_gammas, max_eigs
 from impedance_synth.design.hinf.working_set import WorkingSet, binding_poses
 from impedance_synth.opspace.plant import LinearPlant
 
@@ -236,7 +236,7 @@ def make_design(plants, structure, obj, Q, L, g, g_req, status, solver, solve_ti
         n_poses=len(plants),
         labels=[P.label for P in plants],
         lmi_max_eig=lam,
-        gamma_lmi=max(lmi_gamma(P, Q, L, sample_time=sample_time) for P in plants),
+        gamma_lmi=float(np.max(lmi_gammas(plants, Q, L, sample_time=sample_time))),
         scale=scale,
         limits=limits,
         sample_time=sample_time,

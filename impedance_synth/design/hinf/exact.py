@@ -49,7 +49,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.optimize
 
 from impedance_synth.core.errors import InputError
 from impedance_synth.design.sampled import zoh
@@ -198,6 +197,8 @@ def _sampled_peak(Phi: np.ndarray, G2: np.ndarray, C: np.ndarray, *, rtol: float
         lo, hi = theta[max(i - 1, 0)], theta[min(i + 1, len(theta) - 1)]
         if hi <= lo:
             continue
+        import scipy.optimize  # here: scipy.optimize takes 0.12 s to import, and only exact designs need it
+
         res = scipy.optimize.minimize_scalar(lambda t: -_sigma(Phi, G2, C, np.exp(1j * t)), bounds=(lo, hi),
                                              method="bounded", options={"xatol": rtol * max(hi, 1e-12)})
         if -res.fun > best.norm:
@@ -549,6 +550,8 @@ def exact_design(
         cons.append({"type": "ineq", "fun": lambda z: z[-1] - (z[:2 * n] - log_ref), "jac": lambda z: Jl})
     z0 = np.concatenate([x0c, [t_start]])
     with np.errstate(all="ignore"):
+        import scipy.optimize
+
         res = scipy.optimize.minimize(
             lambda z: z[-1], z0, jac=lambda z: np.concatenate([np.zeros(2 * n), [1.0]]), method="SLSQP",
             bounds=box + [(None, None)], constraints=cons, options={"maxiter": OPT_MAXITER, "ftol": OPT_FTOL},

@@ -10,6 +10,7 @@ the re-checks) and the SDP takes its conic data from it
 
 from __future__ import annotations
 
+import collections
 import math
 
 import numpy as np
@@ -20,7 +21,7 @@ from impedance_synth.design.sampled import zoh
 from impedance_synth.opspace.plant import LinearPlant
 
 __all__ = ["CERTIFICATE_RTOL", "DEFAULT_MARGIN", "certified_robustly", "check_gamma", "jacobi_scaled",
-           "lmi_blocks", "lmi_gamma", "lmi_matrix", "lmi_stack", "max_eigs",
+           "lmi_blocks", "lmi_gamma", "lmi_gammas", "lmi_matrix", "lmi_stack", "max_eigs",
            "robust_margin"]
 
 
@@ -187,15 +188,119 @@ def lmi_gamma(plant: LinearPlant, Q, L, *, sample_time: float | None = None) -> 
     return float(np.linalg.norm(Y, 2) ** 2)
 
 
+#: Poses per chunk of the stacked assemblies (`lmi_stack`, `lmi_gammas`): bounds their memory
+#: (2048 × 28 × 28 doubles, 13 MB, for the 7-DoF problem) without giving up the batched LAPACK calls.
+STACK_CHUNK = 2048
+
+
+#: Stacked plant data of the last few chunks (`_stacked`): constraint generation checks every pose
+#: at every round, and each check would otherwise stack (or, sampled, discretise) them again.
+#: Each entry holds its plants, so an entry is found by the identity of its plants, never by a
+#: recycled ``id``.
+_STACKS: collections.OrderedDict = collections.OrderedDict()
+_STACKS_KEPT = 8
+
+
+def _stacked(plants, sample_time):
+    """The plants' (A or Φ, B1 or Γ1, B2 or Γ2, C) stacked, shapes (P, ·, ·); None when they differ in shape."""
+    key = (tuple(map(id, plants)), sample_time)
+    hit = _STACKS.get(key)
+    if hit is not None and all(a is b for a, b in zip(hit[0], plants)):
+        _STACKS.move_to_end(key)
+        return hit[1]
+    if len({(P.A.shape, P.B2.shape, P.C.shape) for P in plants}) != 1:
+        return None
+    if sample_time is None:
+        mats = [(P.A, P.B1, P.B2, P.C) for P in plants]
+    else:
+        mats = [(d.Phi, d.G1, d.G2, d.C) for d in (zoh(P, sample_time) for P in plants)]
+    stacks = tuple(np.stack(x) for x in zip(*mats))
+    _STACKS[key] = (tuple(plants), stacks)
+    while len(_STACKS) > _STACKS_KEPT:
+        _STACKS.popitem(last=False)
+    return stacks
+
+
+def _assemble(stacks, gamma: float, Q: np.ndarray, L: np.ndarray, sample_time) -> np.ndarray:
+    """The blocks of `lmi_blocks` for stacked plants, written into one (P, s, s) array (numpy only)."""
+    A, B1, B2, C = stacks
+    P, n2, m, p = A.shape[0], A.shape[1], B2.shape[2], C.shape[1]
+    CQ = C @ Q
+    if sample_time is None:
+        S = A @ Q - B1 @ L
+        M = np.zeros((P, n2 + m + p, n2 + m + p))
+        M[:, :n2, :n2] = S + np.swapaxes(S, 1, 2)
+        M[:, :n2, n2:n2 + m] = B2
+        M[:, :n2, n2 + m:] = np.swapaxes(CQ, 1, 2)
+        M[:, n2:n2 + m, :n2] = np.swapaxes(B2, 1, 2)
+        M[:, n2 + m:, :n2] = CQ
+        o = n2
+    else:
+        X = A @ Q - B1 @ L
+        M = np.zeros((P, 2 * n2 + m + p, 2 * n2 + m + p))
+        M[:, :n2, :n2] = -Q
+        M[:, :n2, n2:2 * n2] = -X
+        M[:, :n2, 2 * n2:2 * n2 + m] = -B2
+        M[:, n2:2 * n2, :n2] = -np.swapaxes(X, 1, 2)
+        M[:, n2:2 * n2, n2:2 * n2] = -Q
+        M[:, n2:2 * n2, 2 * n2 + m:] = -np.swapaxes(CQ, 1, 2)
+        M[:, 2 * n2:2 * n2 + m, :n2] = -np.swapaxes(B2, 1, 2)
+        M[:, 2 * n2 + m:, n2:2 * n2] = -CQ
+        o = 2 * n2
+    i = np.arange(o, o + m + p)
+    M[:, i, i] = -gamma
+    return M
+
+
 def lmi_stack(plants, gamma, Q, L, sample_time=None) -> np.ndarray:
-    """``M̄(P_i, γ, Q, L)`` of every pose stacked, symmetrised: shape (P, s, s) (`lmi_blocks`, numpy)."""
-    M = np.stack([np.block(lmi_blocks(P, gamma, Q, L, sample_time=sample_time)) for P in plants])
+    """``M̄(P_i, γ, Q, L)`` of every pose stacked, symmetrised: shape (P, s, s).
+
+    The blocks of `lmi_blocks`, written into one array for all poses at once (batched products);
+    plants of different shapes are assembled one by one with ``np.block``.
+    """
+    plants = list(plants)
+    Q = np.asarray(Q, dtype=float)
+    L = np.asarray(L, dtype=float)
+    stacks = _stacked(plants, sample_time)
+    if stacks is None:
+        M = np.stack([np.block(lmi_blocks(P, gamma, Q, L, sample_time=sample_time)) for P in plants])
+    else:
+        M = _assemble(stacks, float(gamma), Q, L, sample_time)
     return 0.5 * (M + np.swapaxes(M, 1, 2))
 
 
+def _chunks(plants):
+    plants = list(plants)
+    return [plants[s:s + STACK_CHUNK] for s in range(0, len(plants), STACK_CHUNK)]
+
+
 def max_eigs(plants, gamma, Q, L, sample_time=None) -> np.ndarray:
-    """``λ_max(M̄(P_i, γ, Q, L))`` of every pose, shape (P,): one batched ``eigvalsh`` over `lmi_stack`."""
-    return np.linalg.eigvalsh(lmi_stack(plants, gamma, Q, L, sample_time))[:, -1]
+    """``λ_max(M̄(P_i, γ, Q, L))`` of every pose, shape (P,): batched ``eigvalsh`` over `lmi_stack`, by chunks."""
+    return np.concatenate([np.linalg.eigvalsh(lmi_stack(c, gamma, Q, L, sample_time))[:, -1] for c in _chunks(plants)])
+
+
+def lmi_gammas(plants, Q, L, *, sample_time: float | None = None) -> np.ndarray:
+    """`lmi_gamma` of every pose, shape (P,): batched Cholesky factors and 2-norms, by chunks."""
+    out = []
+    for c in _chunks(plants):
+        Q_, L_ = _check_QL(c[0], Q, L)
+        stacks = _stacked(c, sample_time)
+        if stacks is None:
+            out.append(np.array([lmi_gamma(P, Q_, L_, sample_time=sample_time) for P in c]))
+            continue
+        M1 = _assemble(stacks, 1.0, 0.5 * (Q_ + Q_.T) if sample_time is not None else Q_, L_, sample_time)
+        k = M1.shape[1] - c[0].n_inputs - c[0].n_outputs
+        X = M1[:, :k, :k]
+        negX = -0.5 * (X + np.swapaxes(X, 1, 2))
+        G = M1[:, :k, k:] if sample_time is None else -M1[:, :k, k:]
+        try:
+            U = np.linalg.cholesky(negX)
+        except np.linalg.LinAlgError:  # some pose's −X is not positive definite: each on its own
+            out.append(np.array([lmi_gamma(P, Q_, L_, sample_time=sample_time) for P in c]))
+            continue
+        Y = np.linalg.solve(U, G)
+        out.append(np.linalg.norm(Y, 2, axis=(1, 2)) ** 2)
+    return np.concatenate(out)
 
 
 def jacobi_scaled(M: np.ndarray) -> np.ndarray:
@@ -210,11 +315,14 @@ def jacobi_scaled(M: np.ndarray) -> np.ndarray:
 
 def certified_robustly(plants, gamma, Q, L, sample_time=None) -> bool:
     """λ_max(S M̄_i S) ≤ −CERTIFICATE_RTOL·‖S M̄_i S‖₂ at every pose (see CERTIFICATE_RTOL)."""
-    lam = np.linalg.eigvalsh(jacobi_scaled(lmi_stack(plants, gamma, Q, L, sample_time)))
-    return bool(np.all(lam[:, -1] <= -CERTIFICATE_RTOL * np.max(np.abs(lam), axis=1)))
+    for c in _chunks(plants):
+        lam = np.linalg.eigvalsh(jacobi_scaled(lmi_stack(c, gamma, Q, L, sample_time)))
+        if not np.all(lam[:, -1] <= -CERTIFICATE_RTOL * np.max(np.abs(lam), axis=1)):
+            return False
+    return True
 
 
 def robust_margin(plants, gamma, Q, L, sample_time=None) -> float:
     """An absolute margin large against round-off at this scale: CERTIFICATE_RTOL·max_i ‖M̄_i‖₂."""
-    lam = np.linalg.eigvalsh(lmi_stack(plants, gamma, Q, L, sample_time))
-    return CERTIFICATE_RTOL * float(np.max(np.abs(lam)))
+    return CERTIFICATE_RTOL * max(float(np.max(np.abs(np.linalg.eigvalsh(lmi_stack(c, gamma, Q, L, sample_time)))))
+                                  for c in _chunks(plants))

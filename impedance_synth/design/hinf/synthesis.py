@@ -77,7 +77,10 @@ def _near_axis(plants, K, h) -> bool:
     (continuous time only; a sampled design's stability is its LMI's and its check's)."""
     if h is not None:
         return False
-    return any(float(np.max(np.linalg.eigvals(P.A - P.B1 @ K).real)) > -STABILITY_FLOOR for P in plants)
+    if len({P.A.shape for P in plants}) != 1:
+        return any(float(np.max(np.linalg.eigvals(P.A - P.B1 @ K).real)) > -STABILITY_FLOOR for P in plants)
+    A = np.stack([P.A for P in plants]) - np.stack([P.B1 for P in plants]) @ K
+    return bool(np.max(np.linalg.eigvals(A).real) > -STABILITY_FLOOR)
 
 
 def synthesize(
@@ -254,7 +257,7 @@ def synthesize(
     infeasible working set proves the whole problem infeasible (the message says so).  The
     bisections (objective "compliant", the min-γ fallback) carry the working set from step to
     step.  The design reports ``rounds``, ``working_set`` and the ``binding_poses`` (the poses
-    whose LMI is active at the certificate).  With no more than ``INITIAL_POSES`` poses the
+    whose LMI is active at the certificate).  With no more than ``WHOLE_UP_TO`` poses the
     first working set is every pose, i.e. one SDP as with ``working_set=False``.
 
     **Status.**  "optimal" is returned silently, "optimal_inaccurate" is returned with a

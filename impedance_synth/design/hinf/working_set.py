@@ -28,15 +28,24 @@ import numpy as np
 
 from impedance_synth.design.hinf.lmi import max_eigs
 
-__all__ = ["ADD_PER_ROUND", "BINDING_FACTOR", "INITIAL_POSES", "Round", "WorkingSet", "binding_poses", "generate",
+__all__ = ["ADD_PER_ROUND", "BINDING_FACTOR", "INITIAL_POSES", "WHOLE_UP_TO", "Round", "WorkingSet", "binding_poses", "generate",
            "spread_poses"]
 
 
-#: Size of the first working set (every pose when there are no more than this).
-INITIAL_POSES = 5
+#: Problems with at most this many poses are solved on every pose at once (one SDP).
+WHOLE_UP_TO = 5
+
+#: Size of the first working set of a larger problem.
+INITIAL_POSES = 3
 
 #: Poses added per round: the violated ones with the largest λ_max(M̄_i), at most this many.
-ADD_PER_ROUND = 5
+#: Small sets and small steps are fastest: an SDP's time grows faster than its number of poses,
+#: and most of the poses a large step adds turn out slack.  Measured (min γ under k ≤ 2000,
+#: b ≤ 20000, iiwa 14, q* ± 0.15 rad; synthesis s at 50 / 500 / 10⁴ poses, one run): (5, 5)
+#: 1.04 / 2.86 / 8.2, (3, 3) 0.67 / 1.27 / 7.7, (3, 2) 0.58 / 1.10 / 7.0, (8, 8) 0.92 / 1.11 / 11.1;
+#: the compliant bisection on 500 poses 9.7 / 5.5 / 4.0 s for (5, 5) / (3, 3) / (3, 2), the UR5 at
+#: 1 kHz (100 poses, min γ) 1.9 / 1.3 / 1.2 s.  (3, 3) needs fewer rounds where poses disagree most.
+ADD_PER_ROUND = 3
 
 #: A pose binds when its slack −λ_max(M̄_i) is within this factor of the smallest slack over
 #: the poses (see `binding_poses`).
@@ -124,9 +133,11 @@ class WorkingSet:
 
     @classmethod
     def start(cls, plants, enabled: bool = True, progress: Callable[[Round], None] | None = None) -> WorkingSet:
-        """`INITIAL_POSES` well-spread poses, or every pose when ``enabled`` is False."""
+        """`INITIAL_POSES` well-spread poses, or every pose when ``enabled`` is False or there are
+        at most `WHOLE_UP_TO`."""
         P = len(plants)
-        return cls(P, spread_poses(plants, INITIAL_POSES) if enabled else list(range(P)), progress=progress)
+        whole = not enabled or P <= WHOLE_UP_TO
+        return cls(P, list(range(P)) if whole else spread_poses(plants, INITIAL_POSES), progress=progress)
 
     def report(self, gamma: float | None, worst: float | None) -> None:
         """Tell `progress` (if any) where the search stands after a round."""
