@@ -33,6 +33,24 @@ def claims_of(report):
     return [(c.name, c.holds, c.required, c.detail) for c in report.claims]
 
 
+#: How far the modal minimum of λ_min(G + Gᴴ) may lie from LU's where both are round-off, relative to
+#: the peak ‖G‖₂: twice the screen's error bound SCREEN_RTOL · max ‖G‖_F (‖·‖_F ≤ 3 ‖·‖₂ at m ≤ 9).
+MODAL_MIN_RTOL = 2 * 3e-8
+
+
+def assert_same_minimum(a, b):
+    """Two PassivityChecks' grid minima: the same number and frequency, or both round-off.
+
+    A minimum within ±δ/2·2 of 0 (``|freq_min_eig| ≤ δ``) has no frequency (None); the batched
+    path then reports the modal minimum, which differs from LU's by the modal error only."""
+    assert (a.omega_at_min is None) == (b.omega_at_min is None)
+    if a.omega_at_min is None:
+        assert abs(a.freq_min_eig) <= a.delta and abs(b.freq_min_eig) <= b.delta
+        assert abs(a.freq_min_eig - b.freq_min_eig) <= MODAL_MIN_RTOL * max(a.freq_scale, b.freq_scale)
+    else:
+        assert (a.freq_min_eig, a.omega_at_min) == (b.freq_min_eig, b.omega_at_min)
+
+
 def assert_same(batched, per_pose):
     assert batched.passed == per_pose.passed
     assert claims_of(batched) == claims_of(per_pose)
@@ -42,7 +60,8 @@ def assert_same(batched, per_pose):
     pb = per_pose.gains.passivity if hasattr(per_pose, "gains") else per_pose.passivity
     assert [(c.passive, c.stable, c.frequency, c.kyp, c.kyp_status) for c in pa] == \
         [(c.passive, c.stable, c.frequency, c.kyp, c.kyp_status) for c in pb]
-    np.testing.assert_allclose([c.freq_min_eig for c in pa], [c.freq_min_eig for c in pb], rtol=1e-12, atol=0)
+    for a, b in zip(pa, pb):
+        assert_same_minimum(a, b)
     np.testing.assert_allclose([c.freq_scale for c in pa], [c.freq_scale for c in pb], rtol=1e-12, atol=0)
     np.testing.assert_allclose([c.delta for c in pa], [c.delta for c in pb], rtol=1e-12, atol=0)
 
@@ -91,8 +110,9 @@ def test_two_link_full_gain_of_lmi1_agrees(two_link):
     assert_same(b, p)
     many = positive_real_checks(two_link, design.K, physical=False)
     one = [is_positive_real(P, design.K, physical=False) for P in two_link]
-    assert [(c.passive, c.kyp, c.kyp_status, c.freq_min_eig) for c in many] == \
-        [(c.passive, c.kyp, c.kyp_status, c.freq_min_eig) for c in one]
+    assert [(c.passive, c.kyp, c.kyp_status) for c in many] == [(c.passive, c.kyp, c.kyp_status) for c in one]
+    for a, b in zip(many, one):
+        assert_same_minimum(a, b)
     assert "physical storage blkdiag(K1, Λ)" not in {c.kyp_status for c in many}
 
 
@@ -139,8 +159,8 @@ def test_positive_real_checks_equal_is_positive_real(iiwa):
     many = positive_real_checks(plants[:10], design.K)
     for P, c in zip(plants[:10], many):
         one = is_positive_real(P, design.K)
-        assert (c.passive, c.kyp_status, c.freq_min_eig, c.omega_at_min, c.delta) == \
-            (one.passive, one.kyp_status, one.freq_min_eig, one.omega_at_min, one.delta)
+        assert (c.passive, c.kyp_status, c.delta) == (one.passive, one.kyp_status, one.delta)
+        assert_same_minimum(c, one)
 
 
 def test_frequency_response_many_equals_one_by_one():

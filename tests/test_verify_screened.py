@@ -28,7 +28,7 @@ from impedance_synth.analysis.realization import (frequency_response_grid, frequ
                                                   split_realization)
 from impedance_synth.methods.build import build_problem
 from impedance_synth.methods.schema import parse_spec
-from test_verify_batched import assert_same, both
+from test_verify_batched import MODAL_MIN_RTOL, assert_same, assert_same_minimum, both
 from test_working_set import iiwa_doc
 from two_link_reference import PAPER_GAINS, two_link_plants
 
@@ -89,7 +89,19 @@ def _reference(sp, w):
 
 
 def _fields(ft):
-    return (ft.passive, ft.min_eig, ft.omega_at_min, ft.peak, ft.delta, ft.scale, ft.n_frequencies, ft.rhp_poles)
+    return (ft.passive, ft.peak, ft.delta, ft.scale, ft.n_frequencies, ft.rhp_poles)
+
+
+def assert_same_test(got, ref):
+    """Screened and LU FrequencyTests: every field equal; a round-off minimum (no frequency) to the
+    modal error, any other minimum and its frequency number for number."""
+    assert _fields(got) == _fields(ref)
+    assert (got.omega_at_min is None) == (ref.omega_at_min is None)
+    if ref.omega_at_min is None:
+        assert 2 * abs(ref.min_eig) <= ref.delta and 2 * abs(got.min_eig) <= got.delta
+        assert abs(got.min_eig - ref.min_eig) <= 0.5 * MODAL_MIN_RTOL * ref.peak
+    else:
+        assert (got.min_eig, got.omega_at_min) == (ref.min_eig, ref.omega_at_min)
 
 
 def test_modal_response_agrees_with_lu_to_round_off():
@@ -164,7 +176,7 @@ def test_screened_verdict_equals_lu_on_every_frequency(label, system):
     got = frequency_verdicts_screened([sp], [w], modal_forms([sp.A_S]), rtol=certificates.PASSIVITY_RTOL,
                                       respond=counting)[0]
     ref = _reference(sp, w)
-    assert _fields(got) == _fields(ref)
+    assert_same_test(got, ref)
     if label.startswith("damped"):
         assert ref.passive
         assert counting.pairs < 0.7 * w.size  # the screen was used
@@ -182,7 +194,7 @@ def test_a_failed_premise_falls_back_to_lu(monkeypatch):
     got = frequency_verdicts_screened([sp], [w], modal_forms([sp.A_S]), rtol=certificates.PASSIVITY_RTOL,
                                       respond=counting)[0]
     assert counting.pairs > w.size  # the probes, then the whole grid
-    assert _fields(got) == _fields(_reference(sp, w))
+    assert_same_test(got, _reference(sp, w))
     monkeypatch.setattr(realization, "SCREEN_RTOL", 1e-30)
     rest = (sp.A_S, sp.B_S, sp.C_S, sp.D)
     assert screened_peaks([rest], [w], modal_forms([sp.A_S])) == [None]
@@ -211,8 +223,10 @@ def test_workers_do_not_change_the_checks(monkeypatch):
     two = positive_real_checks(plants, K, workers=2)
     key = [(c.passive, c.kyp_status, c.freq_min_eig, c.omega_at_min, c.freq_scale, c.delta) for c in one]
     assert key == [(c.passive, c.kyp_status, c.freq_min_eig, c.omega_at_min, c.freq_scale, c.delta) for c in two]
-    assert key == [(c.passive, c.kyp_status, c.freq_min_eig, c.omega_at_min, c.freq_scale, c.delta)
-                   for c in (is_positive_real(P, K) for P in plants)]
+    for a, P in zip(one, plants):
+        b = is_positive_real(P, K)
+        assert (a.passive, a.kyp_status, a.freq_scale, a.delta) == (b.passive, b.kyp_status, b.freq_scale, b.delta)
+        assert_same_minimum(a, b)
 
 
 @pytest.fixture(scope="module")

@@ -86,6 +86,7 @@ __all__ = [
     "kyp_residual",
     "kyp_residual_many",
     "positive_real",
+    "round_off_minimum",
 ]
 
 #: Relative size of the shift δ: both verdicts are for ``Y_S + δI``, ``δ = PR_RTOL · scale``.
@@ -125,8 +126,10 @@ class FrequencyTest:
         geometric mean of the pole moduli).
     min_eig : float
         ``min_ω λ_min(Y_S(jω) + Y_S(jω)ᴴ) / 2``: the worst real part of the rest of Y.
-    omega_at_min : float
-        Where, rad/s.
+    omega_at_min : float or None
+        Where, rad/s; None where the minimum is round-off, ``|2 min_eig| ≤ δ`` (see
+        `round_off_minimum`): a velocity port has ``Y(0) = 0``, and its minimum then sits at
+        whichever low frequency the round-off of that machine makes smallest.
     delta : float
         The shift δ (units of Y).
     scale : float
@@ -144,7 +147,7 @@ class FrequencyTest:
     simple: bool
     residues_ok: bool
     min_eig: float
-    omega_at_min: float
+    omega_at_min: float | None
     delta: float
     scale: float
     n_frequencies: int
@@ -296,7 +299,18 @@ def _lambda_min_screened(G: np.ndarray, e: float, n_seed: int = 8) -> np.ndarray
     return lam
 
 
-def _outcome(sp: SplitRealization, w_all, fmin: float, wmin: float, peak: float, rtol: float) -> FrequencyTest:
+def round_off_minimum(fmin: float, delta: float) -> bool:
+    """Whether a grid minimum ``fmin`` of ``½λ_min(Y + Yᴴ)`` is round-off: ``|2 fmin| ≤ δ``.
+
+    Such a minimum says "zero, to round-off": it cannot change the verdict (taken against
+    ``−δ``), its digits differ from machine to machine, and so does the frequency where it is
+    smallest, so :class:`FrequencyTest` gives no frequency for it.  (Units: those of ``fmin``
+    and δ, scaled or not alike.)
+    """
+    return bool(math.isfinite(fmin) and 2.0 * abs(fmin) <= delta)
+
+
+def _outcome(sp: SplitRealization, w_all, fmin: float, wmin: float | None, peak: float, rtol: float) -> FrequencyTest:
     """The FrequencyTest of ``sp`` from the minimum of ``½λ_min`` on its grid and the peak (scaled units)."""
     delta = rtol * sp.delta_unit  # in the scaled units of sp
     omegas, res_min, simple = _residues(sp)
@@ -305,6 +319,8 @@ def _outcome(sp: SplitRealization, w_all, fmin: float, wmin: float, peak: float,
     # residues are in units of (Y / scale)·rad/s: compare with the characteristic frequency
     res_ok = bool(simple and (omegas.size == 0 or res_min >= -RESIDUE_RTOL * sp.wc))
     passive = sp.rhp == 0 and res_ok and fmin >= -delta
+    if round_off_minimum(fmin, delta):
+        wmin = None
     return FrequencyTest(
         passive=bool(passive), rhp_poles=sp.rhp, axis_poles=omegas, residue_min_eig=float(res_min) * sp.scale,
         simple=simple, residues_ok=res_ok, min_eig=float(fmin) * sp.scale, omega_at_min=wmin, delta=delta * sp.scale, scale=sp.scale,
@@ -355,10 +371,14 @@ def frequency_verdicts_screened(sps, grids, modal, *, rtol: float = PR_RTOL, res
             continue
         e = SCREEN_RTOL * float(np.sqrt(np.max(np.sum((Gf.real ** 2 + Gf.imag ** 2).reshape(w.size, -1), axis=1))))
         lam_f = _lambda_min_screened(Gf, e)
+        # A modal minimum inside the round-off band by more than the modal error leaves LU's minimum
+        # in it too: the minimum is reported from the modal evaluation, with no frequency, and its
+        # candidates need no LU (on the iiwa 14 problem 91 of 445 frequencies per pose).
+        band = round_off_minimum(float(np.min(lam_f)) + np.copysign(e, float(np.min(lam_f))), rtol * sp.delta_unit)
         cand = np.flatnonzero(lam_f <= float(np.min(lam_f)) + 2.0 * e)
         pc = peak_candidates(Gf, e)
-        probes = np.union1d(np.union1d(cand, pc), np.arange(0, w.size, stride))
-        screened.append((i, Gf, lam_f, e, pc, cand, probes))
+        probes = np.union1d(pc if band else np.union1d(cand, pc), np.arange(0, w.size, stride))
+        screened.append((i, Gf, lam_f, e, pc, None if band else cand, probes))
     Gx = respond([(sps[i].A_S, sps[i].B_S, sps[i].C_S, sps[i].D) for i, *_ in screened],
                  [grids[i][probes] for i, *_, probes in screened]) if screened else []
     for (i, Gf, lam_f, e, pc, cand, probes), G in zip(screened, Gx):
@@ -372,10 +392,13 @@ def frequency_verdicts_screened(sps, grids, modal, *, rtol: float = PR_RTOL, res
         if not (np.all(dev <= 0.5 * e) and np.all(np.abs(lam_x[known] - lam_p[known]) <= 0.5 * e)):
             full.append(i)  # the premise of the screen does not hold: no screen
             continue
+        peak = float(np.max(np.linalg.norm(G[np.isin(probes, pc)], 2, axis=(1, 2))))
+        if cand is None:  # round-off: the modal minimum (LU's is within e/2 of it), no frequency
+            out[i] = _outcome(sps[i], grids[i], float(np.min(lam_f)), None, peak, rtol)
+            continue
         at = np.isin(probes, cand)
         j = int(np.argmin(lam_x[at]))  # candidates in grid order: the first minimum, as argmin on the grid
         k = int(probes[at][j])
-        peak = float(np.max(np.linalg.norm(G[np.isin(probes, pc)], 2, axis=(1, 2))))
         out[i] = _outcome(sps[i], grids[i], float(lam_x[at][j]), float(grids[i][k]), peak, rtol)
     full.sort()
     Gs = (respond([(sps[i].A_S, sps[i].B_S, sps[i].C_S, sps[i].D) for i in full], [grids[i] for i in full])
@@ -685,7 +708,9 @@ def positive_real(sys, *, kyp: bool = True, solver: str | None = None, n_omega: 
               f"at ω = {', '.join(f'{w:.4g}' for w in ft.axis_poles)} rad/s, min residue eigenvalue {ft.residue_min_eig:.4g}",
               id="axis_poles"),
         Claim("Y(jω) + Y(jω)ᴴ ⪰ −2δ on the axis", bool(ft.min_eig >= -ft.delta),
-              f"min ½λ_min = {ft.min_eig:.4g} at ω = {ft.omega_at_min:.4g} rad/s (δ = {ft.delta:.3g}, "
+              f"min ½λ_min = {ft.min_eig:.4g} "
+              + ("(round-off, within ±δ/2 of 0)" if ft.omega_at_min is None else f"at ω = {ft.omega_at_min:.4g} rad/s")
+              + f" (δ = {ft.delta:.3g}, "
               f"{ft.n_frequencies} frequencies)", id="positive_real"),
     ]
     if kt is not None:

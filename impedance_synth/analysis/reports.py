@@ -96,8 +96,10 @@ class PassivityCheck:
     freq_min_eig : float
         ``min_ω λ_min(G(jω) + G(jω)ᴴ)`` on the grid, in (m/s)/N (or rad/s per N·m); ``−inf``
         when G has a pole in the right half-plane.
-    omega_at_min : float
-        Frequency of that minimum, rad/s.
+    omega_at_min : float or None
+        Frequency of that minimum, rad/s; None where the minimum is round-off (within ±δ/2 of 0,
+        :func:`impedance_synth.analysis.positive_real.round_off_minimum`): a velocity port has
+        G(0) = 0, and which low frequency round-off makes smallest differs from machine to machine.
     freq_scale : float
         ``max_ω ‖G(jω)‖₂`` on the grid, same units as ``freq_min_eig``.
     delta : float
@@ -117,7 +119,7 @@ class PassivityCheck:
     frequency: bool
     kyp: bool | None
     freq_min_eig: float
-    omega_at_min: float
+    omega_at_min: float | None
     freq_scale: float
     delta: float = 0.0
     kyp_status: str = "not_run"

@@ -221,7 +221,8 @@ def check_feedback(plants, poses: Sequence[Pose], K, *, gamma: float | None = No
             c = r.passivity
             if not c.stable:
                 return f"{r.pose}: the closed loop is unstable"
-            return (f"{r.pose}: min λ_min(G + Gᴴ) = {c.freq_min_eig:.3g} at ω = {c.omega_at_min:.4g} rad/s "
+            where = "(round-off)" if c.omega_at_min is None else f"at ω = {c.omega_at_min:.4g} rad/s"
+            return (f"{r.pose}: min λ_min(G + Gᴴ) = {c.freq_min_eig:.3g} {where} "
                     f"(passive needs ≥ {-2.0 * c.delta:.3g}; KYP: {c.kyp_status})")
 
         claims.append(per_pose_claim("positive_real", "passive at F_d → ż_d at every pose", rows, passive, say,
