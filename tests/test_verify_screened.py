@@ -24,7 +24,8 @@ from impedance_synth.analysis.certificates import is_positive_real, positive_rea
 from impedance_synth.analysis.positive_real import (_lambda_min, _lambda_min_screened, frequency_grid,
                                                     frequency_verdict, frequency_verdicts_screened)
 from impedance_synth.analysis.realization import (frequency_response_grid, frequency_response_many, max_norm2,
-                                                  modal_forms, modal_response, peak_candidates, screened_peaks,
+                                                  modal_forms, modal_response, peak_candidates, row_col_sums,
+                                                  screened_peaks,
                                                   split_realization)
 from impedance_synth.methods.build import build_problem
 from impedance_synth.methods.schema import parse_spec
@@ -150,6 +151,15 @@ def test_max_norm2_and_peak_candidates_hold_the_maximum():
             Gp = G + E
             assert int(np.argmax(np.linalg.norm(Gp, 2, axis=(1, 2)))) in set(pc.tolist())
         assert peak_candidates(G).size < G.shape[0]  # the bounds do prune
+
+
+def test_row_col_sums_equal_numpy_sums():
+    rng = np.random.default_rng(6)
+    for shape in ((443, 6, 6), (9, 7, 3), (4, 1, 5)):
+        X = rng.standard_normal(shape) ** 2
+        cols, rows = row_col_sums(X)
+        np.testing.assert_array_equal(cols, np.sum(X, axis=1))
+        np.testing.assert_array_equal(rows, np.sum(X, axis=2))
 
 
 def test_lambda_min_screened_equals_eigvalsh_where_it_computes():

@@ -71,7 +71,8 @@ import scipy.linalg as sla
 
 from impedance_synth.analysis.realization import (PROBE_STRIDE, SCREEN_RTOL, ModalForm, SplitRealization,
                                                   frequency_response_grid, frequency_response_many, max_norm2,
-                                                  modal_response, peak_candidates, pole_moduli, split_realization)
+                                                  modal_response, peak_candidates, pole_moduli, row_col_sums,
+                                                  split_realization)
 from impedance_synth.core.claims import Claim
 
 __all__ = [
@@ -292,7 +293,7 @@ def _lambda_min_screened(G: np.ndarray, e: float, n_seed: int = 8) -> np.ndarray
     pos = np.all(dt > 0.0, axis=1)
     r = np.where(dt > 0.0, 1.0 / np.sqrt(np.where(dt > 0.0, dt, 1.0)), 0.0)
     S = np.abs(H) * r[:, :, None] * r[:, None, :]
-    off = np.sum(S, axis=2) - np.abs(d) * r * r
+    off = row_col_sums(S)[1] - np.abs(d) * r * r
     rest = ~(pos & np.all(off < 1.0 - 1e-9, axis=1))
     rest[seed] = False
     lam[rest] = np.linalg.eigvalsh(H[rest])[:, 0]

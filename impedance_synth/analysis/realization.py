@@ -52,6 +52,7 @@ __all__ = [
     "pole_moduli",
     "max_norm2",
     "peak_candidates",
+    "row_col_sums",
     "ModalForm",
     "modal_forms",
     "modal_response",
@@ -493,6 +494,22 @@ def _response_batch(systems, omegas, batch: list[int], out: list) -> None:
         out[j] = piece
 
 
+def row_col_sums(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Sums of a stack of small matrices over their columns and rows: shapes (K, m) and (K, p).
+
+    ``np.sum(X, axis=1), np.sum(X, axis=2)`` of X (shape (K, p, m)), the same numbers (the entries
+    are added in the same order), by one slice addition per row or column: numpy's reductions over
+    axes of length 6 or 7 cost about eight times as much (measured 45 µs against 6 µs at K = 443).
+    """
+    cols = X[:, 0, :].copy()
+    for i in range(1, X.shape[1]):
+        cols += X[:, i, :]
+    rows = X[:, :, 0].copy()
+    for j in range(1, X.shape[2]):
+        rows += X[:, :, j]
+    return cols, rows
+
+
 def max_norm2(G: np.ndarray) -> float:
     """``max_k ‖G[k]‖₂`` of a stack of matrices, shape (K, p, m); nan if any entry is nan.
 
@@ -531,12 +548,17 @@ def peak_candidates(G: np.ndarray, slack: float = 0.0) -> np.ndarray:
     F = np.sqrt(np.sum(A2.reshape(K, -1), axis=1))
     if K == 0 or not np.all(np.isfinite(F)):
         return np.arange(K)
-    A = np.sqrt(A2)
-    upper = np.minimum(F, np.sqrt(np.max(np.sum(A, axis=1), axis=1) * np.max(np.sum(A, axis=2), axis=1)))
-    line = np.maximum(np.max(np.sum(A2, axis=1), axis=1), np.max(np.sum(A2, axis=2), axis=1))
+    cols2, rows2 = row_col_sums(A2)
+    line = np.maximum(np.max(cols2, axis=1), np.max(rows2, axis=1))
     i0 = int(np.argmax(line))
     lower = (1.0 - 1e-9) * max(float(np.sqrt(line[i0])), float(np.linalg.norm(G[i0], 2))) - 2.0 * slack
-    keep = np.flatnonzero(upper >= lower)
+    # The 1-∞ bound only where the Frobenius one leaves a chance (it is at most F): the same set,
+    # for the square roots of a few matrices instead of all.  i0 is among them (its upper bound is
+    # at least ‖G[i0]‖₂ ≥ lower), so the largest upper bound below is also the largest of all.
+    pre = np.flatnonzero(F >= lower)
+    cols, rows = row_col_sums(np.sqrt(A2[pre]))
+    upper = np.minimum(F[pre], np.sqrt(np.max(cols, axis=1) * np.max(rows, axis=1)))
+    keep = pre[upper >= lower]
     if keep.size > 8 and lower > 0.5 * float(np.max(upper)):
         top = float(np.max(F[keep]))
         Gk = G[keep] / top  # entries ≤ 1, and λ_max(M) ≥ 1/(4 min(p, m)²) on these: no underflow
