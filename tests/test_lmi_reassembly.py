@@ -157,6 +157,9 @@ def test_stacked_max_eigs_by_chunks_and_cached_stacks(monkeypatch):
         lam = design_lmi.lmi.max_eigs(pl, 2.0, Q, L)
         ref = [np.linalg.eigvalsh(0.5 * (M + M.T))[-1] for M in (design_lmi.lmi_matrix(P, 2.0, Q, L) for P in pl)]
         np.testing.assert_allclose(lam, ref, rtol=1e-12, atol=1e-12 * float(np.max(np.abs(ref))))
+    assert design_lmi.lmi._STACKS  # the chunks of both lists are kept …
+    synthesize(plants[:1], 10.0)
+    assert not design_lmi.lmi._STACKS  # … until a synthesis returns: no plants outlive it there
 
 
 def test_plants_of_different_shapes_are_not_stacked():

@@ -20,7 +20,7 @@ from impedance_synth.core.validate import as_matrix
 from impedance_synth.design.sampled import zoh
 from impedance_synth.opspace.plant import LinearPlant
 
-__all__ = ["CERTIFICATE_RTOL", "DEFAULT_MARGIN", "certified_robustly", "check_gamma", "jacobi_scaled",
+__all__ = ["CERTIFICATE_RTOL", "DEFAULT_MARGIN", "certified_robustly", "check_gamma", "clear_stacks", "jacobi_scaled",
            "lmi_blocks", "lmi_gamma", "lmi_gammas", "lmi_matrix", "lmi_stack", "max_eigs",
            "robust_margin"]
 
@@ -194,22 +194,25 @@ STACK_CHUNK = 2048
 
 
 #: Stacked plant data of the last few chunks (`_stacked`): constraint generation checks every pose
-#: at every round, and each check would otherwise stack (or, sampled, discretise) them again.
-#: Each entry holds its plants, so an entry is found by the identity of its plants, never by a
-#: recycled ``id``.
+#: at every round, and each check would otherwise stack (or, sampled, discretise) them again.  An
+#: entry holds its plants (so their ids cannot be reused while it exists); `synthesize` empties
+#: the cache when it returns (`clear_stacks`), so that no plants outlive it here.
 _STACKS: collections.OrderedDict = collections.OrderedDict()
 _STACKS_KEPT = 8
 
 
+def clear_stacks() -> None:
+    """Forget the stacked plant data of `_stacked`."""
+    _STACKS.clear()
+
+
 def _stacked(plants, sample_time):
-    """The plants' (A or Φ, B1 or Γ1, B2 or Γ2, C) stacked, shapes (P, ·, ·); None when they differ in shape."""
+    """The plants' (A or Φ, B1 or Γ1, B2 or Γ2, C) stacked, shapes (P, ·, ·) (plants of one shape)."""
     key = (tuple(map(id, plants)), sample_time)
     hit = _STACKS.get(key)
-    if hit is not None and all(a is b for a, b in zip(hit[0], plants)):
+    if hit is not None:
         _STACKS.move_to_end(key)
         return hit[1]
-    if len({(P.A.shape, P.B2.shape, P.C.shape) for P in plants}) != 1:
-        return None
     if sample_time is None:
         mats = [(P.A, P.B1, P.B2, P.C) for P in plants]
     else:
@@ -253,19 +256,12 @@ def _assemble(stacks, gamma: float, Q: np.ndarray, L: np.ndarray, sample_time) -
 
 
 def lmi_stack(plants, gamma, Q, L, sample_time=None) -> np.ndarray:
-    """``M̄(P_i, γ, Q, L)`` of every pose stacked, symmetrised: shape (P, s, s).
+    """``M̄(P_i, γ, Q, L)`` of every pose (of one shape) stacked, symmetrised: shape (P, s, s).
 
-    The blocks of `lmi_blocks`, written into one array for all poses at once (batched products);
-    plants of different shapes are assembled one by one with ``np.block``.
+    The blocks of `lmi_blocks`, written into one array for all poses at once (batched products).
     """
-    plants = list(plants)
-    Q = np.asarray(Q, dtype=float)
-    L = np.asarray(L, dtype=float)
-    stacks = _stacked(plants, sample_time)
-    if stacks is None:
-        M = np.stack([np.block(lmi_blocks(P, gamma, Q, L, sample_time=sample_time)) for P in plants])
-    else:
-        M = _assemble(stacks, float(gamma), Q, L, sample_time)
+    M = _assemble(_stacked(list(plants), sample_time), float(gamma), np.asarray(Q, dtype=float),
+                  np.asarray(L, dtype=float), sample_time)
     return 0.5 * (M + np.swapaxes(M, 1, 2))
 
 
@@ -284,11 +280,7 @@ def lmi_gammas(plants, Q, L, *, sample_time: float | None = None) -> np.ndarray:
     out = []
     for c in _chunks(plants):
         Q_, L_ = _check_QL(c[0], Q, L)
-        stacks = _stacked(c, sample_time)
-        if stacks is None:
-            out.append(np.array([lmi_gamma(P, Q_, L_, sample_time=sample_time) for P in c]))
-            continue
-        M1 = _assemble(stacks, 1.0, 0.5 * (Q_ + Q_.T) if sample_time is not None else Q_, L_, sample_time)
+        M1 = _assemble(_stacked(c, sample_time), 1.0, 0.5 * (Q_ + Q_.T) if sample_time is not None else Q_, L_, sample_time)
         k = M1.shape[1] - c[0].n_inputs - c[0].n_outputs
         X = M1[:, :k, :k]
         negX = -0.5 * (X + np.swapaxes(X, 1, 2))

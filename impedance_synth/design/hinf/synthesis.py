@@ -11,7 +11,7 @@ from impedance_synth.core.errors import InfeasibleError, InputError, InputTypeEr
 from impedance_synth.design.hinf.certificate import HinfDesign, check_plants
 from impedance_synth.design.hinf.diagnose import diagnose
 from impedance_synth.design.hinf.limits import Bounds, GainLimits
-from impedance_synth.design.hinf.lmi import DEFAULT_MARGIN, check_gamma
+from impedance_synth.design.hinf.lmi import DEFAULT_MARGIN, check_gamma, clear_stacks
 from impedance_synth.design.hinf.sdp import resolve_solver
 from impedance_synth.design.hinf.solve import compliant, min_gamma, solve_direct
 from impedance_synth.design.hinf.working_set import Round, WorkingSet
@@ -316,3 +316,5 @@ def synthesize(
             raise
         diag = diagnose(plants, structure, g_req, bounds, margin, name, options, h, working_set=working_set)
         raise InfeasibleError(f"{e} {diag['text']}", status=e.status, solver=e.solver, diagnosis=diag) from None
+    finally:
+        clear_stacks()  # the stacked plant data of the checks: no plants outlive the call there

@@ -28,8 +28,8 @@ import numpy as np
 
 from impedance_synth.design.hinf.lmi import max_eigs
 
-__all__ = ["ADD_PER_ROUND", "BINDING_FACTOR", "INITIAL_POSES", "WHOLE_UP_TO", "Round", "WorkingSet", "binding_poses", "generate",
-           "spread_poses"]
+__all__ = ["ADD_PER_ROUND", "BINDING_FACTOR", "INITIAL_POSES", "WHOLE_UP_TO", "Round", "WorkingSet", "binding_poses",
+           "generate", "spread_poses"]
 
 
 #: Problems with at most this many poses are solved on every pose at once (one SDP).
@@ -41,7 +41,7 @@ INITIAL_POSES = 3
 #: Poses added per round: the violated ones with the largest λ_max(M̄_i), at most this many.
 #: Small sets and small steps are fastest: an SDP's time grows faster than its number of poses,
 #: and most of the poses a large step adds turn out slack.  Measured (min γ under k ≤ 2000,
-#: b ≤ 20000, iiwa 14, q* ± 0.15 rad; synthesis s at 50 / 500 / 10⁴ poses, one run): (5, 5)
+#: b ≤ 20000, iiwa 14, q* ± 0.15 rad; synthesis s at 50 / 500 / 10⁴ poses, one run each): (5, 5)
 #: 1.04 / 2.86 / 8.2, (3, 3) 0.67 / 1.27 / 7.7, (3, 2) 0.58 / 1.10 / 7.0, (8, 8) 0.92 / 1.11 / 11.1;
 #: the compliant bisection on 500 poses 9.7 / 5.5 / 4.0 s for (5, 5) / (3, 3) / (3, 2), the UR5 at
 #: 1 kHz (100 poses, min γ) 1.9 / 1.3 / 1.2 s.  (3, 3) needs fewer rounds where poses disagree most.
