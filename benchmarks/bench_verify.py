@@ -169,6 +169,10 @@ def main(argv: list[str] | None = None) -> int:
         warnings.simplefilter("ignore")
         design = synthesize(plants, "minimize", limits=GainLimits(k_max=2000.0, b_max=20000.0))
     synth_s = time.perf_counter() - t
+    # the certificate alone (Q, L, γ re-assembled and checked at every pose), as verify_design runs it
+    t = time.perf_counter()
+    certificates.check_lmi_certificate(plants, design.gamma, design.Q, design.L, design.structure, margin=0.0)
+    cert_s = time.perf_counter() - t
     verify_design(plants[:3], design)  # warm-up: first calls
     verify_design(plants[:3], design, batched=False)
 
@@ -246,11 +250,17 @@ def main(argv: list[str] | None = None) -> int:
             if name in st:
                 print(f"| {label} | {st[name]:.3f} | {1e3 * st[name] / int(n):.2f} | {100 * st[name] / st['total']:.0f} % |")
         print(f"| total (profiled) | {st['total']:.3f} | {1e3 * st['total'] / int(n):.2f} | 100 % |")
+    full = next((r["batched_s"] for r in rows if r["poses"] == sizes[-1] and r.get("batched_s")), None)
+    print(f"\n{sizes[-1]} poses end to end: plants {build_s:.1f} s + synthesis {synth_s:.1f} s + the certificate "
+          f"re-checked at every pose {cert_s:.1f} s = {build_s + synth_s + cert_s:.1f} s (solved and certified)"
+          + ("" if full is None else f"; with the whole verification ({full:.1f} s) instead of the certificate alone: "
+             f"{build_s + synth_s + full:.1f} s (solved and verified)"))
     print(f"\nload average {load0[0]:.2f} at start, {load1[0]:.2f} at end")
 
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps({"rows": rows, "stages_s": stages, "workers": workers, "gamma": design.gamma,
-                                    "synthesis_s": synth_s, "build_s": build_s, "loadavg_start": load0,
+                                    "synthesis_s": synth_s, "build_s": build_s, "certificate_s": cert_s,
+                                    "loadavg_start": load0,
                                     "loadavg_end": load1}, indent=2))
     return 0 if all(r["same_claims"] in (True, None) and r.get("same_claims_1proc", True) for r in rows) else 1
 
