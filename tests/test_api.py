@@ -36,13 +36,14 @@ def test_the_entry_points_are_light():
 
 def test_an_hinf_solve_on_the_command_line_loads_only_what_it_uses(tmp_path):
     """``impedance-synth solve`` of an H∞ spec (design, independent verification, the file) loads
-    neither python-control (scipy.signal, matplotlib), cvxpy (CVXOPT is called directly), MuJoCo
-    nor Dask: they are imported where they are used."""
+    neither python-control (scipy.signal, matplotlib), cvxpy (CVXOPT is called directly),
+    scipy.optimize (only exact designs use it), MuJoCo nor Dask: they are imported where they are used."""
     code = ("import sys\nfrom impedance_synth.cli.app import app\n"
             f"sys.argv = ['impedance-synth', 'solve', {str(TWO_LINK)!r}, '-o', {str(tmp_path)!r}, '-q']\n"
             "try:\n    app()\nexcept SystemExit as e:\n    assert not e.code, e.code\n"
-            "print(sorted({m.split('.')[0] for m in sys.modules} & "
-            "{'control', 'cvxpy', 'matplotlib', 'mujoco', 'dask', 'distributed'}))")
+            "print(sorted(({m.split('.')[0] for m in sys.modules} & "
+            "{'control', 'cvxpy', 'matplotlib', 'mujoco', 'dask', 'distributed'}) | "
+            "({'scipy.optimize'} & set(sys.modules))))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip().splitlines()[-1] == "[]", out.stdout
     assert (tmp_path / "larby_two_link_gamma10.json").is_file()
