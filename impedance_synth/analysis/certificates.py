@@ -28,7 +28,7 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 from impedance_synth.analysis.hinf_norm import _check_K, hinf_norm
-from impedance_synth.analysis.lmi import gain_matrix, lmi_gammas, lmi_matrices
+from impedance_synth.analysis.lmi import gain_matrix, gammas_of, lmi_matrices
 from impedance_synth.analysis.positive_real import (frequency_grid, frequency_verdict, frequency_verdicts_screened,
                                                     kyp_residual_many, kyp_test)
 from impedance_synth.analysis.realization import (SplitRealization, finish_split, frequency_response_grid,
@@ -155,9 +155,12 @@ def check_lmi_certificate(
     claims.append(Claim("Q ≻ 0", min_eig_Q > margin, f"λ_min(Q) = {min_eig_Q:.6g}", id="q_positive"))
 
     max_eig = np.empty(len(plants))
+    gammas = np.empty(len(plants))
     ok = True
     for start in range(0, len(plants), LMI_CHUNK):
-        M = lmi_matrices(plants[start:start + LMI_CHUNK], g, Qs, L, sample_time=sample_time)
+        chunk = plants[start:start + LMI_CHUNK]
+        M = lmi_matrices(chunk, g, Qs, L, sample_time=sample_time)
+        gammas[start:start + len(chunk)] = gammas_of(M, chunk, Qs, L, sample_time=sample_time)
         M = 0.5 * (M + np.swapaxes(M, 1, 2))
         lam = np.linalg.eigvalsh(M)[:, -1]
         max_eig[start:start + M.shape[0]] = lam
@@ -169,13 +172,12 @@ def check_lmi_certificate(
         if not np.all((lam < -margin) & (lam_s[:, -1] < -EIG_RTOL * np.max(np.abs(lam_s), axis=1))):
             ok = False
     worst = int(np.argmax(max_eig))
+    gamma_lmi = float(np.max(gammas))
     lab = plants[worst].label or f"pose {worst + 1}"
     name = "M̄(P_i, γ, Q, L) ≺ 0 at every pose" if sample_time is None else (
         "sampled-data M̄_d(P_i, γ, Q, L) ≺ 0 at every pose")
     claims.append(Claim(name, ok, f"max λ_max = {max_eig[worst]:.6g} at {lab} (γ = {g:.6g}, margin {margin:g})",
                         id="lmi_certificate"))
-    gamma_lmi = max(float(np.max(lmi_gammas(plants[s:s + LMI_CHUNK], Qs, L, sample_time=sample_time)))
-                    for s in range(0, len(plants), LMI_CHUNK))
     K = gain_matrix(Qs, L)
     k = b = None
     offdiag_rel = None

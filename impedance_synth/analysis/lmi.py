@@ -29,7 +29,7 @@ from impedance_synth.core.errors import DimensionError, InputError
 from impedance_synth.core.validate import as_matrix
 from impedance_synth.opspace.plant import LinearPlant
 
-__all__ = ["lmi_matrix", "lmi_matrices", "lmi_gamma", "lmi_gammas", "gain_matrix"]
+__all__ = ["lmi_matrix", "lmi_matrices", "lmi_gamma", "lmi_gammas", "gammas_of", "gain_matrix"]
 
 
 def _check(plant: LinearPlant, Q, L) -> tuple[np.ndarray, np.ndarray]:
@@ -179,15 +179,24 @@ def lmi_gammas(plants, Q, L, *, sample_time: float | None = None) -> np.ndarray:
     plants = list(plants)
     Q, L = _check(plants[0], Q, L)
     Qs = 0.5 * (Q + Q.T)
-    M1 = lmi_matrices(plants, 1.0, Qs, L, sample_time=sample_time)
-    k = M1.shape[1] - plants[0].n_inputs - plants[0].n_outputs
-    X = M1[:, :k, :k]
+    return gammas_of(lmi_matrices(plants, 1.0, Qs, L, sample_time=sample_time), plants, Qs, L,
+                     sample_time=sample_time)
+
+
+def gammas_of(M: np.ndarray, plants, Q, L, *, sample_time: float | None = None) -> np.ndarray:
+    """:func:`lmi_gammas` from the stacked :func:`lmi_matrices` ``M`` of ``plants`` at any γ (Q symmetric).
+
+    Only the blocks without γ are read (``X`` and ``G`` of :func:`lmi_gamma`), so a caller that has
+    assembled M̄ at its γ gets the smallest certified γ of every pose without assembling again.
+    """
+    k = M.shape[1] - plants[0].n_inputs - plants[0].n_outputs
+    X = M[:, :k, :k]
     negX = -0.5 * (X + np.swapaxes(X, 1, 2))
     try:
         U = np.linalg.cholesky(negX)
-    except np.linalg.LinAlgError:
-        return np.array([lmi_gamma(P, Qs, L, sample_time=sample_time) for P in plants])
-    Y = np.linalg.solve(U, M1[:, :k, k:])
+    except np.linalg.LinAlgError:  # some pose's −X is not positive definite (γ = inf): each on its own
+        return np.array([lmi_gamma(P, Q, L, sample_time=sample_time) for P in plants])
+    Y = np.linalg.solve(U, M[:, :k, k:])
     return np.linalg.norm(Y, 2, axis=(1, 2)) ** 2
 
 

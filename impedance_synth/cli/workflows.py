@@ -120,7 +120,7 @@ def certify(
     pose passes, 1 when some do not (the report names the worst), 2 on a wrong result,
     region or option.
     """
-    from impedance_synth.cli.common import console, fail
+    from impedance_synth.cli.common import console
     from impedance_synth.workflows.certify import ModesReport
     from impedance_synth.workflows.certify import certify as run
 
@@ -155,19 +155,13 @@ def certify(
         literal(console, "gains: " + ", ".join(
             f"{lab}: k {fmt(k)}, b {fmt(b)}" for lab, k, b in zip(labels, rep.rounds[-1]["k"], rep.rounds[-1]["b"])),
             wrap=False)
-    for key in ("table", "map", "report", "design"):
-        if rep.files.get(key):
-            literal(console, f"wrote {rep.files[key]}")
-    if rep.lost:
-        fail(f"{len(rep.lost)} chunk(s) of poses could not be run; run the same command again to retry them", 1)
-    if not rep.passed:
-        fail("the design does not hold at every sampled pose", 1)
-    console.print("[green]the design holds at every sampled pose[/]")
+    _finish(rep, ("table", "map", "report", "design"), "the design does not hold at every sampled pose",
+            "the design holds at every sampled pose")
 
 
 def _print_modes(rep) -> None:
     """The outcome of certifying a damping or modal design; exits 1 unless it holds everywhere."""
-    from impedance_synth.cli.common import console, fail
+    from impedance_synth.cli.common import console
 
     bad = rep.failing
     if bad:
@@ -181,14 +175,23 @@ def _print_modes(rep) -> None:
                       text(r.get("reason", "")))
         console.print(t)
     literal(console, rep.summary(), wrap=False)
-    for key in ("table", "map", "report"):
+    _finish(rep, ("table", "map", "report"),
+            "the damping ratios drift beyond the tolerance (or a mode is unstable) at some sampled pose",
+            "the damping ratios hold within the tolerance at every sampled pose")
+
+
+def _finish(rep, files: tuple[str, ...], failed: str, held: str) -> None:
+    """The end of a certify printout: the files written, then exit 1 for lost chunks or a failure."""
+    from impedance_synth.cli.common import console, fail
+
+    for key in files:
         if rep.files.get(key):
             literal(console, f"wrote {rep.files[key]}")
     if rep.lost:
         fail(f"{len(rep.lost)} chunk(s) of poses could not be run; run the same command again to retry them", 1)
     if not rep.passed:
-        fail("the damping ratios drift beyond the tolerance (or a mode is unstable) at some sampled pose", 1)
-    console.print("[green]the damping ratios hold within the tolerance at every sampled pose[/]")
+        fail(failed, 1)
+    console.print(f"[green]{held}[/]")
 
 
 def register(app: typer.Typer) -> None:

@@ -77,8 +77,6 @@ def _near_axis(plants, K, h) -> bool:
     (continuous time only; a sampled design's stability is its LMI's and its check's)."""
     if h is not None:
         return False
-    if len({P.A.shape for P in plants}) != 1:
-        return any(float(np.max(np.linalg.eigvals(P.A - P.B1 @ K).real)) > -STABILITY_FLOOR for P in plants)
     A = np.stack([P.A for P in plants]) - np.stack([P.B1 for P in plants]) @ K
     return bool(np.max(np.linalg.eigvals(A).real) > -STABILITY_FLOOR)
 
