@@ -151,3 +151,14 @@ def test_round_off_in_the_passivity_minimum_is_not_an_edit(two_link):
     assert _caught(moved)
     detail = next(c for c in two_link["verification"]["claims"] if c["name"].startswith("passive at"))["detail"]
     assert "within ±δ of 0" in detail
+
+
+def test_a_frequency_written_for_a_round_off_minimum_is_an_edit(two_link):
+    """A round-off minimum is stored without a frequency (null); a file that gives it one is rejected."""
+    import copy
+
+    assert all(c["omega_at_min"] is None for c in two_link["verification"]["gains"]["passivity"])
+    given = copy.deepcopy(two_link)
+    given["verification"]["gains"]["passivity"][0]["omega_at_min"] = 0.01
+    with pytest.raises(SpecError, match=r"passivity\[1\]\.omega_at_min"):
+        verify(given)
