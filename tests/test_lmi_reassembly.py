@@ -17,7 +17,7 @@ from scipy.linalg import solve_continuous_lyapunov
 from impedance_synth.analysis import lmi as analysis_lmi
 from impedance_synth.core.errors import DimensionError
 from impedance_synth.design import hinf as design_lmi
-from impedance_synth.design.hinf import synthesize
+from impedance_synth.design.hinf import GainLimits, synthesize
 from two_link_reference import plant_from, two_link_plants
 
 #: Entries of the two assemblies, relative to the largest entry of the matrix.
@@ -170,3 +170,27 @@ def test_plants_of_different_shapes_are_not_stacked():
     for f in (lambda: analysis_lmi.lmi_matrices([P1, P2], 1.0, Q, L), lambda: analysis_lmi.lmi_gammas([P1, P2], Q, L)):
         with pytest.raises(DimensionError, match=r"one shape \(N, m, p\)"):
             f()
+
+
+@pytest.mark.parametrize("sample_time", [None, H])
+def test_violated_eigs_by_the_schur_complement_match_max_eigs(monkeypatch, sample_time):
+    """The round check of constraint generation: ``λ_max(M̄_i)`` where ``M̄_i ⪯ −εI`` fails, −inf
+    where it holds, against the full eigenvalues of every M̄_i (poses on both sides of −ε)."""
+    plants, _, _ = _poses_of(np.random.default_rng(11), 9)
+    d = synthesize(plants[:3], "minimize", limits=GainLimits(k_max=500.0, b_max=100.0), working_set=False,
+                   sample_time=sample_time)  # holds at these 3 poses
+    monkeypatch.setattr(design_lmi.lmi, "STACK_CHUNK", 4)
+    seen = np.zeros(2, dtype=int)
+    for gamma in (d.gamma, 1.5 * d.gamma, 10.0 * d.gamma):
+        ref = design_lmi.lmi.max_eigs(plants, gamma, d.Q, d.L, sample_time)
+        for eps in (1e-6, 0.5 * float(np.median(np.abs(ref)))):
+            got = design_lmi.lmi.violated_eigs(plants, gamma, d.Q, d.L, eps, sample_time)
+            far = np.abs(ref + eps) > 1e-9 * np.max(np.abs(ref))  # not within round-off of the threshold
+            held, bad = far & (ref < -eps), far & (ref >= -eps)
+            seen += [held.sum(), bad.sum()]
+            np.testing.assert_array_equal(got[held], -np.inf)
+            np.testing.assert_array_equal(got[bad], ref[bad])
+    assert np.all(seen > 0)  # both sides were checked
+    # γ at or below ε: nothing can hold, every pose is computed
+    got = design_lmi.lmi.violated_eigs(plants, 1e-7, d.Q, d.L, 1e-6, sample_time)
+    np.testing.assert_array_equal(got, design_lmi.lmi.max_eigs(plants, 1e-7, d.Q, d.L, sample_time))

@@ -24,7 +24,7 @@ from impedance_synth.design.hinf import sdp
 from impedance_synth.design.hinf.conic import Affine, affine_block
 from impedance_synth.design.hinf.limits import Bounds
 from impedance_synth.design.hinf.lmi import lmi_blocks, max_eigs
-from impedance_synth.design.hinf.sdp import LmiProgram, scaling, violation
+from impedance_synth.design.hinf.sdp import LmiProgram, scaling, tame_reference, violation, warm_start
 from two_link_reference import random_plants, two_link_plants
 
 GAMMA_RTOL = 1e-5  # γ* of the scaled and the unscaled solve (both interior-point, tolerance ~1e-6)
@@ -135,6 +135,16 @@ def test_scaled_and_unscaled_same_min_gamma(name, plants, limits):
     assert min(np.min(np.diag(a.L[:, :n])), np.min(np.diag(a.L[:, n:]))) >= a.margin * (1 - MARGIN_RTOL)
 
 
+def test_a_runaway_reference_entry_is_capped_within_its_group():
+    groups = np.array([0, 0, 0, 0, 1, 1, 1])
+    x = np.array([0.04, 0.03, -1.8e13, 0.05, 2e2, -3e2, 2.8e3])
+    y = tame_reference(x, groups)
+    cap = sdp.REFERENCE_CAP * 0.045  # median |x| of group 0
+    assert y[2] == pytest.approx(-cap) and np.array_equal(np.delete(y, 2), np.delete(x, 2))
+    assert np.array_equal(tame_reference(np.delete(x, 2), np.delete(groups, 2)), np.delete(x, 2))
+    assert x[2] == -1.8e13  # the answer itself is not changed
+
+
 def test_violation_detects_a_point_outside():
     prog = LmiProgram(two_link_plants(), "diagonal", Bounds.resolve(LIMITS, 2), 1e-6)
     d = synthesize(two_link_plants(), "minimize", limits=LIMITS)
@@ -199,6 +209,108 @@ def test_gamma_bisection_fallback_builds_each_pose_once(monkeypatch):
     d = synthesize(plants, "minimize", limits=LIMITS)
     assert d.certified and len(calls) > 5
     assert sorted(built) == list(range(len(plants)))
+
+
+# ------------------------------------------------------------------------------------------
+# Warm starts
+# ------------------------------------------------------------------------------------------
+
+STATIONARITY_RTOL = 1e-5  # Glᵀ z_l + Gsᵀ z_s + c = 0 at a CVXOPT optimum (its dual residual, ~1e-7, times ‖x̃‖)
+
+
+def _min_gamma_program(plants, n):
+    prog = LmiProgram(plants, "diagonal", Bounds.resolve(GainLimits(k_max=500.0, b_max=100.0), n), 1e-6)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        out = prog.solve(range(len(plants)), "CVXOPT", {})
+    assert out.status == "optimal"
+    return prog
+
+
+def test_kept_duals_are_the_physical_programmes():
+    # The duals kept from a scaled solve, mapped back to physical units, satisfy the physical
+    # programme's stationarity Glᵀ z_l + Gsᵀ z_s + c = 0 (CVXOPT's dual of min cᵀx s.t.
+    # G x + s = h, s ⪰ 0): an independent check of the mapping.
+    plants = random_plants(4, 3, 3, seed=5)
+    prog = _min_gamma_program(plants, 4)
+    c, Gl, hl, Gs, hs, sizes, keep = prog.data(range(3))
+    duals = prog._duals
+    zs = np.concatenate([duals[("fixed", j)] for j in range(len(prog._fixed[1]))]
+                        + [duals[("pose", i)] for i in range(3)])
+    res = Gl.T @ duals["lin"] + Gs.T @ zs + c
+    assert np.linalg.norm(res) <= STATIONARITY_RTOL * max(np.linalg.norm(Gl.T @ duals["lin"]), 1.0)
+    assert np.all(duals["lin"] >= -1e-9)
+    off = 0
+    for s in sizes:
+        Z = zs[off:off + s * s].reshape(s, s)
+        assert np.linalg.eigvalsh(0.5 * (Z + Z.T))[0] >= -1e-9 * np.max(np.abs(Z))  # in the PSD cone
+        off += s * s
+
+
+def test_warm_start_is_interior_and_the_answer():
+    plants = random_plants(4, 3, 6, seed=5)
+    prog = _min_gamma_program(plants[:3], 4)
+    prog.plants = plants  # the same programme on more poses (as a round of constraint generation)
+    x = prog.reference
+    c, Gl, hl, Gs, hs, sizes, keep = prog.data(range(6))
+    d, r, w = scaling(Gl, hl, Gs, hs, sizes, x[keep], prog.groups[keep])
+    keys = prog._block_keys(range(6), None, len(hl))
+    st = warm_start(Gl, hl, Gs, hs, sizes, x[keep], (d, r, w, 1.0), keys, prog._duals)
+    assert np.allclose(st["x"] * d, x[keep], rtol=1e-14)
+    nl = len(hl)
+    assert np.all(st["s"][:nl] >= sdp.WARM_SHIFT) and np.all(st["z"][:nl] >= sdp.WARM_SHIFT)
+    off = nl
+    for k, s in enumerate(sizes):
+        for v in (st["s"], st["z"]):
+            F = v[off:off + s * s].reshape(s, s)
+            assert np.array_equal(F, F.T)
+            assert np.linalg.eigvalsh(F)[0] == pytest.approx(sdp.WARM_SHIFT, rel=1e-6, abs=1e-12) or \
+                np.linalg.eigvalsh(F)[0] > sdp.WARM_SHIFT
+        off += s * s
+    # a pose new to the set gets WARM_SHIFT·I as its dual; one solved before keeps its own
+    new = sizes[-1]
+    Z = st["z"][-new * new:].reshape(new, new)
+    assert np.allclose(Z, sdp.WARM_SHIFT * np.eye(new))
+
+
+def _iterations(monkeypatch):
+    its = []
+    orig = sdp._cvxopt
+
+    def counting(*a, **k):
+        out = orig(*a, **k)
+        its.append((out[3], k.get("start") is not None))
+        return out
+
+    monkeypatch.setattr(sdp, "_cvxopt", counting)
+    monkeypatch.setitem(sdp._SOLVE, "CVXOPT", counting)
+    return its
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_warm_started_rounds_give_the_full_sdps_gamma(monkeypatch, seed):
+    its = _iterations(monkeypatch)
+    plants = random_plants(4, 3, 40, seed=seed)
+    limits = GainLimits(k_max=500.0, b_max=100.0)
+    d = synthesize(plants, "minimize", limits=limits)
+    full = synthesize(plants, "minimize", limits=limits, working_set=False)
+    assert d.rounds >= 2 and any(w for _, w in its)  # rounds after the first started warm
+    assert d.certified and d.gamma == pytest.approx(full.gamma, rel=1e-4)  # issue 11's target
+
+
+def test_a_warm_start_that_stalls_is_solved_cold(monkeypatch):
+    # A warm start given one iteration stops without an answer; the solve is repeated from
+    # CVXOPT's own starting point and gives the cold answer.
+    plants = random_plants(4, 3, 40, seed=1)
+    limits = GainLimits(k_max=500.0, b_max=100.0)
+    monkeypatch.setattr(sdp, "WARM_START", False)
+    cold = synthesize(plants, "minimize", limits=limits)
+    monkeypatch.setattr(sdp, "WARM_START", True)
+    monkeypatch.setattr(sdp, "WARM_MAX_ITERS", 1)
+    its = _iterations(monkeypatch)
+    d = synthesize(plants, "minimize", limits=limits)
+    assert d.gamma == cold.gamma and d.working_set == cold.working_set
+    assert [n for n, w in its if w] and all(n >= 2 for n, w in its if w)  # one wasted iteration each
 
 
 # ------------------------------------------------------------------------------------------

@@ -32,6 +32,14 @@ CVXOPT stopped 0.9 % above γ* on a random 4-DoF plant).  The returned Q, L, γ 
 units, and the certificate the independent checks re-assemble is unchanged in meaning.
 Measured on the iiwa problem at 50 poses (γ minimised): CVXOPT needs 19–26 iterations per round
 instead of 45–50, and SDPA reports "infeasible" at fixed γ without the scaling.
+
+**Warm starts.**  A scaled CVXOPT solve after the first starts from the last answer
+(`warm_start`): its x, the slacks there moved into the interior of each cone, and the last
+duals of the rows and blocks that were solved before (kept in physical units, `_keep_duals`,
+and mapped into the new scaling), with ``WARM_SHIFT · I`` for a pose new to the working set.  A
+warm start that has not converged after `WARM_MAX_ITERS` iterations is dropped for CVXOPT's own
+starting point, so it changes the time of a solve, not whether it has an answer.  The other
+solvers start cold (SDPA's and cvxpy's interfaces take no starting point here).
 """
 
 from __future__ import annotations
@@ -166,6 +174,10 @@ class LmiProgram:
         Evaluations of a pose's M̄ coefficients so far (each pose at most once).
     reference : ndarray or None
         The variables x of the last answer, the reference point of the next scaling.
+    warm : bool
+        Start each CVXOPT solve from the last answer (`warm_start`; default True).
+    warm_starts : int
+        Solves that were started from the last answer.
     """
 
     def __init__(self, plants, structure: str, bounds: Bounds, margin: float, *, compliant_ref=None,
@@ -181,6 +193,10 @@ class LmiProgram:
         self.presolve_time = 0.0
         self.poses_built = 0
         self.reference: np.ndarray | None = None
+        self.warm = WARM_START
+        self.warm_starts = 0
+        # the duals of the last answer, physical (see `_keep_duals`)
+        self._duals: dict | None = None
         self._pose: dict[int, tuple[sp.csr_matrix, np.ndarray, int]] = {}
         n = self.plants[0].n
         self.n = n
@@ -294,9 +310,17 @@ class LmiProgram:
         return self._solve(active, solver, options, gamma=gamma, lmi_margin=lmi_margin, scale=scale, what=what,
                            scaled=self.scaled)
 
-    def _solve(self, active, solver, options, *, gamma, lmi_margin, scale, what, scaled: bool,
-               check: bool = True) -> Outcome:
-        t0 = time.perf_counter()
+    def data(self, active, *, gamma: float | None = None, lmi_margin: float | None = None,
+             scale: float | None = None):
+        """The physical programme on the poses ``active``: ``min cᵀx`` s.t. ``hl − Gl x ≥ 0``,
+        ``mat(hs − Gs x) ⪰ 0`` (blocks of ``sizes``: the fixed ones, then one per pose).
+
+        Returns
+        -------
+        c, Gl, hl, Gs, hs, sizes, keep
+            With a fixed ``gamma`` it is folded into the constants and its column dropped;
+            ``keep`` marks the columns of x that remain (bool, shape (n_vars,)).
+        """
         lm = self.margin if lmi_margin is None else float(lmi_margin)
         lin, psd, comp = self._fixed
         lin = list(lin)
@@ -329,11 +353,17 @@ class LmiProgram:
             g = float(gamma)
             hl = hl - g * Gl[:, self.i_gamma]
             hs = hs - g * Gs[:, [self.i_gamma]].toarray().ravel()
-        Gl, Gs, c = Gl[:, keep], Gs[:, keep], c[keep]
+        return c[keep], Gl[:, keep], hl, Gs[:, keep], hs, sizes, keep
+
+    def _solve(self, active, solver, options, *, gamma, lmi_margin, scale, what, scaled: bool,
+               check: bool = True) -> Outcome:
+        t0 = time.perf_counter()
+        lm = self.margin if lmi_margin is None else float(lmi_margin)
+        c, Gl, hl, Gs, hs, sizes, keep = self.data(active, gamma=gamma, lmi_margin=lm, scale=scale)
         presolve = 0.0
         if scaled:
             p0 = self.presolve_time
-            x_ref = self.reference_point(gamma, active, lm, scale)
+            x_ref = tame_reference(self.reference_point(gamma, active, lm, scale), self.groups)
             presolve = self.presolve_time - p0
             d, r, w = scaling(Gl, hl, Gs, hs, sizes, x_ref[keep], self.groups[keep])
         else:
@@ -343,11 +373,22 @@ class LmiProgram:
         Gs_s = sp.diags(w) @ Gs @ sp.diags(d)
         hs_s = hs * w
         c_s = c * d
+        c_norm = 1.0
         if scaled and np.any(c_s):
             # ‖c‖ = 1: the solvers measure the dual residual and the gap against max(1, ‖c‖).
-            c_s = c_s / np.linalg.norm(c_s)
+            c_norm = float(np.linalg.norm(c_s))
+            c_s = c_s / c_norm
+        keys = self._block_keys(active, gamma, len(hl))
+        start = None
+        if scaled and solver == "CVXOPT" and self.warm and self.reference is not None:
+            start = warm_start(Gl, hl, Gs, hs, sizes, x_ref[keep], (d, r, w, c_norm), keys, self._duals)
         setup = time.perf_counter() - t0 - presolve
-        status, xs, solve_time, iters = _SOLVE[solver](c_s, Gl_s, hl_s, Gs_s.tocsc(), hs_s, sizes, options, what)
+        args = (c_s, Gl_s, hl_s, Gs_s.tocsc(), hs_s, sizes, options, what)
+        if start is not None:
+            self.warm_starts += 1
+            status, xs, solve_time, iters, zs = _cvxopt(*args, start=start)
+        else:
+            status, xs, solve_time, iters, zs = _SOLVE[solver](*args)
         solve_time += presolve
         if xs is None:
             return Outcome(status, None, None, None, solve_time, setup, iters)
@@ -355,6 +396,8 @@ class LmiProgram:
         if worst > VIOLATION_TOL:
             raise _fail(solver, what, f"status {status!r}, but the point returned violates its constraints by "
                         f"{worst:.2g} (relative).")
+        if scaled:
+            self._duals = None if zs is None else _keep_duals(zs, (r, w, c_norm), sizes, keys)
         x = np.zeros(self.n_vars)
         x[keep] = d * xs
         if gamma is not None:
@@ -362,6 +405,11 @@ class LmiProgram:
         self.reference = x
         Q, L, g = self.values(x)
         return Outcome(status, Q, L, g, solve_time, setup, iters)
+
+    def _block_keys(self, active, gamma, n_lin: int) -> tuple:
+        """Names of the linear rows (as one) and of each PSD block of a solve, for `warm_start`."""
+        n_fixed = len(self._fixed[1])
+        return ((n_lin, gamma is None), [("fixed", j) for j in range(n_fixed)] + [("pose", int(i)) for i in active])
 
     def reference_point(self, gamma: float | None, active, lmi_margin: float, scale: float | None = None) -> np.ndarray:
         """The point whose size the scaling takes: the last answer, else a coarse one.
@@ -384,6 +432,129 @@ class LmiProgram:
             return np.ones(self.n_vars)
         x, self.reference = self.reference, None
         return x
+
+
+#: Whether a new `LmiProgram` starts each scaled CVXOPT solve from its last answer (`warm_start`).
+#: Measured on the iiwa problem (min γ under k ≤ 2000, b ≤ 20000, one run each): at 50 poses the
+#: last two rounds take 21 and 16 iterations instead of 25 and 24 (synthesis 0.55 s instead of
+#: 0.66 s), at 500 poses 33 and 13 instead of 32 and 25 (0.70 s instead of 0.83 s).
+WARM_START = True
+
+#: Distance from the cone's boundary of a warm start, in the scaled coordinates (`warm_start`).
+#: Measured on the 50-pose iiwa problem (the 9-pose SDP warm-started from an answer on 6 of its
+#: poses): 15–19 iterations at 1e-3 against 24 from CVXOPT's own starting point.
+WARM_SHIFT = 1e-3
+
+
+#: Iterations a warm-started CVXOPT solve may take before it is given up for a cold one.  Cold
+#: solves of the iiwa problem take 20–55; where the scaled programme stalls (10⁴ poses, 12 in the
+#: working set) a warm start ran 102 iterations to "unknown" before the cold solve did the same.
+WARM_MAX_ITERS = 50
+
+
+def warm_start(Gl, hl, Gs, hs, sizes, x, factors, keys, duals) -> dict:
+    """A starting point of CVXOPT ``conelp`` for the scaled programme, from an answer x.
+
+    The primal point is x itself: the slacks ``s = h − G x`` of the scaled rows and blocks,
+    each block moved into the interior of its cone by a multiple of I (``WARM_SHIFT`` beyond its
+    smallest eigenvalue; a pose new to the working set is violated at x), each linear row to at
+    least ``WARM_SHIFT``.  The dual point is the last answer's duals where the same rows and
+    blocks were solved before (``duals``, from `_keep_duals`, mapped into this scaling), moved
+    into the interior the same way, and ``WARM_SHIFT · I`` for new blocks.  Interior-point
+    methods are sensitive to how central a warm start is; the shift keeps it away from the
+    boundary, where the last answer lies.
+
+    Parameters
+    ----------
+    Gl, hl, Gs, hs, sizes
+        The physical programme (before scaling), as in `scaling`.
+    x : ndarray
+        The answer, physical.
+    factors : (d, r, w, c_norm)
+        This solve's scale factors (`scaling`) and the norm the objective was divided by.
+    keys, duals
+        `LmiProgram._block_keys` of this solve, and the physical duals of the last one (or None).
+
+    Returns
+    -------
+    dict
+        ``{"x", "s", "z"}``: the scaled x̃ = x / d, the slack and the dual (CVXOPT's order: the
+        linear rows, then each block's s² entries, column-major).
+    """
+    d, r, w, c_norm = factors
+    x = np.asarray(x, dtype=float)
+    lin_key, block_keys = keys
+    sl = r * (hl - Gl @ x)
+    ss = w * (hs - Gs @ x)
+    old = {} if duals is None else duals
+    zl_old = old.get("lin") if old.get("lin_key") == lin_key else None
+    zl = np.full(len(hl), WARM_SHIFT) if zl_old is None else np.maximum(zl_old / (c_norm * r), 0.0) + WARM_SHIFT
+    zs = np.empty_like(ss)
+    off = 0
+    for key, n in zip(block_keys, sizes):
+        part = slice(off, off + n * n)
+        ss[part] = _interior(ss[part], n)
+        Z = old.get(key)
+        zs[part] = np.eye(n).ravel() * WARM_SHIFT if Z is None else _interior(Z / (c_norm * w[part]), n)
+        off += n * n
+    return {"x": x / d, "s": np.concatenate([np.maximum(sl, 0.0) + WARM_SHIFT, ss]), "z": np.concatenate([zl, zs])}
+
+
+def _interior(v: np.ndarray, n: int) -> np.ndarray:
+    """vec(F + t I) for the symmetric part F of mat(v), with t making λ_min = ``WARM_SHIFT``."""
+    F = v.reshape(n, n)
+    F = 0.5 * (F + F.T)
+    t = WARM_SHIFT - min(float(np.linalg.eigvalsh(F)[0]), 0.0)
+    return (F + t * np.eye(n)).ravel()
+
+
+def _keep_duals(z: np.ndarray, factors, sizes, keys) -> dict:
+    """The duals of a scaled solve in physical units, by row set and block (for `warm_start`).
+
+    With ``x = d ⊙ x̃``, rows multiplied by r, blocks by ``w = vec(v vᵀ)`` and the objective
+    divided by ``c_norm``, the physical duals are ``c_norm · r ⊙ z̃`` and ``c_norm · w ⊙ z̃``.
+    """
+    r, w, c_norm = factors
+    lin_key, block_keys = keys
+    nl = len(r)
+    out = {"lin_key": lin_key, "lin": c_norm * r * z[:nl]}
+    zb = c_norm * w * z[nl:]
+    off = 0
+    for key, n in zip(block_keys, sizes):
+        out[key] = zb[off:off + n * n]
+        off += n * n
+    return out
+
+
+#: A reference value more than this many times the median magnitude of its group (`tame_reference`)
+#: is brought down to it before the scale factors are taken.
+REFERENCE_CAP = 1e6
+
+
+def tame_reference(x: np.ndarray, groups: np.ndarray) -> np.ndarray:
+    """The reference point of a scaling (and of a warm start) with its runaway entries capped.
+
+    Where the optimum is flat along a gain, an answer can put one entry far beyond the others of
+    its kind: on the iiwa at 10⁴ poses the 9-pose answer had q11 = 1.8e13 for one coordinate
+    against 0.03–0.04 for the six others (a stiffness l1/q11 of ~1e-12).  Scale factors taken
+    from it made the next round (12 poses) stall: 50 warm and 80 cold CVXOPT iterations ended
+    "unknown", and the programme was solved again unscaled.  Each entry is capped at
+    ``REFERENCE_CAP`` times the median magnitude of its group (`LmiProgram.groups`), sign kept.
+    Any positive factors give the same programme (a change of variables), and a warm start is
+    moved into the interior anyway, so this changes only how well the solve is conditioned and
+    where it starts.  Measured (one run each, warm starts on): that 10⁴-pose synthesis took 3.3 s
+    instead of 6.2 s (4 SDPs instead of 6, γ* within 5e-7); at 50 poses, where the same q11 reached
+    6.0e3 and 5.7e4 in two rounds (capped at 5.4e3 and 8.6e3), at 500 poses and on random 4-DoF
+    plants, the same times and γ* within 3e-7.
+    """
+    x = np.array(x, dtype=float)
+    for g in np.unique(groups):
+        sel = groups == g
+        top = REFERENCE_CAP * float(np.median(np.abs(x[sel])))
+        over = sel & (np.abs(x) > top)
+        if top > 0:
+            x[over] = np.sign(x[over]) * top
+    return x
 
 
 def violation(Gl, hl, Gs, hs, sizes, x) -> float:
@@ -446,7 +617,8 @@ def scaling(Gl, hl, Gs, hs, sizes, x_ref, groups=None, floor: float = 1e-6):
 
 # ------------------------------------------------------------------------------ solver interfaces
 # Each takes the scaled programme  min cᵀx  s.t.  hl − Gl x ≥ 0,  mat(hs − Gs x) ⪰ 0 (blocks of
-# ``sizes``, column-major) and returns (status, x or None, seconds in the solver, iterations).
+# ``sizes``, column-major) and returns (status, x or None, seconds in the solver, iterations,
+# the duals z of the rows and blocks in that order or None).
 
 
 def _fail(solver: str, what: str, detail: str) -> SolverFailedError:
@@ -461,13 +633,16 @@ def _fail(solver: str, what: str, detail: str) -> SolverFailedError:
 _CVXOPT_DENSE_MAX = 2 * 10**7
 
 
-def _cvxopt(c, Gl, hl, Gs, hs, sizes, options, what):
+def _cvxopt(c, Gl, hl, Gs, hs, sizes, options, what, start: dict | None = None):
     """CVXOPT ``conelp`` on the data directly (its Cholesky KKT solver unless ``kktsolver`` is given).
 
     CVXOPT's Cholesky KKT solver sometimes stops with "singular KKT matrix" on LMI 1, whose
     constraint map is nearly rank-deficient (with one pose, ``L2 → L2 + Λ S`` with S skew leaves
     M̄ unchanged); when the caller did not choose a ``kktsolver`` the solve is repeated once
-    with the LDL one.
+    with the LDL one.  ``start`` (`warm_start`): the primal and dual starting point; a warm
+    start that ends without a status (an error, or "unknown") is repeated from CVXOPT's own
+    starting point (the start is given at most `WARM_MAX_ITERS` iterations), so a start can cost
+    time but never an answer.
     """
     import cvxopt
     from cvxopt import solvers
@@ -486,25 +661,39 @@ def _cvxopt(c, Gl, hl, Gs, hs, sizes, options, what):
         Gc = cvxopt.spmatrix(G.data.tolist(), G.row.tolist(), G.col.tolist(), G.shape)
     h = cvxopt.matrix(np.concatenate([hl, hs]))
     dims = {"l": int(len(hl)), "q": [], "s": [int(s) for s in sizes]}
+    cc = cvxopt.matrix(c)
     t0 = time.perf_counter()
-    try:
+    res, iters = None, 0
+    if start is not None:
+        begin = {"primalstart": {"x": cvxopt.matrix(start["x"]), "s": cvxopt.matrix(start["s"])},
+                 "dualstart": {"y": cvxopt.matrix(0.0, (0, 1)), "z": cvxopt.matrix(start["z"])}}
+        warm_opts = {**opts, "maxiters": min(int(opts.get("maxiters", 100)), WARM_MAX_ITERS)}
         try:
-            res = solvers.conelp(cvxopt.matrix(c), Gc, h, dims, kktsolver=kkt or "chol", options=opts)
+            res = solvers.conelp(cc, Gc, h, dims, kktsolver=kkt or "chol", options=warm_opts, **begin)
+            iters = res.get("iterations") or 0
+            if res["status"] not in ("optimal", "primal infeasible", "dual infeasible"):
+                res = None
         except (ArithmeticError, ValueError):
-            if kkt is not None:
-                raise
-            res = solvers.conelp(cvxopt.matrix(c), Gc, h, dims, kktsolver="ldl", options=opts)
-    except (ArithmeticError, ValueError) as e:
-        raise _fail("CVXOPT", what, f"{e}.") from e
+            res = None
+    if res is None:
+        try:
+            try:
+                res = solvers.conelp(cc, Gc, h, dims, kktsolver=kkt or "chol", options=opts)
+            except (ArithmeticError, ValueError):
+                if kkt is not None:
+                    raise
+                res = solvers.conelp(cc, Gc, h, dims, kktsolver="ldl", options=opts)
+        except (ArithmeticError, ValueError) as e:
+            raise _fail("CVXOPT", what, f"{e}.") from e
+        iters += res.get("iterations") or 0
     t = time.perf_counter() - t0
     st = res["status"]
-    iters = res.get("iterations")
     if st == "optimal":
-        return OPTIMAL, np.array(res["x"]).ravel(), t, iters
+        return OPTIMAL, np.array(res["x"]).ravel(), t, iters, np.array(res["z"]).ravel()
     if st == "primal infeasible":
-        return "infeasible", None, t, iters
+        return "infeasible", None, t, iters, None
     if st == "dual infeasible":
-        return "unbounded", None, t, iters
+        return "unbounded", None, t, iters, None
     # "unknown": stopped at the iteration limit or for lack of progress; cvxpy maps this to a
     # solver error.
     raise _fail("CVXOPT", what, f"status {st!r} after {iters} iterations.")
@@ -560,8 +749,8 @@ def _sdpa(c, Gl, hl, Gs, hs, sizes, options, what):
         raise _fail("SDPA", what, f"phase {info['phasevalue']!r}.")
     iters = _si.get("iteration")
     if st in SOLVED:
-        return st, np.asarray(x.toarray()).ravel(), t, iters
-    return st, None, t, iters
+        return st, np.asarray(x.toarray()).ravel(), t, iters, None
+    return st, None, t, iters, None
 
 
 def _via_cvxpy(name):
@@ -588,8 +777,8 @@ def _via_cvxpy(name):
         iters = None if st is None else st.num_iters
         status = str(prob.status)
         if status in SOLVED and x.value is not None:
-            return status, np.asarray(x.value).ravel(), float(t), iters
-        return status, None, float(t), iters
+            return status, np.asarray(x.value).ravel(), float(t), iters, None
+        return status, None, float(t), iters, None
     return solve
 
 

@@ -3,8 +3,8 @@
 At the optimum of LMI 1 / LMI 2 over many poses almost every pose's ``M̄_i ⪯ −εI`` is slack:
 the few poses that bind decide (Q, L, γ).  So the SDP is solved on a working set W of poses
 (started with a few well-spread ones, `spread_poses`), every pose is checked at the answer by
-the largest eigenvalue of its re-assembled M̄_i (one batched ``eigvalsh`` over the stacked
-(P, s, s) array, :func:`impedance_synth.design.hinf.lmi.max_eigs`), the ``ADD_PER_ROUND``
+whether its re-assembled ``M̄_i ⪯ −εI`` holds (one batched ``eigvalsh`` over the stacked Schur
+complements, :func:`impedance_synth.design.hinf.lmi.violated_eigs`), the ``ADD_PER_ROUND``
 poses violated most (``λ_max > −ε``) join W, and this repeats until no pose is violated
 (`generate`).  Then the answer satisfies every pose's LMI with the margin the full SDP imposes,
 and since the SDP on W is a relaxation of the full one (fewer constraints), an optimum on W
@@ -26,7 +26,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from impedance_synth.design.hinf.lmi import max_eigs
+from impedance_synth.design.hinf.lmi import max_eigs, violated_eigs
 
 __all__ = ["ADD_PER_ROUND", "BINDING_FACTOR", "INITIAL_POSES", "WHOLE_UP_TO", "Round", "WorkingSet", "binding_poses",
            "generate", "spread_poses"]
@@ -176,9 +176,9 @@ def generate(ws: WorkingSet, plants, solve_on: Callable, margin: float, sample_t
 
     ``solve_on`` takes the working set's pose indices (sorted) and returns ``(Q, L, γ)``, or None when that
     SDP gave no answer (then None is returned; infeasibility is the caller's to report or
-    raise).  After each answer every pose's ``λ_max(M̄_i)`` is computed and the violated poses
-    join the set (`WorkingSet.grow`); the answer on which no pose outside the set is violated
-    is returned.
+    raise).  After each answer every pose is checked (`violated_eigs`: ``λ_max(M̄_i)`` where
+    ``M̄_i ⪯ −εI`` fails) and the violated poses join the set (`WorkingSet.grow`); the answer on
+    which no pose outside the set is violated is returned.
     """
     while True:
         vals = solve_on(list(ws.active))
@@ -190,10 +190,13 @@ def generate(ws: WorkingSet, plants, solve_on: Callable, margin: float, sample_t
         if ws.complete:
             ws.report(float(g), None)
             return vals
-        lam = max_eigs(plants, g, Q, L, sample_time)
-        ws.report(float(g), float(np.max(lam)))
-        if not ws.grow(lam, margin):
-            return vals
+        lam = violated_eigs(plants, g, Q, L, margin, sample_time)
+        if ws.grow(lam, margin):
+            ws.report(float(g), float(np.max(lam)))
+            continue
+        if ws.progress is not None:  # every pose holds: the largest λ_max over all of them
+            ws.report(float(g), float(np.max(max_eigs(plants, g, Q, L, sample_time))))
+        return vals
 
 
 def binding_poses(lmi_max_eig: np.ndarray) -> list[int]:
