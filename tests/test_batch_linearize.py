@@ -1,5 +1,6 @@
 """Batched linearisation (opspace.batch) against the pose-by-pose `linearize` (Larby & Forni eq. (7))."""
 
+import importlib
 
 import numpy as np
 import pytest
@@ -103,3 +104,43 @@ def test_bad_inputs_are_named():
     h_x = build_map(pr.robot, [{"type": "frame_position", "frame": "ee", "axes": ["x"]}])
     with pytest.raises(SingularPoseError, match="not square"):
         linearize_batch(h_x, h_x, [[0.0, 1.0]], [1.0], [1.0])
+
+
+def test_poses_split_over_forked_workers_are_the_same_plants(monkeypatch):
+    """`linearize_poses` over a worker and this process: the loop's plants, number for number, and
+    the loop's error (naming the first singular pose) when a pose in the worker's half is singular."""
+    lin = importlib.import_module("impedance_synth.opspace.linearize")  # the module, not the function
+
+    spec, problem = _problem("larby_iiwa14_gamma10.yaml")
+    poses = list(_random_poses(problem.robot, 12, seed=4))
+    args = (problem.h_c, problem.h_d, poses, spec.disturbance.W1, spec.disturbance.W2)
+    serial = lin.linearize_poses(*args)
+    calls = []
+    real = lin.map_forked
+    monkeypatch.setattr(lin, "map_forked", lambda *a, **k: calls.append(a[1]) or real(*a, **k))
+    monkeypatch.setattr(lin, "WORKERS", 2)
+    monkeypatch.setattr(lin, "FORK_MIN_POSES", 4)
+    forked = lin.linearize_poses(*args)
+    assert calls == [[(0, 6), (6, 12)]]  # the forked path ran, in two halves
+    assert len(forked) == len(serial)
+    for a, b in zip(forked, serial):
+        for f in FIELDS + ("A", "q"):
+            np.testing.assert_array_equal(getattr(a, f), getattr(b, f))
+        assert a.cond_Jc == b.cond_Jc
+    # a limit that the first half (this process) meets and some pose of the second half (the worker) does not
+    conds = [p.cond_Jc for p in serial]
+    limit = max(conds[:6]) * 1.0001
+    first = next((i for i in range(6, 12) if conds[i] > limit), None)
+    if first is None:  # the draw put the worst pose in the first half: swap the halves
+        poses, conds = poses[6:] + poses[:6], conds[6:] + conds[:6]
+        args = (problem.h_c, problem.h_d, poses, spec.disturbance.W1, spec.disturbance.W2)
+        limit = max(conds[:6]) * 1.0001
+        first = next(i for i in range(6, 12) if conds[i] > limit)
+    errors = []
+    for fork_min in (10**6, 4):
+        monkeypatch.setattr(lin, "FORK_MIN_POSES", fork_min)
+        with pytest.raises(SingularPoseError) as e:
+            lin.linearize_poses(*args, max_condition=limit)
+        errors.append(e.value)
+    assert [err.pose_index for err in errors] == [first, first]
+    assert str(errors[0]) == str(errors[1]) and f"pose {first + 1} " in str(errors[1])

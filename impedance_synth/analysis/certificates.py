@@ -20,10 +20,7 @@ The report types are in :mod:`impedance_synth.analysis.reports` and importable f
 from __future__ import annotations
 
 import math
-import multiprocessing
-import os
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
@@ -37,6 +34,8 @@ from impedance_synth.analysis.reports import DesignReport, GainReport, LmiCertif
 from impedance_synth.analysis.sampled import discrete_hinf_norm, spectral_radius
 from impedance_synth.core.claims import Claim
 from impedance_synth.core.errors import DimensionError, InputError, InputTypeError
+from impedance_synth.core.forked import WORKERS as FORK_WORKERS
+from impedance_synth.core.forked import map_forked
 from impedance_synth.core.validate import as_matrix
 from impedance_synth.opspace.plant import LinearPlant
 
@@ -80,7 +79,7 @@ POSE_BLOCK = 256
 #: runs them in this process.  Workers are forked (where the platform forks; never from a
 #: daemonic process), so the plants are inherited, not sent; each block's results come back
 #: pickled.  The results do not depend on the number of workers.
-WORKERS = min(2, os.cpu_count() or 1)
+WORKERS = FORK_WORKERS
 #: Attributes :func:`verify_design` reads from a design (a :class:`~impedance_synth.design.hinf.HinfDesign`).
 DESIGN_ATTRIBUTES = ("gamma", "Q", "L", "K", "structure")
 
@@ -368,40 +367,17 @@ def _norms_block(plants, K, options) -> list[float]:
     return [hinf_norm(P, K) for P in plants]
 
 
-#: What forked workers of :func:`_map_blocks` inherit: (function, plants, K, options).
-_INHERITED: tuple | None = None
-
-
-def _run_inherited(bounds: tuple[int, int]) -> list:
-    fn, plants, K, options = _INHERITED
-    return fn(plants[bounds[0]:bounds[1]], K, options)
-
-
 def _map_blocks(fn, plants: list, K, workers: int | None, options: dict) -> list:
     """``fn(block, K, options)`` over blocks of :data:`POSE_BLOCK` plants, concatenated in order.
 
     In :data:`WORKERS` forked processes (or ``workers``) when there are two blocks or more and
-    the platform forks; otherwise in this process.  Memory: one block's frequency responses
-    per process at a time.
+    the platform forks (:func:`impedance_synth.core.forked.map_forked`); otherwise in this
+    process.  Memory: one block's frequency responses per process at
+    a time.
     """
-    global _INHERITED
     blocks = [(s, min(s + POSE_BLOCK, len(plants))) for s in range(0, len(plants), POSE_BLOCK)]
-    n_workers = min(WORKERS if workers is None else int(workers), len(blocks))
-    out: list = []
-    # a daemonic process (a Dask or multiprocessing worker) may not have children
-    if (n_workers < 2 or "fork" not in multiprocessing.get_all_start_methods()
-            or multiprocessing.current_process().daemon):
-        for start, stop in blocks:
-            out += fn(plants[start:stop], K, options)
-        return out
-    _INHERITED = (fn, plants, K, options)
-    try:
-        with ProcessPoolExecutor(max_workers=n_workers, mp_context=multiprocessing.get_context("fork")) as pool:
-            for part in pool.map(_run_inherited, blocks):
-                out += part
-    finally:
-        _INHERITED = None
-    return out
+    return map_forked(lambda start, stop: fn(plants[start:stop], K, options), blocks,
+                      WORKERS if workers is None else int(workers))
 
 
 def _respond_each(systems, omegas) -> list[np.ndarray | None]:

@@ -71,8 +71,8 @@ import scipy.linalg as sla
 
 from impedance_synth.analysis.realization import (PROBE_STRIDE, SCREEN_RTOL, ModalForm, SplitRealization,
                                                   frequency_response_grid, frequency_response_many, max_norm2,
-                                                  modal_response, peak_candidates, pole_moduli, row_col_sums,
-                                                  split_realization)
+                                                  modal_response, norm2, norms2, peak_candidates, pole_moduli,
+                                                  row_col_sums, split_realization)
 from impedance_synth.core.claims import Claim
 
 __all__ = [
@@ -183,13 +183,13 @@ def _residues(sp: SplitRealization) -> tuple[np.ndarray, float, bool]:
         done[idx] = True
         R = sp.C_L @ V[:, idx] @ W[idx, :] @ sp.B_L
         groups.append((lam[i], R))
-        res_scale = max(res_scale, float(np.linalg.norm(R, 2)))
+        res_scale = max(res_scale, norm2(R))
     for li, R in groups:
         if li.imag < -tol:
             continue  # the conjugate's residue is the conjugate
         omegas.append(abs(li.imag))
         Hm = 0.5 * (R + R.conj().T)
-        asym = float(np.linalg.norm(R - R.conj().T, 2))
+        asym = norm2(R - R.conj().T)
         e = float(np.linalg.eigvalsh(Hm)[0])
         if asym > 1e-6 * max(res_scale, 1e-300):
             e = min(e, -asym)  # a non-Hermitian residue is not PR
@@ -393,7 +393,7 @@ def frequency_verdicts_screened(sps, grids, modal, *, rtol: float = PR_RTOL, res
         if not (np.all(dev <= 0.5 * e) and np.all(np.abs(lam_x[known] - lam_p[known]) <= 0.5 * e)):
             full.append(i)  # the premise of the screen does not hold: no screen
             continue
-        peak = float(np.max(np.linalg.norm(G[np.isin(probes, pc)], 2, axis=(1, 2))))
+        peak = float(np.max(norms2(G[np.isin(probes, pc)])))
         if cand is None:  # round-off: the modal minimum (LU's is within e/2 of it), no frequency
             out[i] = _outcome(sps[i], grids[i], float(np.min(lam_f)), None, peak, rtol)
             continue
@@ -608,7 +608,7 @@ def kyp_residual_many(A, B, C, Dsum, P, *, floor: float = 1.0) -> tuple[np.ndarr
                          np.concatenate([Bt @ P - C, -Dsum], axis=2)], axis=1)
 
     def norm2(X):
-        return np.linalg.norm(X, 2, axis=(1, 2)) if X.size else np.zeros(k)
+        return norms2(X) if X.size else np.zeros(k)
 
     nP = np.maximum(norm2(P), 1e-300) if P.size else np.full(k, 1e-300)
     data = np.maximum(nP * np.maximum(np.maximum(norm2(A), norm2(B)), floor) + norm2(C) + floor, 1e-300)

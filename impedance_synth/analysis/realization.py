@@ -336,7 +336,7 @@ def split_parts(sys) -> _SplitParts | SplitRealization:
         e = np.zeros((0, 0))
         return SplitRealization(e, np.zeros((0, m)), np.zeros((m, 0)), e, np.zeros((0, m)), np.zeros((m, 0)), D / scale,
                       scale, 0, np.zeros(0, complex), 0, np.zeros(0, complex), 1.0)
-    normA = float(np.linalg.norm(A, 2))
+    normA = norm2(A)
     lam = np.linalg.eigvals(A)
     axis = _on_axis(lam, normA)
     rhp = int(np.sum((lam.real > 0) & ~axis))
@@ -387,12 +387,13 @@ def finish_split(parts: _SplitParts, G_peak: np.ndarray | None, G_near: np.ndarr
         # the largest norm, without nan (the norms were maximised one by one from 0)
         finite = ~np.any(np.isnan(G_peak), axis=(1, 2))
         peak = max(max_norm2(G_peak[finite]), 0.0) if np.any(finite) else 0.0
-    near = np.linalg.norm(G_near, 2, axis=(1, 2)) if G_near.shape[0] else np.zeros(0)
+    near = norms2(G_near)
     typical = near[(near > 0) & np.isfinite(near)]
     full_c = float(np.exp(np.mean(np.log(typical)))) if typical.size else 0.0
     D = parts.D
-    scale = max(peak, full_c, float(np.linalg.norm(D, 2)), np.finfo(float).tiny)
-    rest = max(peak, float(np.linalg.norm(D, 2))) / scale
+    nD = norm2(D)
+    scale = max(peak, full_c, nD, np.finfo(float).tiny)
+    rest = max(peak, nD) / scale
     return SplitRealization(parts.A_L, parts.B_L, parts.C_L / scale, parts.A_S, parts.B_S, parts.C_S / scale, D / scale,
                             scale, parts.A.shape[0], parts.lam, parts.rhp, parts.lam[parts.axis], parts.wc, rest)
 
@@ -510,6 +511,21 @@ def row_col_sums(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return cols, rows
 
 
+def norm2(X: np.ndarray) -> float:
+    """``np.linalg.norm(X, 2)`` of one non-empty matrix: its largest singular value.
+
+    The same number (numpy's norm takes the largest of the same ``svd`` values) without the axis
+    handling around it, which costs about as much as the SVD of a 7×7 matrix; the checks of
+    many poses take thousands of these.
+    """
+    return float(np.linalg.svd(X, compute_uv=False)[0])
+
+
+def norms2(G: np.ndarray) -> np.ndarray:
+    """``np.linalg.norm(G, 2, axis=(1, 2))`` of a stack of matrices, shape (K, p, m) → (K,) (see `norm2`)."""
+    return np.linalg.svd(G, compute_uv=False)[:, 0] if G.shape[0] else np.zeros(0)
+
+
 def max_norm2(G: np.ndarray) -> float:
     """``max_k ‖G[k]‖₂`` of a stack of matrices, shape (K, p, m); nan if any entry is nan.
 
@@ -518,7 +534,7 @@ def max_norm2(G: np.ndarray) -> float:
     """
     if G.shape[0] == 0:
         raise ValueError("max_norm2 of an empty stack")
-    return float(np.max(np.linalg.norm(G[peak_candidates(G)], 2, axis=(1, 2))))
+    return float(np.max(norms2(G[peak_candidates(G)])))
 
 
 def peak_candidates(G: np.ndarray, slack: float = 0.0) -> np.ndarray:
@@ -551,7 +567,7 @@ def peak_candidates(G: np.ndarray, slack: float = 0.0) -> np.ndarray:
     cols2, rows2 = row_col_sums(A2)
     line = np.maximum(np.max(cols2, axis=1), np.max(rows2, axis=1))
     i0 = int(np.argmax(line))
-    lower = (1.0 - 1e-9) * max(float(np.sqrt(line[i0])), float(np.linalg.norm(G[i0], 2))) - 2.0 * slack
+    lower = (1.0 - 1e-9) * max(float(np.sqrt(line[i0])), norm2(G[i0])) - 2.0 * slack
     # The 1-∞ bound only where the Frobenius one leaves a chance (it is at most F): the same set,
     # for the square roots of a few matrices instead of all.  i0 is among them (its upper bound is
     # at least ‖G[i0]‖₂ ≥ lower), so the largest upper bound below is also the largest of all.
@@ -688,5 +704,5 @@ def screened_peaks(systems, omegas, modal, *, respond=None, stride: int = PROBE_
         if G is None or not np.all(np.isfinite(G)):
             continue
         if np.all(np.sqrt(np.sum(np.abs(G - Gf[probes]) ** 2, axis=(1, 2))) <= 0.5 * e):
-            out[i] = max(float(np.max(np.linalg.norm(G[np.isin(probes, pc)], 2, axis=(1, 2)))), 0.0)
+            out[i] = max(float(np.max(norms2(G[np.isin(probes, pc)]))), 0.0)
     return out

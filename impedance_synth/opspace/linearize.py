@@ -16,12 +16,19 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from impedance_synth.core.errors import DimensionError, SingularPoseError
+from impedance_synth.core.forked import WORKERS, map_forked
 from impedance_synth.core.validate import as_matrix
 from impedance_synth.opspace.plant import LinearPlant
-from impedance_synth.core.errors import DimensionError, SingularPoseError
 from impedance_synth.opspace.maps import TaskMap
 
-__all__ = ["OpSpacePlant", "linearize", "linearize_poses", "weight_matrix", "DEFAULT_MAX_CONDITION"]
+__all__ = ["DEFAULT_MAX_CONDITION", "FORK_MIN_POSES", "OpSpacePlant", "linearize", "linearize_poses", "weight_matrix"]
+
+#: Poses from which `linearize_poses` runs in forked workers.  Measured on the iiwa 14 (10⁴ poses:
+#: 2.4–2.7 s in one process, 0.24 ms a pose; the plants of 10⁴ poses pickle to 65 MB in 0.46 s and
+#: load in 0.21 s, which the workers' results pay); below this the forks and the pickles cost
+#: more than they save.
+FORK_MIN_POSES = 2000
 
 #: Largest 2-norm condition number of J_c(q*) accepted before a pose is called singular.
 #: Beyond it Λ = J_c⁻ᵀ M J_c⁻¹ is dominated by round-off in the inverse.
@@ -158,9 +165,24 @@ def linearize(
 
 def linearize_poses(h_c: TaskMap, h_d: TaskMap, poses: Sequence, W1, W2, *, labels=None,
                     max_condition: float = DEFAULT_MAX_CONDITION) -> list[OpSpacePlant]:
-    """`linearize` at every pose of ``poses``; errors name the pose (1-based)."""
+    """`linearize` at every pose of ``poses``; errors name the pose (1-based).
+
+    From `FORK_MIN_POSES` poses on, the poses are split between this process and forked workers
+    (:func:`impedance_synth.core.forked.map_forked`), which inherit the robot model; the plants
+    are the same numbers either way.  If a worker fails, the poses are linearised again here, so
+    that the error raised is the loop's own (the first failing pose).
+    """
     labels = labels or [""] * len(poses)
-    return [
-        linearize(h_c, h_d, q, W1, W2, label=labels[i], pose_index=i, max_condition=max_condition)
-        for i, q in enumerate(poses)
-    ]
+
+    def run(start: int, stop: int) -> list[OpSpacePlant]:
+        return [linearize(h_c, h_d, poses[i], W1, W2, label=labels[i], pose_index=i, max_condition=max_condition)
+                for i in range(start, stop)]
+
+    P = len(poses)
+    if P < FORK_MIN_POSES or WORKERS < 2:
+        return run(0, P)
+    step = -(-P // WORKERS)
+    try:
+        return map_forked(run, [(s, min(s + step, P)) for s in range(0, P, step)], WORKERS, here=True)
+    except Exception:
+        return run(0, P)
