@@ -714,7 +714,9 @@ PROFILE_PARTS = (
     ("impedance_synth/design/hinf/sdp.py", "violation", "constraint check of each answer"),
     ("impedance_synth/design/hinf/sdp.py", "_cvxopt", "CVXOPT conelp"),
     ("impedance_synth/design/hinf/sdp.py", "_sdpa", "SDPA"),
-    ("impedance_synth/design/hinf/lmi.py", "max_eigs", "batched λ_max(M̄_i) of every pose (rounds, design)"),
+    ("impedance_synth/design/hinf/sdp.py", "warm_start", "starting points from the last answer"),
+    ("impedance_synth/design/hinf/lmi.py", "violated_eigs", "round checks (batched Schur complements)"),
+    ("impedance_synth/design/hinf/lmi.py", "max_eigs", "batched λ_max(M̄_i) of every pose (last round, design)"),
     ("impedance_synth/design/hinf/lmi.py", "certified_robustly", "round-off-robust certification test"),
     ("impedance_synth/design/hinf/certificate.py", "make_design", "design from the certificate"),
 )

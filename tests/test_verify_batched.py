@@ -47,8 +47,8 @@ def assert_same_minimum(a, b):
     if a.omega_at_min is None:
         assert abs(a.freq_min_eig) <= a.delta and abs(b.freq_min_eig) <= b.delta
         assert abs(a.freq_min_eig - b.freq_min_eig) <= MODAL_MIN_RTOL * max(a.freq_scale, b.freq_scale)
-    else:
-        assert (a.freq_min_eig, a.omega_at_min) == (b.freq_min_eig, b.omega_at_min)
+    else:  # nan (no minimum: an unstable loop) equals nan; results from a worker are other objects
+        np.testing.assert_array_equal([a.freq_min_eig, a.omega_at_min], [b.freq_min_eig, b.omega_at_min])
 
 
 def assert_same(batched, per_pose):

@@ -224,11 +224,13 @@ def test_screened_peaks_equal_max_norm2_of_lu():
     assert sum(pk is not None for pk in got) >= len(systems) - 1  # only the defective one without
 
 
-def test_workers_do_not_change_the_checks(monkeypatch):
-    plants = two_link_plants() * 4
+@pytest.mark.parametrize("block", [5, 256])  # blocks of 5 in two workers; two halves, one here (SPLIT_MIN)
+def test_workers_do_not_change_the_checks(monkeypatch, block):
+    plants = two_link_plants() * 6
+    assert certificates.SPLIT_MIN <= len(plants) <= 2 * 256
     k, b = PAPER_GAINS[10.0]
     K = np.hstack([np.diag(k), np.diag(b)])
-    monkeypatch.setattr(certificates, "POSE_BLOCK", 5)
+    monkeypatch.setattr(certificates, "POSE_BLOCK", block)
     one = positive_real_checks(plants, K, workers=1)
     two = positive_real_checks(plants, K, workers=2)
     key = [(c.passive, c.kyp_status, c.freq_min_eig, c.omega_at_min, c.freq_scale, c.delta) for c in one]

@@ -74,6 +74,11 @@ LMI_CHUNK = 2048
 #: Poses per block of :func:`positive_real_checks` (its memory: about 0.3 MB per pose of the
 #: 7-DoF problem, for the frequency responses of a block).
 POSE_BLOCK = 256
+#: From this many poses up to :data:`WORKERS` blocks, the poses are split into equal halves, one
+#: run here and one in a forked worker.  Measured (``verify_design`` of the iiwa, best of 5): 12
+#: poses 0.056 s in one process, 0.057 s split; 16: 0.070 / 0.063 s; 24: 0.105 / 0.088 s; 50:
+#: 0.22 / 0.16 s.
+SPLIT_MIN = 16
 #: Worker processes of the batched checks (:func:`positive_real_checks` and the H∞ norms of
 #: :func:`verify_design`) when they have at least two blocks of :data:`POSE_BLOCK` poses; 1
 #: runs them in this process.  Workers are forked (where the platform forks; never from a
@@ -371,13 +376,16 @@ def _map_blocks(fn, plants: list, K, workers: int | None, options: dict) -> list
     """``fn(block, K, options)`` over blocks of :data:`POSE_BLOCK` plants, concatenated in order.
 
     In :data:`WORKERS` forked processes (or ``workers``) when there are two blocks or more and
-    the platform forks (:func:`impedance_synth.core.forked.map_forked`); otherwise in this
+    the platform forks (:func:`impedance_synth.core.forked.map_forked`); from :data:`SPLIT_MIN`
+    poses to one block per worker, in equal parts, the first in this process; otherwise in this
     process.  Memory: one block's frequency responses per process at
     a time.
     """
-    blocks = [(s, min(s + POSE_BLOCK, len(plants))) for s in range(0, len(plants), POSE_BLOCK)]
-    return map_forked(lambda start, stop: fn(plants[start:stop], K, options), blocks,
-                      WORKERS if workers is None else int(workers))
+    P, n_workers = len(plants), WORKERS if workers is None else int(workers)
+    here = SPLIT_MIN <= P <= POSE_BLOCK * n_workers
+    size = -(-P // max(n_workers, 1)) if here else POSE_BLOCK
+    blocks = [(s, min(s + size, P)) for s in range(0, P, size)]
+    return map_forked(lambda start, stop: fn(plants[start:stop], K, options), blocks, n_workers, here=here)
 
 
 def _respond_each(systems, omegas) -> list[np.ndarray | None]:
