@@ -30,6 +30,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from impedance_synth.core.errors import InputError, SpecError
 from impedance_synth.core.expr import ExpressionError, evaluate
+from impedance_synth.core.jsonio import load_yaml
 
 __all__ = ["HinfSpec", "RobotSpec", "StrictModel", "Num", "load_spec", "parse_spec", "spec_error_from_validation", "validate_spec",
            "read_yaml"]
@@ -375,7 +376,7 @@ def read_yaml(path: str | Path, what: str = "spec") -> tuple[Any, Path]:
     except OSError as e:
         raise SpecError(f"cannot read {what} {str(path)!r}: {e.strerror}") from None
     try:
-        data = yaml.safe_load(text)
+        data = load_yaml(text)
     except yaml.YAMLError as e:
         raise SpecError(f"{path.name}: not valid YAML: {e}") from None
     return data, path.resolve().parent

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from impedance_synth.core.errors import SpecError
+from impedance_synth.core.jsonio import load_yaml
 
 __all__ = ["Region", "parse_region", "sample_region", "reach"]
 
@@ -209,7 +210,7 @@ def parse_region(region: str | Path | dict | None, robot, q_ref, *, default_fram
         import yaml
 
         try:
-            region = yaml.safe_load(path.read_text())
+            region = load_yaml(path.read_text())
         except yaml.YAMLError as e:
             raise SpecError(f"region: {path.name} is not valid YAML: {e}") from None
         if not isinstance(region, dict):
