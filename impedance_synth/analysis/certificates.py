@@ -80,8 +80,8 @@ POSE_BLOCK = 256
 #: 0.22 / 0.16 s.
 SPLIT_MIN = 16
 #: Worker processes of the batched checks (:func:`positive_real_checks` and the H∞ norms of
-#: :func:`verify_design`) when they have at least two blocks of :data:`POSE_BLOCK` poses; 1
-#: runs them in this process.  Workers are forked (where the platform forks; never from a
+#: :func:`verify_design`) when they have at least two blocks of :data:`POSE_BLOCK` poses (or
+#: :data:`SPLIT_MIN` poses, see there); 1 runs them in this process.  Workers are forked (where the platform forks; never from a
 #: daemonic process), so the plants are inherited, not sent; each block's results come back
 #: pickled.  The results do not depend on the number of workers.
 WORKERS = FORK_WORKERS
@@ -378,8 +378,7 @@ def _map_blocks(fn, plants: list, K, workers: int | None, options: dict) -> list
     In :data:`WORKERS` forked processes (or ``workers``) when there are two blocks or more and
     the platform forks (:func:`impedance_synth.core.forked.map_forked`); from :data:`SPLIT_MIN`
     poses to one block per worker, in equal parts, the first in this process; otherwise in this
-    process.  Memory: one block's frequency responses per process at
-    a time.
+    process.  Memory: one block's frequency responses per process at a time.
     """
     P, n_workers = len(plants), WORKERS if workers is None else int(workers)
     here = SPLIT_MIN <= P <= POSE_BLOCK * n_workers

@@ -24,10 +24,10 @@ from impedance_synth.opspace.maps import TaskMap
 
 __all__ = ["DEFAULT_MAX_CONDITION", "FORK_MIN_POSES", "OpSpacePlant", "linearize", "linearize_poses", "weight_matrix"]
 
-#: Poses from which `linearize_poses` runs in forked workers.  Measured on the iiwa 14 (10⁴ poses:
-#: 2.4–2.7 s in one process, 0.24 ms a pose; the plants of 10⁴ poses pickle to 65 MB in 0.46 s and
-#: load in 0.21 s, which the workers' results pay); below this the forks and the pickles cost
-#: more than they save.
+#: Poses from which `linearize_poses` splits the poses between this process and a forked worker.
+#: Measured on the iiwa 14 at 10⁴ poses: 2.1–2.3 s in one process (0.2 ms a pose), 1.75 s split
+#: (the worker's plants pickle to 33 MB, about 0.25 s to send and 0.1 s to load); below this the
+#: fork and the pickles cost more than they save.
 FORK_MIN_POSES = 2000
 
 #: Largest 2-norm condition number of J_c(q*) accepted before a pose is called singular.

@@ -437,7 +437,8 @@ class LmiProgram:
 #: Whether a new `LmiProgram` starts each scaled CVXOPT solve from its last answer (`warm_start`).
 #: Measured on the iiwa problem (min γ under k ≤ 2000, b ≤ 20000, one run each): at 50 poses the
 #: last two rounds take 21 and 16 iterations instead of 25 and 24 (synthesis 0.55 s instead of
-#: 0.66 s), at 500 poses 33 and 13 instead of 32 and 25 (0.70 s instead of 0.83 s).
+#: 0.66 s), on the first 500 poses of ``benchmarks/bench_verify.py`` 33 and 13 instead of 32 and 25
+#: (0.70 s instead of 0.83 s).
 WARM_START = True
 
 #: Distance from the cone's boundary of a warm start, in the scaled coordinates (`warm_start`).
