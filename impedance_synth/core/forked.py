@@ -47,8 +47,8 @@ def map_forked(fn: Callable[[int, int], list], blocks: Sequence[tuple[int, int]]
     blocks run in this process.
 
     BLAS keeps its default threads in the workers: one thread per worker measured no faster
-    (``verify_design`` at 3000 iiwa poses, two workers: 2.43–2.61 ms a pose with the defaults,
-    2.41–2.72 with one thread, over four runs each way).
+    (``verify_design`` at 3000 iiwa poses, two workers: 2.43–2.63 ms a pose with the defaults,
+    2.41–2.72 with one thread, eight timings each way).
     """
     global _INHERITED
     n_workers = min(int(workers), len(blocks))
