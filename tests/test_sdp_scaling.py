@@ -215,9 +215,6 @@ def test_gamma_bisection_fallback_builds_each_pose_once(monkeypatch):
 # Warm starts
 # ------------------------------------------------------------------------------------------
 
-STATIONARITY_RTOL = 1e-5  # Glᵀ z_l + Gsᵀ z_s + c = 0 at a CVXOPT optimum (its dual residual, ~1e-7, times ‖x̃‖)
-
-
 def _min_gamma_program(plants, n):
     prog = LmiProgram(plants, "diagonal", Bounds.resolve(GainLimits(k_max=500.0, b_max=100.0), n), 1e-6)
     with warnings.catch_warnings():
@@ -227,26 +224,6 @@ def _min_gamma_program(plants, n):
     return prog
 
 
-def test_kept_duals_are_the_physical_programmes():
-    # The duals kept from a scaled solve, mapped back to physical units, satisfy the physical
-    # programme's stationarity Glᵀ z_l + Gsᵀ z_s + c = 0 (CVXOPT's dual of min cᵀx s.t.
-    # G x + s = h, s ⪰ 0): an independent check of the mapping.
-    plants = random_plants(4, 3, 3, seed=5)
-    prog = _min_gamma_program(plants, 4)
-    c, Gl, hl, Gs, hs, sizes, keep = prog.data(range(3))
-    duals = prog._duals
-    zs = np.concatenate([duals[("fixed", j)] for j in range(len(prog._fixed[1]))]
-                        + [duals[("pose", i)] for i in range(3)])
-    res = Gl.T @ duals["lin"] + Gs.T @ zs + c
-    assert np.linalg.norm(res) <= STATIONARITY_RTOL * max(np.linalg.norm(Gl.T @ duals["lin"]), 1.0)
-    assert np.all(duals["lin"] >= -1e-9)
-    off = 0
-    for s in sizes:
-        Z = zs[off:off + s * s].reshape(s, s)
-        assert np.linalg.eigvalsh(0.5 * (Z + Z.T))[0] >= -1e-9 * np.max(np.abs(Z))  # in the PSD cone
-        off += s * s
-
-
 def test_warm_start_is_interior_and_the_answer():
     plants = random_plants(4, 3, 6, seed=5)
     prog = _min_gamma_program(plants[:3], 4)
@@ -254,23 +231,26 @@ def test_warm_start_is_interior_and_the_answer():
     x = prog.reference
     c, Gl, hl, Gs, hs, sizes, keep = prog.data(range(6))
     d, r, w = scaling(Gl, hl, Gs, hs, sizes, x[keep], prog.groups[keep])
-    keys = prog._block_keys(range(6), None, len(hl))
-    st = warm_start(Gl, hl, Gs, hs, sizes, x[keep], (d, r, w, 1.0), keys, prog._duals)
+    st = warm_start(Gl, hl, Gs, hs, sizes, x[keep], (d, r, w))
     assert np.allclose(st["x"] * d, x[keep], rtol=1e-14)
     nl = len(hl)
-    assert np.all(st["s"][:nl] >= sdp.WARM_SHIFT) and np.all(st["z"][:nl] >= sdp.WARM_SHIFT)
+    assert np.all(st["s"][:nl] >= sdp.WARM_SHIFT)
     off = nl
-    for k, s in enumerate(sizes):
-        for v in (st["s"], st["z"]):
-            F = v[off:off + s * s].reshape(s, s)
-            assert np.array_equal(F, F.T)
-            assert np.linalg.eigvalsh(F)[0] == pytest.approx(sdp.WARM_SHIFT, rel=1e-6, abs=1e-12) or \
-                np.linalg.eigvalsh(F)[0] > sdp.WARM_SHIFT
+    for s in sizes:
+        F = st["s"][off:off + s * s].reshape(s, s)
+        assert np.array_equal(F, F.T)
+        assert np.linalg.eigvalsh(F)[0] >= sdp.WARM_SHIFT * (1 - 1e-6)
         off += s * s
-    # a pose new to the set gets WARM_SHIFT·I as its dual; one solved before keeps its own
-    new = sizes[-1]
-    Z = st["z"][-new * new:].reshape(new, new)
-    assert np.allclose(Z, sdp.WARM_SHIFT * np.eye(new))
+    # a block already inside its cone at x is moved by WARM_SHIFT·I, a violated one (a new pose) by more
+    off = nl
+    for s in sizes:
+        Fx = (w * (hs - Gs @ x[keep]))[off - nl:off - nl + s * s].reshape(s, s)
+        Fx = 0.5 * (Fx + Fx.T)
+        shift = sdp.WARM_SHIFT + max(-float(np.linalg.eigvalsh(Fx)[0]), 0.0)
+        np.testing.assert_allclose(st["s"][off:off + s * s], (Fx + shift * np.eye(s)).ravel(), rtol=1e-9,
+                                   atol=1e-12 * max(1.0, float(np.max(np.abs(Fx)))))
+        off += s * s
+    assert min(np.linalg.eigvalsh((w * (hs - Gs @ x[keep]))[-sizes[-1] ** 2:].reshape(sizes[-1], sizes[-1]))) < 0
 
 
 def _iterations(monkeypatch):

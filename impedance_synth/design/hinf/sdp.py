@@ -33,13 +33,12 @@ units, and the certificate the independent checks re-assemble is unchanged in me
 Measured on the iiwa problem at 50 poses (γ minimised): CVXOPT needs 19–26 iterations per round
 instead of 45–50, and SDPA reports "infeasible" at fixed γ without the scaling.
 
-**Warm starts.**  A scaled CVXOPT solve after the first starts from the last answer
-(`warm_start`): its x, the slacks there moved into the interior of each cone, and the last
-duals of the rows and blocks that were solved before (kept in physical units, `_keep_duals`,
-and mapped into the new scaling), with ``WARM_SHIFT · I`` for a pose new to the working set.  A
-warm start that has not converged after `WARM_MAX_ITERS` iterations is dropped for CVXOPT's own
-starting point, so it changes the time of a solve, not whether it has an answer.  The other
-solvers start cold (SDPA's and cvxpy's interfaces take no starting point here).
+**Warm starts.**  A scaled CVXOPT solve after the first starts its primal iterate from the last
+answer (`warm_start`): its x, with the slacks there moved into the interior of each cone; the
+dual iterate is CVXOPT's own.  A warm start that has not converged after `WARM_MAX_ITERS`
+iterations is dropped for CVXOPT's own starting point, so it changes the time of a solve, not
+whether it has an answer.  The other solvers start cold (SDPA's and cvxpy's interfaces take no
+starting point here).
 """
 
 from __future__ import annotations
@@ -195,8 +194,6 @@ class LmiProgram:
         self.reference: np.ndarray | None = None
         self.warm = WARM_START
         self.warm_starts = 0
-        # the duals of the last answer, physical (see `_keep_duals`)
-        self._duals: dict | None = None
         self._pose: dict[int, tuple[sp.csr_matrix, np.ndarray, int]] = {}
         n = self.plants[0].n
         self.n = n
@@ -373,22 +370,19 @@ class LmiProgram:
         Gs_s = sp.diags(w) @ Gs @ sp.diags(d)
         hs_s = hs * w
         c_s = c * d
-        c_norm = 1.0
         if scaled and np.any(c_s):
             # ‖c‖ = 1: the solvers measure the dual residual and the gap against max(1, ‖c‖).
-            c_norm = float(np.linalg.norm(c_s))
-            c_s = c_s / c_norm
-        keys = self._block_keys(active, gamma, len(hl))
+            c_s = c_s / np.linalg.norm(c_s)
         start = None
         if scaled and solver == "CVXOPT" and self.warm and self.reference is not None:
-            start = warm_start(Gl, hl, Gs, hs, sizes, x_ref[keep], (d, r, w, c_norm), keys, self._duals)
+            start = warm_start(Gl, hl, Gs, hs, sizes, x_ref[keep], (d, r, w))
         setup = time.perf_counter() - t0 - presolve
         args = (c_s, Gl_s, hl_s, Gs_s.tocsc(), hs_s, sizes, options, what)
         if start is not None:
             self.warm_starts += 1
-            status, xs, solve_time, iters, zs = _cvxopt(*args, start=start)
+            status, xs, solve_time, iters = _cvxopt(*args, start=start)
         else:
-            status, xs, solve_time, iters, zs = _SOLVE[solver](*args)
+            status, xs, solve_time, iters = _SOLVE[solver](*args)
         solve_time += presolve
         if xs is None:
             return Outcome(status, None, None, None, solve_time, setup, iters)
@@ -396,8 +390,6 @@ class LmiProgram:
         if worst > VIOLATION_TOL:
             raise _fail(solver, what, f"status {status!r}, but the point returned violates its constraints by "
                         f"{worst:.2g} (relative).")
-        if scaled:
-            self._duals = None if zs is None else _keep_duals(zs, (r, w, c_norm), sizes, keys)
         x = np.zeros(self.n_vars)
         x[keep] = d * xs
         if gamma is not None:
@@ -405,11 +397,6 @@ class LmiProgram:
         self.reference = x
         Q, L, g = self.values(x)
         return Outcome(status, Q, L, g, solve_time, setup, iters)
-
-    def _block_keys(self, active, gamma, n_lin: int) -> tuple:
-        """Names of the linear rows (as one) and of each PSD block of a solve, for `warm_start`."""
-        n_fixed = len(self._fixed[1])
-        return ((n_lin, gamma is None), [("fixed", j) for j in range(n_fixed)] + [("pose", int(i)) for i in active])
 
     def reference_point(self, gamma: float | None, active, lmi_margin: float, scale: float | None = None) -> np.ndarray:
         """The point whose size the scaling takes: the last answer, else a coarse one.
@@ -435,35 +422,34 @@ class LmiProgram:
 
 
 #: Whether a new `LmiProgram` starts each scaled CVXOPT solve from its last answer (`warm_start`).
-#: Measured on the iiwa problem (min γ under k ≤ 2000, b ≤ 20000, one run each): at 50 poses the
-#: last two rounds take 21 and 16 iterations instead of 25 and 24 (synthesis 0.55 s instead of
-#: 0.66 s), on the first 500 poses of ``benchmarks/bench_verify.py`` 33 and 13 instead of 32 and 25
-#: (0.70 s instead of 0.83 s).
+#: Measured on the iiwa problem (min γ under k ≤ 2000, b ≤ 20000, two runs each way, the same
+#: numbers in both): at 50 poses the last two rounds take 18 and 16 iterations instead of 25 and
+#: 23 (synthesis 0.50 s instead of 0.63–0.65 s), on the first 500 poses of
+#: ``benchmarks/bench_verify.py`` 25 and 16 instead of 32 and 26 (0.65 s instead of 0.76–0.80 s).
 WARM_START = True
 
 #: Distance from the cone's boundary of a warm start, in the scaled coordinates (`warm_start`).
-#: Measured on the 50-pose iiwa problem (the 9-pose SDP warm-started from an answer on 6 of its
-#: poses): 15–19 iterations at 1e-3 against 24 from CVXOPT's own starting point.
-WARM_SHIFT = 1e-3
+#: Measured (the iiwa at 50, 500 and 10⁴ poses, the Panda at 200 and four random 4-DoF plants, min
+#: γ): 758 CVXOPT iterations in all at 1e-2 and 764 at 1e-3, against 838 cold.
+WARM_SHIFT = 1e-2
 
 
 #: Iterations a warm-started CVXOPT solve may take before it is given up for a cold one.  Cold
-#: solves of the iiwa problem take 20–55; where the scaled programme stalls (10⁴ poses, 12 in the
-#: working set) a warm start ran 102 iterations to "unknown" before the cold solve did the same.
+#: solves of the iiwa and the Panda problems take 20–60.
 WARM_MAX_ITERS = 50
 
 
-def warm_start(Gl, hl, Gs, hs, sizes, x, factors, keys, duals) -> dict:
-    """A starting point of CVXOPT ``conelp`` for the scaled programme, from an answer x.
+def warm_start(Gl, hl, Gs, hs, sizes, x, factors) -> dict:
+    """A primal starting point of CVXOPT ``conelp`` for the scaled programme, from an answer x.
 
-    The primal point is x itself: the slacks ``s = h − G x`` of the scaled rows and blocks,
-    each block moved into the interior of its cone by a multiple of I (``WARM_SHIFT`` beyond its
+    The point is x itself with the slacks ``s = h − G x`` of the scaled rows and blocks, each
+    block moved into the interior of its cone by a multiple of I (``WARM_SHIFT`` beyond its
     smallest eigenvalue; a pose new to the working set is violated at x), each linear row to at
-    least ``WARM_SHIFT``.  The dual point is the last answer's duals where the same rows and
-    blocks were solved before (``duals``, from `_keep_duals`, mapped into this scaling), moved
-    into the interior the same way, and ``WARM_SHIFT · I`` for new blocks.  Interior-point
-    methods are sensitive to how central a warm start is; the shift keeps it away from the
-    boundary, where the last answer lies.
+    least ``WARM_SHIFT``.  Interior-point methods are sensitive to how central a start is; the
+    shift keeps it off the boundary, where the last answer lies.  The dual iterate is left to
+    CVXOPT: starting it from the last duals as well was measured slower (824 iterations on the
+    problems of `WARM_SHIFT`; on the Panda a warm start ran 50 iterations to "unknown" before the
+    cold solve took 58).
 
     Parameters
     ----------
@@ -471,34 +457,25 @@ def warm_start(Gl, hl, Gs, hs, sizes, x, factors, keys, duals) -> dict:
         The physical programme (before scaling), as in `scaling`.
     x : ndarray
         The answer, physical.
-    factors : (d, r, w, c_norm)
-        This solve's scale factors (`scaling`) and the norm the objective was divided by.
-    keys, duals
-        `LmiProgram._block_keys` of this solve, and the physical duals of the last one (or None).
+    factors : (d, r, w)
+        This solve's scale factors (`scaling`).
 
     Returns
     -------
     dict
-        ``{"x", "s", "z"}``: the scaled x̃ = x / d, the slack and the dual (CVXOPT's order: the
-        linear rows, then each block's s² entries, column-major).
+        ``{"x", "s"}``: the scaled x̃ = x / d and the slack (CVXOPT's order: the linear rows,
+        then each block's s² entries, column-major).
     """
-    d, r, w, c_norm = factors
+    d, r, w = factors
     x = np.asarray(x, dtype=float)
-    lin_key, block_keys = keys
     sl = r * (hl - Gl @ x)
     ss = w * (hs - Gs @ x)
-    old = {} if duals is None else duals
-    zl_old = old.get("lin") if old.get("lin_key") == lin_key else None
-    zl = np.full(len(hl), WARM_SHIFT) if zl_old is None else np.maximum(zl_old / (c_norm * r), 0.0) + WARM_SHIFT
-    zs = np.empty_like(ss)
     off = 0
-    for key, n in zip(block_keys, sizes):
+    for n in sizes:
         part = slice(off, off + n * n)
         ss[part] = _interior(ss[part], n)
-        Z = old.get(key)
-        zs[part] = np.eye(n).ravel() * WARM_SHIFT if Z is None else _interior(Z / (c_norm * w[part]), n)
         off += n * n
-    return {"x": x / d, "s": np.concatenate([np.maximum(sl, 0.0) + WARM_SHIFT, ss]), "z": np.concatenate([zl, zs])}
+    return {"x": x / d, "s": np.concatenate([np.maximum(sl, 0.0) + WARM_SHIFT, ss])}
 
 
 def _interior(v: np.ndarray, n: int) -> np.ndarray:
@@ -507,24 +484,6 @@ def _interior(v: np.ndarray, n: int) -> np.ndarray:
     F = 0.5 * (F + F.T)
     t = WARM_SHIFT - min(float(np.linalg.eigvalsh(F)[0]), 0.0)
     return (F + t * np.eye(n)).ravel()
-
-
-def _keep_duals(z: np.ndarray, factors, sizes, keys) -> dict:
-    """The duals of a scaled solve in physical units, by row set and block (for `warm_start`).
-
-    With ``x = d ⊙ x̃``, rows multiplied by r, blocks by ``w = vec(v vᵀ)`` and the objective
-    divided by ``c_norm``, the physical duals are ``c_norm · r ⊙ z̃`` and ``c_norm · w ⊙ z̃``.
-    """
-    r, w, c_norm = factors
-    lin_key, block_keys = keys
-    nl = len(r)
-    out = {"lin_key": lin_key, "lin": c_norm * r * z[:nl]}
-    zb = c_norm * w * z[nl:]
-    off = 0
-    for key, n in zip(block_keys, sizes):
-        out[key] = zb[off:off + n * n]
-        off += n * n
-    return out
 
 
 #: A reference value more than this many times the median magnitude of its group (`tame_reference`)
@@ -618,8 +577,7 @@ def scaling(Gl, hl, Gs, hs, sizes, x_ref, groups=None, floor: float = 1e-6):
 
 # ------------------------------------------------------------------------------ solver interfaces
 # Each takes the scaled programme  min cᵀx  s.t.  hl − Gl x ≥ 0,  mat(hs − Gs x) ⪰ 0 (blocks of
-# ``sizes``, column-major) and returns (status, x or None, seconds in the solver, iterations,
-# the duals z of the rows and blocks in that order or None).
+# ``sizes``, column-major) and returns (status, x or None, seconds in the solver, iterations).
 
 
 def _fail(solver: str, what: str, detail: str) -> SolverFailedError:
@@ -640,8 +598,8 @@ def _cvxopt(c, Gl, hl, Gs, hs, sizes, options, what, start: dict | None = None):
     CVXOPT's Cholesky KKT solver sometimes stops with "singular KKT matrix" on LMI 1, whose
     constraint map is nearly rank-deficient (with one pose, ``L2 → L2 + Λ S`` with S skew leaves
     M̄ unchanged); when the caller did not choose a ``kktsolver`` the solve is repeated once
-    with the LDL one.  ``start`` (`warm_start`): the primal and dual starting point; a warm
-    start that ends without a status (an error, or "unknown") is repeated from CVXOPT's own
+    with the LDL one.  ``start`` (`warm_start`): the primal starting point; a warm start that
+    ends without a status (an error, or "unknown") is repeated from CVXOPT's own
     starting point (the start is given at most `WARM_MAX_ITERS` iterations), so a start can cost
     time but never an answer.
     """
@@ -666,8 +624,7 @@ def _cvxopt(c, Gl, hl, Gs, hs, sizes, options, what, start: dict | None = None):
     t0 = time.perf_counter()
     res, iters = None, 0
     if start is not None:
-        begin = {"primalstart": {"x": cvxopt.matrix(start["x"]), "s": cvxopt.matrix(start["s"])},
-                 "dualstart": {"y": cvxopt.matrix(0.0, (0, 1)), "z": cvxopt.matrix(start["z"])}}
+        begin = {"primalstart": {"x": cvxopt.matrix(start["x"]), "s": cvxopt.matrix(start["s"])}}
         warm_opts = {**opts, "maxiters": min(int(opts.get("maxiters", 100)), WARM_MAX_ITERS)}
         try:
             res = solvers.conelp(cc, Gc, h, dims, kktsolver=kkt or "chol", options=warm_opts, **begin)
@@ -690,11 +647,11 @@ def _cvxopt(c, Gl, hl, Gs, hs, sizes, options, what, start: dict | None = None):
     t = time.perf_counter() - t0
     st = res["status"]
     if st == "optimal":
-        return OPTIMAL, np.array(res["x"]).ravel(), t, iters, np.array(res["z"]).ravel()
+        return OPTIMAL, np.array(res["x"]).ravel(), t, iters
     if st == "primal infeasible":
-        return "infeasible", None, t, iters, None
+        return "infeasible", None, t, iters
     if st == "dual infeasible":
-        return "unbounded", None, t, iters, None
+        return "unbounded", None, t, iters
     # "unknown": stopped at the iteration limit or for lack of progress; cvxpy maps this to a
     # solver error.
     raise _fail("CVXOPT", what, f"status {st!r} after {iters} iterations.")
@@ -750,8 +707,8 @@ def _sdpa(c, Gl, hl, Gs, hs, sizes, options, what):
         raise _fail("SDPA", what, f"phase {info['phasevalue']!r}.")
     iters = _si.get("iteration")
     if st in SOLVED:
-        return st, np.asarray(x.toarray()).ravel(), t, iters, None
-    return st, None, t, iters, None
+        return st, np.asarray(x.toarray()).ravel(), t, iters
+    return st, None, t, iters
 
 
 def _via_cvxpy(name):
@@ -778,8 +735,8 @@ def _via_cvxpy(name):
         iters = None if st is None else st.num_iters
         status = str(prob.status)
         if status in SOLVED and x.value is not None:
-            return status, np.asarray(x.value).ravel(), float(t), iters, None
-        return status, None, float(t), iters, None
+            return status, np.asarray(x.value).ravel(), float(t), iters
+        return status, None, float(t), iters
     return solve
 
 
