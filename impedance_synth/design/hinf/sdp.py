@@ -448,8 +448,8 @@ def warm_start(Gl, hl, Gs, hs, sizes, x, factors) -> dict:
     least ``WARM_SHIFT``.  Interior-point methods are sensitive to how central a start is; the
     shift keeps it off the boundary, where the last answer lies.  The dual iterate is left to
     CVXOPT: starting it from the last duals as well was measured slower (824 iterations on the
-    problems of `WARM_SHIFT`; on the Panda a warm start ran 50 iterations to "unknown" before the
-    cold solve took 58).
+    problems of `WARM_SHIFT` at a shift of 1e-3, against 764 for the primal start alone; on the
+    Panda that start ran 50 iterations to "unknown" before the cold solve took 58).
 
     Parameters
     ----------
