@@ -76,8 +76,8 @@ LMI_CHUNK = 2048
 POSE_BLOCK = 256
 #: From this many poses up to :data:`WORKERS` blocks, the poses are split into equal halves, one
 #: run here and one in a forked worker.  Measured (``verify_design`` of the iiwa, best of 5): 12
-#: poses 0.056 s in one process, 0.057 s split; 16: 0.070 / 0.063 s; 24: 0.105 / 0.088 s; 50:
-#: 0.22 / 0.16 s.
+#: poses 0.056 s in one process, 0.057 s split; 16: 0.070 / 0.063 s; 24: 0.105 / 0.088 s; in a
+#: second run, 50: 0.33 / 0.23 s.
 SPLIT_MIN = 16
 #: Worker processes of the batched checks (:func:`positive_real_checks` and the H∞ norms of
 #: :func:`verify_design`) when they have at least two blocks of :data:`POSE_BLOCK` poses (or

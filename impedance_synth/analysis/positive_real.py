@@ -607,11 +607,11 @@ def kyp_residual_many(A, B, C, Dsum, P, *, floor: float = 1.0) -> tuple[np.ndarr
     Mk = np.concatenate([np.concatenate([At @ P + P @ A, P @ B - Ct], axis=2),
                          np.concatenate([Bt @ P - C, -Dsum], axis=2)], axis=1)
 
-    def norm2(X):
+    def each(X):  # 2-norm of each matrix of the stack
         return norms2(X) if X.size else np.zeros(k)
 
-    nP = np.maximum(norm2(P), 1e-300) if P.size else np.full(k, 1e-300)
-    data = np.maximum(nP * np.maximum(np.maximum(norm2(A), norm2(B)), floor) + norm2(C) + floor, 1e-300)
+    nP = np.maximum(each(P), 1e-300) if P.size else np.full(k, 1e-300)
+    data = np.maximum(nP * np.maximum(np.maximum(each(A), each(B)), floor) + each(C) + floor, 1e-300)
     max_eig = np.linalg.eigvalsh(0.5 * (Mk + np.swapaxes(Mk, 1, 2)))[:, -1] / data
     min_eig_P = np.linalg.eigvalsh(P)[:, 0] / nP if P.size else np.zeros(k)
     return max_eig, min_eig_P

@@ -16,7 +16,7 @@ import numpy as np
 from impedance_synth.core.errors import DimensionError, InputError, InputTypeError
 from impedance_synth.core.validate import as_matrix
 from impedance_synth.design.hinf.limits import ACTIVE_RTOL, Bounds, GainLimits, active_limits
-from impedance_synth.design.hinf.lmi import lmi_gammas, max_eigs
+from impedance_synth.design.hinf.lmi import lmi_gammas
 from impedance_synth.design.hinf.working_set import WorkingSet, binding_poses
 from impedance_synth.opspace.plant import LinearPlant
 
@@ -211,8 +211,8 @@ def make_design(plants, structure, obj, Q, L, g, g_req, status, solver, solve_ti
         k, b = np.diag(K[:, :n]).copy(), np.diag(K[:, n:]).copy()
     else:
         k = b = None
-    lam = max_eigs(plants, g, Q, L, sample_time)
     ws = WorkingSet(len(plants), list(range(len(plants)))) if working_set is None else working_set
+    lam = ws.max_eigs_at(plants, g, Q, L, sample_time)
     return HinfDesign(
         structure=structure,
         objective=obj,

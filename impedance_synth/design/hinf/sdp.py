@@ -175,8 +175,6 @@ class LmiProgram:
         The variables x of the last answer, the reference point of the next scaling.
     warm : bool
         Start each CVXOPT solve from the last answer (`warm_start`; default True).
-    warm_starts : int
-        Solves that were started from the last answer.
     """
 
     def __init__(self, plants, structure: str, bounds: Bounds, margin: float, *, compliant_ref=None,
@@ -193,7 +191,6 @@ class LmiProgram:
         self.poses_built = 0
         self.reference: np.ndarray | None = None
         self.warm = WARM_START
-        self.warm_starts = 0
         self._pose: dict[int, tuple[sp.csr_matrix, np.ndarray, int]] = {}
         n = self.plants[0].n
         self.n = n
@@ -379,7 +376,6 @@ class LmiProgram:
         setup = time.perf_counter() - t0 - presolve
         args = (c_s, Gl_s, hl_s, Gs_s.tocsc(), hs_s, sizes, options, what)
         if start is not None:
-            self.warm_starts += 1
             status, xs, solve_time, iters = _cvxopt(*args, start=start)
         else:
             status, xs, solve_time, iters = _SOLVE[solver](*args)

@@ -123,6 +123,9 @@ class WorkingSet:
         SDPs solved (rounds, re-solves against round-off, bisection steps).
     progress : callable, optional
         Called after every round with a `Round`: how far the search is (for a progress line).
+    checked : tuple or None
+        ``(Q, L, γ, λ)``: the last answer whose ``λ_max(M̄_i)`` `generate` computed at every pose
+        (for the progress line), reused by `max_eigs_at` instead of computing it again.
     """
 
     n_poses: int
@@ -130,6 +133,7 @@ class WorkingSet:
     rounds: int = 0
     solves: int = 0
     progress: Callable[[Round], None] | None = None
+    checked: tuple | None = None
 
     @classmethod
     def start(cls, plants, enabled: bool = True, progress: Callable[[Round], None] | None = None) -> WorkingSet:
@@ -163,6 +167,13 @@ class WorkingSet:
         self.active = sorted(self.active + [int(i) for i in worst])
         return True
 
+    def max_eigs_at(self, plants, gamma, Q, L, sample_time=None) -> np.ndarray:
+        """`max_eigs` of the answer (γ, Q, L): the one `generate` computed if it is that answer."""
+        c = self.checked
+        if c is not None and c[0] is Q and c[1] is L and c[2] == gamma:
+            return c[3]
+        return max_eigs(plants, gamma, Q, L, sample_time)
+
     def proof_text(self) -> str:
         """What an infeasible SDP on this set proves (empty when the set is every pose)."""
         if self.complete:
@@ -195,7 +206,8 @@ def generate(ws: WorkingSet, plants, solve_on: Callable, margin: float, sample_t
             ws.report(float(g), float(np.max(lam)))
             continue
         if ws.progress is not None:  # every pose holds: the largest λ_max over all of them
-            ws.report(float(g), float(np.max(max_eigs(plants, g, Q, L, sample_time))))
+            ws.checked = (Q, L, g, max_eigs(plants, g, Q, L, sample_time))
+            ws.report(float(g), float(np.max(ws.checked[3])))
         return vals
 
 
