@@ -49,3 +49,61 @@ def test_one_unit_of_the_last_digit_is_a_rounding_boundary_not_an_edit():
     assert compare_documents(_detail("ratio 0.316"), _detail("ratio 0.315")) == []
     assert compare_documents(_detail("ratio 0.316"), _detail("ratio 0.314")) != []
     assert compare_documents(_detail("418 frequencies"), _detail("419 frequencies")) != []
+
+
+# --------------------------------------------------------------------------- claims with values
+from impedance_synth.core.claims import Claim, Value, render  # noqa: E402
+
+
+def _claim_doc(err, tol=1e-6, *, detail=None, atol=1e-9):
+    c = Claim("residual", err <= tol, "max error {err:.3g} (≤ {tol:g}) at pose {i}",
+              values={"err": Value(err, atol=atol), "tol": tol, "i": 2}).to_dict()
+    if detail is not None:
+        c["detail"] = detail
+    return {"verification": {"claims": [c]}}
+
+
+def test_a_claim_is_rendered_from_its_values():
+    c = Claim("x", True, "k = {k:.3g} N/m, {n} poses, label {lab}, missing {m:.2g}",
+              values={"k": [1.0, 2.5e3], "n": 3, "lab": "q*", "m": None})
+    assert c.detail == "k = [1, 2.5e+03] N/m, 3 poses, label q*, missing —"
+    assert c.to_dict()["template"].startswith("k = {k:.3g}")
+    assert c.to_dict()["values"]["n"] == {"value": 3, "unit": "", "rtol": 1e-6, "atol": 0.0}
+    assert render(c.template, c.to_dict()["values"]) == c.detail
+
+
+def test_a_claim_template_takes_plain_names_only():
+    import pytest
+
+    with pytest.raises(ValueError, match="plain names only"):
+        render("{x.__class__}", {"x": 1.0})
+    with pytest.raises(KeyError):
+        render("{y}", {"x": 1.0})
+
+
+def test_round_off_of_a_claim_value_is_not_a_disagreement():
+    # a residual at round-off level, printed with other digits on another machine
+    assert compare_documents(_claim_doc(2.99e-14), _claim_doc(3.1e-15)) == []
+
+
+def test_an_edited_claim_is_caught_field_by_field():
+    good = _claim_doc(2.0e-7)
+    assert compare_documents(good, good) == []
+    edited_value = _claim_doc(2.0e-7)
+    edited_value["verification"]["claims"][0]["values"]["err"]["value"] = 3.0e-7
+    edited_value["verification"]["claims"][0]["detail"] = "max error 3e-07 (≤ 1e-06) at pose 2"
+    loosened = _claim_doc(2.0e-7, atol=1.0)
+    for doc, path in ((_claim_doc(2.0e-7, detail="max error 2e-07 (≤ 1e-06) at pose 3"), "detail"),
+                      (_claim_doc(2.0e-7, detail="max error 1e-07 (≤ 1e-06) at pose 2"), "detail"),
+                      (edited_value, "values.err.value"),
+                      (loosened, "values.err.atol")):
+        found = compare_documents(doc, good)
+        assert [m.path for m in found] == [f"verification.claims[1].{path}"], doc
+
+
+def test_an_index_or_count_of_a_claim_is_compared_exactly():
+    a = _claim_doc(2.0e-7)
+    b = _claim_doc(2.0e-7)
+    b["verification"]["claims"][0]["values"]["i"]["value"] = 3
+    b["verification"]["claims"][0]["detail"] = "max error 2e-07 (≤ 1e-06) at pose 3"
+    assert [m.path for m in compare_documents(b, a)] == ["verification.claims[1].values.i.value"]

@@ -24,6 +24,13 @@ Rules (:func:`compare_documents`)
   counts) must be equal, and other numbers must agree within ``rtol`` plus the precision
   they are printed with: one unit of the last digit of the coarser of the two (a value on a
   rounding boundary prints either way; an edit of more than one unit is caught).
+* A claim with values (a dict with ``template`` and ``values``, see
+  `impedance_synth.core.claims`) is compared by its values, never by its text: name,
+  ``holds``, ``required`` and template must be equal; each value must agree with the
+  recomputed one within the recomputed value's own ``rtol``/``atol`` (its stored unit and
+  tolerance must be the recomputed ones, so a file cannot loosen its own check); and the
+  stored ``detail`` must be the template rendered with the stored values.  The text rules
+  below remain for strings outside such claims (claims without values hold no number).
 * Why a text has an absolute floor.  A claim's detail prints residuals that are round-off by
   nature (``relative error 1.42e-15``, a finite-difference error of ``1.27e-11``, a minimum
   eigenvalue of ``-2.99e-14`` where the exact value is 0): another BLAS, thread count or CPU
@@ -43,6 +50,8 @@ import math
 import re
 from dataclasses import dataclass
 from typing import Any
+
+from impedance_synth.core.claims import render
 
 __all__ = ["Mismatch", "compare_documents", "RTOL", "TEXT_ATOL", "TEXT_ATOL_REL", "mismatch_text"]
 
@@ -205,6 +214,9 @@ def _compare(s, r, path, norm, rtol, atol, tolerances, skip, out) -> None:
     if norm in skip:
         return
     if isinstance(s, dict) and isinstance(r, dict):
+        if "template" in r and "values" in r:
+            _compare_claim(s, r, path, norm, skip, out)
+            return
         for key in list(s) + [k for k in r if k not in s]:  # document order
             child = f"{norm}.{key}" if norm else str(key)
             if child in skip:
@@ -234,6 +246,73 @@ def _compare(s, r, path, norm, rtol, atol, tolerances, skip, out) -> None:
         return
     if type(s) is not type(r) or s != r:
         out.append(Mismatch(path, s, r))
+
+
+_CLAIM_EXACT = ("name", "holds", "required", "template")
+_VALUE_KEYS = ("value", "unit", "rtol", "atol")
+
+
+def _compare_claim(s: dict, r: dict, path: str, norm: str, skip, out: list) -> None:
+    """A stored claim with values against its recomputation (module notes: claims).
+
+    Its name, verdict, ``required`` and template must be equal; each value agrees within the
+    recomputed value's own tolerance (and its unit and tolerance must be the recomputed ones);
+    the stored detail must be the recomputed template rendered with the *stored* values, so
+    no digit of text is ever compared and an edited detail is still caught.
+    """
+    for key in list(s) + [k for k in r if k not in s]:
+        if f"{norm}.{key}" in skip:
+            continue
+        if key not in r:
+            out.append(Mismatch(_child(path, key), s[key], None, "not recomputed"))
+        elif key not in s:
+            out.append(Mismatch(_child(path, key), None, r[key], "missing"))
+        elif key in _CLAIM_EXACT and (type(s[key]) is not type(r[key]) or s[key] != r[key]):
+            out.append(Mismatch(_child(path, key), s[key], r[key]))
+    sv, rv = s.get("values"), r["values"]
+    where = _child(path, "values")
+    if not isinstance(sv, dict):
+        out.append(Mismatch(where, sv, rv))
+        return
+    well_formed = True
+    for key in list(sv) + [k for k in rv if k not in sv]:
+        at = _child(where, key)
+        if key not in rv:
+            out.append(Mismatch(at, sv[key], None, "not recomputed"))
+            well_formed = False
+            continue
+        if key not in sv:
+            out.append(Mismatch(at, None, rv[key], "missing"))
+            well_formed = False
+            continue
+        a, b = sv[key], rv[key]
+        if not isinstance(a, dict) or set(a) != set(_VALUE_KEYS):
+            out.append(Mismatch(at, a, b))
+            well_formed = False
+            continue
+        for k in ("unit", "rtol", "atol"):
+            if type(a[k]) is not type(b[k]) or a[k] != b[k]:
+                out.append(Mismatch(_child(at, k), a[k], b[k]))
+        if not _value_close(a["value"], b["value"], float(b["rtol"]), float(b["atol"])):
+            out.append(Mismatch(_child(at, "value"), a["value"], b["value"]))
+    if "detail" in s and "detail" in r and well_formed:
+        try:
+            expected = render(r["template"], sv)
+        except (KeyError, ValueError, TypeError, IndexError):
+            expected = None
+        if s["detail"] != expected:
+            out.append(Mismatch(_child(path, "detail"), s["detail"], expected if expected is not None else r["detail"]))
+
+
+def _value_close(s: Any, r: Any, rtol: float, atol: float) -> bool:
+    """A claim's stored value against the recomputed one (`impedance_synth.core.claims.Value`)."""
+    if isinstance(r, list):
+        return isinstance(s, list) and len(s) == len(r) and all(_value_close(a, b, rtol, atol) for a, b in zip(s, r))
+    if isinstance(r, int) and not isinstance(r, bool):  # a count or an index
+        return type(s) is int and s == r
+    if _is_number(r) and _is_number(s) and not isinstance(s, int):
+        return _numbers_close(s, r, rtol, atol)
+    return type(s) is type(r) and s == r
 
 
 def mismatch_text(mismatches: list[Mismatch], limit: int = 5) -> str:
