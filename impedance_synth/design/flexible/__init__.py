@@ -44,7 +44,8 @@ Conventions
 * The law (11) needs τ_e and τ_a: a force/torque sensor at the port and joint torque sensors.
 """
 
-from impedance_synth.design.flexible.gains import FlexibleDesign, damping_of, gains_from_shaped, shaped_from_gains
+from impedance_synth.design.flexible.gains import (JOINT_UNITS, ROUND_OFF_REL, FlexibleDesign, damping_of,
+                                                  gains_from_shaped, joint_units, shaped_from_gains)
 from impedance_synth.design.flexible.port_hamiltonian import (LinearSystem, PortHamiltonianModel, closed_loop_coordinates,
                                                               closed_loop_model, closed_loop_ph, closed_loop_storage,
                                                               controlled_plant, coordinate_change, one_dof_model,
@@ -52,6 +53,9 @@ from impedance_synth.design.flexible.port_hamiltonian import (LinearSystem, Port
 
 __all__ = [
     "FlexibleDesign",
+    "JOINT_UNITS",
+    "ROUND_OFF_REL",
+    "joint_units",
     "PortHamiltonianModel",
     "LinearSystem",
     "damping_of",

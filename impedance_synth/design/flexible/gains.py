@@ -12,10 +12,54 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from impedance_synth.core.validate import PSD_RTOL, SYM_RTOL, _asymmetry, as_square, check_psd, check_spd
-from impedance_synth.core.claims import Claim
+from impedance_synth.core.claims import Claim, Value
 from impedance_synth.core.errors import InputError
+from impedance_synth.core.noise import noise_atol
 
-__all__ = ["FlexibleDesign", "damping_of", "gains_from_shaped", "shaped_from_gains"]
+__all__ = ["FlexibleDesign", "JOINT_UNITS", "ROUND_OFF_REL", "damping_of", "eigenvalue_value", "gains_from_shaped",
+           "joint_units", "residual_value", "shaped_from_gains"]
+
+
+#: The level below which a number that is zero in exact arithmetic means round-off, relative
+#: to the scale of the matrices it is computed from (dimensionless).  The entries of the design
+#: matrices are computed by a few products and solves of n×n matrices (n ≤ 7, condition numbers
+#: ≲ 10³ here): their round-off is n·κ·ε ≲ 1e-12 of the largest entry, and 1e-10 leaves a factor
+#: of 100 for another BLAS.  A relative residual (an asymmetry max |X − Xᵀ| / max |X|, the
+#: relative difference of a round trip) has scale 1 and is held to 1e-10 absolutely, ten times
+#: below the thresholds it is tested against (SYM_RTOL, 1e-9); an eigenvalue of a design matrix
+#: to 1e-10 of the decade of the matrix's largest |eigenvalue| (`impedance_synth.core.noise`),
+#: since the matrix itself is only defined to that much.  ``verify`` of a flexible-joint result
+#: compares the stored matrices with the same floor.
+ROUND_OFF_REL = 1e-10
+
+
+#: Units of the inertia, stiffness and damping of a flexible-joint arm by the kind of its joints
+#: (``"revolute"``: rad; ``"prismatic"``: m; ``"mixed"``: the entries of one matrix have
+#: different units, and its eigenvalues have none).
+JOINT_UNITS = {
+    "revolute": {"inertia": "kg·m²", "stiffness": "N·m/rad", "damping": "N·m·s/rad"},
+    "prismatic": {"inertia": "kg", "stiffness": "N/m", "damping": "N·s/m"},
+    "mixed": {"inertia": "SI, mixed", "stiffness": "SI, mixed", "damping": "SI, mixed"},
+}
+
+
+def joint_units(kinds) -> str:
+    """``"revolute"``, ``"prismatic"`` or ``"mixed"`` for a list of joint kinds (`Robot.joint_kinds`;
+    a continuous joint is revolute)."""
+    rot = {"revolute" if k in ("revolute", "continuous") else "prismatic" for k in kinds}
+    return rot.pop() if len(rot) == 1 else ("revolute" if not rot else "mixed")
+
+
+def _unit_text(unit: str) -> str:
+    """A unit as printed after a number in a claim's detail (none for mixed units)."""
+    return "" if unit == JOINT_UNITS["mixed"]["inertia"] else f" {unit}"
+
+
+def _units(joints: str) -> dict:
+    try:
+        return JOINT_UNITS[joints]
+    except KeyError:
+        raise InputError(f"joints: expected one of {', '.join(JOINT_UNITS)}, got {joints!r}") from None
 
 
 # --------------------------------------------------------------------------------------------
@@ -32,16 +76,31 @@ def _eig_range(X: np.ndarray) -> tuple[float, float]:
     return float(lam[0]), float(lam[-1])
 
 
-def _definiteness_claims(name: str, X: np.ndarray, *, strict: bool, what: str) -> list[Claim]:
+def eigenvalue_value(lam: float, scale: float, unit: str) -> Value:
+    """An eigenvalue of a design matrix as a claim's value: :data:`ROUND_OFF_REL` of the decade of
+    ``scale`` (the matrix's largest |eigenvalue|) absolutely, for an eigenvalue that is zero up to
+    round-off (D_e of a singular D)."""
+    return Value(float(lam), unit, atol=noise_atol(ROUND_OFF_REL, scale))
+
+
+def residual_value(r: float) -> Value:
+    """A relative residual (scale 1) as a claim's value, held to :data:`ROUND_OFF_REL` absolutely."""
+    return Value(float(r), atol=ROUND_OFF_REL)
+
+
+def _definiteness_claims(name: str, X: np.ndarray, *, strict: bool, what: str, unit: str) -> list[Claim]:
     asym = _asymmetry(X)
     lo, hi = _eig_range(X)
     sym_ok = asym <= SYM_RTOL
-    floor = PSD_RTOL * max(abs(lo), abs(hi), np.finfo(float).tiny)
+    scale = max(abs(lo), abs(hi))
+    floor = PSD_RTOL * max(scale, np.finfo(float).tiny)
     pos_ok = sym_ok and (lo > floor if strict else lo >= -floor)
     sign = "≻ 0" if strict else "⪰ 0"
     return [
-        Claim(f"{name} symmetric", sym_ok, f"max |{name} − {name}ᵀ| / max |{name}| = {asym:.3g}"),
-        Claim(f"{name} {sign} ({what})", bool(pos_ok), f"eigenvalues of sym({name}) in [{lo:.6g}, {hi:.6g}]"),
+        Claim(f"{name} symmetric", bool(sym_ok), f"max |{name} − {name}ᵀ| / max |{name}| = {{asym:.3g}} (≤ {{tol:g}})",
+              values={"asym": residual_value(asym), "tol": SYM_RTOL}),
+        Claim(f"{name} {sign} ({what})", bool(pos_ok), f"eigenvalues of sym({name}) in [{{lo:.6g}}, {{hi:.6g}}]{_unit_text(unit)}",
+              values={"lo": eigenvalue_value(lo, scale, unit), "hi": eigenvalue_value(hi, scale, unit)}),
     ]
 
 
@@ -144,18 +203,25 @@ def damping_of(D, K, K_e) -> np.ndarray:
     return as_square("D", D, n) @ np.linalg.solve(K, as_square("K_e", K_e, n))
 
 
-def _conditions(J_e, K_e, D_e) -> list[Claim]:
-    claims = _definiteness_claims("J_e", J_e, strict=True, what="shaped inertia")
-    claims += _definiteness_claims("K_e", K_e, strict=True, what="shaped stiffness")
-    claims += _definiteness_claims("D_e", D_e, strict=False, what="shaped damping")
-    lo = _eig_range(D_e)[0]
-    pd = bool(claims[-2].holds and lo > 0)
+def _conditions(J_e, K_e, D_e, joints: str = "revolute") -> list[Claim]:
+    """The conditions of Proposition 1 as claims; their numbers are values in the units of ``joints``."""
+    units = _units(joints)
+    claims = _definiteness_claims("J_e", J_e, strict=True, what="shaped inertia", unit=units["inertia"])
+    claims += _definiteness_claims("K_e", K_e, strict=True, what="shaped stiffness", unit=units["stiffness"])
+    claims += _definiteness_claims("D_e", D_e, strict=False, what="shaped damping", unit=units["damping"])
+    lo, hi = _eig_range(D_e)
+    scale = max(abs(lo), abs(hi))
+    # positive definite beyond round-off: the floor of the strict conditions above, so that a
+    # singular D_e (a joint without damping) is not "≻ 0" by the sign of its round-off
+    pd = bool(claims[-2].holds and lo > PSD_RTOL * max(scale, np.finfo(float).tiny))
     claims.append(Claim("D_e ≻ 0 (Proposition 1 asks for it; D = 0 gives a lossless joint)", pd,
-                        f"λ_min(sym D_e) = {lo:.6g}", required=False))
+                        f"λ_min(sym D_e) = {{lo:.6g}}{_unit_text(units['damping'])}",
+                        values={"lo": eigenvalue_value(lo, scale, units["damping"])},
+                        required=False))
     return claims
 
 
-def gains_from_shaped(M, J, K, D, J_e, K_e, *, check: bool = True) -> FlexibleDesign:
+def gains_from_shaped(M, J, K, D, J_e, K_e, *, check: bool = True, joints: str = "revolute") -> FlexibleDesign:
     """Gains K_F, K_G, K_H of the law (11)/(39) that shape the closed loop into (J_e, K_e, D_e).
 
     Donaire et al., Proposition 1, eqs (13)–(15)::
@@ -182,6 +248,8 @@ def gains_from_shaped(M, J, K, D, J_e, K_e, *, check: bool = True) -> FlexibleDe
         Raise ``ValueError`` unless ``D_e = D K⁻¹ K_e`` is symmetric positive semidefinite (the
         condition of Proposition 1).  With ``check=False`` the design is returned and the
         failing condition is in ``conditions``.
+    joints : {"revolute", "prismatic", "mixed"}
+        The kind of the joints (`joint_units`), for the units of the numbers in ``conditions``.
 
     A number stands for a 1×1 matrix (n = 1), a vector for a diagonal matrix.
 
@@ -216,10 +284,10 @@ def gains_from_shaped(M, J, K, D, J_e, K_e, *, check: bool = True) -> FlexibleDe
     K_H = JKinv @ K_e @ np.linalg.inv(J_e)                       # (15)
     K_G = K_H - K_F - I                                          # (14)
     return FlexibleDesign(K_F=K_F, K_G=K_G, K_H=K_H, J_e=J_e, K_e=K_e, D_e=D_e, M=M, J=J, K=K, D=D,
-                          conditions=_conditions(J_e, K_e, D_e), source="shaped")
+                          conditions=_conditions(J_e, K_e, D_e, joints), source="shaped")
 
 
-def shaped_from_gains(M, J, K, D, K_F, K_G) -> FlexibleDesign:
+def shaped_from_gains(M, J, K, D, K_F, K_G, *, joints: str = "revolute") -> FlexibleDesign:
     """The closed loop (J_e, K_e, D_e) that the gains (K_F, K_G) produce — Remark 1, (25)–(27)::
 
         J_e = (K_F + K_G + I)⁻¹ (J − K_F M),   K_e = K J⁻¹ (J − K_F M),   D_e = D J⁻¹ (J − K_F M),
@@ -237,6 +305,8 @@ def shaped_from_gains(M, J, K, D, K_F, K_G) -> FlexibleDesign:
         As in :func:`gains_from_shaped`.
     K_F, K_G : array_like, shape (n, n)
         Gains of the law (11); numbers for n = 1, vectors for diagonal gains.
+    joints : {"revolute", "prismatic", "mixed"}
+        As in :func:`gains_from_shaped`.
 
     Returns
     -------
@@ -264,4 +334,4 @@ def shaped_from_gains(M, J, K, D, K_F, K_G) -> FlexibleDesign:
     K_e = K @ np.linalg.solve(J, E)                             # (26)
     D_e = D @ np.linalg.solve(J, E)                             # (27)
     return FlexibleDesign(K_F=K_F, K_G=K_G, K_H=K_H, J_e=J_e, K_e=K_e, D_e=D_e, M=M, J=J, K=K, D=D,
-                          conditions=_conditions(J_e, K_e, D_e), source="gains")
+                          conditions=_conditions(J_e, K_e, D_e, joints), source="gains")

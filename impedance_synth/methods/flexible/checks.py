@@ -18,12 +18,15 @@ import numpy as np
 
 from impedance_synth.analysis.admittance import passivity_margin, passivity_region
 from impedance_synth.analysis.positive_real import KYP_RTOL, positive_real
-from impedance_synth.core.claims import Claim, Report
+from impedance_synth.core.claims import Claim, Report, Value
 from impedance_synth.core.documents import RTOL, Mismatch, compare_documents
 from impedance_synth.core.errors import SpecError
 from impedance_synth.core.expr import evaluate
-from impedance_synth.design.flexible import FlexibleDesign
-from impedance_synth.methods.flexible.model import Problem, round_trip_claim, state_matrix_claim
+from impedance_synth.core.noise import noise_atol
+from impedance_synth.design.flexible import JOINT_UNITS, ROUND_OFF_REL, FlexibleDesign
+from impedance_synth.design.flexible.gains import eigenvalue_value, residual_value
+from impedance_synth.methods.flexible.model import (MARGIN_ATOL, NOISE_ATOL_REL, Problem, round_trip_claim,
+                                                    state_matrix_claim)
 from impedance_synth.methods.flexible.pipeline import solve_problem
 from impedance_synth.methods.flexible.schema import FlexibleSpec, parse_spec
 
@@ -41,21 +44,11 @@ PROVENANCE: tuple[str, ...] = ("timing",)
 #: Absolute floor of a design matrix entry (K_F … D_e, M, J, K, D), relative to the largest
 #: entry of the matrices it is computed with: entries that vanish in exact arithmetic (the
 #: off-diagonal terms of K_F = −J M(q*)⁻¹, of K_G = K_H − K_F − I) are round-off of that size.
-MATRIX_ATOL_REL = 1e-10
-
-
-#: Absolute floor of a passivity margin (dimensionless, 1 without force feedback): near the
-#: boundary of the region the relative error of a margin means nothing; 1e-9 is far above the
-#: round-off of the eigenvalues of K⁻¹K_e and J J_e⁻¹ and far below any meaningful change.
-MARGIN_ATOL = 1e-9
-
-
-#: Absolute floor of noise-level quantities, relative to the scale they are computed at: the
-#: frequency test's ``min_eig`` (0 up to round-off for a lossless-at-ω → 0, ∞ admittance),
-#: relative to its ``scale``; the real parts of imaginary-axis poles and the imaginary parts of
-#: real poles, relative to the largest pole modulus; the first samples of a step response
-#: (0 at t = 0), relative to the largest sample.
-NOISE_ATOL_REL = 1e-9
+#: The same level as the claims' noise-level values of the design
+#: (`impedance_synth.design.flexible.ROUND_OFF_REL`).  `MARGIN_ATOL` (a passivity margin) and
+#: `NOISE_ATOL_REL` (poles, zeros, the frequency test's minimum, the first samples of a step
+#: response) are defined with the model (`impedance_synth.methods.flexible.model`).
+MATRIX_ATOL_REL = ROUND_OFF_REL
 
 
 #: Absolute floor of the KYP re-check's ``max_eig`` and ``min_eig_P``, as a fraction of the
@@ -268,41 +261,70 @@ def _stored_matrix(doc: dict, key: str, n: int) -> np.ndarray:
     return X
 
 
-def _proposition1_claim(J_e: np.ndarray, K_e: np.ndarray, D_e: np.ndarray) -> Claim:
-    """J_e, K_e symmetric positive definite, D_e symmetric PSD (Proposition 1), by eigenvalues."""
-    worst_asym, lows = 0.0, []
-    for name, X, strict in (("J_e", J_e, True), ("K_e", K_e, True), ("D_e", D_e, False)):
+def _proposition1_claim(J_e: np.ndarray, K_e: np.ndarray, D_e: np.ndarray, joints: str) -> Claim:
+    """J_e, K_e symmetric positive definite, D_e symmetric PSD (Proposition 1), by eigenvalues.
+
+    The numbers are values: the smallest eigenvalue of each matrix in its unit, held to
+    `ROUND_OFF_REL` of the decade of the matrix's largest |eigenvalue| (D_e = 0 for D = 0), and
+    the largest relative asymmetry, a residual held to `ROUND_OFF_REL` absolutely.
+    """
+    units = JOINT_UNITS[joints]
+    worst_asym, values, good = 0.0, {}, []
+    for name, X, strict, unit in (("J_e", J_e, True, units["inertia"]), ("K_e", K_e, True, units["stiffness"]),
+                                  ("D_e", D_e, False, units["damping"])):
         scale = float(np.max(np.abs(X)))
         asym = float(np.max(np.abs(X - X.T))) / scale if scale > 0 else 0.0
         worst_asym = max(worst_asym, asym)
-        lo = float(np.linalg.eigvalsh(0.5 * (X + X.T))[0])
+        lam = np.linalg.eigvalsh(0.5 * (X + X.T))
+        lo = float(lam[0])
         floor = 1e-12 * scale
-        lows.append((name, lo, lo > floor if strict else lo >= -floor))
-    ok = worst_asym <= 1e-9 and all(good for _, _, good in lows)
+        good.append(lo > floor if strict else lo >= -floor)
+        values[name] = eigenvalue_value(lo, max(abs(lo), abs(float(lam[-1]))), unit)
+    values["asym"] = residual_value(worst_asym)
+    ok = worst_asym <= 1e-9 and all(good)
+    unit_text = {k: "" if joints == "mixed" else f" {units[u]}"
+                 for k, u in (("J_e", "inertia"), ("K_e", "stiffness"), ("D_e", "damping"))}
     return Claim("stored J_e, K_e ≻ 0 and D_e ⪰ 0, symmetric (Proposition 1)", bool(ok),
-                 "λ_min: " + ", ".join(f"{nm} {lo:.6g}" for nm, lo, _ in lows) + f"; max asymmetry {worst_asym:.3g}")
+                 "λ_min: " + ", ".join(f"{k} {{{k}:.6g}}{unit_text[k]}" for k in ("J_e", "K_e", "D_e"))
+                 + "; max asymmetry {asym:.3g}", values=values)
 
 
 def _storage_claim(model) -> Claim:
-    """ℛ ⪰ 0 and 𝒬 ⪰ 0 of the linearised loop (16)–(17) with (44): ½xᵀ𝒬x is a storage (information)."""
+    """ℛ ⪰ 0 and 𝒬 ⪰ 0 of the linearised loop (16)–(17) with (44): ½xᵀ𝒬x is a storage (information).
+
+    ℛ is singular wherever a state is not damped (a joint without D): its smallest eigenvalue is
+    a value held to `ROUND_OFF_REL` of the decade of max |ℛ| absolutely, and likewise 𝒬.  Their
+    entries have the mixed units of the state (positions and momenta).
+    """
     R, Q = model.dissipation, model.hessian
     lo_R = float(np.linalg.eigvalsh(0.5 * (R + R.T))[0])
     lo_Q = float(np.linalg.eigvalsh(0.5 * (Q + Q.T))[0])
     sR, sQ = max(float(np.max(np.abs(R))), 1e-300), max(float(np.max(np.abs(Q))), 1e-300)
     ok = lo_R >= -1e-12 * sR and lo_Q >= -1e-12 * sQ
+    mixed = JOINT_UNITS["mixed"]["inertia"]
     return Claim("port-Hamiltonian loop (16)–(17) with (44): ℛ ⪰ 0, 𝒬 ⪰ 0 (H a storage)", bool(ok),
-                 f"λ_min(ℛ) = {lo_R:.4g}, λ_min(𝒬) = {lo_Q:.4g}", required=False)
+                 "λ_min(ℛ) = {lo_R:.4g}, λ_min(𝒬) = {lo_Q:.4g}",
+                 values={"lo_R": Value(lo_R, mixed, atol=noise_atol(ROUND_OFF_REL, sR)),
+                         "lo_Q": Value(lo_Q, mixed, atol=noise_atol(ROUND_OFF_REL, sQ))}, required=False)
+
+
+def _margin_value(v) -> Value:
+    """A passivity margin as a claim's value (`MARGIN_ATOL`); a stored one as it is (it may not be a number)."""
+    if isinstance(v, (int, float)) and not isinstance(v, bool):
+        return Value(float(v), atol=MARGIN_ATOL)
+    return Value(v)
 
 
 def independent_claims(doc: dict, problem: Problem) -> list[Claim]:
     """Checks of the stored numbers that do not go through the recomputation's code path."""
     spec = problem.spec
     n = problem.arm.n
+    joints = problem.joints
     mats = {k: _stored_matrix(doc, k, n) for k in ("K_F", "K_G", "K_H", "J_e", "K_e", "D_e", "M", "J", "K", "D")}
     stored = FlexibleDesign(K_F=mats["K_F"], K_G=mats["K_G"], K_H=mats["K_H"], J_e=mats["J_e"], K_e=mats["K_e"],
                             D_e=mats["D_e"], M=mats["M"], J=mats["J"], K=mats["K"], D=mats["D"],
                             conditions=[], source=str(doc.get("design_source", problem.design.source)))
-    claims = [_proposition1_claim(stored.J_e, stored.K_e, stored.D_e), round_trip_claim(stored)]
+    claims = [_proposition1_claim(stored.J_e, stored.K_e, stored.D_e, joints), round_trip_claim(stored, joints)]
     try:
         claims.append(state_matrix_claim(stored, K_link=problem.K_link))
     except (np.linalg.LinAlgError, ValueError) as e:
@@ -313,18 +335,22 @@ def independent_claims(doc: dict, problem: Problem) -> list[Claim]:
     claims += pr.claims
     passive = doc.get("passive")
     claims.append(Claim("passive as the result says", bool(passive) == pr.passive,
-                        f"result {passive}, re-check of the stored matrices {pr.passive}"))
+                        "result {stored}, re-check of the stored matrices {recheck}",
+                        values={"stored": Value(passive),
+                                "recheck": bool(pr.passive)}))
     margin = doc.get("passivity_margin")
     mine = passivity_margin(stored)
+    values = {"margin": _margin_value(margin), "mine": _margin_value(mine)}
     if n == 1:
         # Remark 2 in closed form from the stored gains: min(1 − K_F M/J, 1 + K_F + K_G)
         closed = float(passivity_region(stored.M[0, 0], stored.J[0, 0]).margin(stored.K_F[0, 0], stored.K_G[0, 0]))
-        how = f"min(μ_K, μ_K μ_J) = {mine:.6g}, min(1 − K_F M/J, 1 + K_F + K_G) = {closed:.6g}"
+        values["closed"] = _margin_value(closed)
+        how = "min(μ_K, μ_K μ_J) = {mine:.6g}, min(1 − K_F M/J, 1 + K_F + K_G) = {closed:.6g}"
     else:
         closed = mine
-        how = f"min(μ_K, μ_K μ_J) of the stored K_e, J_e = {mine:.6g}"
+        how = "min(μ_K, μ_K μ_J) of the stored K_e, J_e = {mine:.6g}"
     ok = isinstance(margin, (int, float)) and not isinstance(margin, bool) and all(
         abs(float(margin) - v) <= MARGIN_ATOL + RTOL * abs(v) for v in (mine, closed))
     claims.append(Claim("passivity margin of the stored J_e, K_e as the result says", bool(ok),
-                        f"result {margin}, {how}"))
+                        "result {margin:.6g}, " + how, values=values))
     return claims

@@ -9,9 +9,10 @@ import numpy as np
 
 from impedance_synth.analysis.admittance import admittance_error, passivity_margin
 from impedance_synth.analysis.positive_real import positive_real
-from impedance_synth.core.claims import Claim, Report
+from impedance_synth.core.claims import Claim, Report, Value
 from impedance_synth.design.flexible import FlexibleDesign
-from impedance_synth.methods.flexible.model import Problem, build, design_of, round_trip_claim, state_matrix_claim, target_tf
+from impedance_synth.methods.flexible.model import (MARGIN_ATOL, Problem, build, design_of, round_trip_claim,
+                                                    state_matrix_claim, target_tf)
 from impedance_synth.methods.flexible.result import FlexiblePose, FlexibleResult
 from impedance_synth.methods.flexible.schema import AnalysisSpec, FlexibleSpec, parse_spec
 from impedance_synth.methods.flexible.simulation import simulate_spec
@@ -73,14 +74,16 @@ def solve_problem(spec: FlexibleSpec | dict, base_dir: Path | None, *, simulate:
     t_analysis = time.perf_counter()
     margin = main["passivity_margin"]
     claims = [c for c in problem.design.conditions]
-    claims.append(round_trip_claim(problem.design))
+    claims.append(round_trip_claim(problem.design, problem.joints))
     claims.append(state_matrix_claim(problem.design, K_link=problem.K_link))
     claims += pr.claims
     claims.append(Claim("passive ⇔ margin > 0", bool(pr.passive == (margin > 0)),
-                        f"passive {pr.passive}, margin {margin:.4g}", required=False))
+                        "passive {passive}, margin {margin:.4g}",
+                        values={"passive": bool(pr.passive), "margin": Value(float(margin), atol=MARGIN_ATOL)},
+                        required=False))
     cases = []
     for i, c in enumerate(spec.cases):
-        d = design_of(f"cases[{i + 1}]", c, problem.M, problem.arm.J, problem.arm.K, problem.arm.D)
+        d = design_of(f"cases[{i + 1}]", c, problem.M, problem.arm.J, problem.arm.K, problem.arm.D, problem.joints)
         summary, _, m = _design_summary(problem, d, Y_d, omega, analysis)
         summary.update(_poles_zeros(m))
         cases.append(summary)

@@ -72,7 +72,7 @@ def simulate_spec(problem: Problem) -> tuple[dict, list[float]]:
     designs = [("design", problem.design)]
     for f in opt["factors"]:
         d = gains_from_shaped(problem.M, problem.arm.J, problem.arm.K, problem.arm.D, f * problem.arm.J,
-                              problem.design.K_e, check=True)
+                              problem.design.K_e, check=True, joints=problem.joints)
         designs.append((f"J_e = {f:g} J", d))
     runs, target = [], None
     j, value, T = opt["joint"], opt["value"], opt["t_final"]
