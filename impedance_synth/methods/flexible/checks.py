@@ -56,6 +56,16 @@ MATRIX_ATOL_REL = ROUND_OFF_REL
 KYP_ATOL_FRACTION = 1e-2
 
 
+#: Absolute tolerance of the KYP certificate's ``min_eig_P`` (λ_min(P)/‖P‖, dimensionless, at
+#: most 1).  The KYP LMI is a feasibility problem (any P of the feasible set is a certificate):
+#: the interior-point solver returns a point that depends on its path, and inputs moved by
+#: round-off move it visibly — over 30 copies of donaire_1dof with every number moved by 1e-15
+#: (relative), min_eig_P ranged over 0.8788–0.8821, 0.4 %.  What the spec decides is its sign
+#: against −KYP_RTOL, which is the claim's verdict (compared exactly); the value is held to
+#: 0.05, ten times that spread and half of the smallest edit a test makes (0.1).
+KYP_CERTIFICATE_ATOL = 0.05
+
+
 #: The nonlinear simulation's samples agree with a re-run to the integrator's own error control
 #: (``|e| ≲ rtol·|q| + atol`` per step, the spec's ``simulation.rtol``/``atol``), which a change
 #: of BLAS or thread count may exercise; this factor is the margin over it.
@@ -90,7 +100,8 @@ def document_tolerances(recomputed: dict) -> dict[str, tuple[float, float]]:
     (the recomputation repeats the same floating-point operations; on one installation it is
     exact).  The absolute floors below are for quantities whose exact value is zero or noise
     (see :data:`MATRIX_ATOL_REL`, :data:`MARGIN_ATOL`, :data:`NOISE_ATOL_REL`,
-    :data:`KYP_ATOL_FRACTION`) and for the nonlinear simulation (:data:`SIMULATION_TOL_FACTOR`);
+    :data:`KYP_ATOL_FRACTION`), for the KYP certificate that a solver chose among many
+    (:data:`KYP_CERTIFICATE_ATOL`) and for the nonlinear simulation (:data:`SIMULATION_TOL_FACTOR`);
     their scales are taken from ``recomputed``, never from the stored document.
 
     Parameters
@@ -123,8 +134,8 @@ def document_tolerances(recomputed: dict) -> dict[str, tuple[float, float]]:
     scale = float(freq.get("scale") or 0.0)
     for key in ("min_eig", "residue_min_eig"):
         tol[f"admittance.passivity.frequency.{key}"] = (RTOL, NOISE_ATOL_REL * scale)
-    for key in ("max_eig", "min_eig_P"):
-        tol[f"admittance.passivity.kyp.{key}"] = (RTOL, KYP_ATOL_FRACTION * KYP_RTOL)
+    tol["admittance.passivity.kyp.max_eig"] = (RTOL, KYP_ATOL_FRACTION * KYP_RTOL)
+    tol["admittance.passivity.kyp.min_eig_P"] = (RTOL, KYP_CERTIFICATE_ATOL)
     # the equality residual is tested against 1e-6 (`kyp_test`): a floor of 1 % of that
     tol["admittance.passivity.kyp.equality_residual"] = (RTOL, KYP_ATOL_FRACTION * 1e-6)
     tr = recomputed.get("time_response") or {}

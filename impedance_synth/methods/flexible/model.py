@@ -24,7 +24,7 @@ from impedance_synth.robots.flexible import FlexibleJointRobot, point_mass
 from impedance_synth.robots.robot import Robot
 
 __all__ = ["MARGIN_ATOL", "NOISE_ATOL_REL", "ROUND_TRIP_RTOL", "STATE_MATRIX_RTOL", "Problem", "build", "design_of", "joints_of",
-           "matrix_of_spec", "round_trip_claim", "state_matrix_claim", "target_tf"]
+           "matrix_of_spec", "round_trip_claim", "sorted_roots", "state_matrix_claim", "target_tf"]
 
 
 #: Relative tolerance of the round trip (13)–(15) ↔ (25)–(27).
@@ -45,7 +45,8 @@ MARGIN_ATOL = 1e-9
 #: frequency test's ``min_eig`` (0 up to round-off for a lossless-at-ω → 0, ∞ admittance),
 #: relative to its ``scale``; the real parts of imaginary-axis poles and the imaginary parts of
 #: real poles, relative to the largest pole modulus; the first samples of a step response
-#: (0 at t = 0), relative to the largest sample.
+#: (0 at t = 0), relative to the largest sample.  Poles and zeros whose real parts agree to it
+#: are one cluster when they are sorted (`sorted_roots`).
 NOISE_ATOL_REL = 1e-9
 
 
@@ -188,6 +189,35 @@ def target_tf(problem: Problem):
     w = np.sqrt(lam) if lam.size else np.array([1.0])
     omega = np.logspace(np.log10(w.min()) - 2, np.log10(w.max()) + 2, 400)
     return Y_d, omega
+
+
+def sorted_roots(z) -> list[list[float]]:
+    """Poles or zeros as ``[[re, im], …]``, sorted by real part, then imaginary part, robust to round-off.
+
+    ``np.sort_complex`` orders a complex-conjugate pair by its real parts, which are equal only
+    up to round-off: the pair comes out as (a − bi, a + bi) or as (a + bi, a − bi) by the last
+    bits, and a result solved on another machine lists its zeros in another order.  Here, roots
+    whose real parts follow each other within :data:`NOISE_ATOL_REL` of the largest modulus form
+    one cluster, ordered by imaginary part (then real part); the clusters are in the order of
+    their real parts.
+    """
+    z = np.asarray(z, dtype=complex).ravel()
+    if not z.size:
+        return []
+    tol = NOISE_ATOL_REL * max(float(np.max(np.abs(z))), 1e-300)
+    order = [int(i) for i in np.argsort(z.real, kind="stable")]
+    clusters, current = [], [order[0]]
+    for a, b in zip(order[:-1], order[1:]):
+        if z[b].real - z[a].real <= tol:
+            current.append(b)
+        else:
+            clusters.append(current)
+            current = [b]
+    clusters.append(current)
+    out = []
+    for c in clusters:
+        out += [[float(z[i].real), float(z[i].imag)] for i in sorted(c, key=lambda i: (z[i].imag, z[i].real))]
+    return out
 
 
 def _rel(a: np.ndarray, b: np.ndarray) -> float:

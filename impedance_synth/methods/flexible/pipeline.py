@@ -12,7 +12,7 @@ from impedance_synth.analysis.positive_real import positive_real
 from impedance_synth.core.claims import Claim, Report, Value
 from impedance_synth.design.flexible import FlexibleDesign
 from impedance_synth.methods.flexible.model import (MARGIN_ATOL, Problem, build, design_of, round_trip_claim,
-                                                    state_matrix_claim, target_tf)
+                                                    sorted_roots, state_matrix_claim, target_tf)
 from impedance_synth.methods.flexible.result import FlexiblePose, FlexibleResult
 from impedance_synth.methods.flexible.schema import AnalysisSpec, FlexibleSpec, parse_spec
 from impedance_synth.methods.flexible.simulation import simulate_spec
@@ -49,8 +49,7 @@ def _poles_zeros(model) -> dict:
         red = sys
     poles = np.linalg.eigvals(red.A) if red.nstates else np.zeros(0)
     zeros = control.zeros(red) if red.ninputs == 1 else np.zeros(0)
-    return {"poles": [[float(p.real), float(p.imag)] for p in np.sort_complex(poles)],
-            "zeros": [[float(z.real), float(z.imag)] for z in np.sort_complex(np.asarray(zeros, complex))]}
+    return {"poles": sorted_roots(poles), "zeros": sorted_roots(zeros)}
 
 
 def _uses_spec_dir(spec: FlexibleSpec) -> bool:
