@@ -18,7 +18,8 @@ import math
 
 import numpy as np
 
-from impedance_synth.core.claims import Claim
+from impedance_synth.core.claims import Claim, Value
+from impedance_synth.core.noise import noise_atol
 from impedance_synth.design.sampled import zoh
 from impedance_synth.opspace.linearize import linearize
 from impedance_synth.sim.controllers.base import Controller
@@ -30,7 +31,7 @@ from impedance_synth.sim.metrics import (MOVE_ATOL, NO_EXCITATION, Performance, 
 from impedance_synth.sim.result import SimResult
 
 __all__ = ["analyse", "energy_balance", "l2_gain", "linear_response", "sampled_spectral_radius",
-           "ENERGY_RTOL", "ENERGY_ATOL", "GAIN_RTOL"]
+           "ENERGY_RTOL", "ENERGY_ATOL", "GAIN_RTOL", "ENERGY_NOISE_REL", "RATIO_ATOL"]
 
 #: Tolerance of the energy-balance check, relative to the energy scale of the run
 #: (largest of |∫F_dᵀż_d|, |H_d(t) − H_d(0)| and the dissipated energy).
@@ -39,6 +40,20 @@ ENERGY_RTOL = 1e-3
 ENERGY_ATOL = 1e-9
 #: Relative slack of "measured L2 gain ≤ γ" and "≤ linear H∞ norm".
 GAIN_RTOL = 0.05
+
+# The numbers of the checks are claim values (`impedance_synth.core.claims.Value`): a gain, an
+# energy or a spectral radius is held to the default relative tolerance, and the numbers that
+# are zero in exact arithmetic to an absolute one:
+#: The level below which an energy of a run means round-off, relative to the energy scale of
+#: the run (rounded to its decade, `impedance_synth.core.noise`).  The energy residual
+#: H_d(t) − H_d(0) − ∫F_dᵀż_d starts at 0 and stays at round-off while nothing dissipates
+#: (2e-15 J beside an energy scale of 6e-4 J for the 2-link arm); a re-run on another machine
+#: changes it by round-off grown through the stable loop, and 1e-9 of the scale (10⁶ ε) is far
+#: above that and 10⁶ below the check's own tolerance `ENERGY_RTOL`.
+ENERGY_NOISE_REL = 1e-9
+#: Absolute tolerance of a dimensionless relative difference of two signals (‖y − y_lin‖₂ /
+#: ‖y_lin‖₂): zero for a linear plant, where it is round-off of the two responses.
+RATIO_ATOL = 1e-9
 
 
 # --------------------------------------------------------------------------------------------
@@ -122,12 +137,35 @@ def energy_balance(res: SimResult, controller: Controller) -> tuple[dict, Claim]
         "max_residual_J": float(resid[worst]), "tolerance_J": tol, "scale_J": scale,
         "max_balance_error_J": None if err is None else float(np.max(np.abs(err))),
     }
-    claim = Claim(
-        "energy balance H_d(t) − H_d(0) ≤ ∫F_dᵀż_d dt", bool(resid[worst] <= tol),
-        f"max over t of H_d(t) − H_d(0) − ∫F_dᵀż_d = {resid[worst]:.4g} J at t = {t[worst]:.3f} s "
-        f"(tolerance {tol:.3g} J = {ENERGY_RTOL:g} × {scale:.4g} J + {ENERGY_ATOL:g} J)"
-        + ("" if err is None else f"; |balance with dissipation| ≤ {np.max(np.abs(err)):.3g} J"))
-    return metrics, claim
+    return metrics, _energy_claim(res, float(resid[worst]), worst, tol, scale,
+                                  None if err is None else float(np.max(np.abs(err))))
+
+
+def _energy_claim(res: SimResult, resid: float, worst: int, tol: float, scale: float, err: float | None) -> Claim:
+    """The claim of `energy_balance`, its numbers as values.
+
+    The residual and the balance error are held to `ENERGY_NOISE_REL` of the energy scale
+    absolutely.  Where the residual is at that noise level, the time of its maximum is the
+    largest of round-off samples, which another machine draws elsewhere: it is not reported.
+    Else the time is held to one control period (a neighbouring sample is the same maximum up
+    to round-off where the residual is flat).
+    """
+    noise = noise_atol(ENERGY_NOISE_REL, scale)
+    values = {"resid": Value(resid, "J", atol=noise), "tol": Value(tol, "J"), "rtol": ENERGY_RTOL,
+              "scale": Value(scale, "J"), "atol": Value(ENERGY_ATOL, "J")}
+    if abs(resid) <= noise:
+        where = "(round-off, below {noise:.2g} J)"
+        values["noise"] = Value(noise, "J")
+    else:
+        where = "at t = {t:.3f} s"
+        rate = res.settings.get("control_rate_hz")
+        values["t"] = Value(float(res.t[worst]), "s", atol=1.0 / float(rate) if rate else 0.0)
+    template = ("max over t of H_d(t) − H_d(0) − ∫F_dᵀż_d = {resid:.4g} J " + where
+                + " (tolerance {tol:.3g} J = {rtol:g} × {scale:.4g} J + {atol:g} J)")
+    if err is not None:
+        template += "; |balance with dissipation| ≤ {err:.3g} J"
+        values["err"] = Value(err, "J", atol=noise)
+    return Claim("energy balance H_d(t) − H_d(0) ≤ ∫F_dᵀż_d dt", bool(resid <= tol), template, values=values)
 
 
 def l2_gain(res: SimResult, perf: Performance, dist: Disturbance | None, lin, *,
@@ -157,8 +195,8 @@ def l2_gain(res: SimResult, perf: Performance, dist: Disturbance | None, lin, *,
                  "not_measured": f"{NO_EXCITATION} (F_d ≡ 0)"}
         if perf.gamma is not None:
             checks.append(Claim("measured L2 gain ≤ γ (Theorem 1, local)", False,
-                                f"{NO_EXCITATION} (F_d ≡ 0): ‖y‖₂/‖F_d‖₂ is undefined; γ = {perf.gamma:.4g}",
-                                required=False))
+                                f"{NO_EXCITATION} (F_d ≡ 0): ‖y‖₂/‖F_d‖₂ is undefined; γ = {{gamma:.4g}}",
+                                values={"gamma": float(perf.gamma)}, required=False))
         return gains, checks
     nF = l2_norm_held(t, res.F_d)
     ny = l2_norm(t, res.y)
@@ -171,12 +209,14 @@ def l2_gain(res: SimResult, perf: Performance, dist: Disturbance | None, lin, *,
         diff = l2_norm(t, res.y - res.y_lin) / max(l2_norm(t, res.y_lin), 1e-300)
         gains.update(hinf_norm=hn, linear_prediction=gl, nonlinear_vs_linear=diff)
         checks.append(Claim("measured L2 gain ≤ linear H∞ norm", bool(gain <= hn * (1 + GAIN_RTOL)),
-                            f"{gain:.4g} vs ‖F_d → y‖∞ = {hn:.4g} at q* (slack {GAIN_RTOL:g}); "
-                            f"linear prediction for this F_d {gl:.4g}, "
-                            f"‖y − y_lin‖₂/‖y_lin‖₂ = {diff:.3g}", required=False))
+                            "{gain:.4g} vs ‖F_d → y‖∞ = {hn:.4g} at q* (slack {slack:g}); "
+                            "linear prediction for this F_d {gl:.4g}, ‖y − y_lin‖₂/‖y_lin‖₂ = {diff:.3g}",
+                            values={"gain": float(gain), "hn": hn, "slack": GAIN_RTOL, "gl": float(gl),
+                                    "diff": Value(float(diff), atol=RATIO_ATOL)}, required=False))
     if perf.gamma is not None and same_port:
         checks.append(Claim("measured L2 gain ≤ γ (Theorem 1, local)", bool(gain <= perf.gamma * (1 + GAIN_RTOL)),
-                            f"‖y‖₂/‖F_d‖₂ = {gain:.4g} vs γ = {perf.gamma:.4g}"))
+                            "‖y‖₂/‖F_d‖₂ = {gain:.4g} vs γ = {gamma:.4g}",
+                            values={"gain": float(gain), "gamma": float(perf.gamma)}))
     return gains, checks
 
 
@@ -217,9 +257,12 @@ def analyse(res: SimResult, controller: Controller, perf: Performance | None, di
     """
     t, q, qd = res.t, res.q, res.qd
     T = t.size
-    checks: list[Claim] = [Claim("simulation finite", not res.diverged,
-                                 f"MuJoCo stopped at t = {t[-1]:.4g} s: {'; '.join(res.settings['mujoco_warnings'])}"
-                                 if res.diverged else f"{T} samples, no numerical blow-up")]
+    if res.diverged:
+        finite = Claim("simulation finite", False, "MuJoCo stopped at t = {t:.4g} s: {warnings}",
+                       values={"t": Value(float(t[-1]), "s"), "warnings": "; ".join(res.settings["mujoco_warnings"])})
+    else:
+        finite = Claim("simulation finite", True, "{n} samples, no numerical blow-up", values={"n": int(T)})
+    checks: list[Claim] = [finite]
     metrics: dict = {}
     q_ref = res.settings.get("q_ref")
     off = 0.0 if q_ref is None or not T else float(np.max(np.abs(q[0] - np.asarray(q_ref))))
@@ -249,8 +292,8 @@ def analyse(res: SimResult, controller: Controller, perf: Performance | None, di
         if rho is not None:
             metrics["sampled_spectral_radius"] = rho
             checks.append(Claim("sampled-data loop stable at q*", bool(rho < 1.0),
-                                f"spectral radius of the zero-order-hold closed loop (7) at "
-                                f"{rate:g} Hz = {rho:.6f}", required=False))
+                                "spectral radius of the zero-order-hold closed loop (7) at {rate:g} Hz = {rho:.6f}",
+                                values={"rate": Value(float(rate), "Hz"), "rho": float(rho)}, required=False))
     metrics.update(coordinate_metrics(res, excited=excited))
     self_motion = self_motion_metrics(res, controller)
     if self_motion is not None:
