@@ -344,14 +344,21 @@ def disagreement_error(mismatches: list[Mismatch], report: Report) -> SpecError:
 
 
 def design_checks_claim(recomputed: dict) -> Claim:
-    """The design's own checks, rerun by the recomputation: a claim of the report."""
+    """The design's own checks, rerun by the recomputation: a claim of the report.
+
+    Its values are the number of checks (a count), their names and those of the failing ones
+    (labels): all compared exactly.
+    """
     ver = recomputed.get("verification") or {}
     claims = ver.get("claims") or []
     failing = [c["name"] for c in claims if c.get("required", True) and not c.get("holds")]
+    values = {"n": len(claims), "names": ", ".join(c["name"] for c in claims)}
+    if failing:
+        values["failing"] = ", ".join(failing)
     return Claim("the design's own checks, rerun from the spec", bool(ver.get("passed")) and not failing,
-                 f"{len(claims)} checks of the solve recomputed ({', '.join(c['name'] for c in claims)}): "
-                 + (f"failing: {', '.join(failing)}" if failing else "every required one holds")
-                 + "; every stored field agrees with the recomputed document")
+                 "{n} checks of the solve recomputed ({names}): "
+                 + ("failing: {failing}" if failing else "every required one holds")
+                 + "; every stored field agrees with the recomputed document", values=values)
 
 
 def verify_document(doc: dict, method: str, *, parse, solve_spec, independent_checks: Callable[[dict], Report],
