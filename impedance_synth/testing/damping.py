@@ -14,16 +14,22 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from impedance_synth.core.claims import Report
+from impedance_synth.core.claims import Report, Value
 from impedance_synth.core.errors import DimensionError, InputError
 from impedance_synth.testing.failures import raise_unless_passed
-from impedance_synth.testing.feedback import per_pose_claim
+from impedance_synth.testing.feedback import joined, per_pose_claim, pose_part
 from impedance_synth.testing.specs import Pose, as_problem, pose_list, respecified, spec_poses, with_extra
 
 __all__ = ["DampingCheck", "PoseModes", "assert_damping_ratio", "ZETA_TOL"]
 
 #: Largest |ζ − ξ| accepted by default (the damping method's own check of its designs).
 ZETA_TOL = 1e-6
+
+#: Absolute tolerance of a damping ratio and of |ζ − ξ| as claim values (dimensionless): the
+#: ratio of a double root (ξ = 1, a defective eigenvalue) carries round-off of order √ε ≈ 1.5e-8,
+#: since such a root moves by the square root of a perturbation; 1e-7 is above it and ten times
+#: below `ZETA_TOL`.
+ZETA_ATOL = 1e-7
 
 
 @dataclass
@@ -161,14 +167,18 @@ def assert_damping_ratio(spec, K, D, xi=None, *, poses=None, at=None, tol: float
         order = np.argsort(an.omega_n)[::-1]
         rows.append(PoseModes(pose, an.zeta[order], an.omega_n[order], want, bool(an.stable)))
 
-    def say(r: PoseModes) -> str:
+    def say(r: PoseModes):
         i = r.worst
-        return (f"{r.pose}: mode {i + 1} of {n} (ω_n = {r.omega_n[i]:.4g} rad/s) has ζ = {r.zeta[i]:.6g} vs "
-                f"ξ = {r.xi[i]:.6g} (|ζ − ξ| = {r.error:.3g}, tol {tol:g})")
+        return joined(pose_part(r.pose), (
+            ": mode {mode} of {n_modes} (ω_n = {omega_n:.4g} rad/s) has ζ = {zeta:.6g} vs ξ = {xi:.6g} "
+            "(|ζ − ξ| = {error:.3g}, tol {tol:g})",
+            {"mode": i + 1, "n_modes": n, "omega_n": Value(float(r.omega_n[i]), "rad/s"),
+             "zeta": Value(float(r.zeta[i]), atol=ZETA_ATOL), "xi": float(r.xi[i]),
+             "error": Value(float(r.error), atol=ZETA_ATOL), "tol": float(tol)}))
 
     claims = [
         per_pose_claim("stable", "closed loop stable at every pose", rows, lambda r: r.stable,
-                       lambda r: f"{r.pose}: a mode with Re λ ≥ 0"),
+                       lambda r: joined(pose_part(r.pose), ": a mode with Re λ ≥ 0")),
         per_pose_claim("damping_ratio", "damping ratio ζ_i = ξ_i of every mode at every pose", rows,
                        lambda r: r.error <= tol, say, lambda r: r.error),
     ]

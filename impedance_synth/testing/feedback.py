@@ -12,16 +12,28 @@ every pose that fails, its joint values and the number against its bound.
 from __future__ import annotations
 
 import math
+import string
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from impedance_synth.core.claims import Claim, Report
+from impedance_synth.core.claims import Claim, Report, Value
 from impedance_synth.core.errors import DimensionError, InputError
+from impedance_synth.core.noise import noise_atol
 from impedance_synth.testing.specs import Pose
 
-__all__ = ["feedback_matrix", "PoseNumbers", "FeedbackCheck", "check_feedback", "per_pose_claim"]
+__all__ = ["feedback_matrix", "PoseNumbers", "FeedbackCheck", "check_feedback", "per_pose_claim", "pose_part",
+           "joined", "renamed_fields", "NOISE_REL"]
+
+
+#: The level below which a number that is zero in exact arithmetic means round-off, relative to
+#: the scale it is computed at (rounded to its decade, `impedance_synth.core.noise`): the largest
+#: real part of the poles of a loop with a lossless mode, beside the largest pole modulus; the
+#: minimum of λ_min(G + Gᴴ) over the frequency grid of a lossless port, beside max ‖G‖.  Both
+#: are computed by eigenvalue solvers with a backward error of a few ε of that scale; 1e-9 of
+#: it is 10⁶ ε and below any δ a passivity test allows.
+NOISE_REL = 1e-9
 
 
 def _block(name: str, v, n: int) -> np.ndarray:
@@ -86,6 +98,8 @@ class PoseNumbers:
         The co-located port ``F_d → ż_d`` (when checked).
     spectral_radius, sampled_norm : float or None
         The zero-order-hold loop at the control rate (when one is given).
+    pole_scale : float
+        Largest modulus of the closed-loop poles, 1/s: the scale of ``max_real``'s round-off.
     """
 
     pose: Pose
@@ -94,6 +108,7 @@ class PoseNumbers:
     passivity: object | None = None
     spectral_radius: float | None = None
     sampled_norm: float | None = None
+    pole_scale: float = 0.0
 
 
 @dataclass(kw_only=True)
@@ -123,17 +138,71 @@ class FeedbackCheck(Report):
         return max(p.hinf_norm for p in self.poses)
 
 
+def _escaped(text: str) -> str:
+    return text.replace("{", "{{").replace("}", "}}")
+
+
+def renamed_fields(template: str, prefix: str) -> str:
+    """``template`` with every field name ``x`` renamed ``prefix + x``."""
+    out = []
+    for literal, name, spec, conversion in string.Formatter().parse(template):
+        out.append(_escaped(literal))
+        if name is not None:
+            out.append("{" + prefix + name + (f"!{conversion}" if conversion else "") + (f":{spec}" if spec else "") + "}")
+    return "".join(out)
+
+
+def _part(said, prefix: str) -> tuple[str, dict]:
+    """One item's text as (template, values), its value names prefixed: ``said`` is fixed text
+    or a (template, values) pair."""
+    if isinstance(said, str):
+        return _escaped(said), {}
+    template, values = said
+    return renamed_fields(template, prefix), {prefix + k: v for k, v in values.items()}
+
+
+def pose_part(pose: Pose) -> tuple[str, dict]:
+    """``'label' (q = [...])`` as a template and its values (the label, and q in rad or m);
+    a pose without joint values is its label alone."""
+    if not pose.q:
+        return "{label!r}", {"label": pose.label}
+    return "{label!r} (q = {q:.6g})", {"label": pose.label, "q": Value([float(v) for v in pose.q], "rad, m")}
+
+
+def joined(*parts) -> tuple[str, dict]:
+    """(template, values) pairs and fixed texts, concatenated (the value names must differ)."""
+    template, values = "", {}
+    for p in parts:
+        if isinstance(p, str):
+            template += _escaped(p)
+        else:
+            template += p[0]
+            values.update(p[1])
+    return template, values
+
+
 def per_pose_claim(id: str, name: str, items: Sequence, ok: Callable, say: Callable, worst: Callable | None = None,
                    *, required: bool = True) -> Claim:
     """A claim that holds when ``ok(item)`` for every item; its detail names each item that fails
-    with ``say(item)`` (or, when all hold, the item with the largest ``worst(item)``)."""
-    bad = [it for it in items if not ok(it)]
+    with ``say(item)`` (or, when all hold, the item with the largest ``worst(item)``).
+
+    ``say`` returns fixed text, or a (template, values) pair (`impedance_synth.core.claims`): its
+    values become the claim's, named after the item (``p2_norm`` for ``norm`` of the second), so
+    that every number of the detail is a value compared with its own tolerance.
+    """
+    bad = [(i, it) for i, it in enumerate(items) if not ok(it)]
+    values: dict = {"n": len(items)}
     if bad:
-        detail = f"fails at {len(bad)} of {len(items)}: " + "; ".join(say(it) for it in bad)
+        values["n_bad"] = len(bad)
+        parts = [_part(say(it), f"p{i + 1}_") for i, it in bad]
+        template = "fails at {n_bad} of {n}: " + "; ".join(t for t, _ in parts)
     else:
-        top = max(items, key=worst) if worst is not None else None
-        detail = f"holds at all {len(items)}" + ("" if top is None else f"; closest: {say(top)}")
-    return Claim(name, not bad, detail, required=required, id=id)
+        top = max(range(len(items)), key=lambda i: worst(items[i])) if worst is not None and items else None
+        parts = [] if top is None else [_part(say(items[top]), f"p{top + 1}_")]
+        template = "holds at all {n}" + ("" if top is None else "; closest: " + parts[0][0])
+    for _, v in parts:
+        values.update(v)
+    return Claim(name, not bad, template, values=values, required=required, id=id)
 
 
 def _nan_last(x: float) -> float:
@@ -181,7 +250,8 @@ def check_feedback(plants, poses: Sequence[Pose], K, *, gamma: float | None = No
         h = 1.0 / float(control_rate)
     rows = []
     for P, pose in zip(plants, poses):
-        row = PoseNumbers(pose, float(np.max(np.linalg.eigvals(P.A - P.B1 @ K).real)), float(hinf_norm(P, K)))
+        lam = np.linalg.eigvals(P.A - P.B1 @ K)
+        row = PoseNumbers(pose, float(np.max(lam.real)), float(hinf_norm(P, K)), pole_scale=float(np.max(np.abs(lam))))
         if passivity:
             row.passivity = is_positive_real(P, K, kyp=kyp)
         if h is not None:
@@ -189,28 +259,37 @@ def check_feedback(plants, poses: Sequence[Pose], K, *, gamma: float | None = No
             row.sampled_norm = discrete_hinf_norm(P, K, h)
         rows.append(row)
     slack = 1.0 + float(tol)
+
+    def said(r, text: str, values: dict) -> tuple[str, dict]:
+        """A row's text: its pose, then ``text`` with ``values``."""
+        return joined(pose_part(r.pose), (": " + text, values))
+
     claims = [per_pose_claim("stable", "closed loop stable at every pose", rows, lambda r: r.max_real < 0.0,
-                             lambda r: f"{r.pose}: largest pole real part {r.max_real:.6g} 1/s (must be < 0)",
+                             lambda r: said(r, "largest pole real part {max_real:.6g} 1/s (must be < 0)",
+                                            {"max_real": Value(r.max_real, "1/s",
+                                                               atol=noise_atol(NOISE_REL, r.pole_scale))}),
                              lambda r: r.max_real)]
     if gamma is not None:
         g = float(gamma)
         claims.append(per_pose_claim(
             "hinf_norm", "‖F_d → y‖∞ ≤ γ at every pose" + (" (continuous time)" if h else ""), rows,
             lambda r: r.hinf_norm <= g * slack,
-            lambda r: f"{r.pose}: ‖F_d → y‖∞ = {r.hinf_norm:.6g} vs γ = {g:.6g} (ratio {r.hinf_norm / g:.3g})",
+            lambda r: said(r, "‖F_d → y‖∞ = {norm:.6g} vs γ = {gamma:.6g} (ratio {ratio:.3g})",
+                           {"norm": r.hinf_norm, "gamma": g, "ratio": r.hinf_norm / g}),
             lambda r: _nan_last(r.hinf_norm), required=h is None))
     if h is not None:
         rate = float(control_rate)
         claims.append(per_pose_claim(
             "sampled_stable", f"sampled loop stable at {rate:g} Hz at every pose (zero-order hold)", rows,
             lambda r: r.spectral_radius < 1.0,
-            lambda r: f"{r.pose}: spectral radius {r.spectral_radius:.9g} (must be < 1)",
+            lambda r: said(r, "spectral radius {rho:.9g} (must be < 1)", {"rho": r.spectral_radius}),
             lambda r: r.spectral_radius))
         if gamma is not None:
             claims.append(per_pose_claim(
                 "sampled_data", f"sampled ‖F_d → y‖ ≤ γ at {rate:g} Hz at every pose", rows,
                 lambda r: r.sampled_norm <= g * slack,
-                lambda r: f"{r.pose}: ℓ2 gain {r.sampled_norm:.6g} vs γ = {g:.6g} (ratio {r.sampled_norm / g:.3g})",
+                lambda r: said(r, "ℓ2 gain {norm:.6g} vs γ = {gamma:.6g} (ratio {ratio:.3g})",
+                               {"norm": r.sampled_norm, "gamma": g, "ratio": r.sampled_norm / g}),
                 lambda r: _nan_last(r.sampled_norm)))
     if passivity:
         def passive(r):
@@ -220,10 +299,16 @@ def check_feedback(plants, poses: Sequence[Pose], K, *, gamma: float | None = No
         def say(r):
             c = r.passivity
             if not c.stable:
-                return f"{r.pose}: the closed loop is unstable"
-            where = "(round-off)" if c.omega_at_min is None else f"at ω = {c.omega_at_min:.4g} rad/s"
-            return (f"{r.pose}: min λ_min(G + Gᴴ) = {c.freq_min_eig:.3g} {where} "
-                    f"(passive needs ≥ {-2.0 * c.delta:.3g}; KYP: {c.kyp_status})")
+                return said(r, "the closed loop is unstable", {})
+            values = {"min_eig": Value(float(c.freq_min_eig), atol=noise_atol(NOISE_REL, c.freq_scale)),
+                      "needs": -2.0 * float(c.delta), "kyp": str(c.kyp_status)}
+            if c.omega_at_min is None:
+                where = "(round-off)"
+            else:
+                where = "at ω = {omega:.4g} rad/s"
+                values["omega"] = Value(float(c.omega_at_min), "rad/s")
+            return said(r, "min λ_min(G + Gᴴ) = {min_eig:.3g} " + where + " (passive needs ≥ {needs:.3g}; KYP: {kyp})",
+                        values)
 
         claims.append(per_pose_claim("positive_real", "passive at F_d → ż_d at every pose", rows, passive, say,
                                      lambda r: -r.passivity.freq_min_eig))

@@ -17,7 +17,7 @@ from pathlib import Path
 from impedance_synth.core.claims import Report
 from impedance_synth.core.errors import InputError
 from impedance_synth.testing.failures import raise_unless_passed
-from impedance_synth.testing.feedback import per_pose_claim
+from impedance_synth.testing.feedback import joined, per_pose_claim, pose_part, renamed_fields
 from impedance_synth.testing.specs import Pose, as_problem, pose_list, respecified, spec_poses, with_extra
 
 __all__ = ["AdmittanceCheck", "assert_positive_real"]
@@ -105,11 +105,19 @@ def assert_positive_real(system, *, design: Mapping | None = None, poses=None, a
     __tracebackhide__ = True
     chosen, checks, source = _admittances(system, design, poses, at, kyp, tol)
 
-    def say(item) -> str:
+    def say(item):
         pose, pr = item
-        failing = [f"{c.name} ({c.detail})" for c in pr.claims if not c.holds]
-        where = str(pose) if pose.q else repr(pose.label)
-        return f"{where}: " + ("; ".join(failing) or "not passive")
+        parts = [pose_part(pose), ": "]
+        failing = [c for c in pr.claims if not c.holds]
+        for k, c in enumerate(failing):
+            parts.append(("; " if k else "") + f"{c.name} (")
+            # a failing sub-test's own numbers, as values when it has them (named c1_…, c2_…)
+            parts.append((renamed_fields(c.template, f"c{k + 1}_"), {f"c{k + 1}_{n}": v for n, v in c.values.items()})
+                         if c.values else c.detail)
+            parts.append(")")
+        if not failing:
+            parts.append("not passive")
+        return joined(*parts)
 
     claim = per_pose_claim("positive_real", "admittance τ_e → q̇ positive real at every pose",
                            list(zip(chosen, checks)), lambda it: it[1].passive, say)
