@@ -8,6 +8,7 @@ provenance is edited in turn (`tests.tamper`), and ``verify`` must reject the co
 
 import copy
 import json
+import re
 import time
 from pathlib import Path
 
@@ -191,3 +192,130 @@ def test_cli_failing_claim_exits_1(tmp_path):
     res = run("verify", write(tmp_path, doc))
     assert res.exit_code == 1, res.output
     assert "a claim does not hold" in res.output
+
+
+# --------------------------------------------------------------------------- claims carry values
+STATE_MATRIX = "controlled plant (7)–(12) in coordinates (18)–(19) = (16)"
+
+
+def claim_at(doc: dict, name: str) -> tuple[int, dict]:
+    """(position from 1, claim) of the claim ``name`` in ``verification.claims``."""
+    return next((i + 1, c) for i, c in enumerate(doc["verification"]["claims"]) if c["name"] == name)
+
+
+def with_value(claim: dict, key: str, value) -> None:
+    """Set a claim's value and render its detail again (an edit that keeps the text consistent)."""
+    from impedance_synth.core.claims import render
+
+    claim["values"][key]["value"] = value
+    claim["detail"] = render(claim["template"], claim["values"])
+
+
+def test_claims_of_a_result_carry_values(solved):
+    doc = solved("1dof")[0]
+    i, c = claim_at(doc, STATE_MATRIX)
+    assert c["template"] == "max relative difference of T A T⁻¹ vs (𝒥 − ℛ)𝒬 and T B vs 𝒢 = {err:.3g} (≤ {tol:g})"
+    assert c["values"]["err"]["atol"] == 1e-10 and c["values"]["err"]["value"] < 1e-14
+    _, lo = claim_at(doc, "K_e ≻ 0 (shaped stiffness)")
+    assert lo["values"]["lo"]["unit"] == "N/m" and lo["detail"] == "eigenvalues of sym(K_e) in [100000, 100000] N/m"
+    for c in doc["verification"]["claims"] + doc["conditions"]:  # no claim of this module prints a bare number
+        assert "values" in c or c["name"] in ANALYSIS_CLAIMS, c["name"]
+
+
+#: The positive-realness tests of `impedance_synth.analysis.positive_real`, which keep their text.
+ANALYSIS_CLAIMS = {"no pole in Re s > 0", "imaginary-axis poles simple, residues ⪰ 0",
+                   "Y(jω) + Y(jω)ᴴ ⪰ −2δ on the axis", "KYP certificate P ⪰ 0 (cvxpy, re-checked)",
+                   "frequency test and KYP LMI agree"}
+
+
+def test_round_off_of_a_noise_level_claim_value_verifies(solved):
+    """A residual of 3e-16 that another machine computes as 3e-15 (its text rendered from it)."""
+    doc, report = solved("1dof")
+    doc = copy.deepcopy(doc)
+    i, c = claim_at(doc, STATE_MATRIX)
+    with_value(c, "err", 3.3e-15)
+    assert c["detail"].endswith("= 3.3e-15 (≤ 1e-09)")
+    assert fx.verify(doc, reference=report.recomputation).passed
+
+
+@pytest.mark.parametrize("edit, field", [
+    (lambda c: with_value(c, "err", 5e-10), "values.err.value"),        # a residual edited, text consistent
+    (lambda c: c["values"]["err"].update(atol=1.0), "values.err.atol"),  # a file that loosens its own check
+    (lambda c: c["values"]["err"].update(rtol=0.5), "values.err.rtol"),
+    (lambda c: c["values"]["err"].update(unit="J"), "values.err.unit"),
+    (lambda c: c.update(detail=c["detail"].replace("(≤ 1e-09)", "(≤ 1e-06)")), "detail"),  # the text alone
+    (lambda c: c.update(detail=c["detail"].replace("e-16", "e-17")), "detail"),
+    (lambda c: c.update(template=c["template"].replace("{err:.3g}", "{err:.1g}")), "template"),
+    (lambda c: c["values"].pop("tol"), "values.tol"),
+])
+def test_an_edited_claim_is_named(solved, edit, field):
+    doc, report = solved("1dof")
+    doc = copy.deepcopy(doc)
+    i, c = claim_at(doc, STATE_MATRIX)
+    edit(c)
+    with pytest.raises(SpecError, match=re.escape(f"verification.claims[{i}].{field}")):
+        fx.verify(doc, reference=report.recomputation)
+
+
+def test_an_edited_condition_value_is_named(solved):
+    """The conditions of Proposition 1 (``conditions``) are claims with values too."""
+    doc, report = solved("1dof")
+    doc = copy.deepcopy(doc)
+    k, c = next((k + 1, c) for k, c in enumerate(doc["conditions"]) if c["name"] == "J_e ≻ 0 (shaped inertia)")
+    with_value(c, "lo", 0.06)
+    with pytest.raises(SpecError, match=re.escape(f"conditions[{k}].values.lo.value: stored 0.06, recomputed 0.0508")):
+        fx.verify(doc, reference=report.recomputation)
+
+
+# --------------------------------------------------------------------------- inputs moved by round-off
+#: The sections of a spec whose numbers are moved: the robot, the pose, the design, the outer loop,
+#: the target and the compared cases (the simulation's settings and the analysis options are not
+#: physical inputs).
+MOVED = ("robot", "pose", "design", "outer_loop", "target", "cases")
+
+
+def moved_by(x, rng, rel: float):
+    """``x`` with every float multiplied by 1 + rel·N(0, 1) (zeros stay zero; ints and text stay)."""
+    if isinstance(x, dict):
+        return {k: moved_by(v, rng, rel) for k, v in x.items()}
+    if isinstance(x, list):
+        return [moved_by(v, rng, rel) for v in x]
+    if isinstance(x, float):
+        return x * (1.0 + rel * rng.standard_normal())
+    return x
+
+
+def moved_spec(spec: dict, seed: int, rel: float = 1e-15) -> dict:
+    import numpy as np
+
+    rng = np.random.default_rng(seed)
+    return {k: moved_by(v, rng, rel) if k in MOVED else copy.deepcopy(v) for k, v in spec.items()}
+
+
+def check_round_off_verifies(doc: dict, report, seeds) -> None:
+    for seed in seeds:
+        spec = moved_spec(doc["spec"], seed)
+        assert spec != doc["spec"]
+        other = as_json(fx.solve(spec).to_dict())
+        other["spec"] = doc["spec"]  # as if solved on another machine from the original spec
+        try:
+            again = fx.verify(other, reference=report.recomputation)
+        except SpecError as e:
+            raise AssertionError(f"seed {seed}: {e}") from None
+        assert again.passed, (seed, [str(c) for c in again.claims if c.required and not c.holds])
+
+
+def test_round_off_in_the_inputs_of_the_1dof_problem_is_not_a_disagreement(solved):
+    """Every number of the spec moved by 1e-15 (relative), 12 times: the result still verifies
+    against the original spec, claims and all (conjugate zeros in another order, a KYP certificate
+    from another solver path and round-off residuals included)."""
+    doc, report = solved("1dof")
+    check_round_off_verifies(doc, report, range(12))
+
+
+@pytest.mark.slow
+def test_round_off_in_the_inputs_of_the_7dof_problem_is_not_a_disagreement(solved):
+    """The same for the iiwa 14 (pose, J, K, outer loop and target moved), nonlinear simulation included:
+    one seed, since a solve and a verify take some 18 s."""
+    doc, report = solved("7dof")
+    check_round_off_verifies(doc, report, [5])
