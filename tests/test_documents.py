@@ -107,3 +107,28 @@ def test_an_index_or_count_of_a_claim_is_compared_exactly():
     b["verification"]["claims"][0]["values"]["i"]["value"] = 3
     b["verification"]["claims"][0]["detail"] = "max error 2e-07 (≤ 1e-06) at pose 3"
     assert [m.path for m in compare_documents(b, a)] == ["verification.claims[1].values.i.value"]
+
+
+def test_a_tolerance_from_a_computed_scale_may_carry_its_round_off():
+    # atol = 1e-12·max|M̄| computed on two machines: the same tolerance to RTOL, never looser
+    a, b = _claim_doc(2.0e-7, atol=1.2e-9), _claim_doc(2.0e-7, atol=1.2e-9 * (1 + 1e-15))
+    assert compare_documents(a, b) == []
+    c = _claim_doc(2.0e-7, atol=1.2e-9 * (1 + 1e-3))
+    assert [m.path for m in compare_documents(c, b)] == ["verification.claims[1].values.err.atol"]
+
+
+def test_non_finite_values_are_stored_as_the_text_they_print():
+    """A result file is strict JSON (inf would become null): an unstable pose's norm is stored as
+    "inf", and the detail rendered from the stored values reads as the one rendered from the numbers."""
+    import json
+
+    from impedance_synth.core.jsonio import plain
+
+    c = Claim("‖F_d → y‖∞ ≤ γ", False, "worst {w:.6g} (ratio {r:.3g}), poles {p:.3g}",
+              values={"w": float("inf"), "r": float("nan"), "p": [-1.0, float("-inf")]})
+    assert c.detail == "worst inf (ratio nan), poles [-1, -inf]"
+    stored = json.loads(json.dumps(plain(c.to_dict())))
+    assert stored["values"]["w"]["value"] == "inf"
+    assert render(stored["template"], stored["values"]) == c.detail
+    doc = {"verification": {"claims": [stored]}}
+    assert compare_documents(doc, {"verification": {"claims": [plain(c.to_dict())]}}) == []

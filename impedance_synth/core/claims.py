@@ -23,6 +23,7 @@ wrote, and its fields name values (no attribute or index lookups).
 
 from __future__ import annotations
 
+import math
 import numbers
 import re
 import string
@@ -67,7 +68,13 @@ class Value:
 
 
 def _plain_value(v: Any) -> Any:
-    """A value in its stored form: Python numbers, lists, str or None (NaN and ±inf kept)."""
+    """A value in its stored form: Python numbers, lists, str or None.
+
+    NaN and ±inf are stored as the text they print as (``"nan"``, ``"inf"``, ``"-inf"``): a
+    result file is strict JSON, where they would become null, and the detail rendered from the
+    stored values must read as the one rendered from the numbers (an unstable pose's norm is
+    ``inf``, not ``—``).
+    """
     if v is None or isinstance(v, str):
         return v
     if isinstance(v, bool):
@@ -75,7 +82,8 @@ def _plain_value(v: Any) -> Any:
     if isinstance(v, numbers.Integral):
         return int(v)
     if isinstance(v, numbers.Real):
-        return float(v)
+        f = float(v)
+        return f if math.isfinite(f) else repr(f)
     try:
         return [_plain_value(x) for x in v]  # arrays, tuples, lists
     except TypeError:

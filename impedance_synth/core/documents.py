@@ -27,10 +27,12 @@ Rules (:func:`compare_documents`)
 * A claim with values (a dict with ``template`` and ``values``, see
   `impedance_synth.core.claims`) is compared by its values, never by its text: name,
   ``holds``, ``required`` and template must be equal; each value must agree with the
-  recomputed one within the recomputed value's own ``rtol``/``atol`` (its stored unit and
-  tolerance must be the recomputed ones, so a file cannot loosen its own check); and the
-  stored ``detail`` must be the template rendered with the stored values.  The text rules
-  below remain for strings outside such claims (claims without values hold no number).
+  recomputed one within the recomputed value's own ``rtol``/``atol`` (its stored unit must be
+  the recomputed one and its stored tolerance agree with the recomputed one to :data:`RTOL`,
+  so a file cannot loosen its own check: a tolerance derived from a computed scale, such as
+  ``1e-12·max|M̄|``, carries that scale's round-off); and the stored ``detail`` must be the
+  template rendered with the stored values.  The text rules below remain for strings outside
+  such claims (claims without values hold no number).
 * Why a text has an absolute floor.  A claim's detail prints residuals that are round-off by
   nature (``relative error 1.42e-15``, a finite-difference error of ``1.27e-11``, a minimum
   eigenvalue of ``-2.99e-14`` where the exact value is 0): another BLAS, thread count or CPU
@@ -256,7 +258,8 @@ def _compare_claim(s: dict, r: dict, path: str, norm: str, skip, out: list) -> N
     """A stored claim with values against its recomputation (module notes: claims).
 
     Its name, verdict, ``required`` and template must be equal; each value agrees within the
-    recomputed value's own tolerance (and its unit and tolerance must be the recomputed ones);
+    recomputed value's own tolerance (its unit must be the recomputed one, its tolerance agree
+    with the recomputed one to `RTOL`: a tolerance from a computed scale carries its round-off);
     the stored detail must be the recomputed template rendered with the *stored* values, so
     no digit of text is ever compared and an edited detail is still caught.
     """
@@ -290,8 +293,10 @@ def _compare_claim(s: dict, r: dict, path: str, norm: str, skip, out: list) -> N
             out.append(Mismatch(at, a, b))
             well_formed = False
             continue
-        for k in ("unit", "rtol", "atol"):
-            if type(a[k]) is not type(b[k]) or a[k] != b[k]:
+        if type(a["unit"]) is not type(b["unit"]) or a["unit"] != b["unit"]:
+            out.append(Mismatch(_child(at, "unit"), a["unit"], b["unit"]))
+        for k in ("rtol", "atol"):  # the recomputed tolerance is the one used; the stored one must be it
+            if not (_is_number(a[k]) and _is_number(b[k]) and _numbers_close(a[k], b[k], RTOL, 0.0)):
                 out.append(Mismatch(_child(at, k), a[k], b[k]))
         if not _value_close(a["value"], b["value"], float(b["rtol"]), float(b["atol"])):
             out.append(Mismatch(_child(at, "value"), a["value"], b["value"]))
