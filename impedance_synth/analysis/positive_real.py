@@ -73,7 +73,7 @@ from impedance_synth.analysis.realization import (PROBE_STRIDE, SCREEN_RTOL, Mod
                                                   frequency_response_grid, frequency_response_many, max_norm2,
                                                   modal_response, norm2, norms2, peak_candidates, pole_moduli,
                                                   row_col_sums, split_realization)
-from impedance_synth.core.claims import Claim
+from impedance_synth.core.claims import Claim, Value
 
 __all__ = [
     "PositiveRealCheck",
@@ -96,6 +96,10 @@ PR_RTOL = 1e-7
 RESIDUE_RTOL = 1e-10
 #: Violation of the KYP LMI allowed in the numpy re-check, relative to the LMI's data.
 KYP_RTOL = 1e-7
+#: Absolute tolerance of the re-check's relative numbers (``max_eig``, ``min_eig_P``) against a
+#: recomputation: 1 % of the threshold they are tested against, below which a difference cannot
+#: change the verdict (the floor a flexible result's stored ``kyp`` fields are compared with).
+KYP_ATOL = 1e-2 * KYP_RTOL
 #: cvxpy solvers of the KYP LMI, tried in this order until one returns a usable status.
 DEFAULT_SOLVERS = ("CLARABEL", "CVXOPT")
 
@@ -702,24 +706,59 @@ def positive_real(sys, *, kyp: bool = True, solver: str | None = None, n_omega: 
     kt = kyp_test(None, rtol=rtol, solver=solver, realization=sp) if kyp else None
     agree = None if kt is None else bool(kt.passive == ft.passive)
     claims = [
-        Claim("no pole in Re s > 0", ft.rhp_poles == 0, f"{ft.rhp_poles} pole(s) in the right half-plane",
-              id="no_rhp_pole"),
-        Claim("imaginary-axis poles simple, residues ⪰ 0", ft.residues_ok,
-              "none" if not ft.axis_poles.size else
-              f"at ω = {', '.join(f'{w:.4g}' for w in ft.axis_poles)} rad/s, min residue eigenvalue {ft.residue_min_eig:.4g}",
-              id="axis_poles"),
-        Claim("Y(jω) + Y(jω)ᴴ ⪰ −2δ on the axis", bool(ft.min_eig >= -ft.delta),
-              f"min ½λ_min = {ft.min_eig:.4g} "
-              + ("(round-off, within ±δ/2 of 0)" if ft.omega_at_min is None else f"at ω = {ft.omega_at_min:.4g} rad/s")
-              + f" (δ = {ft.delta:.3g}, "
-              f"{ft.n_frequencies} frequencies)", id="positive_real"),
+        Claim("no pole in Re s > 0", ft.rhp_poles == 0, "{n} pole(s) in the right half-plane",
+              values={"n": int(ft.rhp_poles)}, id="no_rhp_pole"),
+        _axis_claim(sp, ft),
+        _frequency_claim(ft),
     ]
     if kt is not None:
+        # Both numbers are relative to the LMI's data, tested against KYP_RTOL: held to KYP_ATOL.
+        # (P is the solver's choice among the storages of a feasibility problem: a solve from data
+        # moved by round-off can return another one, min eig P 0.8787 … 0.8803 on Donaire's 1-DoF
+        # loop from inputs moved by 1e-15.)
         claims.append(Claim("KYP certificate P ⪰ 0 (cvxpy, re-checked)", kt.passive,
-                            f"status {kt.status} ({kt.solver}), max eig {kt.max_eig:.3g}, min eig P {kt.min_eig_P:.3g}",
-                            id="kyp_certificate"))
+                            "status {status} ({solver}), max eig {max_eig:.3g}, min eig P {min_eig_P:.3g}",
+                            values={"status": kt.status, "solver": kt.solver,
+                                    "max_eig": Value(kt.max_eig, atol=KYP_ATOL),
+                                    "min_eig_P": Value(kt.min_eig_P, atol=KYP_ATOL)}, id="kyp_certificate"))
         claims.append(Claim("frequency test and KYP LMI agree", bool(agree),
                             f"frequency {'passive' if ft.passive else 'not passive'}, "
                             f"KYP {'passive' if kt.passive else 'not passive'}", id="kyp_agree"))
     passive = ft.passive and (kt is None or kt.passive)
     return PositiveRealCheck(bool(passive), ft, kt, agree, sp.n_minimal, sp.poles, claims)
+
+
+#: Round-off of an eigenvalue (a pole frequency) relative to the largest pole modulus (at least
+#: 1 rad/s): a pole at s = 0 has an imaginary part of that order, not 0.
+POLE_ROUND_OFF = 1e-12
+
+
+def _axis_claim(sp: SplitRealization, ft: FrequencyTest) -> Claim:
+    """The claim on the imaginary-axis poles: their frequencies and the smallest residue eigenvalue."""
+    name = "imaginary-axis poles simple, residues ⪰ 0"
+    if not ft.axis_poles.size:
+        return Claim(name, ft.residues_ok, "none", id="axis_poles")
+    mags = pole_moduli(sp.poles)
+    w_atol = POLE_ROUND_OFF * max(float(mags.max()) if mags.size else 1.0, 1.0)
+    # A residue that is PSD with a zero eigenvalue (rank-deficient) has round-off there; the
+    # verdict already counts anything above −RESIDUE_RTOL·ω_c (scaled units) as PSD, so that is
+    # the level below which the eigenvalue means round-off.
+    r_atol = RESIDUE_RTOL * sp.wc * sp.scale
+    return Claim(name, ft.residues_ok, "at ω = {omega:.4g} rad/s, min residue eigenvalue {res:.4g}",
+                 values={"omega": Value([float(w) for w in ft.axis_poles], "rad/s", atol=w_atol),
+                         "res": Value(float(ft.residue_min_eig), atol=r_atol)}, id="axis_poles")
+
+
+def _frequency_claim(ft: FrequencyTest) -> Claim:
+    """The claim on the grid minimum of ``½λ_min(Y + Yᴴ)`` (units of Y): compared to δ, below which
+    it is round-off (`round_off_minimum`), as its verdict is taken against −δ."""
+    values = {"min": Value(ft.min_eig, atol=ft.delta if math.isfinite(ft.delta) else 0.0), "delta": ft.delta,
+              "n": int(ft.n_frequencies)}
+    if ft.omega_at_min is None:
+        where = "(round-off, within ±δ/2 of 0)"
+    else:
+        where = "at ω = {omega:.4g} rad/s"
+        values["omega"] = Value(float(ft.omega_at_min), "rad/s")
+    return Claim("Y(jω) + Y(jω)ᴴ ⪰ −2δ on the axis", bool(ft.min_eig >= -ft.delta),
+                 "min ½λ_min = {min:.4g} " + where + " (δ = {delta:.3g}, {n} frequencies)", values=values,
+                 id="positive_real")
