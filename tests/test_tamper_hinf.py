@@ -149,8 +149,14 @@ def test_round_off_in_the_passivity_minimum_is_not_an_edit(two_link):
     moved = copy.deepcopy(two_link)
     moved["verification"]["gains"]["passivity"][0]["freq_min_eig"] -= 10 * delta
     assert _caught(moved)
-    detail = next(c for c in two_link["verification"]["claims"] if c["name"].startswith("passive at"))["detail"]
-    assert "within ±δ of 0" in detail
+    # the claim's value carries the same tolerance: δ, not the digits it prints
+    i, claim = _claim(two_link, "passive at")
+    fmin = claim["values"]["fmin"]
+    delta_max = max(c["delta"] for c in two_link["verification"]["gains"]["passivity"])
+    assert fmin["atol"] == pytest.approx(delta_max) and abs(fmin["value"]) <= delta
+    assert verify(_with_value(two_link, i, "fmin", fmin["value"] + 0.5 * delta)).passed
+    with pytest.raises(SpecError, match=rf"verification\.claims\[{i + 1}\]\.values\.fmin\.value"):
+        verify(_with_value(two_link, i, "fmin", fmin["value"] - 10 * delta))
 
 
 def test_a_frequency_written_for_a_round_off_minimum_is_an_edit(two_link):
@@ -162,3 +168,148 @@ def test_a_frequency_written_for_a_round_off_minimum_is_an_edit(two_link):
     given["verification"]["gains"]["passivity"][0]["omega_at_min"] = 0.01
     with pytest.raises(SpecError, match=r"passivity\[1\]\.omega_at_min"):
         verify(given)
+
+
+# --------------------------------------------------------------------------- claims carry values
+def _claim(doc: dict, start: str) -> tuple[int, dict]:
+    """The index and the stored form of the first top-level claim whose name starts with ``start``."""
+    return next((i, c) for i, c in enumerate(doc["verification"]["claims"]) if c["name"].startswith(start))
+
+
+def _with_value(doc: dict, i: int, key: str, value) -> dict:
+    """``doc`` with value ``key`` of claim ``i`` set to ``value`` and the detail rendered from it, as a
+    file written on another machine (or an edit that keeps the text consistent) would hold it."""
+    import copy
+
+    from impedance_synth.core.claims import render
+
+    d = copy.deepcopy(doc)
+    c = d["verification"]["claims"][i]
+    c["values"][key]["value"] = value
+    c["detail"] = render(c["template"], c["values"])
+    return d
+
+
+def test_every_hinf_claim_with_a_number_carries_it_as_a_value(two_link, ur5_sampled):
+    """No claim of a result prints a number that is not one of its values; names hold only the
+    spec's numbers (the control rate)."""
+    import re
+
+    for doc in (two_link, ur5_sampled):
+        for c in doc["verification"]["claims"]:
+            if c["name"] == "control rate":  # fixed text
+                assert "values" not in c
+                continue
+            assert c["values"], c["name"]
+            fixed = re.sub(r"\{[^}]*\}", "", c["template"])
+            assert not re.search(r"\d\.\d|e-\d", fixed), c["template"]
+            assert not re.search(r"\d\.\d|e-\d", re.sub(r"1000 Hz", "", c["name"])), c["name"]
+
+
+def test_an_edited_claim_value_tolerance_unit_or_detail_is_caught(two_link):
+    """Each part of a claim is checked: its value against the recomputation with the recomputed
+    tolerance, its unit and tolerance against the recomputed ones, its detail against the template
+    rendered with the stored values, a pose's label and its template exactly."""
+    import copy
+
+    i, claim = _claim(two_link, "closed loop stable")
+    j, norm = _claim(two_link, "‖F_d → y‖∞ ≤ γ")
+    rate = claim["values"]["rate"]["value"]
+    at = f"verification\\.claims\\[{i + 1}\\]"
+
+    def edited(fn, k=i):
+        d = copy.deepcopy(two_link)
+        fn(d["verification"]["claims"][k])
+        return d
+
+    cases = {
+        # a value moved (its text with it) beyond its tolerance
+        rf"{at}\.values\.rate\.value": _with_value(two_link, i, "rate", rate * (1 + 1e-4)),
+        # the pose a claim names (a label, compared exactly)
+        rf"{at}\.values\.pose\.value": _with_value(two_link, i, "pose", "b"),
+        # a tolerance loosened, or tightened, or a unit changed
+        rf"{at}\.values\.rate\.atol": edited(lambda c: c["values"]["rate"].__setitem__("atol", 1.0)),
+        rf"{at}\.values\.rate\.rtol": edited(lambda c: c["values"]["rate"].__setitem__("rtol", 0.5)),
+        rf"{at}\.values\.rate\.unit": edited(lambda c: c["values"]["rate"].__setitem__("unit", "Hz")),
+        # a detail that is not the template rendered with the values
+        rf"{at}\.detail": edited(lambda c: c.__setitem__("detail", c["detail"].replace("1/s", "1/s (fine)"))),
+        rf"verification\.claims\[{j + 1}\]\.detail": edited(
+            lambda c: c.__setitem__("detail", c["detail"].replace("ratio", "ratio about")), j),
+        # a template edited with its detail
+        rf"{at}\.template": edited(lambda c: (c.__setitem__("template", c["template"] + " (checked twice)"),
+                                               c.__setitem__("detail", c["detail"] + " (checked twice)"))),
+        # a value that is not recomputed, a value removed
+        rf"{at}\.values\.extra": edited(lambda c: c["values"].__setitem__("extra", dict(c["values"]["rate"]))),
+        rf"{at}\.values\.rate: missing": edited(lambda c: c["values"].pop("rate")),
+    }
+    for path, doc in cases.items():
+        with pytest.raises(SpecError, match=path):
+            verify(doc)
+    # within its tolerance a value is the same number (a file from another machine)
+    atol = claim["values"]["rate"]["atol"]
+    assert atol > 0
+    assert verify(_with_value(two_link, i, "rate", rate + 0.5 * atol)).passed
+
+
+def test_tied_poses_are_named_by_the_first(two_link):
+    """The mirror-image poses a and c of the 2-link arm have the same norms and eigenvalues: the
+    claims name the first of them, whatever round-off makes larger."""
+    for start in ("closed loop stable", "‖F_d → y‖∞ ≤ γ", "M̄(P_i"):
+        _, c = _claim(two_link, start)
+        assert c["values"]["pose"]["value"] == "a", c["detail"]
+
+
+# --------------------------------------------------------------------------- round-off is not an edit
+#: The shipped problems solved within a second or so, checked on every run; the others are slow.
+QUICK = ("larby_two_link_gamma0p1.yaml", "larby_two_link_gamma10.yaml", "larby_two_link_min_gamma.yaml",
+         "ur5_cartesian.yaml", "ur5_position_wrist_1khz.yaml")
+#: An exact design (``bound: exact``) of the 2-link problem: compliant at γ = 0.1.
+EXACT = ("larby_two_link_gamma0p1.yaml", {"objective": "compliant", "bound": "exact"})
+
+
+def _moved(spec: dict, seed: int) -> dict:
+    """``spec`` with every joint value of every pose moved by 1e-15 relative (a random sign each)."""
+    import copy
+
+    import numpy as np
+
+    rng = np.random.default_rng(seed)
+    out = copy.deepcopy(spec)
+    out["poses"] = [(np.asarray(q) * (1.0 + 1e-15 * rng.choice([-1.0, 1.0], len(q)))).tolist() for q in spec["poses"]]
+    return out
+
+
+def _solved_elsewhere(name: str, seeds=(0, 1, 2), synthesis: dict | None = None) -> None:
+    """Results solved from the poses of ``name`` moved by 1e-15 (as another machine's round-off
+    moves every number) verify against the original spec: exit 0 of ``verify``."""
+    from impedance_synth.methods.hinf import solve
+    from impedance_synth.methods.schema import load_spec
+
+    spec, base = load_spec(PROBLEMS / name)
+    original = spec.model_dump(mode="json")
+    if synthesis:
+        original["synthesis"] = {**original["synthesis"], **synthesis}
+    for seed in seeds:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            doc = json.loads(json.dumps(solve(_moved(original, seed), base).to_dict()))
+        doc["spec"] = original
+        assert verify(doc).passed, (name, seed)
+
+
+@pytest.mark.parametrize("name", QUICK)
+def test_round_off_in_the_poses_is_not_a_disagreement(name):
+    _solved_elsewhere(name)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", [n for n in HINF_PROBLEMS if n not in QUICK])
+def test_round_off_in_the_poses_is_not_a_disagreement_on_every_problem(name):
+    _solved_elsewhere(name)
+
+
+@pytest.mark.xfail(strict=False, reason="an exact design is re-solved from the spec by verify: from moved poses "
+                   "the optimisation can end elsewhere ('optimised' against 'safeguarded'), and its comparison "
+                   "has no round-off tolerance for the grid minima of λ_min(G + Gᴴ) yet")
+def test_round_off_in_the_poses_of_an_exact_design_is_not_a_disagreement():
+    _solved_elsewhere(EXACT[0], synthesis=EXACT[1])

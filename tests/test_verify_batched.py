@@ -4,7 +4,9 @@
 (``positive_real_checks``: stacked frequency responses, stacked poles, the storage of Theorem 1
 re-checked in one batch, the grids screened by a modal evaluation with LU where it decides, blocks
 of poses in worker processes); ``batched=False`` runs ``is_positive_real`` pose by pose.  Both must
-give the same report: the same verdict, the same claims and the same detail texts, on the
+give the same report: the same verdict and the same claims (names, verdicts, templates, and values
+within their own tolerances, as `verify` compares them: a grid minimum that is round-off is the
+modal one on the batched path and LU's on the other), on the
 2-link problems of Larby & Forni §V-A and on random poses of the iiwa 14 hybrid problem (§V-B),
 for designs that pass and for gains that fail.
 """
@@ -20,6 +22,7 @@ from impedance_synth.analysis.certificates import (is_positive_real, positive_re
                                                    verify_gains)
 from impedance_synth.analysis.positive_real import kyp_residual, kyp_residual_many
 from impedance_synth.analysis.realization import frequency_response_grid, frequency_response_many, max_norm2
+from impedance_synth.core.documents import compare_documents
 from impedance_synth.design.hinf import synthesize
 from impedance_synth.methods.build import build_problem
 from impedance_synth.methods.schema import parse_spec
@@ -30,7 +33,7 @@ N_IIWA = 120
 
 
 def claims_of(report):
-    return [(c.name, c.holds, c.required, c.detail) for c in report.claims]
+    return [(c.name, c.holds, c.required, c.template or c.detail) for c in report.claims]
 
 
 #: How far the modal minimum of λ_min(G + Gᴴ) may lie from LU's where both are round-off, relative to
@@ -54,6 +57,7 @@ def assert_same_minimum(a, b):
 def assert_same(batched, per_pose):
     assert batched.passed == per_pose.passed
     assert claims_of(batched) == claims_of(per_pose)
+    assert compare_documents([c.to_dict() for c in batched.claims], [c.to_dict() for c in per_pose.claims]) == []
     np.testing.assert_array_equal(batched.gains.norms if hasattr(batched, "gains") else batched.norms,
                                   per_pose.gains.norms if hasattr(per_pose, "gains") else per_pose.norms)
     pa = batched.gains.passivity if hasattr(batched, "gains") else batched.passivity

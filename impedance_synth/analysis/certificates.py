@@ -32,7 +32,7 @@ from impedance_synth.analysis.realization import (SplitRealization, finish_split
                                                   frequency_response_many, modal_forms, screened_peaks, split_parts)
 from impedance_synth.analysis.reports import DesignReport, GainReport, LmiCertificateCheck, PassivityCheck
 from impedance_synth.analysis.sampled import discrete_hinf_norm, spectral_radius
-from impedance_synth.core.claims import Claim
+from impedance_synth.core.claims import VALUE_RTOL, Claim, Value
 from impedance_synth.core.errors import DimensionError, InputError, InputTypeError
 from impedance_synth.core.forked import WORKERS as FORK_WORKERS
 from impedance_synth.core.forked import map_forked
@@ -87,6 +87,50 @@ SPLIT_MIN = 16
 WORKERS = FORK_WORKERS
 #: Attributes :func:`verify_design` reads from a design (a :class:`~impedance_synth.design.hinf.HinfDesign`).
 DESIGN_ATTRIBUTES = ("gamma", "Q", "L", "K", "structure")
+#: Round-off of a number computed from a matrix, relative to the matrix's largest entry: the
+#: absolute tolerance of a claim's value that is zero up to round-off (|Q − Qᵀ|, an off-diagonal
+#: entry, an eigenvalue of M̄ or Q near 0, a pole near the axis).  An eigenvalue of a symmetric
+#: n × n matrix is exact to about n·ε·max|entry| (ε = 2.2e-16; 6e-15 for the 28 × 28 M̄ of a
+#: 7-DoF arm); 1e-12 (4500 ε) leaves room for the conditioning of the data the matrix is
+#: assembled from (Λ = (J M⁻¹ Jᵀ)⁻¹) and for another BLAS.  Below it a number means "round-off",
+#: whatever its digits, and is never compared digit by digit.
+ROUND_OFF_RTOL = 1e-12
+#: Relative tolerance of gains ``K = L Q⁻¹`` recomputed from a stored certificate (and, times the
+#: largest gain, their absolute tolerance): the same operations on the same numbers, exact on one
+#: machine; 1e-8 leaves room for another BLAS's solve with a Q of condition number up to ~10⁷.
+GAINS_RTOL = 1e-8
+
+#: Units of the values of the claims: the operation-space coordinates mix metres and radians, so
+#: a vector of gains (or the minimum over its entries) has the unit of its coordinate's kind.
+K_UNIT = "N/m or N·m/rad"
+B_UNIT = "N·s/m or N·m·s/rad"
+#: Units of an entry of K = [K1 K2] (stiffness or damping).
+GAIN_UNIT = "N/m, N·s/m, N·m/rad or N·m·s/rad"
+#: Units of the port admittance G: F_d → ż_d.
+G_UNIT = "(m/s)/N or (rad/s)/(N·m)"
+
+
+def first_worst(values, rtol: float, atol: float, *, largest: bool = True) -> int:
+    """The index a claim names as the worst: the first whose value is within ``rtol``/``atol`` of
+    the largest (or smallest) one.
+
+    Poses often tie: mirror-image poses of the 2-link arm have the same norms and eigenvalues,
+    and a static compliance W1 K1⁻¹ is the same at every pose.  Round-off then decides which of
+    them ``argmax`` names, and it decides differently on another machine; the first of the tied
+    poses, judged with the value's own tolerance, is the same everywhere.  NaN is never the
+    worst unless every value is NaN (then index 0).
+    """
+    v = np.asarray(values, dtype=float)
+    if not largest:
+        v = -v
+    ok = ~np.isnan(v)
+    if not np.any(ok):
+        return 0
+    m = float(np.max(v[ok]))
+    if not math.isfinite(m):
+        return int(np.flatnonzero(v == m)[0])
+    close = ok & (np.abs(v - m) <= rtol * np.maximum(np.abs(v), abs(m)) + atol)
+    return int(np.flatnonzero(close)[0])
 
 
 # --------------------------------------------------------------------------------------------
@@ -152,20 +196,24 @@ def check_lmi_certificate(
 
     asym = float(np.max(np.abs(Q - Q.T)))
     qscale = float(np.max(np.abs(Q))) or 1.0
-    claims.append(Claim("Q symmetric", asym <= STRUCTURE_RTOL * qscale, f"max |Q − Qᵀ| = {asym:.3g}",
-                        id="q_symmetric"))
+    q_atol = ROUND_OFF_RTOL * qscale  # round-off of an entry or an eigenvalue of Q
+    claims.append(Claim("Q symmetric", asym <= STRUCTURE_RTOL * qscale, "max |Q − Qᵀ| = {asym:.3g}",
+                        values={"asym": Value(asym, atol=q_atol)}, id="q_symmetric"))
     Qs = 0.5 * (Q + Q.T)
     min_eig_Q = float(np.linalg.eigvalsh(Qs)[0])
-    claims.append(Claim("Q ≻ 0", min_eig_Q > margin, f"λ_min(Q) = {min_eig_Q:.6g}", id="q_positive"))
+    claims.append(Claim("Q ≻ 0", min_eig_Q > margin, "λ_min(Q) = {lam:.6g}",
+                        values={"lam": Value(min_eig_Q, atol=q_atol)}, id="q_positive"))
 
     max_eig = np.empty(len(plants))
     gammas = np.empty(len(plants))
     ok = True
+    mscale = 0.0
     for start in range(0, len(plants), LMI_CHUNK):
         chunk = plants[start:start + LMI_CHUNK]
         M = lmi_matrices(chunk, g, Qs, L, sample_time=sample_time)
         gammas[start:start + len(chunk)] = gammas_of(M, chunk, Qs, L, sample_time=sample_time)
         M = 0.5 * (M + np.swapaxes(M, 1, 2))
+        mscale = max(mscale, float(np.max(np.abs(M))))
         lam = np.linalg.eigvalsh(M)[:, -1]
         max_eig[start:start + M.shape[0]] = lam
         # Round-off is judged on the Jacobi-scaled S M̄ S, S = diag(|M̄_jj|)^(-1/2): a congruence,
@@ -175,12 +223,15 @@ def check_lmi_certificate(
         lam_s = np.linalg.eigvalsh(M / (d[:, :, None] * d[:, None, :]))
         if not np.all((lam < -margin) & (lam_s[:, -1] < -EIG_RTOL * np.max(np.abs(lam_s), axis=1))):
             ok = False
-    worst = int(np.argmax(max_eig))
+    eig_atol = ROUND_OFF_RTOL * mscale  # round-off of an eigenvalue of M̄
+    worst = first_worst(max_eig, VALUE_RTOL, eig_atol)
     gamma_lmi = float(np.max(gammas))
     lab = plants[worst].label or f"pose {worst + 1}"
     name = "M̄(P_i, γ, Q, L) ≺ 0 at every pose" if sample_time is None else (
         "sampled-data M̄_d(P_i, γ, Q, L) ≺ 0 at every pose")
-    claims.append(Claim(name, ok, f"max λ_max = {max_eig[worst]:.6g} at {lab} (γ = {g:.6g}, margin {margin:g})",
+    claims.append(Claim(name, ok, "max λ_max(M̄) = {lam:.6g} at {pose} (must be < {bound:g}; γ = {gamma:.6g})",
+                        values={"lam": Value(float(max_eig[worst]), atol=eig_atol), "pose": lab,
+                                "bound": -float(margin) if margin else 0.0, "gamma": Value(g)},
                         id="lmi_certificate"))
     K = gain_matrix(Qs, L)
     k = b = None
@@ -189,23 +240,34 @@ def check_lmi_certificate(
         blocks = {"Q11": Q[:n, :n], "Q12": Q[:n, n:], "Q22": Q[n:, n:], "L1": L[:, :n], "L2": L[:, n:]}
         scale = max(qscale, float(np.max(np.abs(L))) or 1.0)
         off = {name: _offdiag_max(X) for name, X in blocks.items()}
-        worst_block = max(off, key=off.get)
+        s_atol = ROUND_OFF_RTOL * scale  # round-off of an entry of Q or L
+        names = list(off)
+        worst_block = names[first_worst([off[b] for b in names], VALUE_RTOL, s_atol)]
         claims.append(Claim("Q11, Q12, Q22, L1, L2 diagonal", off[worst_block] <= STRUCTURE_RTOL * scale,
-                            f"largest off-diagonal entry {off[worst_block]:.3g} in {worst_block}", id="lmi_structure"))
+                            "largest off-diagonal entry {off:.3g} in {block}",
+                            values={"off": Value(off[worst_block], atol=s_atol), "block": worst_block},
+                            id="lmi_structure"))
         q12, l1, l2 = np.diag(blocks["Q12"]), np.diag(blocks["L1"]), np.diag(blocks["L2"])
-        claims.append(Claim("Q12 ≺ 0", bool(np.max(q12) < -margin), f"max diag(Q12) = {np.max(q12):.6g}",
-                            id="q12_negative"))
+        claims.append(Claim("Q12 ≺ 0", bool(np.max(q12) < -margin), "max diag(Q12) = {q12:.6g}",
+                            values={"q12": Value(float(np.max(q12)), atol=s_atol)}, id="q12_negative"))
         lmin = float(min(np.min(l1), np.min(l2)))
-        claims.append(Claim("L1, L2 ≻ 0", lmin > margin, f"min diag(L1, L2) = {lmin:.6g}", id="l_positive"))
+        claims.append(Claim("L1, L2 ≻ 0", lmin > margin, "min diag(L1, L2) = {lmin:.6g}",
+                            values={"lmin": Value(lmin, atol=s_atol)}, id="l_positive"))
         K1, K2 = K[:, :n], K[:, n:]
         k, b = np.diag(K1).copy(), np.diag(K2).copy()
         dscale = float(max(np.max(np.abs(k)), np.max(np.abs(b)))) if np.all(np.isfinite(K)) else math.nan
         offdiag_rel = max(_offdiag_max(K1), _offdiag_max(K2)) / dscale if dscale > 0 else math.inf
+        # Relative to the largest gain, an entry of K = L Q⁻¹ is reproducible to GAINS_RTOL (the
+        # tolerance of the gains themselves): below it an off-diagonal entry is round-off.
         claims.append(Claim("K = L Q⁻¹ = [diag(k) diag(b)]", bool(offdiag_rel <= GAIN_DIAG_RTOL),
-                            f"off-diagonal of K1, K2 relative to diagonal = {offdiag_rel:.3g}", id="gain_structure"))
+                            "off-diagonal of K1, K2 relative to diagonal = {rel:.3g}",
+                            values={"rel": Value(offdiag_rel, atol=GAINS_RTOL)}, id="gain_structure"))
         pos = bool(np.all(k > 0) and np.all(b > 0))
-        claims.append(Claim("k > 0 and b > 0 (Lemma 1)", pos,
-                            f"min k = {np.min(k):.6g}, min b = {np.min(b):.6g}", id="gains_positive"))
+        g_atol = GAINS_RTOL * dscale if math.isfinite(dscale) else 0.0
+        claims.append(Claim("k > 0 and b > 0 (Lemma 1)", pos, "min k = {k:.6g}, min b = {b:.6g}",
+                            values={"k": Value(float(np.min(k)), K_UNIT, GAINS_RTOL, g_atol),
+                                    "b": Value(float(np.min(b)), B_UNIT, GAINS_RTOL, g_atol)},
+                            id="gains_positive"))
     return LmiCertificateCheck(
         claims=claims,
         max_eig=max_eig,
@@ -216,6 +278,8 @@ def check_lmi_certificate(
         k=k,
         b=b,
         offdiag_rel=offdiag_rel,
+        eig_atol=eig_atol,
+        q_atol=q_atol,
     )
 
 
@@ -523,20 +587,24 @@ def _check_norms(plants, K, gamma, *, passivity: bool, passivity_required: bool,
     if finite:
         norms = np.array(_map_blocks(_norms_block, plants, K, None, {}) if batched else
                          [hinf_norm(P, K) for P in plants])
-        poles = _poles([P.A - P.B1 @ K for P in plants]) if batched else [
-            np.linalg.eigvals(P.A - P.B1 @ K) for P in plants]
+        A_cl = [P.A - P.B1 @ K for P in plants]
+        poles = _poles(A_cl) if batched else [np.linalg.eigvals(A) for A in A_cl]
         rates = [float(np.max(lam.real)) for lam in poles]
-        iw = int(np.argmax(rates))
+        # a pole's real part is exact to the round-off of an eigenvalue of A − B1 K
+        r_atol = ROUND_OFF_RTOL * max(float(np.max(np.abs(A))) for A in A_cl)
+        iw = first_worst(rates, VALUE_RTOL, r_atol)
         claims.append(Claim("closed loop stable at every pose", bool(np.all(np.isfinite(norms))),
-                            f"largest pole real part {rates[iw]:.6g} 1/s at {_pose_name(labels, iw)}", id="stable"))
+                            "largest pole real part {rate:.6g} 1/s at {pose}",
+                            values={"rate": Value(rates[iw], "1/s", atol=r_atol), "pose": _pose_name(labels, iw)},
+                            id="stable"))
     worst = float(np.max(norms)) if finite else math.nan
     if gamma is not None:
-        iw = int(np.nanargmax(norms)) if finite and not np.all(np.isnan(norms)) else 0
+        iw = first_worst(norms, VALUE_RTOL, 0.0) if finite else 0
         holds = finite and bool(np.all(norms <= gamma))
         name = "‖F_d → y‖∞ ≤ γ at every pose" + (" (continuous time; γ bounds the sampled loop)" if sampled else "")
-        claims.append(Claim(name, holds,
-                            f"worst {worst:.6g} at {_pose_name(labels, iw)} vs γ = {gamma:.6g} "
-                            f"(ratio {worst / gamma:.3g})", required=not sampled, id="hinf_norm"))
+        claims.append(Claim(name, holds, "worst {worst:.6g} at {pose} vs γ = {gamma:.6g} (ratio {ratio:.3g})",
+                            values={"worst": worst, "pose": _pose_name(labels, iw), "gamma": gamma,
+                                    "ratio": worst / gamma}, required=not sampled, id="hinf_norm"))
     radii = dnorms = None
     if sampled:
         rate = 1.0 / sample_time
@@ -545,17 +613,18 @@ def _check_norms(plants, K, gamma, *, passivity: bool, passivity_required: bool,
             dnorms = np.array([discrete_hinf_norm(P, K, sample_time) for P in plants])
         else:
             radii = dnorms = np.full(len(plants), math.nan)
-        ir = int(np.nanargmax(radii)) if not np.all(np.isnan(radii)) else 0
+        ir = first_worst(radii, VALUE_RTOL, 0.0)
         claims.append(Claim(f"sampled loop stable at {rate:g} Hz at every pose (zero-order hold)",
                             finite and bool(np.all(radii < 1.0)),
-                            f"largest spectral radius {radii[ir]:.9g} at {_pose_name(labels, ir)} (must be < 1)",
-                            id="sampled_stable"))
+                            "largest spectral radius {rho:.9g} at {pose} (must be < 1)",
+                            values={"rho": float(radii[ir]), "pose": _pose_name(labels, ir)}, id="sampled_stable"))
         if gamma is not None:
-            idn = int(np.nanargmax(dnorms)) if not np.all(np.isnan(dnorms)) else 0
+            idn = first_worst(dnorms, VALUE_RTOL, 0.0)
             dworst = float(np.max(dnorms)) if finite else math.nan
             claims.append(Claim(f"sampled ‖F_d → y‖ ≤ γ at {rate:g} Hz at every pose", finite and bool(np.all(dnorms <= gamma)),
-                                f"worst ℓ2 gain {dworst:.6g} at {_pose_name(labels, idn)} vs γ = {gamma:.6g} "
-                                f"(ratio {dworst / gamma:.3g})", id="sampled_data"))
+                                "worst ℓ2 gain {worst:.6g} at {pose} vs γ = {gamma:.6g} (ratio {ratio:.3g})",
+                                values={"worst": dworst, "pose": _pose_name(labels, idn), "gamma": gamma,
+                                        "ratio": dworst / gamma}, id="sampled_data"))
     else:
         claims.append(Claim("control rate", False,
                             "none given: certified for a continuous-time controller only; a digital controller "
@@ -569,16 +638,20 @@ def _check_norms(plants, K, gamma, *, passivity: bool, passivity_required: bool,
         # minimum: that pose is arbitrary where every minimum is round-off (a zero at ω = 0).
         fmin = min(c.freq_min_eig for c in checks)
         fscale, fdelta = max(c.freq_scale for c in checks), max(c.delta for c in checks)
-        kyp_txt = "" if not kyp else (f", KYP {'found' if all(c.kyp for c in checks) else 'not found'} ("
-                                       + ", ".join(sorted({c.kyp_status for c in checks})) + ")")
         name = "passive at F_d → ż_d at every pose"
         if not passivity_required:
             name += " (not guaranteed by LMI 1)"
-        claims.append(Claim(name, not bad,
-                            f"min λ_min(G + Gᴴ) on the grid {_min_text(fmin, fdelta)} (max ‖G‖ ≤ {fscale:.3g}, "
-                            f"shift δ ≤ {fdelta:.3g}){kyp_txt}"
-                            + (f"; fails at {', '.join(bad)}" if bad else ""), required=passivity_required,
-                            id="positive_real"))
+        template = "min λ_min(G + Gᴴ) on the grid = {fmin:.3g} (max ‖G‖ ≤ {scale:.3g}, shift δ ≤ {delta:.3g})"
+        values = {"fmin": Value(fmin, G_UNIT, atol=freq_min_atol(fscale, fdelta)), "scale": Value(fscale, G_UNIT),
+                  "delta": Value(fdelta, G_UNIT)}
+        if kyp:
+            template += ", KYP {kyp} ({kyp_status})"
+            values.update(kyp="found" if all(c.kyp for c in checks) else "not found",
+                          kyp_status=", ".join(sorted({c.kyp_status for c in checks})))
+        if bad:
+            template += "; fails at {bad}"
+            values["bad"] = ", ".join(bad)
+        claims.append(Claim(name, not bad, template, values=values, required=passivity_required, id="positive_real"))
     return GainReport(
         claims=claims, norms=norms, worst_norm=worst, gamma=gamma,
         labels=labels, K=K, passivity=checks, sample_time=sample_time, spectral_radii=radii,
@@ -586,13 +659,15 @@ def _check_norms(plants, K, gamma, *, passivity: bool, passivity_required: bool,
     )
 
 
-def _min_text(fmin: float, delta: float) -> str:
-    """The grid minimum of λ_min(G + Gᴴ) in a claim: its value, or "within ±δ of 0" where it is
-    smaller than the shift δ, i.e. round-off whose digits differ from machine to machine (the
-    verdict is taken against −2δ, so such a value holds either way)."""
-    if math.isfinite(fmin) and abs(fmin) <= delta:
-        return "within ±δ of 0"
-    return f"= {fmin:.3g}"
+def freq_min_atol(scale: float, delta: float) -> float:
+    """Absolute tolerance of a grid minimum of ``λ_min(G + Gᴴ)`` (:class:`PassivityCheck` ``freq_min_eig``).
+
+    Where ``G(0) = 0`` (the velocity port at ω = 0) the minimum is round-off: of the order of
+    1e-9 … 6e-8 of the scale ``max‖G‖`` for LU solves, so another BLAS gives other digits.  Its
+    verdict is taken against −2δ (δ = PASSIVITY_RTOL · scale), so a value is compared to δ:
+    closer than that it cannot change the verdict.
+    """
+    return max(1e-9 * scale, delta) if math.isfinite(scale) and math.isfinite(delta) else 0.0
 
 
 def verify_gains(
@@ -644,9 +719,10 @@ def verify_gains(
         if not (math.isfinite(gamma) and gamma > 0):
             raise InputError(f"gamma must be a positive finite number, got {gamma!r}")
     claims = []
-    for name, v in (("k", k), ("b", b)):
+    for name, v, unit in (("k", k, K_UNIT), ("b", b, B_UNIT)):
         claims.append(Claim(f"{name} finite and > 0", bool(np.all(np.isfinite(v)) and np.all(v > 0)),
-                            f"{name} = {np.array2string(v, precision=6)}", id=f"{name}_positive"))
+                            f"{name} = {{{name}:.6g}}", values={name: Value(v.tolist(), unit, GAINS_RTOL)},
+                            id=f"{name}_positive"))
     K = np.hstack([np.diag(k), np.diag(b)])
     rep = _check_norms(plants, K, gamma, passivity=True, passivity_required=True, kyp=kyp, sample_time=sample_time,
                        batched=batched)
@@ -696,7 +772,11 @@ def verify_design(
     dev = float(np.max(np.abs(K - cert.K))) if K.shape == cert.K.shape else math.inf
     consistent = bool(dev <= CONSISTENCY_RTOL * kscale)
     claims = list(cert.claims)
-    claims.append(Claim("design.K = L Q⁻¹", consistent, f"max deviation {dev:.3g} (largest gain {kscale:.6g})",
+    # The stored gains are compared with L Q⁻¹ to GAINS_RTOL (times the largest gain): a deviation
+    # below that is the round-off that comparison allows.
+    k_atol = GAINS_RTOL * kscale if math.isfinite(kscale) else 0.0
+    claims.append(Claim("design.K = L Q⁻¹", consistent, "max deviation {dev:.3g} (largest gain {kscale:.6g})",
+                        values={"dev": Value(dev, GAIN_UNIT, atol=k_atol), "kscale": Value(kscale, GAIN_UNIT, GAINS_RTOL)},
                         id="gain_consistency"))
     diag = design.structure == "diagonal"
     gains = _check_norms(plants, cert.K, design.gamma, passivity=True, passivity_required=diag, kyp=kyp,
@@ -706,7 +786,8 @@ def verify_design(
     claims.append(Claim("true worst-case norm ≤ smallest certified γ (Q, L)" if h is None else
                         "true worst-case sampled ℓ2 gain ≤ smallest certified γ (Q, L)",
                         bool(worst <= cert.gamma_lmi * (1 + NORM_VS_LMI_RTOL)),
-                        f"{worst:.6g} vs {cert.gamma_lmi:.6g}", id="norm_vs_lmi"))
+                        "{worst:.6g} vs {gamma_lmi:.6g}", values={"worst": worst, "gamma_lmi": cert.gamma_lmi},
+                        id="norm_vs_lmi"))
     return DesignReport(
         claims=claims, gamma=design.gamma, gamma_lmi=cert.gamma_lmi,
         worst_norm=gains.worst_norm, norms=gains.norms, certificate=cert, gains=gains,

@@ -55,6 +55,12 @@ class LmiCertificateCheck(_ClaimsReport):
         Diagonals of K1 and K2 (structure "diagonal").
     offdiag_rel : float or None
         Largest off-diagonal entry of K1, K2 relative to the largest diagonal entry.
+    eig_atol : float
+        Round-off of an eigenvalue of M̄ (``ROUND_OFF_RTOL · max|M̄|`` over the poses): the
+        absolute tolerance of ``max_eig`` against a recomputation (not in :meth:`to_dict`).
+    q_atol : float
+        Round-off of an entry or an eigenvalue of Q (``ROUND_OFF_RTOL · max|Q|``; not in
+        :meth:`to_dict`).
     """
 
     max_eig: np.ndarray
@@ -65,6 +71,8 @@ class LmiCertificateCheck(_ClaimsReport):
     k: np.ndarray | None = None
     b: np.ndarray | None = None
     offdiag_rel: float | None = None
+    eig_atol: float = 0.0
+    q_atol: float = 0.0
 
     def summary(self) -> str:
         return self._summary(f"LMI certificate at γ = {self.gamma:.6g}")

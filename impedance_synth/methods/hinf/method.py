@@ -18,12 +18,14 @@ from pathlib import Path
 import numpy as np
 
 from impedance_synth.analysis.bounded_real import HAMILTONIAN_SAFETY, pose_certificates
-from impedance_synth.analysis.certificates import verify_design, verify_gains
+from impedance_synth.analysis.certificates import GAINS_RTOL as CERT_GAINS_RTOL
+from impedance_synth.analysis.certificates import (ROUND_OFF_RTOL, first_worst, freq_min_atol, verify_design,
+                                                   verify_gains)
 from impedance_synth.analysis.hinf_norm import hinf_norm
-from impedance_synth.core.claims import Claim, Report
+from impedance_synth.core.claims import Claim, Report, Value
 from impedance_synth.core.documents import RTOL, compare_documents, mismatch_text
 from impedance_synth.core.validate import as_matrix
-from impedance_synth.design.hinf import DEFAULT_MARGIN, SOLVERS, GainLimits, HinfDesign, certificate_design, lmi_matrix, synthesize
+from impedance_synth.design.hinf import DEFAULT_MARGIN, SOLVERS, GainLimits, HinfDesign, certificate_design, synthesize
 from impedance_synth.design.hinf.exact import EXACT_MARGIN, exact_design, pose_norms, scale_of
 from impedance_synth.design.hinf.limits import ACTIVE_RTOL, Bounds
 from impedance_synth.design.sampled import sample_time_of
@@ -194,8 +196,8 @@ _SOLVED_STATUSES = ("optimal", "optimal_inaccurate")
 _GAINS_FILE_KEYS = frozenset({"method", "name", "description", "spec", "spec_dir", "gains", "gamma"})
 
 #: Relative tolerance of the stored gains against ``L Q⁻¹`` recomputed from the certificate
-#: (the same operations on the same numbers: exact on one machine).
-GAINS_RTOL = 1e-8
+#: (`impedance_synth.analysis.certificates.GAINS_RTOL`, the tolerance of the claims' gains too).
+GAINS_RTOL = CERT_GAINS_RTOL
 
 
 def _field(doc: dict, key: str, where: str = "result"):
@@ -273,26 +275,40 @@ def _matrix(name: str, value, shape) -> np.ndarray:
         raise SpecError(f"result: {e}") from None
 
 
+def gain_report_tolerances(problem: Problem, gains, prefix: str = "verification.gains") -> dict:
+    """Per-field tolerances of the fields of a `GainReport` stored under ``prefix`` and of the
+    poses' ``z_c``, the same ones its claims' values carry (see impedance_synth.core.documents).
+
+    ``freq_min_eig`` is a grid minimum that is round-off where G(0) = 0 (see
+    `impedance_synth.analysis.certificates.freq_min_atol`).  ``z_c`` is forward kinematics: a
+    coordinate that is 0 at the pose (an orientation at its reference, a position on an axis)
+    holds round-off of the order of ε times the largest coordinate (1.6e-15 against 2e-33 measured
+    on the UR5 from poses moved by 1e-15), so it is compared to ``ROUND_OFF_RTOL`` times the
+    largest coordinate, at least 1 (m or rad).
+    """
+    fscale = max([c.freq_scale for c in gains.passivity] or [0.0])
+    fdelta = max([c.delta for c in gains.passivity] or [0.0])
+    zscale = max([1.0] + [float(np.max(np.abs(P.z_c))) for P in problem.plants if P.z_c.size])
+    return {
+        "poses[].z_c": (RTOL, ROUND_OFF_RTOL * zscale),
+        f"{prefix}.passivity[].freq_min_eig": (RTOL, freq_min_atol(fscale, fdelta)),
+    }
+
+
 def _tolerances(design: HinfDesign, problem: Problem, report) -> dict:
-    """Per-field tolerances of the comparison (see impedance_synth.core.documents)."""
-    h = design.sample_time
-    mscale = max(float(np.max(np.abs(lmi_matrix(P, design.gamma, design.Q, design.L, sample_time=h))))
-                 for P in problem.plants)
-    eig_atol = 1e-12 * mscale  # round-off of an eigenvalue of M̄
-    kscale = float(np.max(np.abs(report.certificate.K))) if np.all(np.isfinite(report.certificate.K)) else 1.0
-    fscale = max([c.freq_scale for c in report.gains.passivity] or [0.0])
-    # The minimum of λ_min(G + Gᴴ) over the grid is round-off where G(0) = 0 (the velocity port at
-    # ω = 0): of the order of 1e-9 … 6e-8 of the scale for LU solves, so another BLAS prints other
-    # digits.  Its verdict is taken against −2δ (δ = 1e-6 · scale), so a stored value is compared
-    # to δ: closer than that it cannot change the verdict.
-    fdelta = max([c.delta for c in report.gains.passivity] or [0.0])
+    """Per-field tolerances of the comparison (see impedance_synth.core.documents): those of the
+    claims' values (`impedance_synth.analysis.certificates`) for the same numbers."""
+    cert = report.certificate
+    kscale = float(np.max(np.abs(cert.K))) if np.all(np.isfinite(cert.K)) else 1.0
     return {
         "gains": (GAINS_RTOL, GAINS_RTOL * kscale),
         "verification.certificate.K": (GAINS_RTOL, GAINS_RTOL * kscale),
         "verification.gains.K": (GAINS_RTOL, GAINS_RTOL * kscale),
-        "poses[].lmi_max_eig": (RTOL, eig_atol),
-        "verification.certificate.max_eig": (RTOL, eig_atol),
-        "verification.gains.passivity[].freq_min_eig": (RTOL, max(1e-9 * fscale, fdelta)),
+        "poses[].lmi_max_eig": (RTOL, cert.eig_atol),
+        "verification.certificate.max_eig": (RTOL, cert.eig_atol),
+        "verification.certificate.min_eig_Q": (RTOL, cert.q_atol),
+        "verification.certificate.offdiag_rel": (RTOL, GAINS_RTOL),
+        **gain_report_tolerances(problem, report.gains),
     }
 
 
@@ -374,13 +390,22 @@ def verify(doc: dict, **options) -> Report:
     if mismatches:
         raise SpecError("result disagrees with its recomputation from the spec and certificate: "
                         + mismatch_text(mismatches))
-    worst_eig = float(np.max(report.certificate.max_eig))
-    report.claims.append(Claim(
-        "certificate meets its stated margin", bool(worst_eig <= -0.5 * design.margin),
-        f"max λ_max(M̄) = {worst_eig:.6g} vs −margin = {-design.margin:.6g} (met to half the margin)"))
+    report.claims.append(margin_claim(report.certificate, design.margin, [P.label for P in problem.plants]))
     if gamma is not None:
         return verify_design(problem.plants, replace(design, gamma=float(gamma)))
     return report
+
+
+def margin_claim(cert, margin: float, labels: list[str]) -> Claim:
+    """The claim "certificate meets its stated margin": ``max λ_max(M̄) ≤ −ε/2`` for the margin ε
+    of the file (the solver meets ε only to its tolerance, hence half of it)."""
+    worst_eig = float(np.max(cert.max_eig))
+    i = first_worst(cert.max_eig, RTOL, cert.eig_atol)
+    return Claim(
+        "certificate meets its stated margin", bool(worst_eig <= -0.5 * margin),
+        "max λ_max(M̄) = {lam:.6g} at {pose} (must be ≤ {half:g}: half the certificate's margin ε = {margin:g})",
+        values={"lam": Value(worst_eig, atol=cert.eig_atol), "pose": labels[i] or f"pose {i + 1}",
+                "half": -0.5 * margin, "margin": margin}, id="certificate_margin")
 
 
 def _gamma_option(gamma) -> float | None:
