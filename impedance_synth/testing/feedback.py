@@ -12,12 +12,13 @@ every pose that fails, its joint values and the number against its bound.
 from __future__ import annotations
 
 import math
+import string
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from impedance_synth.core.claims import Claim, Report
+from impedance_synth.core.claims import Claim, Report, Value
 from impedance_synth.core.errors import DimensionError, InputError
 from impedance_synth.testing.specs import Pose
 
@@ -123,17 +124,43 @@ class FeedbackCheck(Report):
         return max(p.hinf_norm for p in self.poses)
 
 
+def _numbered(template: str, j: int) -> str:
+    """``template`` with every field ``{x…}`` renamed ``{x_j…}`` (literal braces kept)."""
+    out = []
+    for literal, field_name, spec, conversion in string.Formatter().parse(template):
+        out.append(literal.replace("{", "{{").replace("}", "}}"))
+        if field_name is not None:
+            out.append("{" + f"{field_name}_{j}" + (f"!{conversion}" if conversion else "")
+                       + (f":{spec}" if spec else "") + "}")
+    return "".join(out)
+
+
 def per_pose_claim(id: str, name: str, items: Sequence, ok: Callable, say: Callable, worst: Callable | None = None,
                    *, required: bool = True) -> Claim:
     """A claim that holds when ``ok(item)`` for every item; its detail names each item that fails
-    with ``say(item)`` (or, when all hold, the item with the largest ``worst(item)``)."""
+    with ``say(item)`` (or, when all hold, the item with the largest ``worst(item)``).
+
+    ``say(item)`` returns the text of the item, or a claim template and its values
+    (`impedance_synth.core.claims`): the claim then carries every item's numbers as values, the
+    fields of the j-th item named with the suffix ``_j``, and the counts as ``n_bad`` and ``n``.
+    """
     bad = [it for it in items if not ok(it)]
+    values: dict = {"n": len(items)}
+    parts = []
+    for j, it in enumerate(bad or ([max(items, key=worst)] if worst is not None and items else []), start=1):
+        said = say(it)
+        if isinstance(said, str):
+            parts.append(said.replace("{", "{{").replace("}", "}}"))
+        else:
+            template, vals = said
+            parts.append(_numbered(template, j))
+            values.update({f"{k}_{j}": v for k, v in vals.items()})
     if bad:
-        detail = f"fails at {len(bad)} of {len(items)}: " + "; ".join(say(it) for it in bad)
+        values["n_bad"] = len(bad)
+        template = "fails at {n_bad} of {n}: " + "; ".join(parts)
     else:
-        top = max(items, key=worst) if worst is not None else None
-        detail = f"holds at all {len(items)}" + ("" if top is None else f"; closest: {say(top)}")
-    return Claim(name, not bad, detail, required=required, id=id)
+        template = "holds at all {n}" + (f"; closest: {parts[0]}" if parts else "")
+    return Claim(name, not bad, template, values=values, required=required, id=id)
 
 
 def _nan_last(x: float) -> float:
@@ -188,29 +215,34 @@ def check_feedback(plants, poses: Sequence[Pose], K, *, gamma: float | None = No
             row.spectral_radius = spectral_radius(P, K, h)
             row.sampled_norm = discrete_hinf_norm(P, K, h)
         rows.append(row)
+    from impedance_synth.analysis.certificates import G_UNIT, freq_min_atol
+
     slack = 1.0 + float(tol)
     claims = [per_pose_claim("stable", "closed loop stable at every pose", rows, lambda r: r.max_real < 0.0,
-                             lambda r: f"{r.pose}: largest pole real part {r.max_real:.6g} 1/s (must be < 0)",
+                             lambda r: ("{pose}: largest pole real part {rate:.6g} 1/s (must be < 0)",
+                                        {"pose": str(r.pose), "rate": Value(r.max_real, "1/s")}),
                              lambda r: r.max_real)]
     if gamma is not None:
         g = float(gamma)
         claims.append(per_pose_claim(
             "hinf_norm", "‖F_d → y‖∞ ≤ γ at every pose" + (" (continuous time)" if h else ""), rows,
             lambda r: r.hinf_norm <= g * slack,
-            lambda r: f"{r.pose}: ‖F_d → y‖∞ = {r.hinf_norm:.6g} vs γ = {g:.6g} (ratio {r.hinf_norm / g:.3g})",
+            lambda r: ("{pose}: ‖F_d → y‖∞ = {norm:.6g} vs γ = {gamma:.6g} (ratio {ratio:.3g})",
+                       {"pose": str(r.pose), "norm": r.hinf_norm, "gamma": g, "ratio": r.hinf_norm / g}),
             lambda r: _nan_last(r.hinf_norm), required=h is None))
     if h is not None:
         rate = float(control_rate)
         claims.append(per_pose_claim(
             "sampled_stable", f"sampled loop stable at {rate:g} Hz at every pose (zero-order hold)", rows,
             lambda r: r.spectral_radius < 1.0,
-            lambda r: f"{r.pose}: spectral radius {r.spectral_radius:.9g} (must be < 1)",
+            lambda r: ("{pose}: spectral radius {rho:.9g} (must be < 1)", {"pose": str(r.pose), "rho": r.spectral_radius}),
             lambda r: r.spectral_radius))
         if gamma is not None:
             claims.append(per_pose_claim(
                 "sampled_data", f"sampled ‖F_d → y‖ ≤ γ at {rate:g} Hz at every pose", rows,
                 lambda r: r.sampled_norm <= g * slack,
-                lambda r: f"{r.pose}: ℓ2 gain {r.sampled_norm:.6g} vs γ = {g:.6g} (ratio {r.sampled_norm / g:.3g})",
+                lambda r: ("{pose}: ℓ2 gain {norm:.6g} vs γ = {gamma:.6g} (ratio {ratio:.3g})",
+                           {"pose": str(r.pose), "norm": r.sampled_norm, "gamma": g, "ratio": r.sampled_norm / g}),
                 lambda r: _nan_last(r.sampled_norm)))
     if passivity:
         def passive(r):
@@ -221,9 +253,14 @@ def check_feedback(plants, poses: Sequence[Pose], K, *, gamma: float | None = No
             c = r.passivity
             if not c.stable:
                 return f"{r.pose}: the closed loop is unstable"
-            where = "(round-off)" if c.omega_at_min is None else f"at ω = {c.omega_at_min:.4g} rad/s"
-            return (f"{r.pose}: min λ_min(G + Gᴴ) = {c.freq_min_eig:.3g} {where} "
-                    f"(passive needs ≥ {-2.0 * c.delta:.3g}; KYP: {c.kyp_status})")
+            values = {"pose": str(r.pose), "fmin": Value(c.freq_min_eig, G_UNIT, atol=freq_min_atol(c.freq_scale, c.delta)),
+                      "bound": Value(-2.0 * c.delta, G_UNIT), "kyp": c.kyp_status}
+            where = "(round-off)"
+            if c.omega_at_min is not None:
+                where = "at ω = {omega:.4g} rad/s"
+                values["omega"] = Value(c.omega_at_min, "rad/s")
+            return ("{pose}: min λ_min(G + Gᴴ) = {fmin:.3g} " + where + " (passive needs ≥ {bound:.3g}; KYP: {kyp})",
+                    values)
 
         claims.append(per_pose_claim("positive_real", "passive at F_d → ż_d at every pose", rows, passive, say,
                                      lambda r: -r.passivity.freq_min_eig))
