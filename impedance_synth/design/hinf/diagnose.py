@@ -5,16 +5,36 @@ from __future__ import annotations
 import numpy as np
 
 from impedance_synth.core.errors import InfeasibleError, SolverFailedError
+from impedance_synth.core.rounding import round_up
 from impedance_synth.design.hinf.limits import Bounds
 from impedance_synth.design.hinf.lmi import max_eigs
 from impedance_synth.design.hinf.solve import min_gamma, rate_text
 from impedance_synth.design.hinf.working_set import WorkingSet
 
-__all__ = ["DIAGNOSIS_POSES", "diagnose"]
+__all__ = ["BOUNDARY_DIGITS", "BOUNDARY_RTOL", "DIAGNOSIS_POSES", "boundary_gamma", "diagnose"]
 
 
 #: How many poses an infeasibility diagnosis names.
 DIAGNOSIS_POSES = 3
+#: Relative safety of a printed boundary γ* (`boundary_gamma`) above the γ* a min-γ SDP returned.
+#: A fixed-γ SDP at γ* itself is at the edge of its feasible set, where the interior-point
+#: solvers stop without an answer (measured on the 2-link min-γ problem, γ* = 0.0081792800046:
+#: CVXOPT stops at γ*, and at γ*·(1 + 1e-9); it solves from γ*·(1 + 1e-8) on, with either
+#: objective).  1e-6 is the relative accuracy the solvers stop at (CVXOPT's ``reltol``, SDPA's
+#: ``epsilonStar``), a hundred times the gap measured.
+BOUNDARY_RTOL = 1e-6
+#: Significant digits of a printed boundary γ*.
+BOUNDARY_DIGITS = 6
+
+
+def boundary_gamma(gamma: float, digits: int = BOUNDARY_DIGITS) -> float:
+    """The boundary γ* as printed: rounded *up* at ``digits`` significant digits from
+    γ*·(1 + `BOUNDARY_RTOL`), so that a task asking for the printed γ solves.
+
+    γ* = 0.0081792800046 prints as 0.00817929 (``{:.6g}`` would print 0.00817928, below γ*:
+    infeasible).  The printed value exceeds γ* by 1e-6 to 1e-6 + 10^(1 − digits) relative.
+    """
+    return round_up(gamma, digits, BOUNDARY_RTOL)
 
 
 def diagnose(plants, structure, gamma, bounds: Bounds, margin, solver, options, h, *,
@@ -53,6 +73,7 @@ def diagnose(plants, structure, gamma, bounds: Bounds, margin, solver, options, 
     poses = ", ".join(f"pose {w['pose']}" + (f" ({w['label']})" if w["label"] else "") + f" λ_max {w['max_eig']:.3g}"
                       for w in out["worst_poses"])
     lim = f"; limits active there: {', '.join(best.active_limits)}" if best.active_limits else ""
-    out["text"] = (f"The best γ achievable with these limits{rate_text(h)} is {best.gamma:.6g}; at that design "
+    out["text"] = (f"The best γ achievable with these limits{rate_text(h)} is {boundary_gamma(best.gamma):.6g} "
+                   f"(rounded up: a solve at this γ succeeds); at that design "
                    f"the LMI at γ = {gamma:g} is violated most at {poses}{lim}.")
     return out

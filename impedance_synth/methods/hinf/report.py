@@ -5,8 +5,17 @@ from __future__ import annotations
 import numpy as np
 
 from impedance_synth.core.report import cell, claims_verdict, fmt, fmt_vec, new_table, text
+from impedance_synth.design.hinf.diagnose import BOUNDARY_DIGITS, boundary_gamma
 
-__all__ = ["print_hinf_result"]
+__all__ = ["gamma_text", "print_hinf_result"]
+
+
+def gamma_text(result, digits: int = BOUNDARY_DIGITS) -> str:
+    """The γ bound of a result as printed: the spec's γ as it is; a minimised γ* rounded up so
+    that a spec asking for the printed γ solves (`impedance_synth.design.hinf.diagnose.boundary_gamma`)."""
+    if result.objective == "min_gamma":
+        return fmt(boundary_gamma(result.gamma, digits), digits)
+    return fmt(result.gamma, digits)
 
 
 def print_hinf_result(result, console, *, title: str | None = None) -> None:
@@ -37,7 +46,7 @@ def print_hinf_result(result, console, *, title: str | None = None) -> None:
         sampled = [cell(pose.discrete_hinf_norm, 5), cell(pose.spectral_radius, 7)] if rate else []
         tail = cell(result.exact["certificates"][i]["axis_distance"], 3) if exact else cell(pose.lmi_max_eig, 3)
         p.add_row(text(pose.label or str(i + 1)), text(fmt_vec(pose.q)), cell(pose.hinf_norm, 5), *sampled,
-                  cell(result.gamma, 5), tail)
+                  text(gamma_text(result, 5)), tail)
     console.print(p)
     if not rate:
         console.print("[yellow]warning:[/] no synthesis.control_rate: certified for a continuous-time controller "
@@ -45,8 +54,14 @@ def print_hinf_result(result, console, *, title: str | None = None) -> None:
     for w in getattr(result, "warnings", []) or []:
         console.print(f"[yellow]warning:[/] {text(w)}")
     limits = text(", ".join(result.active_limits) or "none")
+    if result.objective != "min_gamma":
+        bound = f"γ bound {text(gamma_text(result))}"
+    elif exact:  # each pose's own certificate: no LMI 2 design at this γ is promised
+        bound = f"min γ {text(gamma_text(result))} (rounded up)"
+    else:
+        bound = f"min γ {text(gamma_text(result))} (rounded up: a solve at this γ succeeds)"
     console.print(
-        f"status [bold]{text(result.status)}[/] ({text(result.solver)}); γ bound {result.gamma:.6g}, "
+        f"status [bold]{text(result.status)}[/] ({text(result.solver)}); {bound}, "
         f"worst H∞ norm {result.worst_hinf_norm:.6g}; active limits: {limits}; "
         f"verification: {claims_verdict(result.passed)}"
     )
