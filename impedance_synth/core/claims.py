@@ -23,11 +23,14 @@ wrote, and its fields name values (no attribute or index lookups).
 
 from __future__ import annotations
 
+import math
 import numbers
 import re
 import string
 from dataclasses import dataclass, field
 from typing import Any
+
+import numpy as np
 
 __all__ = ["Claim", "Report", "Value", "render", "VALUE_RTOL"]
 
@@ -67,15 +70,22 @@ class Value:
 
 
 def _plain_value(v: Any) -> Any:
-    """A value in its stored form: Python numbers, lists, str or None (NaN and ±inf kept)."""
+    """A value in its stored form: Python numbers, lists, str or None.
+
+    NaN and ±inf are stored as the text they print as (``"nan"``, ``"inf"``, ``"-inf"``): a
+    result file is strict JSON, where they would become null, and the detail rendered from the
+    stored values must read as the one rendered from the numbers (an unstable pose's norm is
+    ``inf``, not ``—``).
+    """
     if v is None or isinstance(v, str):
         return v
-    if isinstance(v, bool):
+    if isinstance(v, (bool, np.bool_)):  # before Integral: a NumPy bool is neither int nor Real
         return bool(v)
     if isinstance(v, numbers.Integral):
         return int(v)
     if isinstance(v, numbers.Real):
-        return float(v)
+        f = float(v)
+        return f if math.isfinite(f) else repr(f)
     try:
         return [_plain_value(x) for x in v]  # arrays, tuples, lists
     except TypeError:
@@ -93,7 +103,7 @@ def _as_value(v: Any) -> Value:
 def _format_one(x: Any, spec: str) -> str:
     if x is None:
         return "—"
-    if isinstance(x, (bool, str)):
+    if isinstance(x, (bool, np.bool_, str)):
         return str(x)
     if isinstance(x, numbers.Integral):
         return format(int(x), spec)

@@ -258,6 +258,8 @@ def check_feedback(plants, poses: Sequence[Pose], K, *, gamma: float | None = No
             row.spectral_radius = spectral_radius(P, K, h)
             row.sampled_norm = discrete_hinf_norm(P, K, h)
         rows.append(row)
+    from impedance_synth.analysis.certificates import G_UNIT, freq_min_atol
+
     slack = 1.0 + float(tol)
 
     def said(r, text: str, values: dict) -> tuple[str, dict]:
@@ -300,8 +302,8 @@ def check_feedback(plants, poses: Sequence[Pose], K, *, gamma: float | None = No
             c = r.passivity
             if not c.stable:
                 return said(r, "the closed loop is unstable", {})
-            values = {"min_eig": Value(float(c.freq_min_eig), atol=noise_atol(NOISE_REL, c.freq_scale)),
-                      "needs": -2.0 * float(c.delta), "kyp": str(c.kyp_status)}
+            values = {"min_eig": Value(float(c.freq_min_eig), G_UNIT, atol=freq_min_atol(c.freq_scale, c.delta)),
+                      "needs": Value(-2.0 * float(c.delta), G_UNIT), "kyp": str(c.kyp_status)}
             if c.omega_at_min is None:
                 where = "(round-off)"
             else:
