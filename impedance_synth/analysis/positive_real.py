@@ -100,6 +100,13 @@ KYP_RTOL = 1e-7
 #: recomputation: 1 % of the threshold they are tested against, below which a difference cannot
 #: change the verdict (the floor a flexible result's stored ``kyp`` fields are compared with).
 KYP_ATOL = 1e-2 * KYP_RTOL
+#: Absolute tolerance of a KYP certificate's ``min_eig_P`` (λ_min(P)/‖P‖, dimensionless, at most
+#: 1).  The KYP LMI is a feasibility problem: any P of the feasible set is a certificate, and the
+#: interior-point solver returns a point that depends on its path, so inputs moved by round-off
+#: move it visibly (over 30 copies of donaire_1dof with every number moved by 1e-15 relative,
+#: 0.8788–0.8821, 0.4 %).  What the data decide is its sign against −KYP_RTOL, the claim's verdict
+#: (compared exactly); the value is held to 0.05, ten times that spread.
+KYP_P_ATOL = 0.05
 #: cvxpy solvers of the KYP LMI, tried in this order until one returns a usable status.
 DEFAULT_SOLVERS = ("CLARABEL", "CVXOPT")
 
@@ -712,15 +719,14 @@ def positive_real(sys, *, kyp: bool = True, solver: str | None = None, n_omega: 
         _frequency_claim(ft),
     ]
     if kt is not None:
-        # Both numbers are relative to the LMI's data, tested against KYP_RTOL: held to KYP_ATOL.
-        # (P is the solver's choice among the storages of a feasibility problem: a solve from data
-        # moved by round-off can return another one, min eig P 0.8787 … 0.8803 on Donaire's 1-DoF
-        # loop from inputs moved by 1e-15.)
+        # Both numbers are relative to the LMI's data, tested against KYP_RTOL.  max_eig is held to
+        # KYP_ATOL; min eig P to KYP_P_ATOL, since P is the solver's choice among the storages of a
+        # feasibility problem and a solve from data moved by round-off returns another one.
         claims.append(Claim("KYP certificate P ⪰ 0 (cvxpy, re-checked)", kt.passive,
                             "status {status} ({solver}), max eig {max_eig:.3g}, min eig P {min_eig_P:.3g}",
                             values={"status": kt.status, "solver": kt.solver,
                                     "max_eig": Value(kt.max_eig, atol=KYP_ATOL),
-                                    "min_eig_P": Value(kt.min_eig_P, atol=KYP_ATOL)}, id="kyp_certificate"))
+                                    "min_eig_P": Value(kt.min_eig_P, atol=KYP_P_ATOL)}, id="kyp_certificate"))
         claims.append(Claim("frequency test and KYP LMI agree", bool(agree),
                             f"frequency {'passive' if ft.passive else 'not passive'}, "
                             f"KYP {'passive' if kt.passive else 'not passive'}", id="kyp_agree"))

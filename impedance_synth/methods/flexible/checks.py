@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from impedance_synth.analysis.admittance import passivity_margin, passivity_region
-from impedance_synth.analysis.positive_real import KYP_RTOL, positive_real
+from impedance_synth.analysis.positive_real import KYP_P_ATOL, KYP_RTOL, positive_real
 from impedance_synth.core.claims import Claim, Report, Value
 from impedance_synth.core.documents import RTOL, Mismatch, compare_documents
 from impedance_synth.core.errors import SpecError
@@ -56,14 +56,9 @@ MATRIX_ATOL_REL = ROUND_OFF_REL
 KYP_ATOL_FRACTION = 1e-2
 
 
-#: Absolute tolerance of the KYP certificate's ``min_eig_P`` (λ_min(P)/‖P‖, dimensionless, at
-#: most 1).  The KYP LMI is a feasibility problem (any P of the feasible set is a certificate):
-#: the interior-point solver returns a point that depends on its path, and inputs moved by
-#: round-off move it visibly — over 30 copies of donaire_1dof with every number moved by 1e-15
-#: (relative), min_eig_P ranged over 0.8788–0.8821, 0.4 %.  What the spec decides is its sign
-#: against −KYP_RTOL, which is the claim's verdict (compared exactly); the value is held to
-#: 0.05, ten times that spread and half of the smallest edit a test makes (0.1).
-KYP_CERTIFICATE_ATOL = 0.05
+#: Absolute tolerance of the KYP certificate's ``min_eig_P``: the positive-real check's own
+#: (`impedance_synth.analysis.positive_real.KYP_P_ATOL`, where it is justified), 0.05.
+KYP_CERTIFICATE_ATOL = KYP_P_ATOL
 
 
 #: The nonlinear simulation's samples agree with a re-run to the integrator's own error control
