@@ -15,7 +15,7 @@ import numpy as np
 
 from impedance_synth.core.errors import DimensionError, InputError, InputTypeError
 
-__all__ = ["ACTIVE_RTOL", "Bounds", "GainLimits", "active_limits"]
+__all__ = ["ACTIVE_RTOL", "Bounds", "GainLimits", "active_limits", "within_limits"]
 
 
 #: Relative tolerance within which a gain counts as sitting on its limit (``active_limits``).
@@ -169,3 +169,14 @@ def active_limits(k, b, Q, L, bounds: Bounds, rtol: float) -> list[str]:
     ):
         active.append("norm_max")
     return active
+
+
+def within_limits(k, b, K, bounds: Bounds) -> bool:
+    """Whether gains meet the limits exactly (no tolerance): ``k_min ≤ k ≤ k_max``, the same for
+    b (structure "diagonal"; k, b None for "full"), and ``‖K‖₂ ≤ norm_max``."""
+    if k is not None:
+        if bounds.k_max is not None and (np.any(k > bounds.k_max) or np.any(b > bounds.b_max)):
+            return False
+        if np.any(k < bounds.k_min) or np.any(b < bounds.b_min):
+            return False
+    return bounds.norm_max is None or bool(np.linalg.norm(K, 2) <= bounds.norm_max)

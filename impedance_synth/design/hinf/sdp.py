@@ -93,6 +93,18 @@ PRESOLVE_OPTIONS = {"abstol": 1e-4, "reltol": 1e-3, "feastol": 1e-5}
 VIOLATION_TOL = 1e-6
 
 
+#: The gain limits inside the SDP are tightened by this (relative): ``k_max (1 − τ)``,
+#: ``k_min (1 + τ)``, the same for b and norm_max.  A solver meets its constraints only to its
+#: feasibility tolerance (CVXOPT's default ``feastol`` is 1e-7), and the linear condition of LMI 2
+#: passes that on to the gains: measured, CVXOPT's "optimal" answer on the 2-link min-γ problem
+#: has k = k_max (1 + 6.8e-9) untightened.  With τ = 1e-7 the gains come back inside the true
+#: limits; where they still do not, the solve paths tighten by `TIGHTEN_FACTOR` and solve again
+#: (:mod:`impedance_synth.design.hinf.solve`).  The cost in γ* is of the order of τ.
+LIMIT_TIGHTENING = 1e-7
+#: Factor by which a solve path tightens the limits again when an answer's gains are outside them.
+TIGHTEN_FACTOR = 10.0
+
+
 OPTIMAL = "optimal"
 OPTIMAL_INACCURATE = "optimal_inaccurate"
 SOLVED = (OPTIMAL, OPTIMAL_INACCURATE)
@@ -191,6 +203,7 @@ class LmiProgram:
         self.poses_built = 0
         self.reference: np.ndarray | None = None
         self.warm = WARM_START
+        self.tightening = LIMIT_TIGHTENING
         self._pose: dict[int, tuple[sp.csr_matrix, np.ndarray, int]] = {}
         n = self.plants[0].n
         self.n = n
@@ -253,12 +266,15 @@ class LmiProgram:
             # Q ≻ 0 is, after a permutation, N blocks [[q11_j, q12_j], [q12_j, q22_j]] ⪰ εI.
             for j in range(n):
                 psd.append(Affine(self.Q.C[:, [[j, j], [n + j, n + j]], [[j, n + j], [j, n + j]]]) - eps * np.eye(2))
+            up, down = 1.0 - self.tightening, 1.0 + self.tightening  # LIMIT_TIGHTENING
             if b.k_max is not None:
                 # [k_max_j, b_max_j] Q_j − [l1_j, l2_j] ≥ 0  ⇒  k_j ≤ k_max_j, b_j ≤ b_max_j.
-                lin += [q11 * b.k_max + q12 * b.b_max - l1, q12 * b.k_max + q22 * b.b_max - l2]
+                kx, bx = b.k_max * up, b.b_max * up
+                lin += [q11 * kx + q12 * bx - l1, q12 * kx + q22 * bx - l2]
             if b.has_lower:
                 # [l1_j, l2_j] − [k_min_j, b_min_j] Q_j ≥ 0  ⇒  k_j ≥ k_min_j, b_j ≥ b_min_j.
-                lin += [l1 - q11 * b.k_min - q12 * b.b_min, l2 - q12 * b.k_min - q22 * b.b_min]
+                kn, bn = b.k_min * down, b.b_min * down
+                lin += [l1 - q11 * kn - q12 * bn, l2 - q12 * kn - q22 * bn]
             if self.compliant_ref is not None:
                 k_ref, b_ref = (np.asarray(v, dtype=float) for v in self.compliant_ref)
                 # s [k_ref_j, b_ref_j] Q_j − l_j ≥ 0: the parts times s, then the parts without.
@@ -269,7 +285,7 @@ class LmiProgram:
             # Q ⪰ αI and ‖L‖₂ ≤ norm_max·α  ⇒  ‖K‖₂ = ‖L Q⁻¹‖₂ ≤ ‖L‖₂ / λ_min(Q) ≤ norm_max;
             # ‖L‖₂ ≤ t  ⇔  [[t I, L], [Lᵀ, t I]] ⪰ 0; α ≥ 0.
             alpha = Affine.variable(self.n_vars, [(self.i_alpha, ())], ())
-            t = alpha * b.norm_max
+            t = alpha * (b.norm_max * (1.0 - self.tightening))
             psd += [self.Q - alpha * np.eye(2 * n),
                     affine_block([[t * np.eye(n), self.L], [self.L.T, t * np.eye(2 * n)]], self.n_vars)]
             lin.append(Affine(alpha.C[:, None]))
@@ -291,6 +307,11 @@ class LmiProgram:
         """(Q, L, γ) at x (γ as stored in x)."""
         Q = self.Q.value(x)
         return 0.5 * (Q + Q.T), self.L.value(x), float(x[self.i_gamma])
+
+    def tighten(self) -> None:
+        """Tighten the gain limits of the programme by `TIGHTEN_FACTOR` (`LIMIT_TIGHTENING`)."""
+        self.tightening *= TIGHTEN_FACTOR
+        self._fixed = self._fixed_blocks()
 
     # ---------------------------------------------------------------- solve
     def solve(self, active, solver: str, options: dict, *, gamma: float | None = None,

@@ -16,8 +16,8 @@ import warnings
 import numpy as np
 
 from impedance_synth.core.errors import InfeasibleError, SolverFailedError
-from impedance_synth.design.hinf.certificate import HinfDesign, make_design
-from impedance_synth.design.hinf.limits import Bounds
+from impedance_synth.design.hinf.certificate import HinfDesign, gains_of, make_design
+from impedance_synth.design.hinf.limits import Bounds, within_limits
 from impedance_synth.design.hinf.lmi import certified_robustly, robust_margin
 from impedance_synth.design.hinf.sdp import INFEASIBLE, OPTIMAL_INACCURATE, SOLVED, LmiProgram
 from impedance_synth.design.hinf.working_set import WorkingSet, generate
@@ -28,6 +28,20 @@ __all__ = ["COMPLIANT_RTOL", "GAMMA_BISECTION_RTOL", "compliant", "geometric_sea
 
 #: How many times the SDP may be solved again with a relative margin.
 CERTIFICATE_RETRIES = 2
+
+
+#: How many times the SDP may be solved again with tighter gain limits when an answer's gains are
+#: outside the limits (`impedance_synth.design.hinf.sdp.LIMIT_TIGHTENING`, ×10 each time).
+LIMIT_RETRIES = 3
+
+
+def _gains_within(Q, L, bounds: Bounds, structure: str) -> bool:
+    """Whether the gains K = L Q⁻¹ of an answer meet the limits exactly."""
+    K = gains_of(Q, L)
+    n = K.shape[0]
+    if structure == "diagonal":
+        return within_limits(np.diag(K[:, :n]), np.diag(K[:, n:]), K, bounds)
+    return within_limits(None, None, K, bounds)
 
 
 #: Relative tolerance of the bisection on the compliance scale s (objective "compliant").
@@ -80,15 +94,26 @@ def solve_direct(plants, structure, obj, g_req, bounds, limits, margin, name, op
             raise SolverFailedError(f"{name} returned status {out.status!r} on {what}")
         return out.Q, out.L, out.gamma
 
-    for _ in range(1 + CERTIFICATE_RETRIES):
+    cert_retries, limit_retries = CERTIFICATE_RETRIES, LIMIT_RETRIES
+    while True:
         Q, L, g = generate(ws, plants, solve_on, lmi_margin, h)
-        if certified_robustly(plants, g, Q, L, h):
-            break
-        # The certificate is within round-off: solve again with a margin relative to ‖M̄‖.
-        lmi_margin = 2.0 * robust_margin(plants, g, Q, L, h)
+        if not certified_robustly(plants, g, Q, L, h) and cert_retries:
+            # The certificate is within round-off: solve again with a margin relative to ‖M̄‖.
+            cert_retries -= 1
+            lmi_margin = 2.0 * robust_margin(plants, g, Q, L, h)
+            continue
+        if not _gains_within(Q, L, bounds, structure) and limit_retries:
+            # The solver met the tightened limits only to its tolerance: tighten them further.
+            limit_retries -= 1
+            program.tighten()
+            continue
+        break
     if status == OPTIMAL_INACCURATE:
         warnings.warn(f"{name} returned 'optimal_inaccurate' on {what}; re-check the design", RuntimeWarning,
                       stacklevel=2)
+    if not _gains_within(Q, L, bounds, structure):
+        warnings.warn(f"{name}'s answer on {what} has gains outside the limits even with the limits tightened by "
+                      f"{program.tightening:g}; try another solver", RuntimeWarning, stacklevel=2)
     design = make_design(
         plants, structure, obj, Q, L, g, g_req, status, name, solve_time,
         setup_time, lmi_margin, bounds, limits, n_solves=ws.solves, sample_time=h, working_set=ws,
@@ -208,6 +233,7 @@ def compliant(plants, gamma, bounds: Bounds, limits, margin, solver, options, h=
                          scaled=scaled is not False)
     what = f"LMI 2 with {len(plants)} pose(s), γ = {gamma:g}{rate_text(h)}, compliance scale"
     best = None  # (s, Q, L, status)
+    tightened = [0]
 
     def feasible(s: float) -> bool:
         nonlocal best
@@ -231,6 +257,12 @@ def compliant(plants, gamma, bounds: Bounds, limits, margin, solver, options, h=
         Q, L, _ = vals
         if not certified_robustly(plants, gamma, Q, L, h) or np.linalg.eigvalsh(Q)[0] <= 0.0:
             return False  # not certified robustly against round-off (see CERTIFICATE_RTOL)
+        if not _gains_within(Q, L, bounds, "diagonal"):
+            if tightened[0] >= LIMIT_RETRIES:
+                return False
+            tightened[0] += 1
+            program.tighten()  # the solver met the tightened limits only to its tolerance
+            return feasible(s)
         if best is None or s < best[0]:
             best = (s, Q, L, status)
         return True
