@@ -12,6 +12,7 @@ from __future__ import annotations
 import copy
 import json
 import math
+import re
 import time
 import warnings
 
@@ -19,7 +20,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from impedance_synth.analysis.bounded_real import bilinear, hamiltonian_test, pose_certificates
+from impedance_synth.analysis.bounded_real import bilinear, pose_certificates
 from impedance_synth.analysis.hinf_norm import hinf_norm, hinf_norm_hamiltonian, system_hinf_norm
 from impedance_synth.analysis.sampled import discrete_hinf_norm, discretize
 from impedance_synth.cli.app import app
@@ -159,18 +160,6 @@ def test_peak_gain_agrees_with_slicot_and_the_analysis_bisection():
 
 
 # ----------------------------------------------------------------------------- the per-pose certificate
-def test_hamiltonian_test_decides_either_side_of_the_norm():
-    rng = np.random.default_rng(5)
-    A = rng.normal(size=(5, 5))
-    A -= (np.max(np.linalg.eigvals(A).real) + 0.3) * np.eye(5)
-    B, C = rng.normal(size=(5, 2)), rng.normal(size=(2, 5))
-    g = system_hinf_norm(A, B, C)
-    assert hamiltonian_test(A, B, C, level=1.01 * g).holds
-    assert not hamiltonian_test(A, B, C, level=0.99 * g).holds
-    assert not hamiltonian_test(A + 2.0 * np.abs(np.max(np.linalg.eigvals(A).real)) * np.eye(5) + np.eye(5), B, C,
-                                level=1e6).holds  # unstable
-
-
 def test_bilinear_map_keeps_the_sampled_norm(two_link_plants):
     h = 1e-3
     K = np.hstack([np.diag([50.0, 80.0]), np.diag([3.0, 4.0])])
@@ -203,7 +192,8 @@ def test_iiwa_compliant_is_50_times_softer(iiwa_both, iiwa_plants):
     P = iiwa_plants[0]
     K = np.array(ex.K)
     assert hinf_norm_hamiltonian(P.A - P.B1 @ K, P.B2, P.C) <= 10.0
-    assert pose_certificates(iiwa_plants, K, 10.0)[0].holds
+    certs = [(np.array(c["P"]), c["delta"]) for c in ex.exact["certificates"]]
+    assert pose_certificates(iiwa_plants, ex.k, ex.b, certs, 10.0)[0].holds
     # at least as soft as the softest common factor c on LMI 2's own gains (bisection on c)
     Klmi = np.array(lmi.K)
     lo, hi = 1e-6, 1.0
@@ -256,7 +246,12 @@ def test_every_edit_of_an_exact_result_is_caught(two_link_exact):
     doc = _doc(two_link_exact)
     edits = list(tampered(doc, skip=SKIP))
     assert len(edits) > 50
-    assert survivors(edits, verify) == []
+    left = survivors(edits, verify)
+    # A stored P is a certificate, not a number to reproduce: an edit that leaves a symmetric P
+    # that still proves P ≻ 0 and KYP(P, γ) ⪯ −δI (a diagonal entry 10 % larger, say) is a valid
+    # certificate, and verify accepts it.  An off-diagonal edit breaks the symmetry; every other
+    # edit is caught.
+    assert all(re.fullmatch(r"exact\.certificates\[\d+\]\.P\[(\d+)\]\[\1\]", p) for p in left), left
 
 
 def test_named_edits_of_an_exact_result_are_caught(two_link_exact):
@@ -266,7 +261,8 @@ def test_named_edits_of_an_exact_result_are_caught(two_link_exact):
         "K softer": lambda d: d["gains"]["K"][0].__setitem__(0, 0.5 * d["gains"]["K"][0][0]),
         "scale": lambda d: d["exact"].__setitem__("scale", 1.0),
         "seed scale": lambda d: d["exact"]["seed"].__setitem__("scale", 1e6),
-        "certificate": lambda d: d["exact"]["certificates"][0].__setitem__("holds", False),
+        "certificate P": lambda d: d["exact"]["certificates"][0]["P"][0].__setitem__(0, 2 * d["exact"]["certificates"][0]["P"][0][0]),
+        "certificate δ": lambda d: d["exact"]["certificates"][0].__setitem__("delta", 1e3 * d["exact"]["certificates"][0]["delta"]),
         "bound": lambda d: d["certificate"].__setitem__("bound", "lmi"),
         "proves": lambda d: d["certificate"].__setitem__("proves", "everything"),
         "a common Q": lambda d: d["certificate"].__setitem__("Q", [[1.0, 0.0], [0.0, 1.0]]),

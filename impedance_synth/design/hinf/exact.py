@@ -13,9 +13,10 @@ parametrisation), seeded by the LMI 2 design, in the manner of structured H∞ s
 (Apkarian & Noll 2006; HIFOO, Burke et al. 2006): the max over poses is one smooth
 inequality per pose for scipy's SLSQP, and each pose's norm is differentiated through the
 singular vectors at its peak frequency (`peak_gradient`).  ρ = `EXACT_MARGIN` keeps the design
-strictly inside γ, so that a per-pose test at γ itself (the Hamiltonian of the bounded-real
-lemma, checked independently in :mod:`impedance_synth.analysis.bounded_real`) decides with room
-to spare.  Any k, b > 0 is passive (Larby & Forni, Theorem 1): no further condition is needed.
+strictly inside γ, so that each pose has a bounded-real certificate at γ itself with a margin
+that round-off cannot hide (`kyp_certificate`; checked independently, with a rigorous round-off
+bound, in :mod:`impedance_synth.analysis.bounded_real`).  Any k, b > 0 is passive (Larby &
+Forni, Theorem 1): no further condition is needed.
 
 Objectives, as for LMI 2 (:func:`impedance_synth.design.hinf.synthesize`):
 
@@ -34,9 +35,30 @@ feasible, found by bisection (the seed is feasible).
 
 The peak-frequency routine (`peak_gain`) is written here, not taken from the analysis layer:
 it is the optimiser's inner loop, and the independent checks (SLICOT's ``ab13dd`` and the
-Hamiltonian test of the analysis layer) judge its answer.  With a control rate the norm is
-the ℓ2 gain of the zero-order-hold loop (:mod:`impedance_synth.design.sampled`), with the
-same gradient on the unit circle.
+stored KYP certificates, :mod:`impedance_synth.analysis.bounded_real`) judge its answer.  With
+a control rate the norm is the ℓ2 gain of the zero-order-hold loop
+(:mod:`impedance_synth.design.sampled`), with the same gradient on the unit circle.
+
+The certificate of one pose (`kyp_certificate`)
+-----------------------------------------------
+A matrix P ≻ 0 with ``KYP(P, γ) = [[AᵀP + PA + CᵀC, PB], [BᵀP, −γ²I]] ⪯ −δI`` (closed loop
+``A = A − B1 K``, ``B = B2``; sampled: ``[[ΦᵀPΦ − P + CᵀC, ΦᵀPΓ], [ΓᵀPΦ, ΓᵀPΓ − γ²I]]``) proves
+‖G‖ < γ (bounded-real lemma).  It is taken from the H∞ Riccati equation with a regularisation
+ε > 0,
+
+    AᵀP + PA + CᵀC + εI + PBBᵀP / γ² = 0        (scipy: ``solve_continuous_are(A, B, CᵀC + εI, −γ²I)``)
+
+whose stabilising solution exists when ``‖[C; √ε I](sI − A)⁻¹B‖∞ < γ``, which holds for
+``ε < (γ² − ‖G‖²) / ‖(sI − A)⁻¹B‖∞²``; ε is `KYP_EPS_FRACTION` of that bound.  Its Schur
+complement on the ``−γ²I`` block is ``−εI``, so ``KYP(P, γ) ≺ 0`` with room that grows with ε,
+i.e. with the design's margin ρ.  (Sampled: ``solve_discrete_are(Φ, Γ, CᵀC + εI, −γ²I)``, the
+discrete bound with the ℓ2 norm of ``(zI − Φ)⁻¹Γ``.)  The equation is solved in coordinates
+balanced by a diagonal of powers of 2 (scipy's ``matrix_balance`` of A: a 7-DoF arm with soft
+gains has closed-loop time scales 10⁶ apart, where the unbalanced solve loses the margin to its
+residual), refined by `KYP_NEWTON_STEPS` Newton steps (a Lyapunov, or Stein, equation each),
+and mapped back exactly.  The margin δ is `KYP_DELTA_FRACTION` of what the computed KYP matrix
+shows: ``δ = f · μ · min_j |KYP_jj|`` with −μ its largest eigenvalue after Jacobi scaling, since
+``−KYP ⪰ μ diag(|KYP_jj|)``.  The result is only a proposal: the analysis layer's check decides.
 
 Pure numpy and scipy.
 """
@@ -54,8 +76,8 @@ from impedance_synth.core.errors import InputError
 from impedance_synth.design.sampled import zoh
 from impedance_synth.opspace.plant import LinearPlant
 
-__all__ = ["EXACT_MARGIN", "ExactDesign", "Peak", "exact_design", "peak_gain", "peak_gradient", "pose_norms",
-           "scale_of"]
+__all__ = ["EXACT_MARGIN", "ExactDesign", "KypCertificate", "Peak", "exact_design", "kyp_certificate", "peak_gain",
+           "peak_gradient", "pose_norms", "scale_of"]
 
 #: Relative margin ρ: the design meets ‖G_i‖∞ ≤ γ / (1 + ρ), its certificate is the test at γ.
 EXACT_MARGIN = 1e-3
@@ -76,6 +98,16 @@ SAMPLED_GRID_PER_DECADE = 60
 #: more than this, i.e. makes s or γ smaller by a relative 1e-6: a smaller change is within the
 #: accuracy of the norms, and keeping the seed keeps "no worse than LMI 2" exact.
 IMPROVEMENT_MIN = 1e-6
+#: ε of the regularised Riccati equation, as a fraction of the largest ε for which a stabilising
+#: solution is sure to exist (module notes): half leaves the equation well posed and the margin
+#: within a factor of 2 of the largest this route gives.
+KYP_EPS_FRACTION = 0.5
+#: Newton steps refining the Riccati solution (measured: the residual of scipy's solution on the
+#: iiwa 14 with soft gains drops from 4e-5 to 2e-7 in one step, and stays there).
+KYP_NEWTON_STEPS = 2
+#: δ as a fraction of the margin the computed KYP matrix shows (module notes): the stated margin
+#: is a quarter of what is there, so that the check proves it with the rest to spare.
+KYP_DELTA_FRACTION = 0.25
 
 
 @dataclass(frozen=True)
@@ -580,3 +612,133 @@ def exact_design(
     if seed_ok and objective_of(x) > objective_of(x0c) - IMPROVEMENT_MIN:
         return finish(x0c, "seed", str(res.message), int(res.nit))
     return finish(x, status, str(res.message), int(res.nit))
+
+
+# --------------------------------------------------------------------------------------------- KYP certificate
+@dataclass(frozen=True)
+class KypCertificate:
+    """A bounded-real certificate of one pose at one level (see the module notes).
+
+    Attributes
+    ----------
+    P : ndarray, shape (2N, 2N)
+        Exactly symmetric; the storage ``xᵀPx`` of the closed loop.
+    delta : float
+        The margin δ > 0 stated: ``KYP(P, γ) ⪯ −δI`` (SI units of the KYP matrix).
+    level : float
+        γ.
+    eps : float
+        The regularisation ε of the Riccati equation it came from.
+    """
+
+    P: np.ndarray
+    delta: float
+    level: float
+    eps: float
+
+
+def _kyp_matrix(A, B, C, P, level, sampled):
+    """The KYP matrix of the module notes, plainly in floating point (the design's own estimate)."""
+    m = B.shape[1]
+    if sampled:
+        PA = P @ A
+        M11 = A.T @ PA - P + C.T @ C
+        M12 = PA.T @ B
+        M22 = B.T @ P @ B - level * level * np.eye(m)
+    else:
+        F = A.T @ P
+        M11 = F + F.T + C.T @ C
+        M12 = P @ B
+        M22 = -level * level * np.eye(m)
+    M = np.block([[M11, M12], [M12.T, M22]])
+    return 0.5 * (M + M.T)
+
+
+def _riccati(A, B, Q, level, sampled):
+    """The stabilising solution of the regularised H∞ Riccati equation, Newton-refined (or None)."""
+    import scipy.linalg
+
+    m = B.shape[1]
+    g2 = level * level
+    if not sampled:
+        X = scipy.linalg.solve_continuous_are(A, B, Q, -g2 * np.eye(m))
+        X = 0.5 * (X + X.T)
+        R = B @ B.T / g2
+        for _ in range(KYP_NEWTON_STEPS):
+            F = A.T @ X + X @ A + X @ R @ X + Q
+            H = scipy.linalg.solve_continuous_lyapunov((A + R @ X).T, -F)
+            X = X + 0.5 * (H + H.T)
+    else:
+        X = scipy.linalg.solve_discrete_are(A, B, Q, -g2 * np.eye(m))
+        X = 0.5 * (X + X.T)
+        for _ in range(KYP_NEWTON_STEPS):
+            W = B.T @ X @ B - g2 * np.eye(m)
+            Kx = np.linalg.solve(W, B.T @ X @ A)
+            F = A.T @ X @ A - X - A.T @ X @ B @ Kx + Q
+            H = scipy.linalg.solve_discrete_lyapunov((A - B @ Kx).T, F)
+            X = X + 0.5 * (H + H.T)
+    return X if np.all(np.isfinite(X)) else None
+
+
+def kyp_certificate(plant: LinearPlant, k, b, level: float, *, sample_time: float | None = None,
+                    norm: float | None = None) -> KypCertificate | None:
+    """A KYP certificate ``(P, δ)`` of one pose's closed loop at ``level`` (module notes), or None.
+
+    Parameters
+    ----------
+    plant : LinearPlant
+        Linearisation at a pose, eq. (7).
+    k, b : array_like, shape (N,)
+        Stiffness and damping, > 0.
+    level : float
+        γ, above the pose's norm.
+    sample_time : float, optional
+        Sample time h (s): the zero-order-hold loop (:func:`impedance_synth.design.sampled.zoh`).
+    norm : float, optional
+        The pose's norm (`peak_gain`; sampled: its ℓ2 gain), when the caller has it.
+
+    Returns
+    -------
+    KypCertificate or None
+        None when no certificate was found this way (the norm is not below γ, the Riccati
+        equation has no stabilising solution in floating point, or the computed KYP matrix
+        shows no margin).
+    """
+    import scipy.linalg
+
+    n = plant.n
+    k, b = _gains("k", k, n), _gains("b", b, n)
+    g = float(level)
+    loop = _loop_of(plant, sample_time)
+    Acl = loop.A - loop.B1 @ _gains_matrix(k, b)
+    B, C = loop.B2, loop.C
+    if norm is None:
+        norm = (_sampled_peak(Acl, B, C) if loop.sampled else peak_gain(Acl, B, C)).norm
+    if not (math.isfinite(norm) and norm < g):
+        return None
+    _, (t, _) = scipy.linalg.matrix_balance(Acl, permute=False, separate=True)
+    Ab, Bb, Cb = Acl / t[:, None] * t[None, :], B / t[:, None], C * t[None, :]
+    nx = Ab.shape[0]
+    I = np.eye(nx)
+    xb = (_sampled_peak(Ab, Bb, I) if loop.sampled else peak_gain(Ab, Bb, I)).norm
+    if not (math.isfinite(xb) and xb > 0.0):
+        return None
+    eps = KYP_EPS_FRACTION * (g * g - norm * norm) / (xb * xb)
+    try:
+        with np.errstate(all="ignore"):
+            X = _riccati(Ab, Bb, Cb.T @ Cb + eps * I, g, loop.sampled)
+    except (np.linalg.LinAlgError, ValueError):
+        return None
+    if X is None:
+        return None
+    P = X / t[:, None] / t[None, :]  # t are powers of 2: exact
+    P = 0.5 * (P + P.T)
+    M = _kyp_matrix(Acl, B, C, P, g, loop.sampled)
+    d = np.abs(np.diag(M))
+    if not (np.all(np.isfinite(M)) and np.all(d > 0.0)):
+        return None
+    w = 1.0 / np.sqrt(d)
+    mu = -float(np.linalg.eigvalsh(M * np.outer(w, w))[-1])
+    if not mu > 0.0 or np.linalg.eigvalsh(P)[0] <= 0.0:
+        return None
+    return KypCertificate(P, KYP_DELTA_FRACTION * mu * float(np.min(d)), g, float(eps))

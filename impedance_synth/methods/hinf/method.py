@@ -12,19 +12,19 @@ import math
 import time
 from collections import OrderedDict
 import warnings
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
-from impedance_synth.analysis.bounded_real import HAMILTONIAN_SAFETY, pose_certificates
+from impedance_synth.analysis.bounded_real import DESIGN_SAFETY, pose_certificates
 from impedance_synth.analysis.certificates import verify_design, verify_gains
 from impedance_synth.analysis.hinf_norm import hinf_norm
-from impedance_synth.core.claims import Claim, Report
+from impedance_synth.core.claims import Claim, Report, Value
 from impedance_synth.core.documents import RTOL, compare_documents, mismatch_text
 from impedance_synth.core.validate import as_matrix
 from impedance_synth.design.hinf import DEFAULT_MARGIN, SOLVERS, GainLimits, HinfDesign, certificate_design, lmi_matrix, synthesize
-from impedance_synth.design.hinf.exact import EXACT_MARGIN, exact_design, pose_norms, scale_of
+from impedance_synth.design.hinf.exact import EXACT_MARGIN, ExactDesign, exact_design, kyp_certificate, pose_norms, scale_of
 from impedance_synth.design.hinf.limits import ACTIVE_RTOL, Bounds
 from impedance_synth.design.sampled import sample_time_of
 from impedance_synth.core.errors import DimensionError, InputError, SpecError
@@ -197,6 +197,13 @@ _GAINS_FILE_KEYS = frozenset({"method", "name", "description", "spec", "spec_dir
 #: (the same operations on the same numbers: exact on one machine).
 GAINS_RTOL = 1e-8
 
+#: The one tolerance of every claim "gains within synthesis.gain_limits" (`limits_claim`), LMI and
+#: exact designs alike: a gain may exceed its limit by this much, relative.  The designs meet the
+#: limits exactly (LMI 2 tightens them inside the SDP, :data:`impedance_synth.design.hinf.sdp.LIMIT_TIGHTENING`;
+#: the exact design clips onto them in log coordinates, where exp(log k_max) may differ from
+#: k_max in the last bit), so this covers recomputation only: K = L Q⁻¹ on another machine.
+LIMITS_RTOL = 1e-9
+
 
 def _field(doc: dict, key: str, where: str = "result"):
     if key not in doc:
@@ -316,15 +323,22 @@ def verify(doc: dict, **options) -> Report:
        gain.  Also: the certificate meets the margin it states (to half of it: the solver
        meets it to its tolerance).
 
-    A result of ``synthesis.bound: exact`` (no common certificate: Q and L are null) is
-    re-solved from its spec (the LMI 2 seed, then the deterministic exact design); its stored
-    gains must equal the re-solved ones to `EXACT_GAINS_RTOL`, and every other number is then
-    recomputed from the stored gains (the seed's fields to `SEED_RTOL`) and compared as above.
-    Its claims are those of `exact_report`: :func:`~impedance_synth.analysis.certificates.verify_gains`
-    (k, b > 0, stability, the true norms against γ, passivity by Theorem 1), every pose's
-    bounded-real test at γ (:mod:`impedance_synth.analysis.bounded_real`), the gain limits and
+    A result of ``synthesis.bound: exact`` (no common certificate: Q and L are null) stores
+    the gains, the level γ and, for every pose, a KYP certificate ``(P_i, δ_i)``.  The
+    certificates are checked, not recomputed (P is not unique): P_i ≻ 0 and
+    ``KYP(P_i, γ) ⪯ −δ_i I`` at the plants rebuilt from the spec, with a rigorous bound on the
+    round-off of the check (:mod:`impedance_synth.analysis.bounded_real`).  The spec is
+    re-solved (the LMI 2 seed, then the deterministic exact design) to confirm the optimiser's
+    objective, γ and (objective "compliant") the compliance scale s, to `OBJECTIVE_RTOL`; the
+    gains' digits are not compared with the re-solve (on another machine the optimiser may end
+    elsewhere).  Every other number is recomputed from the stored gains (the seed's fields
+    from the re-solve, to `SEED_RTOL`) and compared as above.  Its claims are those of
+    `exact_report`: :func:`~impedance_synth.analysis.certificates.verify_gains` (k, b > 0,
+    stability, the true norms against γ, passivity by Theorem 1), the KYP certificate of
+    every pose at γ, whether γ is the level the gains were designed for, the gain limits and
     the comparison with the LMI 2 seed.  Its ``timing`` (`EXACT_TIMING`), ``solver`` and
-    ``n_solves`` are provenance, checked for form.
+    ``n_solves`` are provenance, checked for form, and so is the optimiser's ``status`` (one
+    of `EXACT_STATUSES`: it says where the optimiser stopped, which the objective confirms).
 
     A hand-written gains file (``spec``, ``gains: {k, b}``, ``gamma``) is checked by the
     claims of :func:`impedance_synth.analysis.certificates.verify_gains`; other fields are
@@ -417,30 +431,46 @@ def print_result(result: HinfResult, console) -> None:
 
 
 # --------------------------------------------------------------------------- bound: exact
-#: Relative tolerance of stored exact gains against the re-solve from the spec.  The
-#: optimisation is deterministic (SLSQP from the LMI 2 seed), so on one machine the two agree
-#: bit for bit; the tolerance absorbs another BLAS's round-off along the optimiser's path.
-EXACT_GAINS_RTOL = 1e-6
-#: Margins ρ tried in turn by the exact design (`_exact_solve`): the first whose per-pose
-#: certificates all decide is kept.
+#: Relative tolerance of the optimiser's objective (the compliance scale s, or γ for "min_gamma")
+#: against verify's re-solve.  The stored gains are certified by their KYP matrices, so their
+#: digits are not compared; the re-solve confirms that they are the optimiser's kind of answer.
+#: SLSQP on this nonsmooth problem is deterministic on one machine (the same bits), but its end
+#: point moves with the last bit of the data, as another BLAS moves it: perturbing every plant
+#: entry by one unit in the last place (3 draws each) moved s by up to 3.6 % (iiwa 14, γ = 1:
+#: 2.1007 and 2.0281, two local optima, both "terminated successfully"), 0.4 % (iiwa, γ = 10),
+#: 5e-6 and γ by 9e-5 (UR5 at 1 kHz, min γ), the gains themselves by up to a factor 5e5 on a
+#: coordinate the objective does not see.  10 % is about three times the largest of these.
+OBJECTIVE_RTOL = 0.1
+#: Margins ρ tried in turn by the exact design at a fixed γ (`_exact_solve`): the first whose
+#: KYP certificates are all found at γ is kept.
 EXACT_MARGINS = (EXACT_MARGIN, 1e-2, 5e-2)
+#: Where no margin gives certificates at the designed γ, the levels ``γ (1 + LEVEL_STEP·2^j)``,
+#: j = 0 … LEVEL_STEPS − 1, are tried in turn on the last design; the first with a certificate at
+#: every pose is stored, and the result says so (claim "certified_level").
+LEVEL_STEP = 1e-3
+LEVEL_STEPS = 20
+#: A stored γ counts as the designed one when within this (relative) of it: half a step of the
+#: level search, far above the round-off of a recomputed norm (1e-10).
+LEVEL_RTOL = 0.5 * LEVEL_STEP
 #: Exact designs re-solved by verify, kept by spec: checks of several results of one spec
 #: (the tamper corpus, a sweep's files) solve it once.
 RESOLVED_CACHE_SIZE = 4
 _resolved: OrderedDict = OrderedDict()
-#: Relative tolerance of the seed's fields (``exact.seed``: an LMI 2 re-solve, deterministic too).
+#: Relative tolerance of the seed's fields (``exact.seed``: an LMI 2 re-solve, deterministic on
+#: one machine).  Measured under one-ulp perturbations of every plant entry (as above): the seed's
+#: gains move by up to 2.5e-8 (UR5 at 1 kHz), its s and γ by 2e-13 or less.
 SEED_RTOL = 1e-6
 #: A pose binds an exact design when its norm is within this fraction of the target γ / (1 + ρ).
 EXACT_BINDING_RTOL = 1e-3
 #: Slack of the comparisons "no stiffer than LMI 2" and "no larger worst norm than LMI 2": the
-#: LMI 2 seed meets its gain limits only to the SDP solver's tolerance (measured: k = 1500.00001
-#: for k_max = 1500 on the 2-link min-γ problem), the exact design meets them exactly, and
-#: moving the seed onto them changes its norm by as much (8e-9 there).
+#: LMI 2 seed's gains are those of an SDP solved to its tolerance, the exact design meets its
+#: limits exactly, and moving the seed onto them changes its norm by as much (measured 8e-9 on
+#: the 2-link min-γ problem).
 VS_LMI_RTOL = 1e-6
-#: Slack of the claim "gains within synthesis.gain_limits" (the exact design clips onto them).
-LIMITS_RTOL = 1e-9
+#: The statuses of an exact design's optimisation (`impedance_synth.design.hinf.exact.ExactDesign`).
+EXACT_STATUSES = ("seed", "optimised", "safeguarded")
 #: The fields of ``timing`` of an exact result: seconds (``total_s``, ``lmi_s`` for the LMI 2
-#: seed, ``exact_s`` for the optimisation and its per-pose tests, ``verify_s``) and counts
+#: seed, ``exact_s`` for the optimisation and its per-pose certificates, ``verify_s``) and counts
 #: (``n_solves`` SDPs of the seed; SLSQP ``iterations`` and ``evaluations`` of every pose's
 #: norm, of the design kept).
 EXACT_TIMING = ("total_s", "lmi_s", "exact_s", "verify_s", "n_solves", "iterations", "evaluations")
@@ -450,27 +480,60 @@ def _bounds_of(spec: HinfSpec, n: int) -> Bounds:
     return Bounds.resolve(gain_limits_of(spec, n), n)
 
 
-def _exact_solve(spec: HinfSpec, problem: Problem, seed: HinfDesign, objective: str):
-    """The exact design of ``spec`` from its LMI 2 ``seed`` (`impedance_synth.design.hinf.exact`).
+@dataclass
+class _ExactSolved:
+    """An exact design, the level γ its certificates prove, the level it was designed for, and the
+    certificates (one ``(P, δ)`` per pose; ``(None, None)`` where none was found)."""
 
-    Designed with the margins of `EXACT_MARGINS` in turn until every pose's bounded-real test
-    at the certified level decides (:func:`impedance_synth.analysis.bounded_real.pose_certificates`):
-    the test's resolution is set by the eigenvalues of H(γ) nearest the axis, whose distance
-    grows in proportion to the margin (measured on the iiwa 14 at γ = 10, in units of the
-    eigenvalues' error estimates: 21 with ρ = 1e-3 in continuous time; at 1 kHz 0.65 with
-    1e-3, 3.3 with 5e-3, 13 with 2e-2; over 50 poses around q*, 6.6 with 5e-2).  The
-    last design is returned whatever its test says (its claim then fails).  Deterministic:
-    verify's re-solve takes the same path.
+    design: ExactDesign
+    gamma: float
+    designed: float
+    certificates: list
+
+
+def _certificates_at(problem: Problem, ex: ExactDesign, level: float, h: float | None):
+    """Every pose's KYP certificate of ``ex`` at ``level`` that passes the check with
+    `DESIGN_SAFETY`, or None as soon as one pose has none."""
+    out = []
+    for i, P in enumerate(problem.plants):
+        c = kyp_certificate(P, ex.k, ex.b, level, sample_time=h, norm=float(ex.norms[i]))
+        if c is None:
+            return None
+        check = pose_certificates([P], ex.k, ex.b, [(c.P, c.delta)], level, sample_time=h, safety=DESIGN_SAFETY)[0]
+        if not check.holds:
+            return None
+        out.append((c.P, c.delta))
+    return out
+
+
+def _exact_solve(spec: HinfSpec, problem: Problem, seed: HinfDesign, objective: str) -> _ExactSolved:
+    """The exact design of ``spec`` from its LMI 2 ``seed`` and its KYP certificates.
+
+    At a fixed γ the design is made with the margins of `EXACT_MARGINS` in turn until every
+    pose has a KYP certificate at γ (:func:`impedance_synth.design.hinf.exact.kyp_certificate`)
+    that the independent check passes with `DESIGN_SAFETY`
+    (:func:`impedance_synth.analysis.bounded_real.pose_certificates`); the certificate's margin
+    grows with ρ.  For "min_gamma" the level is the design's own, ``max_i ‖G_i‖ (1 + ρ)``.  Where
+    none is found, the level is raised (`LEVEL_STEP`) on the last design, and the smallest level
+    with a certificate at every pose is the one stored.  Deterministic: verify's re-solve takes
+    the same path.
     """
     n = problem.h_c.dim
     h = sample_time_of(spec.synthesis.control_rate)
     gamma = None if objective == "min_gamma" else float(spec.gamma)
-    for rho in EXACT_MARGINS:
+    margins = EXACT_MARGINS[:1] if objective == "min_gamma" else EXACT_MARGINS
+    for rho in margins:
         ex = exact_design(problem.plants, gamma, seed.k, seed.b, objective=objective, limits=_bounds_of(spec, n),
                           sample_time=h, margin=rho)
-        if all(c.holds for c in pose_certificates(problem.plants, ex.K, ex.gamma, sample_time=h)):
-            break
-    return ex
+        certs = _certificates_at(problem, ex, ex.gamma, h)
+        if certs is not None:
+            return _ExactSolved(ex, ex.gamma, ex.gamma, certs)
+    for j in range(1, LEVEL_STEPS):
+        level = ex.gamma * (1.0 + LEVEL_STEP * 2.0 ** (j - 1))
+        certs = _certificates_at(problem, ex, level, h)
+        if certs is not None:
+            return _ExactSolved(ex, level, ex.gamma, certs)
+    return _ExactSolved(ex, ex.gamma, ex.gamma, [(None, None)] * len(problem.plants))
 
 
 def _seed_fields(problem: Problem, seed: HinfDesign, h: float | None) -> dict:
@@ -497,54 +560,116 @@ def _exact_active_limits(k, b, bounds: Bounds) -> list[str]:
     return out
 
 
-def exact_report(problem: Problem, k, b, gamma: float, *, sample_time: float | None, seed: dict | None = None,
+def _certificate_claim(plants, checks, level: float, h: float | None) -> Claim:
+    """The claim "every pose's stored KYP matrix proves γ" (id ``pose_certificates``)."""
+    ok = [c.holds for c in checks]
+    bad = [i for i, v in enumerate(ok) if not v]
+    deltas = [c.delta for c in checks if c.holds]
+    kb = [c.kyp_bound for c in checks if math.isfinite(c.kyp_bound)]
+    pb = [c.P_bound for c in checks if math.isfinite(c.P_bound)]
+    first = None if not bad else (plants[bad[0]].label or f"pose {bad[0] + 1}")
+    loop = "" if h is None else " (zero-order-hold loop)"
+    return Claim(
+        f"bounded-real certificate of every pose at γ{loop}: stored P_i ≻ 0, KYP(P_i, γ) ⪯ −δ_i I", not bad,
+        "proved at {proved} of {n} poses with rigorous round-off bounds, γ = {gamma:.6g} (smallest δ_i "
+        "{delta_min:.3g}; Jacobi-scaled thresholds ≤ {kyp_bound:.2g} for KYP, ≤ {p_bound:.2g} for P); "
+        "first pose without a certificate: {first}",
+        values={
+            "proved": len(ok) - len(bad), "n": len(ok), "gamma": Value(float(level)),
+            "delta_min": Value(min(deltas) if deltas else None),
+            # Round-off bounds: sums of non-negative terms of a compensated assembly, recomputed to
+            # about 1e-15 of their size on any machine; the default tolerance is far above that.
+            "kyp_bound": Value(max(kb) if kb else None), "p_bound": Value(max(pb) if pb else None),
+            "first": first,
+        },
+        id="pose_certificates")
+
+
+def limits_claim(gain_sets, bounds: Bounds) -> Claim | None:
+    """The claim "gains within synthesis.gain_limits" (id ``gain_limits``), or None without limits.
+
+    The largest relative excess of a gain over its limit — ``k_j / k_max_j − 1``,
+    ``1 − k_j / k_min_j``, the same for b, and ``‖K‖₂ / norm_max − 1`` — must be at most
+    `LIMITS_RTOL`, for every design, LMI or exact.
+
+    Parameters
+    ----------
+    gain_sets : list of (k, b, K)
+        The gains the claim is about (e.g. the stored ones and those recomputed as L Q⁻¹); k, b
+        of shape (N,) or None (structure "full"), K of shape (N, 2N) or None.
+    bounds : Bounds
+    """
+    if bounds.k_max is None and not bounds.has_lower and bounds.norm_max is None:
+        return None
+    excess = -math.inf
+    for kv, bv, K in gain_sets:
+        for v, hi, lo in ((kv, bounds.k_max, bounds.k_min), (bv, bounds.b_max, bounds.b_min)):
+            if v is None:
+                continue
+            v = np.asarray(v, dtype=float)
+            if hi is not None:
+                excess = max(excess, float(np.max(v / np.asarray(hi) - 1.0)))
+            lo = np.asarray(lo, dtype=float)
+            if np.any(lo > 0):
+                excess = max(excess, float(np.max(1.0 - v[lo > 0] / lo[lo > 0])))
+        if bounds.norm_max is not None and K is not None:
+            excess = max(excess, float(np.linalg.norm(np.asarray(K, dtype=float), 2)) / bounds.norm_max - 1.0)
+    return Claim(
+        "gains within synthesis.gain_limits", bool(excess <= LIMITS_RTOL),
+        "largest relative excess of a gain over its limit {excess:.3g} (at most {tol:g})",
+        # A gain recomputed as L Q⁻¹ carries round-off of about cond(Q_j)·u (below 1e-12 on the
+        # shipped problems): an absolute 1e-12 on the relative excess is that round-off.
+        values={"excess": Value(excess, atol=1e-12), "tol": Value(LIMITS_RTOL)},
+        id="gain_limits")
+
+
+def exact_report(problem: Problem, k, b, gamma: float, *, sample_time: float | None, certificates,
+                 designed: float | None = None, requested: float | None = None, seed: dict | None = None,
                  objective: str | None = None, bounds: Bounds | None = None):
     """The independent verification of exact gains (a `GainReport` with more claims).
 
     :func:`impedance_synth.analysis.certificates.verify_gains` (k, b > 0, stability, the true
-    norm of every pose against γ, passivity by Theorem 1), then every pose's bounded-real
-    test at γ (:func:`impedance_synth.analysis.bounded_real.pose_certificates`), the gain
-    limits met, and the comparison with the LMI 2 ``seed``: no stiffer (objective
-    "compliant") or no larger worst norm (objective "min_gamma").
+    norm of every pose against γ, passivity by Theorem 1), then every pose's stored KYP
+    certificate ``(P_i, δ_i)`` checked at γ (:func:`impedance_synth.analysis.bounded_real.pose_certificates`),
+    whether γ is the level the design was made for (``designed``; required when the spec asks for
+    a numeric γ), the gain limits met, and the comparison with the LMI 2 ``seed``: no stiffer
+    (objective "compliant") or no larger worst norm (objective "min_gamma").
 
     Returns
     -------
     report : GainReport
-    certificates : list of BoundedRealCheck
+    checks : list of KypCheck
     """
     plants = problem.plants
     report = verify_gains(plants, k, b, gamma, sample_time=sample_time)
-    K = np.hstack([np.diag(k), np.diag(b)])
-    certs = pose_certificates(plants, K, gamma, sample_time=sample_time)
-    iw = int(np.nanargmin([c.axis_distance if math.isfinite(c.axis_distance) else -1.0 for c in certs]))
-    lab = plants[iw].label or f"pose {iw + 1}"
-    loop = "" if sample_time is None else f" (zero-order hold at {1.0 / sample_time:g} Hz)"
-    report.claims.append(Claim(
-        f"bounded-real certificate of every pose at γ{loop} (Hamiltonian test)", all(c.holds for c in certs),
-        f"smallest distance of an eigenvalue of H(γ = {gamma:.6g}) from the imaginary axis: "
-        f"{certs[iw].axis_distance:.3g} error estimates at {lab} (must exceed {HAMILTONIAN_SAFETY:g})",
-        id="pose_certificates"))
-    if bounds is not None and (bounds.k_max is not None or bounds.has_lower):
-        ok = True
-        for name, v in (("k", k), ("b", b)):
-            hi, lo = getattr(bounds, f"{name}_max"), getattr(bounds, f"{name}_min")
-            ok &= hi is None or bool(np.all(v <= np.asarray(hi) * (1 + LIMITS_RTOL)))
-            ok &= lo is None or bool(np.all(v >= np.asarray(lo) * (1 - LIMITS_RTOL)))
-        report.claims.append(Claim("gains within synthesis.gain_limits", ok,
-                                   f"k = {np.array2string(np.asarray(k), precision=6)}, "
-                                   f"b = {np.array2string(np.asarray(b), precision=6)}", id="gain_limits"))
+    checks = pose_certificates(plants, k, b, certificates, gamma, sample_time=sample_time)
+    report.claims.append(_certificate_claim(plants, checks, gamma, sample_time))
+    if designed is not None:
+        report.claims.append(Claim(
+            "certificates found at the designed γ", bool(gamma <= designed * (1.0 + LEVEL_RTOL)),
+            "γ = {gamma:.6g} proved; the gains were designed for {designed:.6g}",
+            values={"gamma": Value(float(gamma)), "designed": Value(float(designed))},
+            required=requested is not None, id="certified_level"))
+    if bounds is not None:
+        c = limits_claim([(k, b, np.hstack([np.diag(k), np.diag(b)]))], bounds)
+        if c is not None:
+            report.claims.append(c)
     if seed is not None and objective == "compliant":
         s, s0 = scale_of(k, b, *_refs(bounds, len(k))), float(seed["scale"])
-        report.claims.append(Claim("no stiffer than the LMI 2 design (compliance scale)", bool(s <= s0 * (1 + VS_LMI_RTOL)),
-                                   f"s = {s:.6g} vs LMI 2 s = {s0:.6g} ({s0 / s:.3g} times softer)",
-                                   id="exact_vs_lmi"))
+        report.claims.append(Claim(
+            "no stiffer than the LMI 2 design (compliance scale)", bool(s <= s0 * (1 + VS_LMI_RTOL)),
+            "s = {s:.6g} vs LMI 2 s = {s0:.6g} ({softer:.3g} times softer)",
+            values={"s": Value(s), "s0": Value(s0, rtol=SEED_RTOL), "softer": Value(s0 / s, rtol=SEED_RTOL)},
+            id="exact_vs_lmi"))
     if seed is not None and objective == "min_gamma":
         key = "worst_hinf_norm" if sample_time is None else "worst_discrete_hinf_norm"
         w = float(np.max(report.norms if sample_time is None else report.discrete_norms))
         w0 = float(seed[key])
-        report.claims.append(Claim("true worst norm no larger than the LMI 2 design's", bool(w <= w0 * (1 + VS_LMI_RTOL)),
-                                   f"{w:.6g} vs LMI 2 {w0:.6g}", id="exact_vs_lmi"))
-    return report, certs
+        report.claims.append(Claim(
+            "true worst norm no larger than the LMI 2 design's", bool(w <= w0 * (1 + VS_LMI_RTOL)),
+            "{w:.6g} vs LMI 2 {w0:.6g}", values={"w": Value(w), "w0": Value(w0, rtol=SEED_RTOL)},
+            id="exact_vs_lmi"))
+    return report, checks
 
 
 def _refs(bounds: Bounds | None, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -554,27 +679,46 @@ def _refs(bounds: Bounds | None, n: int) -> tuple[np.ndarray, np.ndarray]:
     return np.ones(n), np.ones(n)
 
 
+def _designed_gamma(spec: HinfSpec, problem: Problem, k, b, objective: str, margin: float, h) -> float:
+    """The level the gains were designed for: the spec's γ, or (min γ) ``max_i ‖G_i‖ (1 + ρ)``
+    recomputed from the gains as the optimiser computes it."""
+    if objective != "min_gamma":
+        return float(spec.gamma)
+    norms, _ = pose_norms(problem.plants, k, b, sample_time=h)
+    return float(np.max(norms)) * (1.0 + margin)
+
+
+def _certificate_fields(certificates) -> list[dict]:
+    return [{"P": None if P is None else np.asarray(P, dtype=float).tolist(),
+             "delta": None if d is None else float(d)} for P, d in certificates]
+
+
 def _exact_result(spec: HinfSpec, base_dir: Path | None, problem: Problem, k, b, objective: str, seed: dict,
-                  status: str, *, margin: float, solver: str, n_solves: int, timing: dict, t_start: float | None = None) -> HinfResult:
-    """The result of exact gains k, b: every number derived from them, the LMI 2 ``seed`` fields, the
-    optimiser's ``status``; ``solver``, ``n_solves`` and ``timing`` are provenance (with ``t_start``,
-    the ``perf_counter`` of the solve's start, ``total_s`` and ``verify_s`` are filled in)."""
+                  status: str, *, margin: float, gamma: float, certificates, solver: str, n_solves: int,
+                  timing: dict, t_start: float | None = None):
+    """The result of exact gains k, b with their certificates at ``gamma``, and its verification
+    report: every number derived from them, the LMI 2 ``seed`` fields, the optimiser's ``status``;
+    ``solver``, ``n_solves`` and ``timing`` are provenance (with ``t_start``, the ``perf_counter``
+    of the solve's start, ``total_s`` and ``verify_s`` are filled in).
+
+    Returns
+    -------
+    (HinfResult, GainReport)
+    """
     k, b = np.asarray(k, dtype=float), np.asarray(b, dtype=float)
     n = problem.h_c.dim
     h = sample_time_of(spec.synthesis.control_rate)
     bounds = _bounds_of(spec, n)
-    if objective == "min_gamma":
-        norms, _ = pose_norms(problem.plants, k, b, sample_time=h)
-        gamma = float(np.max(norms)) * (1.0 + margin)
-    else:
-        gamma = float(spec.gamma)
+    designed = _designed_gamma(spec, problem, k, b, objective, margin, h)
     t0 = time.perf_counter()
-    report, certs = exact_report(problem, k, b, gamma, sample_time=h, seed=seed, objective=objective, bounds=bounds)
+    report, _ = exact_report(problem, k, b, gamma, sample_time=h, certificates=certificates, designed=designed,
+                             requested=None if spec.gamma == "minimize" else float(spec.gamma), seed=seed,
+                             objective=objective, bounds=bounds)
     if t_start is not None:
         timing = {**timing, "verify_s": time.perf_counter() - t0, "total_s": time.perf_counter() - t_start}
     dnorms = report.discrete_norms
     binding_norms = report.norms if h is None else dnorms
-    target = gamma / (1.0 + margin)
+    target = designed / (1.0 + margin)
     binding = [i for i, v in enumerate(binding_norms) if v >= (1.0 - EXACT_BINDING_RTOL) * target]
     poses = []
     for i, P in enumerate(problem.plants):
@@ -587,7 +731,7 @@ def _exact_result(spec: HinfSpec, base_dir: Path | None, problem: Problem, k, b,
     K = np.hstack([np.diag(k), np.diag(b)])
     return HinfResult(
         name=spec.name, structure="diagonal", objective=objective, labels=problem.labels,
-        units={"k": k_units, "b": b_units}, k=k.tolist(), b=b.tolist(), K=K.tolist(), gamma=gamma,
+        units={"k": k_units, "b": b_units}, k=k.tolist(), b=b.tolist(), K=K.tolist(), gamma=float(gamma),
         gamma_requested=spec.gamma, status=status, solver=solver, poses=poses,
         worst_hinf_norm=float(np.max(report.norms)), timing=timing, spec=spec.model_dump(mode="json"),
         spec_dir=None if base_dir is None else str(base_dir), Q=None, L=None, margin=margin,
@@ -597,8 +741,8 @@ def _exact_result(spec: HinfSpec, base_dir: Path | None, problem: Problem, k, b,
         warnings=spec_warnings(spec, problem), bound="exact", proves=certificate_text("exact", spec.synthesis.control_rate),
         exact={"scale": scale_of(k, b, k_ref, b_ref) if objective == "compliant" else None,
                "k_ref": k_ref.tolist(), "b_ref": b_ref.tolist(), "status": status, "seed": seed,
-               "certificates": [c.to_dict() for c in certs]},
-    )
+               "designed_gamma": designed, "certificates": _certificate_fields(certificates)},
+    ), report
 
 
 def _solve_exact(spec: HinfSpec, base_dir: Path | None, problem: Problem, seed: HinfDesign, objective: str,
@@ -606,11 +750,13 @@ def _solve_exact(spec: HinfSpec, base_dir: Path | None, problem: Problem, seed: 
     """solve for ``synthesis.bound: exact``: the LMI 2 ``seed`` (already solved), then the exact design."""
     h = sample_time_of(spec.synthesis.control_rate)
     t1 = time.perf_counter()
-    ex = _exact_solve(spec, problem, seed, objective)
-    timing = {"total_s": 0.0, "lmi_s": t1 - t0, "exact_s": time.perf_counter() - t1, "verify_s": 0.0, "n_solves": seed.n_solves,
-              "iterations": ex.iterations, "evaluations": ex.evaluations}
+    solved = _exact_solve(spec, problem, seed, objective)
+    ex = solved.design
+    timing = {"total_s": 0.0, "lmi_s": t1 - t0, "exact_s": time.perf_counter() - t1, "verify_s": 0.0,
+              "n_solves": seed.n_solves, "iterations": ex.iterations, "evaluations": ex.evaluations}
     return _exact_result(spec, base_dir, problem, ex.k, ex.b, objective, _seed_fields(problem, seed, h), ex.status,
-                         margin=ex.margin, solver=seed.solver, n_solves=seed.n_solves, timing=timing, t_start=t0)
+                         margin=ex.margin, gamma=solved.gamma, certificates=solved.certificates, solver=seed.solver,
+                         n_solves=seed.n_solves, timing=timing, t_start=t0)[0]
 
 
 def _check_exact_provenance(doc: dict) -> None:
@@ -645,10 +791,41 @@ def _stored_gains(doc: dict, n: int) -> tuple[np.ndarray, np.ndarray]:
             v = np.asarray(_field(gains, key, "result gains"), dtype=float)
         except (TypeError, ValueError):
             raise SpecError(f"result: gains.{key} must be a list of {n} numbers") from None
-        if v.shape != (n,) or not np.all(np.isfinite(v)):
-            raise SpecError(f"result: gains.{key} must be a list of {n} finite numbers")
+        if v.shape != (n,) or not np.all(np.isfinite(v)) or not np.all(v > 0):
+            raise SpecError(f"result: gains.{key} must be a list of {n} finite numbers > 0")
         out.append(v)
     return out[0], out[1]
+
+
+def _stored_exact(doc: dict, n_poses: int, n: int) -> tuple[float, str, list]:
+    """The stored level γ, the optimiser's status and the per-pose certificates ``(P, δ)`` of an
+    exact result, checked for form (their numbers are checked by the claims)."""
+    gamma = doc.get("gamma")
+    if isinstance(gamma, bool) or not isinstance(gamma, (int, float)) or not (math.isfinite(gamma) and gamma > 0):
+        raise SpecError(f"result: gamma must be the certified bound, a positive number, got {gamma!r}")
+    ex = _field(doc, "exact")
+    if not isinstance(ex, dict):
+        raise SpecError("result: exact must be a mapping")
+    status = ex.get("status")
+    if status not in EXACT_STATUSES or doc.get("status") != status:
+        raise SpecError(f"result: status and exact.status must be one of {', '.join(EXACT_STATUSES)} and equal, "
+                        f"got {doc.get('status')!r} and {status!r}")
+    certs = ex.get("certificates")
+    if not isinstance(certs, list) or len(certs) != n_poses:
+        raise SpecError(f"result: exact.certificates must be a list of {n_poses} certificates, one per pose")
+    out = []
+    for i, c in enumerate(certs):
+        where = f"exact.certificates[{i + 1}]"
+        if not isinstance(c, dict) or set(c) != {"P", "delta"}:
+            raise SpecError(f"result: {where} must have exactly the fields P and delta")
+        if c["P"] is None and c["delta"] is None:
+            out.append((None, None))
+            continue
+        d = c["delta"]
+        if isinstance(d, bool) or not isinstance(d, (int, float)) or not math.isfinite(d):
+            raise SpecError(f"result: {where}.delta must be a number, got {d!r}")
+        out.append((_matrix(f"{where}.P", c["P"], (2 * n, 2 * n)), float(d)))
+    return float(gamma), status, out
 
 
 def _verify_exact(doc: dict, spec: HinfSpec, problem: Problem, base: Path | None, gamma: float | None) -> Report:
@@ -656,6 +833,7 @@ def _verify_exact(doc: dict, spec: HinfSpec, problem: Problem, base: Path | None
     _check_exact_provenance(doc)
     n = problem.h_c.dim
     k, b = _stored_gains(doc, n)
+    g_stored, status, certs = _stored_exact(doc, len(problem.plants), n)
     syn = spec.synthesis
     objective = "min_gamma" if spec.gamma == "minimize" else syn.objective
     h = sample_time_of(syn.control_rate)
@@ -663,24 +841,36 @@ def _verify_exact(doc: dict, spec: HinfSpec, problem: Problem, base: Path | None
     key = json.dumps([doc["spec"], None if base is None else str(base)], sort_keys=True, default=str)
     if key in _resolved:
         _resolved.move_to_end(key)
-        seed, ex = _resolved[key]
+        seed, solved = _resolved[key]
     else:
         seed = synthesize(problem.plants, spec.gamma, structure="diagonal", objective=objective,
                           limits=gain_limits_of(spec, n), solver=syn.solver, sample_time=h, **kwargs)
-        ex = _exact_solve(spec, problem, seed, objective)
+        solved = _exact_solve(spec, problem, seed, objective)
         if spec.robot.name != "urdf":  # a URDF file may change between two checks
-            _resolved[key] = (seed, ex)
+            _resolved[key] = (seed, solved)
             while len(_resolved) > RESOLVED_CACHE_SIZE:
                 _resolved.popitem(last=False)
-    dev = max(float(np.max(np.abs(k - ex.k) / ex.k)), float(np.max(np.abs(b - ex.b) / ex.b)))
-    if not dev <= EXACT_GAINS_RTOL:
-        raise SpecError(f"result disagrees with its recomputation from the spec: gains.k, gains.b differ from the "
-                        f"exact design re-solved from the spec by {dev:.3g} (relative; allowed {EXACT_GAINS_RTOL:g})")
-    expected = _exact_result(spec, base, problem, k, b, objective, _seed_fields(problem, seed, h), ex.status,
-                             margin=ex.margin, solver=doc["solver"], n_solves=doc["n_solves"], timing=doc["timing"])
+    ex = solved.design
+    bounds = _bounds_of(spec, n)
+    # The optimiser's objective, confirmed by the re-solve to OBJECTIVE_RTOL (the gains' digits are
+    # not compared: the certificates prove what the gains do).
+    pairs = [("γ", g_stored, solved.gamma)]
+    if objective == "compliant":
+        pairs.append(("the compliance scale s", scale_of(k, b, *_refs(bounds, n)),
+                      scale_of(ex.k, ex.b, *_refs(bounds, n))))
+    for what, s_val, r_val in pairs:
+        if not abs(s_val - r_val) <= OBJECTIVE_RTOL * max(abs(s_val), abs(r_val)):
+            raise SpecError(f"result disagrees with its recomputation from the spec: {what} of the stored design "
+                            f"({s_val:.6g}) differs from the exact design re-solved from the spec ({r_val:.6g}) by "
+                            f"more than {OBJECTIVE_RTOL:g} (relative)")
+    expected, report = _exact_result(spec, base, problem, k, b, objective, _seed_fields(problem, seed, h), status,
+                                     margin=ex.margin, gamma=g_stored, certificates=certs, solver=doc["solver"],
+                                     n_solves=doc["n_solves"], timing=doc["timing"])
     mismatches = compare_documents(doc, expected.to_dict(), skip=PROVENANCE, tolerances={"exact.seed": (SEED_RTOL, 0.0)})
     if mismatches:
         raise SpecError("result disagrees with its recomputation from the spec: " + mismatch_text(mismatches))
-    report, _ = exact_report(problem, k, b, expected.gamma if gamma is None else gamma, sample_time=h,
-                             seed=expected.exact["seed"], objective=objective, bounds=_bounds_of(spec, n))
+    if gamma is None:
+        return report
+    report, _ = exact_report(problem, k, b, gamma, sample_time=h, certificates=certs,
+                             seed=expected.exact["seed"], objective=objective, bounds=bounds)
     return report

@@ -26,7 +26,7 @@ def print_hinf_result(result, console, *, title: str | None = None) -> None:
         t.add_row("(full K, LMI 1)", f"‖K‖₂ = {fmt(float(np.linalg.norm(np.asarray(result.K), 2)), 5)}", "")
     console.print(t)
     rate = getattr(result, "control_rate", None)
-    last = "certificate (error estimates)" if exact else "max eig M̄"
+    last = "KYP margin δ" if exact else "max eig M̄"
     columns = ("pose", "q* (rad)", "H∞ norm" + (" (continuous)" if rate else ""),
                *(("sampled ℓ2 gain", "spectral radius") if rate else ()), "γ bound", last)
     p = new_table(("L2 gain F_d → y: γ and true H∞ norm per pose, each pose certified on its own" if exact else
@@ -35,7 +35,7 @@ def print_hinf_result(result, console, *, title: str | None = None) -> None:
                   left={"pose", "q* (rad)"})
     for i, pose in enumerate(result.poses):
         sampled = [cell(pose.discrete_hinf_norm, 5), cell(pose.spectral_radius, 7)] if rate else []
-        tail = cell(result.exact["certificates"][i]["axis_distance"], 3) if exact else cell(pose.lmi_max_eig, 3)
+        tail = cell(result.exact["certificates"][i]["delta"], 3) if exact else cell(pose.lmi_max_eig, 3)
         p.add_row(text(pose.label or str(i + 1)), text(fmt_vec(pose.q)), cell(pose.hinf_norm, 5), *sampled,
                   cell(result.gamma, 5), tail)
     console.print(p)
@@ -61,6 +61,9 @@ def print_hinf_result(result, console, *, title: str | None = None) -> None:
         if ex.get("scale") is not None:
             line += f"; exact design: scale s {ex['scale']:.6g} ({seed['scale'] / ex['scale']:.3g} times softer)"
         console.print(text(line + f"; optimisation {ex['status']}"))
+        if ex.get("designed_gamma") is not None and result.gamma > ex["designed_gamma"]:
+            console.print(f"[yellow]warning:[/] no certificate with margin at the designed γ = {ex['designed_gamma']:.6g}: "
+                          f"the certificates prove γ = {result.gamma:.6g}")
     tm = result.timing
     names = ", ".join(pose.label or str(i + 1) for i, pose in enumerate(result.poses) if getattr(pose, "binding", False))
     if "working_set" in tm:

@@ -24,9 +24,9 @@ def certificate_text(bound: str, control_rate: float | None) -> str:
     loop = ("the zero-order-hold loop at {:g} Hz".format(control_rate) if control_rate else
             "the continuous-time loop")
     if bound == "exact":
-        return (f"each pose's own bounded-real certificate (Hamiltonian test at γ) for {loop}: ‖F_d → y‖ < γ "
-                "at every pose's linearisation, each with a quadratic storage of its own; no storage common to "
-                "the poses")
+        return (f"each pose's own bounded-real certificate for {loop}: a stored KYP matrix P_i ≻ 0 with "
+                "KYP(P_i, γ) ⪯ −δ_i I, checked with a rigorous round-off bound: ‖F_d → y‖ < γ at every pose's "
+                "linearisation, each with a quadratic storage xᵀ P_i x of its own; no storage common to the poses")
     return (f"one quadratic storage xᵀ Q⁻¹ x common to every pose's linearisation (LMI 2, eq. (8)) for {loop}: "
             "‖F_d → y‖ < γ at every pose with the same storage")
 
@@ -87,9 +87,13 @@ class HinfResult(Result):
         ``bound: exact``: the compliance scale ``scale`` (objective "compliant") with its
         references ``k_ref``, ``b_ref``; ``status`` of the optimisation ("seed", "optimised",
         "safeguarded"); ``seed``, the LMI 2 design it started from (``k``, ``b``, its LMI
-        bound ``gamma``, ``scale`` and true ``worst_hinf_norm``); ``poses``, each pose's
-        bounded-real test at γ (``level``, ``max_pole_real``, ``axis_distance``, ``holds``,
-        :mod:`impedance_synth.analysis.bounded_real`).
+        bound ``gamma``, ``scale`` and true ``worst_hinf_norm``); ``designed_gamma``, the level
+        the gains were designed for (``gamma`` is the level the certificates prove: larger
+        only where no certificate with margin was found at the designed one, and then the
+        claim "certified_level" says so); ``certificates``, each pose's KYP certificate at γ,
+        ``P`` (symmetric, 2N × 2N, the storage xᵀPx in the coordinates of eq. (7)) and its
+        margin ``delta`` (``KYP(P, γ) ⪯ −δI``), checked by
+        :mod:`impedance_synth.analysis.bounded_real`.
     """
 
     method: ClassVar[str] = "hinf"
