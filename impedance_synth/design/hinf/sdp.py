@@ -309,8 +309,8 @@ class LmiProgram:
         return 0.5 * (Q + Q.T), self.L.value(x), float(x[self.i_gamma])
 
     def tighten(self) -> None:
-        """Tighten the gain limits of the programme by `TIGHTEN_FACTOR` (`LIMIT_TIGHTENING`)."""
-        self.tightening *= TIGHTEN_FACTOR
+        """Tighten the gain limits of the programme by `TIGHTEN_FACTOR` (from at least `LIMIT_TIGHTENING`)."""
+        self.tightening = TIGHTEN_FACTOR * max(self.tightening, LIMIT_TIGHTENING)
         self._fixed = self._fixed_blocks()
 
     # ---------------------------------------------------------------- solve

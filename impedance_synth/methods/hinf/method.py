@@ -24,6 +24,7 @@ from impedance_synth.core.claims import Claim, Report, Value
 from impedance_synth.core.documents import RTOL, compare_documents, mismatch_text
 from impedance_synth.core.validate import as_matrix
 from impedance_synth.design.hinf import DEFAULT_MARGIN, SOLVERS, GainLimits, HinfDesign, certificate_design, lmi_matrix, synthesize
+from impedance_synth.design.hinf.certificate import gains_of
 from impedance_synth.design.hinf.exact import EXACT_MARGIN, ExactDesign, exact_design, kyp_certificate, pose_norms, scale_of
 from impedance_synth.design.hinf.limits import ACTIVE_RTOL, Bounds
 from impedance_synth.design.sampled import sample_time_of
@@ -163,7 +164,7 @@ def solve(spec: HinfSpec | dict, base_dir: Path | None = None, **options) -> Hin
     if syn.bound == "exact":
         return _solve_exact(spec, base_dir, problem, design, objective, t0)
     t_verify = time.perf_counter()
-    report = verify_design(problem.plants, design)
+    report = _lmi_report(spec, problem, design, [])
     t1 = time.perf_counter()
     timing = {"total_s": t1 - t0, "solver_s": design.solve_time, "setup_s": design.setup_time,
               "verify_s": t1 - t_verify, "n_solves": design.n_solves, "rounds": design.rounds,
@@ -340,6 +341,10 @@ def verify(doc: dict, **options) -> Report:
     ``n_solves`` are provenance, checked for form, and so is the optimiser's ``status`` (one
     of `EXACT_STATUSES`: it says where the optimiser stopped, which the objective confirms).
 
+    Both kinds of result also carry the claim "gains within synthesis.gain_limits"
+    (`limits_claim`, one tolerance `LIMITS_RTOL`); for an LMI result it is about the stored
+    gains and those recomputed as L Q⁻¹ alike.
+
     A hand-written gains file (``spec``, ``gains: {k, b}``, ``gamma``) is checked by the
     claims of :func:`impedance_synth.analysis.certificates.verify_gains`; other fields are
     rejected.
@@ -381,7 +386,8 @@ def verify(doc: dict, **options) -> Report:
         return _verify_gains_file(doc, problem, gamma, sample_time_of(spec.synthesis.control_rate))
     _check_provenance(doc, len(problem.plants))
     recomputed, design = _design_from_doc(doc, spec, problem)
-    report = verify_design(problem.plants, design)
+    stored = _stored_gain_set(doc, problem.h_c.dim)
+    report = _lmi_report(spec, problem, design, stored)
     # The document the certificate implies: gains L Q⁻¹ (not the stored K), the report recomputed.
     expected = _result(spec, Path(base) if base else None, problem, recomputed, report, doc["timing"]).to_dict()
     mismatches = compare_documents(doc, expected, skip=PROVENANCE, tolerances=_tolerances(design, problem, report))
@@ -393,7 +399,20 @@ def verify(doc: dict, **options) -> Report:
         "certificate meets its stated margin", bool(worst_eig <= -0.5 * design.margin),
         f"max λ_max(M̄) = {worst_eig:.6g} vs −margin = {-design.margin:.6g} (met to half the margin)"))
     if gamma is not None:
-        return verify_design(problem.plants, replace(design, gamma=float(gamma)))
+        return _lmi_report(spec, problem, replace(design, gamma=float(gamma)), stored)
+    return report
+
+
+def _lmi_report(spec: HinfSpec, problem: Problem, design: HinfDesign, stored: list):
+    """:func:`impedance_synth.analysis.certificates.verify_design` and the claim on the gain limits
+    (`limits_claim`) for the design's gains L Q⁻¹ and the ``stored`` ones."""
+    report = verify_design(problem.plants, design)
+    K = gains_of(design.Q, design.L)
+    n = problem.h_c.dim
+    k, b = (None, None) if design.structure != "diagonal" else (np.diag(K[:, :n]).copy(), np.diag(K[:, n:]).copy())
+    c = limits_claim([(k, b, K)] + list(stored), _bounds_of(spec, n))
+    if c is not None:
+        report.claims.append(c)
     return report
 
 
@@ -621,6 +640,24 @@ def limits_claim(gain_sets, bounds: Bounds) -> Claim | None:
         # shipped problems): an absolute 1e-12 on the relative excess is that round-off.
         values={"excess": Value(excess, atol=1e-12), "tol": Value(LIMITS_RTOL)},
         id="gain_limits")
+
+
+def _stored_gain_set(doc: dict, n: int) -> list:
+    """The stored (k, b, K) of a result, where they have the right form (else nothing: the
+    comparison with the recomputation rejects a malformed field)."""
+    gains = doc.get("gains")
+    if not isinstance(gains, dict):
+        return []
+    out = []
+    try:
+        k = None if gains.get("k") is None else np.asarray(gains["k"], dtype=float)
+        b = None if gains.get("b") is None else np.asarray(gains["b"], dtype=float)
+        K = np.asarray(gains.get("K"), dtype=float)
+    except (TypeError, ValueError):
+        return []
+    if (k is None or k.shape == (n,)) and (b is None or b.shape == (n,)) and K.shape == (n, 2 * n):
+        out.append((k, b, K))
+    return out
 
 
 def exact_report(problem: Problem, k, b, gamma: float, *, sample_time: float | None, certificates,
