@@ -13,7 +13,6 @@ import copy
 import json
 import math
 import re
-import time
 import warnings
 
 import numpy as np
@@ -28,10 +27,13 @@ from impedance_synth.core.errors import InputError, SpecError
 from impedance_synth.design.hinf.exact import exact_design, peak_gain, peak_gradient, scale_of
 from impedance_synth.methods.build import build_problem
 from impedance_synth.methods.hinf import PROVENANCE, solve, verify
+from impedance_synth.methods.hinf import method as hinf_method
 from impedance_synth.methods.hinf.compare import compare
 from impedance_synth.methods.schema import load_spec, parse_spec
 from paths import PROBLEMS
 from tamper import survivors, tampered
+from collections import OrderedDict
+from dataclasses import replace
 
 SKIP = ("spec",) + tuple(sorted(PROVENANCE))
 
@@ -263,6 +265,12 @@ def test_named_edits_of_an_exact_result_are_caught(two_link_exact):
         "seed scale": lambda d: d["exact"]["seed"].__setitem__("scale", 1e6),
         "certificate P": lambda d: d["exact"]["certificates"][0]["P"][0].__setitem__(0, 2 * d["exact"]["certificates"][0]["P"][0][0]),
         "certificate δ": lambda d: d["exact"]["certificates"][0].__setitem__("delta", 1e3 * d["exact"]["certificates"][0]["delta"]),
+        "certificate P off-diagonal": lambda d: d["exact"]["certificates"][1]["P"][0].__setitem__(1, 0.5 + d["exact"]["certificates"][1]["P"][0][1]),
+        "no certificate": lambda d: d["exact"]["certificates"][2].update(P=None, delta=None),
+        "γ lower": lambda d: d.__setitem__("gamma", 0.095),
+        "designed γ": lambda d: d["exact"].__setitem__("designed_gamma", 0.2),
+        "gains stiffer": lambda d: (d["gains"].__setitem__("k", [1.2 * x for x in d["gains"]["k"]]),
+                                    d["gains"].__setitem__("b", [1.2 * x for x in d["gains"]["b"]])),
         "bound": lambda d: d["certificate"].__setitem__("bound", "lmi"),
         "proves": lambda d: d["certificate"].__setitem__("proves", "everything"),
         "a common Q": lambda d: d["certificate"].__setitem__("Q", [[1.0, 0.0], [0.0, 1.0]]),
@@ -273,6 +281,68 @@ def test_named_edits_of_an_exact_result_are_caught(two_link_exact):
         fn(d)
         with pytest.raises(SpecError):
             verify(d)
+
+
+def test_a_stiffer_file_is_rejected_by_the_objective_check(two_link_exact):
+    doc = _doc(two_link_exact)
+    for key in ("k", "b"):
+        doc["gains"][key] = [1.2 * x for x in doc["gains"][key]]
+    with pytest.raises(SpecError, match="compliance scale s"):
+        verify(doc)
+
+
+def _moved(build, seed: int):
+    """``build_problem`` with every plant entry moved by about one unit in the last place: what
+    another BLAS or CPU does to the plants rebuilt from a spec."""
+    def moved(spec, base_dir=None):
+        problem = build(spec, base_dir)
+        rng = np.random.default_rng(seed)
+
+        def f(X):
+            return X * (1 + 2.0 ** -52 * rng.choice([-1.0, 0.0, 1.0], size=X.shape))
+
+        return replace(problem, plants=[replace(P, A=f(P.A), B1=f(P.B1), B2=f(P.B2), C=f(P.C)) for P in problem.plants])
+    return moved
+
+
+def test_a_file_from_another_machine_verifies(monkeypatch):
+    """On the iiwa the optimiser's end point moves with the last bit of the plants (measured: the
+    gains by 2 %, s by 0.4 %); such a file verifies here: its certificates hold, and its objective
+    agrees with this machine's re-solve to OBJECTIVE_RTOL."""
+    data, base = _spec("larby_iiwa14_gamma10.yaml", bound="exact", objective="compliant")
+    monkeypatch.setattr(hinf_method, "build_problem", _moved(hinf_method.build_problem, 1))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        other = solve(copy.deepcopy(data), base)
+    monkeypatch.undo()
+    here = _solve("larby_iiwa14_gamma10.yaml", bound="exact", objective="compliant")
+    assert other.k != here.k  # the optimiser ended elsewhere
+    monkeypatch.setattr(hinf_method, "_resolved", OrderedDict())
+    rep = verify(_doc(other))
+    assert rep.passed and rep.claim("pose_certificates").holds
+
+
+@pytest.mark.parametrize("name, requested", [("larby_two_link_gamma0p1.yaml", True),
+                                             ("larby_two_link_min_gamma.yaml", False)])
+def test_no_certificate_at_the_designed_gamma_stores_the_level_it_proves(monkeypatch, name, requested):
+    """Where no certificate with margin is found at the designed γ, the result stores the smallest
+    level of the search at which one is, and says so."""
+    real = hinf_method._certificates_at
+
+    def none_at_the_designed_level(problem, ex, level, h):
+        return None if level <= ex.gamma else real(problem, ex, level, h)
+
+    monkeypatch.setattr(hinf_method, "_certificates_at", none_at_the_designed_level)
+    monkeypatch.setattr(hinf_method, "_resolved", OrderedDict())
+    extra = {"objective": "compliant"} if requested else {}
+    r = _solve(name, bound="exact", **extra)
+    designed = r.exact["designed_gamma"]
+    assert r.gamma == pytest.approx(designed * (1 + hinf_method.LEVEL_STEP), rel=1e-12)
+    c = _claim(r, "certificates found at the designed γ")
+    assert not c.holds and c.required is requested and r.passed is not requested
+    assert _claim(r, "bounded-real certificate").holds
+    rep = verify(_doc(r))  # the file says what it proves: it verifies as it is
+    assert rep.passed is not requested and not rep.claim("certified_level").holds
 
 
 def test_spec_rejects_exact_with_full_structure():
@@ -299,22 +369,19 @@ def test_compare_function(two_link_plants):
 
 
 @pytest.mark.slow
-def test_iiwa_50_poses_time_against_lmi():
+def test_iiwa_50_poses_softer_than_lmi():
+    """50 poses of the iiwa: the exact design holds at all of them (certificates at the designed γ)
+    and is far softer than LMI 2's; its time against LMI 2 is a benchmark (benchmarks/), not a test."""
     data, base = _spec("larby_iiwa14_gamma10.yaml", objective="compliant")
     rng = np.random.default_rng(0)
     q0 = np.array(data["poses"][0])
     data["poses"] = [q0.tolist()] + [(q0 + rng.uniform(-0.2, 0.2, 7)).tolist() for _ in range(49)]
     data["pose_labels"] = [f"p{i + 1}" for i in range(50)]
-    t0 = time.perf_counter()
     lmi = solve(copy.deepcopy(data), base)
-    t_lmi = time.perf_counter() - t0
     data["synthesis"]["bound"] = "exact"
-    t0 = time.perf_counter()
     ex = solve(data, base)
-    t_ex = time.perf_counter() - t0
     assert lmi.passed and ex.passed
     assert scale_of(ex.k, ex.b, np.ones(7), np.ones(7)) * 50 <= scale_of(lmi.k, lmi.b, np.ones(7), np.ones(7))
-    assert t_ex <= 10.0 * t_lmi + 5.0, (t_ex, t_lmi)
 
 
 def test_verify_of_an_exact_result_against_another_gamma(two_link_exact, tmp_path):

@@ -363,9 +363,13 @@ def kyp_check(A, B1, B2, C, k, b, P, level: float, delta: float, *, sampled: boo
     Parameters are those of `kyp_matrix`; P must be finite, of shape (2N, 2N) and exactly
     symmetric, δ > 0 and γ > 0, or the check fails (``why`` says which).
     """
-    g, dl = float(level), float(delta)
     n2 = A.shape[0]
-    P = np.asarray(P, dtype=float)
+    try:  # a certificate read from a file may hold anything: a wrong type is a failed check
+        g, dl = float(level), float(delta)
+        P = np.asarray(P, dtype=float)
+    except (TypeError, ValueError):
+        return KypCheck(math.nan, math.nan, False, math.nan, False, math.nan,
+                        "P must be a matrix of numbers and δ, γ numbers")
     why = ""
     if P.shape != (n2, n2) or not np.all(np.isfinite(P)):
         why = f"P must be a finite {n2}×{n2} matrix"

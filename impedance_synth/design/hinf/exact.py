@@ -654,15 +654,24 @@ def _kyp_matrix(A, B, C, P, level, sampled):
     return 0.5 * (M + M.T)
 
 
-def _riccati(A, B, Q, level, sampled):
-    """The stabilising solution of the regularised H∞ Riccati equation, Newton-refined (or None)."""
+def _riccati(A, B, Q, level, sampled) -> list[np.ndarray]:
+    """Stabilising solutions of the regularised H∞ Riccati equation: scipy's, and that solution
+    Newton-refined (the finite ones).
+
+    Both are returned because neither is always the better certificate: refinement shrinks the
+    residual, yet where the loop has a pole within ~1e-5 of the axis (cond P ~ 1e11) it can move
+    the KYP matrix's top eigenvalue to the wrong sign (measured on a 50-pose iiwa design), while
+    scipy's solution keeps a margin.
+    """
     import scipy.linalg
 
     m = B.shape[1]
     g2 = level * level
+    out = []
     if not sampled:
         X = scipy.linalg.solve_continuous_are(A, B, Q, -g2 * np.eye(m))
         X = 0.5 * (X + X.T)
+        out.append(X)
         R = B @ B.T / g2
         for _ in range(KYP_NEWTON_STEPS):
             F = A.T @ X + X @ A + X @ R @ X + Q
@@ -671,13 +680,15 @@ def _riccati(A, B, Q, level, sampled):
     else:
         X = scipy.linalg.solve_discrete_are(A, B, Q, -g2 * np.eye(m))
         X = 0.5 * (X + X.T)
+        out.append(X)
         for _ in range(KYP_NEWTON_STEPS):
             W = B.T @ X @ B - g2 * np.eye(m)
             Kx = np.linalg.solve(W, B.T @ X @ A)
             F = A.T @ X @ A - X - A.T @ X @ B @ Kx + Q
             H = scipy.linalg.solve_discrete_lyapunov((A - B @ Kx).T, F)
             X = X + 0.5 * (H + H.T)
-    return X if np.all(np.isfinite(X)) else None
+    out.append(X)
+    return [Y for Y in out if np.all(np.isfinite(Y))]
 
 
 def kyp_certificate(plant: LinearPlant, k, b, level: float, *, sample_time: float | None = None,
@@ -726,19 +737,23 @@ def kyp_certificate(plant: LinearPlant, k, b, level: float, *, sample_time: floa
     eps = KYP_EPS_FRACTION * (g * g - norm * norm) / (xb * xb)
     try:
         with np.errstate(all="ignore"):
-            X = _riccati(Ab, Bb, Cb.T @ Cb + eps * I, g, loop.sampled)
+            candidates = _riccati(Ab, Bb, Cb.T @ Cb + eps * I, g, loop.sampled)
     except (np.linalg.LinAlgError, ValueError):
         return None
-    if X is None:
-        return None
-    P = X / t[:, None] / t[None, :]  # t are powers of 2: exact
-    P = 0.5 * (P + P.T)
-    M = _kyp_matrix(Acl, B, C, P, g, loop.sampled)
-    d = np.abs(np.diag(M))
-    if not (np.all(np.isfinite(M)) and np.all(d > 0.0)):
-        return None
-    w = 1.0 / np.sqrt(d)
-    mu = -float(np.linalg.eigvalsh(M * np.outer(w, w))[-1])
-    if not mu > 0.0 or np.linalg.eigvalsh(P)[0] <= 0.0:
-        return None
-    return KypCertificate(P, KYP_DELTA_FRACTION * mu * float(np.min(d)), g, float(eps))
+    best = None
+    for X in candidates:
+        P = X / t[:, None] / t[None, :]  # t are powers of 2: exact
+        P = 0.5 * (P + P.T)
+        with np.errstate(all="ignore"):
+            M = _kyp_matrix(Acl, B, C, P, g, loop.sampled)
+        d = np.abs(np.diag(M))
+        if not (np.all(np.isfinite(M)) and np.all(d > 0.0)):
+            continue
+        w = 1.0 / np.sqrt(d)
+        mu = -float(np.linalg.eigvalsh(M * np.outer(w, w))[-1])
+        if not mu > 0.0 or np.linalg.eigvalsh(P)[0] <= 0.0:
+            continue
+        delta = KYP_DELTA_FRACTION * mu * float(np.min(d))
+        if best is None or delta > best.delta:
+            best = KypCertificate(P, delta, g, float(eps))
+    return best
