@@ -308,8 +308,5 @@ def test_round_off_in_the_poses_is_not_a_disagreement_on_every_problem(name):
     _solved_elsewhere(name)
 
 
-@pytest.mark.xfail(strict=False, reason="an exact design is re-solved from the spec by verify: from moved poses "
-                   "the optimisation can end elsewhere ('optimised' against 'safeguarded'), and its comparison "
-                   "has no round-off tolerance for the grid minima of λ_min(G + Gᴴ) yet")
 def test_round_off_in_the_poses_of_an_exact_design_is_not_a_disagreement():
     _solved_elsewhere(EXACT[0], synthesis=EXACT[1])
