@@ -134,14 +134,14 @@ def demo(solver: Optional[str] = typer.Option(None, help="LMI solver (default: t
 @_command
 def problems() -> None:
     """List the problems shipped with the package (the papers' examples)."""
-    import yaml
+    from impedance_synth.core.jsonio import load_yaml
 
     t = new_table("problems (impedance_synth/problems; ./problems in a clone)", ("file", "method", "description"),
                   left={"file", "method", "description"})
     root = importlib.resources.files("impedance_synth") / "problems"
     for f in sorted(root.iterdir(), key=lambda p: p.name):
         if f.name.endswith(".yaml"):
-            doc = yaml.safe_load(f.read_text())
+            doc = load_yaml(f.read_text(encoding="utf-8"), f.name)
             t.add_row(text(f.name), text(doc.get("method", "hinf")), text(doc.get("description", "")))
     console.print(t)
 

@@ -1,9 +1,16 @@
-"""JSON-ready values and result files written atomically.
+"""JSON-ready values, result files written atomically, and every input file read strictly.
 
 `plain` turns numpy values into JSON-ready Python (non-finite floats become None
 unless asked to keep them); `atomic_write` writes any file through a temporary file
 renamed into place, so a failed run never leaves a partial file; `write_json` writes
-a result with it; `read_json` reads a result (JSON, or YAML for hand-written gains).
+a result with it.
+
+Every file the package reads (specs, results, gains, region and scenario files) goes
+through `read_text` (UTF-8 text, not a binary file) and `load_yaml` or `load_json`, which
+refuse what Python's parsers accept silently: a key given twice in one mapping (the last
+would win), and numbers that are not finite 64-bit floats (NaN, ±inf, ``1e999``, an
+integer of 400 digits).  Each refusal is one line naming the file, the line and the field.
+`read_json` reads a result (JSON, or YAML for hand-written gains) with them.
 """
 
 from __future__ import annotations
@@ -11,6 +18,8 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
+import sys
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
@@ -20,7 +29,7 @@ import numpy as np
 
 from impedance_synth.core.errors import SpecError
 
-__all__ = ["plain", "atomic_write", "write_json", "read_json"]
+__all__ = ["plain", "atomic_write", "write_json", "read_text", "load_yaml", "load_json", "read_json", "MAX_NUMBER"]
 
 
 def plain(x: Any, *, keep_nonfinite: bool = False) -> Any:
@@ -122,37 +131,339 @@ def write_json(path: str | Path, doc: dict) -> Path:
     return atomic_write(path, json.dumps(plain(doc), indent=2) + "\n")
 
 
-def load_yaml(text: str) -> Any:
-    """``yaml.safe_load(text)``, by libyaml's parser where PyYAML was built with it (``CSafeLoader``).
+#: The largest magnitude of a number read from a file: that of a 64-bit float.  An integer
+#: beyond it (400 digits) is refused where it is read, as NaN and ±inf are: every number of
+#: every input becomes a float somewhere, and none of them means anything there.
+MAX_NUMBER = sys.float_info.max
 
-    The same safe constructors, so the same documents; the C parser reads a spec of 10⁴ poses in
-    0.32 s where the pure-Python one takes 2.15 s (measured).  Raises ``yaml.YAMLError`` as
-    ``safe_load`` does.
+
+def read_text(path: str | Path, what: str = "file") -> str:
+    """The text of a UTF-8 file (a spec, result, gains, region or scenario file).
+
+    Parameters
+    ----------
+    path : str or Path
+    what : str
+        What the file is, for messages ("spec", "result", ...).
+
+    Returns
+    -------
+    str
+        The text, a leading byte-order mark removed.
+
+    Raises
+    ------
+    SpecError
+        The file cannot be read, or is not text: bytes that are not UTF-8 or a NUL byte (a
+        binary file given by mistake); the message names the file and the first such byte.
+    """
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except OSError as e:
+        raise SpecError(f"cannot read {what} {str(path)!r}: {e.strerror}") from None
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as e:
+        raise SpecError(f"{path.name}: not a text file: byte 0x{data[e.start]:02x} at offset {e.start} is not "
+                        f"UTF-8 (a {what} is a YAML or JSON text file)") from None
+    nul = text.find("\x00")
+    if nul >= 0:
+        raise SpecError(f"{path.name}: not a text file: a NUL byte at offset {nul} (a {what} is a YAML or JSON "
+                        f"text file)")
+    return text
+
+
+def _joined(path: str, part: str | int) -> str:
+    """``path`` one level down: ``.key`` (or ``key`` at the top), ``[i]`` numbered from 1."""
+    if isinstance(part, int):
+        return f"{path}[{part + 1}]"
+    return f"{path}.{part}" if path else str(part)
+
+
+def _number_text(token: str) -> str:
+    return token if len(token) <= 24 else f"a number of {len(token)} characters ({token[:12]}…)"
+
+
+def _refused(source: str, line: int | None, path: str, message: str) -> SpecError:
+    where = f"line {line}: " if line is not None else ""
+    return SpecError(f"{source}: {where}{path + ': ' if path else ''}{message}")
+
+
+# --------------------------------------------------------------------------- YAML
+def _yaml_loader():
+    """libyaml's safe loader (or PyYAML's own, where it was built without libyaml) that refuses
+    a key given twice in one mapping, and numbers that are not finite 64-bit floats."""
+    import yaml
+    from yaml.nodes import MappingNode
+
+    base = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+    merge = "tag:yaml.org,2002:merge"
+
+    class StrictLoader(base):
+        source = "YAML"
+        text = ""
+
+        def construct_mapping(self, node, deep=False):
+            if isinstance(node, MappingNode):
+                seen = {}
+                for key_node, _ in node.value:
+                    if key_node.tag == merge:  # keys merged from an anchor may be overridden: YAML's rule
+                        continue
+                    key = self.construct_object(key_node, deep=True)
+                    try:
+                        first = seen.setdefault(key, key_node)
+                    except TypeError:  # an unhashable key: the base class reports it
+                        continue
+                    if first is not key_node:
+                        raise self.refused(key_node, f"duplicate key {key!r} (first at line "
+                                                     f"{first.start_mark.line + 1})", parent=node)
+            return super().construct_mapping(node, deep=deep)
+
+        def construct_yaml_int(self, node):
+            try:
+                value = super().construct_yaml_int(node)
+            except ValueError:  # Python's limit of 4300 digits in int(str)
+                value = None
+            if value is None or abs(value) > MAX_NUMBER:
+                raise self.refused(node, f"{_number_text(node.value)} is too large for a 64-bit float "
+                                         f"(|x| ≤ {MAX_NUMBER:.3g})")
+            return value
+
+        def construct_yaml_float(self, node):
+            value = super().construct_yaml_float(node)
+            if math.isfinite(value):
+                return value
+            if node.value.lower().lstrip("+-") in (".inf", ".nan"):
+                raise self.refused(node, f"{node.value} is not a finite number (NaN and infinities are refused "
+                                         f"in every input)")
+            raise self.refused(node, f"{_number_text(node.value)} is too large for a 64-bit float "
+                                     f"(|x| ≤ {MAX_NUMBER:.3g})")
+
+        def refused(self, node, message: str, parent=None) -> SpecError:
+            return _refused(self.source, node.start_mark.line + 1, _yaml_path(self.text, parent or node), message)
+
+    StrictLoader.add_constructor("tag:yaml.org,2002:int", StrictLoader.construct_yaml_int)
+    StrictLoader.add_constructor("tag:yaml.org,2002:float", StrictLoader.construct_yaml_float)
+    return StrictLoader
+
+
+_LOADER = None
+
+
+def _yaml_path(text: str, target) -> str:
+    """The path (``synthesis.gain_limits``, ``poses[2][1]``) of the node of ``text`` that starts
+    where ``target`` does; "" at the top.  Used for messages only: it composes the text again."""
+    import yaml
+
+    want = (target.start_mark.line, target.start_mark.column)
+    try:
+        root = yaml.compose(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
+    except yaml.YAMLError:
+        return ""
+    stack = [(root, "")]
+    while stack:
+        node, path = stack.pop()
+        if node is None:
+            continue
+        if (node.start_mark.line, node.start_mark.column) == want and type(node) is type(target):
+            return path
+        if isinstance(node, yaml.MappingNode):
+            stack += [(v, _joined(path, str(k.value))) for k, v in node.value]
+        elif isinstance(node, yaml.SequenceNode):
+            stack += [(v, _joined(path, i)) for i, v in enumerate(node.value)]
+    return ""
+
+
+def _yaml_error_text(e) -> str:
+    """A PyYAML error on one line: where, and what is wrong."""
+    mark = getattr(e, "problem_mark", None)
+    problem = getattr(e, "problem", None) or str(e)
+    context = getattr(e, "context", None)
+    where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark is not None else ""
+    return where + " ".join(str(problem).split()) + (f" ({' '.join(str(context).split())})" if context else "")
+
+
+def load_yaml(text: str, source: str = "YAML") -> Any:
+    """The document of a YAML text, by libyaml's safe parser where PyYAML was built with it.
+
+    The same safe constructors as ``yaml.safe_load`` (no Python objects), and the same
+    documents, except that a mapping holding a key twice and a number that is not a finite
+    64-bit float (``.nan``, ``.inf``, ``1e999``, an integer of 400 digits) are refused: a
+    second ``gamma:`` would otherwise silently replace the first.  Keys merged from an anchor
+    (``<<: *base``) may still be overridden, as YAML says.  The C parser reads a spec of 10⁴
+    poses in 0.32 s where the pure-Python one takes 2.15 s (measured); the checks run in
+    Python on the mappings and numbers only.
+
+    Parameters
+    ----------
+    text : str
+    source : str
+        The file's name, for messages.
+
+    Raises
+    ------
+    SpecError
+        On one line: ``source``, the line, the path of the field (``synthesis.structure``,
+        ``poses[2][1]``) and what is wrong; or ``not valid YAML`` with PyYAML's reason.
     """
     import yaml
 
-    return yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
+    global _LOADER
+    if _LOADER is None:
+        _LOADER = _yaml_loader()
+    loader = _LOADER(text)
+    loader.source, loader.text = source, text
+    try:
+        return loader.get_single_data()
+    except yaml.YAMLError as e:
+        raise SpecError(f"{source}: not valid YAML: {_yaml_error_text(e)}") from None
+    except RecursionError:
+        raise SpecError(f"{source}: not valid YAML: nested too deeply") from None
+    finally:
+        loader.dispose()
+
+
+# --------------------------------------------------------------------------- JSON
+class _Refusal(Exception):
+    """Raised inside `json.loads` by the hooks of `load_json`; located afterwards."""
+
+
+def _unique_pairs(pairs: list) -> dict:
+    out = dict(pairs)
+    if len(out) != len(pairs):
+        raise _Refusal
+    return out
+
+
+def _no_constant(token: str):
+    raise _Refusal
+
+
+def _finite_float(token: str) -> float:
+    value = float(token)
+    if value in (math.inf, -math.inf):
+        raise _Refusal
+    return value
+
+
+def _bounded_int(token: str) -> int:
+    if len(token) > 310:  # more digits than the largest float has (309), before int() refuses 4300
+        raise _Refusal
+    value = int(token)
+    if abs(value) > MAX_NUMBER:
+        raise _Refusal
+    return value
+
+
+_JSON_WS = re.compile(r"[ \t\n\r]*")
+_JSON_NUMBER = re.compile(r"-?(?:0|[1-9][0-9]*)(\.[0-9]+)?([eE][-+]?[0-9]+)?")
+
+
+def _json_refusal(text: str, source: str, first_line: int = 1) -> SpecError:
+    """The `SpecError` for the first duplicate key or non-finite number of a JSON text that
+    `json.loads` parses otherwise: its line and the path of its field (messages only)."""
+    decoder = json.JSONDecoder()
+
+    class Found(Exception):
+        pass
+
+    def refuse(i: int, path: str, message: str) -> Found:
+        return Found(_refused(source, line(i), path, message))
+
+    def line(i: int) -> int:
+        return text.count("\n", 0, i) + first_line
+
+    def ws(i: int) -> int:
+        return _JSON_WS.match(text, i).end()
+
+    def value(i: int, path: str) -> int:
+        i = ws(i)
+        c = text[i:i + 1]
+        if c == "{":
+            i, seen = ws(i + 1), {}
+            if text[i:i + 1] == "}":
+                return i + 1
+            while True:
+                key, j = json.decoder.scanstring(text, i + 1)
+                if key in seen:
+                    raise refuse(i, path, f"duplicate key {key!r} (first at line {line(seen[key])})")
+                seen[key] = i
+                i = ws(value(ws(j) + 1, _joined(path, key)))
+                if text[i] == "}":
+                    return i + 1
+                i = ws(i + 1)
+        if c == "[":
+            i, k = ws(i + 1), 0
+            if text[i:i + 1] == "]":
+                return i + 1
+            while True:
+                i = ws(value(i, _joined(path, k)))
+                k += 1
+                if text[i] == "]":
+                    return i + 1
+                i += 1
+        for token in ("NaN", "Infinity", "-Infinity"):
+            if text.startswith(token, i):
+                raise refuse(i, path, f"{token} is not a finite number (NaN and infinities are refused in every "
+                                      f"input)")
+        m = _JSON_NUMBER.match(text, i)
+        if m and m.end() > i:
+            token = m.group()
+            try:
+                (_finite_float if (m.group(1) or m.group(2)) else _bounded_int)(token)
+            except _Refusal:
+                raise refuse(i, path, f"{_number_text(token)} is too large for a 64-bit float "
+                                      f"(|x| ≤ {MAX_NUMBER:.3g})") from None
+            return m.end()
+        return decoder.raw_decode(text, i)[1]  # a string, true, false or null
+
+    try:
+        value(0, "")
+    except Found as e:
+        return e.args[0]
+    except (RecursionError, ValueError, IndexError):  # a text json.loads reads: not met
+        pass
+    return SpecError(f"{source}: holds a duplicate key or a number that is not a finite 64-bit float")
+
+
+def load_json(text: str, source: str = "JSON", *, first_line: int = 1) -> Any:
+    """The document of a JSON text; a key given twice in one object, ``NaN``, ``Infinity`` and
+    numbers beyond a 64-bit float (``1e999``, 400-digit integers) are refused.
+
+    Python's `json` reads all of these (the last key wins; the constants become floats), and
+    the package never writes them (`plain`); in a file they are a hand edit or a tampering.
+
+    Parameters
+    ----------
+    text : str
+    source : str
+        The file's name, for messages.
+    first_line : int
+        The line of the file that ``text`` starts on (a line of a JSON-lines file).
+
+    Raises
+    ------
+    SpecError
+        On one line: ``source``, the line, the path of the field and what is wrong; or
+        ``not valid JSON`` with the decoder's reason.
+    """
+    try:
+        return json.loads(text, object_pairs_hook=_unique_pairs, parse_constant=_no_constant,
+                          parse_float=_finite_float, parse_int=_bounded_int)
+    except _Refusal:
+        raise _json_refusal(text, source, first_line) from None
+    except json.JSONDecodeError as e:
+        raise SpecError(f"{source}: not valid JSON: {e}") from None
+    except RecursionError:
+        raise SpecError(f"{source}: not valid JSON: nested too deeply") from None
 
 
 def read_json(path: str | Path) -> dict:
-    """Read a result (JSON, or YAML for hand-written gains) as a dict."""
+    """Read a result (JSON, or YAML for hand-written gains) as a dict (`load_json`, `load_yaml`)."""
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as e:
-        raise SpecError(f"cannot read result {str(path)!r}: {e.strerror}") from None
-    if path.suffix in (".yaml", ".yml"):
-        import yaml
-
-        try:
-            doc = load_yaml(text)
-        except yaml.YAMLError as e:
-            raise SpecError(f"{path.name}: not valid YAML: {e}") from None
-    else:
-        try:
-            doc = json.loads(text)
-        except json.JSONDecodeError as e:
-            raise SpecError(f"{path.name}: not valid JSON: {e}") from None
+    text = read_text(path, "result")
+    doc = load_yaml(text, path.name) if path.suffix in (".yaml", ".yml") else load_json(text, path.name)
     if not isinstance(doc, dict):
         raise SpecError(f"{path.name}: expected a JSON object with fields spec, gains, gamma")
     return doc

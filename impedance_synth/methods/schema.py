@@ -25,12 +25,11 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from impedance_synth.core.errors import InputError, SpecError
 from impedance_synth.core.expr import ExpressionError, evaluate
-from impedance_synth.core.jsonio import load_yaml
+from impedance_synth.core.jsonio import load_yaml, read_text
 
 __all__ = ["HinfSpec", "RobotSpec", "StrictModel", "Num", "load_spec", "parse_spec", "spec_error_from_validation", "validate_spec",
            "read_yaml"]
@@ -369,16 +368,14 @@ def validate_spec(model, data: Any, method: str, source: str = "spec", *, to_err
 
 
 def read_yaml(path: str | Path, what: str = "spec") -> tuple[Any, Path]:
-    """Read a YAML file (a ``what``, for messages); return its content and its folder."""
+    """Read a YAML file (a ``what``, for messages); return its content and its folder.
+
+    The file must be UTF-8 text (`impedance_synth.core.jsonio.read_text`) and is read by
+    `impedance_synth.core.jsonio.load_yaml`: a key given twice, NaN, ±inf and numbers beyond
+    a 64-bit float are refused there (`SpecError`, naming the line and the field).
+    """
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as e:
-        raise SpecError(f"cannot read {what} {str(path)!r}: {e.strerror}") from None
-    try:
-        data = load_yaml(text)
-    except yaml.YAMLError as e:
-        raise SpecError(f"{path.name}: not valid YAML: {e}") from None
+    data = load_yaml(read_text(path, what), path.name)
     return data, path.resolve().parent
 
 

@@ -24,8 +24,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from impedance_synth.core.errors import InputError
-from impedance_synth.core.jsonio import plain
+from impedance_synth.core.errors import InputError, SpecError
+from impedance_synth.core.jsonio import load_json, plain
 
 __all__ = [
     "dask_client", "dask_client_check", "LazyClient", "run_tasks", "TaskFailure", "RunSummary",
@@ -302,7 +302,9 @@ class RecordLog:
     Each record is a JSON object with a ``key``.  A record is appended in one
     ``write`` followed by ``fsync``, so a process killed at any moment leaves at most
     a partial *last* line; `open` cuts such a tail off (that work is simply done
-    again).  While open, the file is locked against a second writer (``flock`` on a
+    again), as it skips a line that is not JSON.  A line of JSON that holds a key twice or
+    a non-finite number was not written by `append` (strict JSON): it is refused
+    (`SpecError` naming the line and the field), not guessed at.  While open, the file is locked against a second writer (``flock`` on a
     hidden ``.<file>.lock`` beside it, which stays: removing it would open a race).
 
     Use as a context manager::
@@ -321,7 +323,6 @@ class RecordLog:
 
     def __enter__(self) -> "RecordLog":
         import fcntl
-        import json
 
         self._made = [d for d in (self.path.parent, *self.path.parent.parents) if not d.exists()]
         self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -332,23 +333,42 @@ class RecordLog:
             self._lock.close()
             self._lock = None
             raise RunLockedError(f"another run is writing {self.path}; wait for it or stop it") from None
-        if self.path.exists():
-            data = self.path.read_bytes()
-            end = data.rfind(b"\n") + 1
-            if end < len(data):  # a line cut short by a kill: drop it
-                self.dropped_tail = len(data) - end
-                with open(self.path, "r+b") as f:
-                    f.truncate(end)
-            for raw in data[:end].splitlines():
-                if not raw.strip():
-                    continue
-                try:
-                    rec = json.loads(raw)
-                except json.JSONDecodeError:
-                    continue
-                if isinstance(rec, dict) and isinstance(rec.get("key"), str):
-                    self.records[rec["key"]] = rec
+        try:
+            self._read()
+        except BaseException:  # a refused record: the lock is released, nothing is left behind
+            self.__exit__(None, None, None)
+            raise
         return self
+
+    def _read(self) -> None:
+        """Load the records of an existing file into `records` (see the class notes)."""
+        import json
+
+        if not self.path.exists():
+            return
+        data = self.path.read_bytes()
+        end = data.rfind(b"\n") + 1
+        if end < len(data):  # a line cut short by a kill: drop it
+            self.dropped_tail = len(data) - end
+            with open(self.path, "r+b") as f:
+                f.truncate(end)
+        for number, raw in enumerate(data[:end].splitlines(), start=1):
+            if not raw.strip():
+                continue
+            try:
+                rec = load_json(raw.decode("utf-8"), self.path.name, first_line=number)
+            except UnicodeDecodeError:  # not text: its work is done again
+                continue
+            except SpecError:
+                try:
+                    json.loads(raw)
+                except ValueError:  # not JSON: its work is done again
+                    continue
+                # JSON with a key twice or a non-finite number was not written by `append`
+                # (strict JSON): refused, naming the line and the field.
+                raise
+            if isinstance(rec, dict) and isinstance(rec.get("key"), str):
+                self.records[rec["key"]] = rec
 
     def append(self, record: dict) -> None:
         """Append one record as one complete line, flushed to disk."""

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from impedance_synth.core.errors import SpecError
-from impedance_synth.core.jsonio import load_yaml
+from impedance_synth.core.jsonio import load_yaml, read_text
 
 __all__ = ["Region", "parse_region", "sample_region", "reach"]
 
@@ -207,12 +207,10 @@ def parse_region(region: str | Path | dict | None, robot, q_ref, *, default_fram
         if path.suffix not in (".yaml", ".yml") or not path.is_file():
             raise SpecError(f"region: expected 'limits', 'box:q1=lo..hi,…', 'ee:x=lo..hi,…' or a YAML file, "
                             f"got {str(region)!r}")
-        import yaml
-
         try:
-            region = load_yaml(path.read_text())
-        except yaml.YAMLError as e:
-            raise SpecError(f"region: {path.name} is not valid YAML: {e}") from None
+            region = load_yaml(read_text(path, "region file"), path.name)
+        except SpecError as e:
+            raise SpecError(f"region: {e}") from None
         if not isinstance(region, dict):
             raise SpecError(f"region: {path.name} must hold a mapping with one of limits, box, ee")
     if isinstance(region, dict):
