@@ -103,14 +103,35 @@ def type_text(annotation: Any, prefix: str) -> str:
     return f"``{getattr(annotation, '__name__', annotation)}``"
 
 
+def _annotated_bounds(annotation: Any, each: bool = False) -> list[tuple[Any, bool]]:
+    """The constraint objects of the ``Annotated`` types inside ``annotation`` (through unions and
+    lists: a bounded type of `impedance_synth.core.ranges` in ``X | None`` or ``list[X]``), each
+    with whether it applies to every entry of a list."""
+    origin, args = get_origin(annotation), get_args(annotation)
+    if origin is typing.Annotated:
+        out = []
+        for meta in args[1:]:
+            for m in (getattr(meta, "metadata", None) or [meta]):
+                out.append((m, each))
+        return out + _annotated_bounds(args[0], each)
+    if origin in (Union, types.UnionType):
+        return [c for a in args for c in _annotated_bounds(a, each)]
+    if origin is list and args:
+        return _annotated_bounds(args[0], True)
+    return []
+
+
 def _constraints(field) -> str:
     words = {"gt": ">", "ge": "≥", "lt": "<", "le": "≤"}
     out = []
-    for meta in field.metadata:
+    for meta, each in [(m, False) for m in field.metadata] + _annotated_bounds(field.annotation):
         for attr, sign in words.items():
             value = getattr(meta, attr, None)
             if value is not None:
-                out.append(f"{sign} {value:g}")
+                text = f"{sign} {value:g}"
+                text = f"each {text}" if each else text
+                if text not in out:
+                    out.append(text)
         if getattr(meta, "min_length", None) is not None:
             out.append(f"at least {meta.min_length} entries")
         if getattr(meta, "max_length", None) is not None:

@@ -62,10 +62,17 @@ def evaluate(value) -> float:
     if isinstance(value, bool):
         raise ExpressionError(f"expected a number, got {value!r}")
     if isinstance(value, (int, float)):
-        out = float(value)
+        try:
+            out = float(value)
+        except OverflowError:  # an integer of more than 308 digits
+            digits = int(abs(value).bit_length() * math.log10(2)) + 1  # str() refuses 4300 digits
+            raise ExpressionError(f"an integer of about {digits} digits is too large for a 64-bit float") from None
     elif isinstance(value, str):
         text = value.strip()
-        if not text or len(text) > _MAX_LENGTH:
+        if len(text) > _MAX_LENGTH:
+            raise ExpressionError(f"an expression of {len(text)} characters ({text[:12]!r}…) is longer than the "
+                                  f"{_MAX_LENGTH} allowed")
+        if not text:
             raise ExpressionError(f"expected a numeric expression, got {value!r}")
         try:
             tree = ast.parse(text, mode="eval")

@@ -29,7 +29,8 @@ import numpy as np
 
 from impedance_synth.core.errors import SpecError
 
-__all__ = ["plain", "atomic_write", "write_json", "read_text", "load_yaml", "load_json", "read_json", "MAX_NUMBER"]
+__all__ = ["plain", "atomic_write", "write_json", "read_text", "load_yaml", "load_json", "read_json", "MAX_NUMBER",
+           "MAX_NUMBER_TEXT"]
 
 
 def plain(x: Any, *, keep_nonfinite: bool = False) -> Any:
@@ -135,6 +136,11 @@ def write_json(path: str | Path, doc: dict) -> Path:
 #: beyond it (400 digits) is refused where it is read, as NaN and ±inf are: every number of
 #: every input becomes a float somewhere, and none of them means anything there.
 MAX_NUMBER = sys.float_info.max
+#: The most characters of a number as written.  A 64-bit float holds 17 significant digits, and
+#: an expression (`impedance_synth.core.expr`) may take 200 characters; a literal beyond that (a
+#: pose entry of 5000 digits) is not a value anyone meant, and an integer of more than 4300
+#: digits would stop Python's own conversion with a traceback.
+MAX_NUMBER_TEXT = 200
 
 
 def read_text(path: str | Path, what: str = "file") -> str:
@@ -221,6 +227,7 @@ def _yaml_loader():
             return super().construct_mapping(node, deep=deep)
 
         def construct_yaml_int(self, node):
+            self.check_length(node)
             try:
                 value = super().construct_yaml_int(node)
             except ValueError:  # Python's limit of 4300 digits in int(str)
@@ -231,6 +238,7 @@ def _yaml_loader():
             return value
 
         def construct_yaml_float(self, node):
+            self.check_length(node)
             value = super().construct_yaml_float(node)
             if math.isfinite(value):
                 return value
@@ -239,6 +247,11 @@ def _yaml_loader():
                                          f"in every input)")
             raise self.refused(node, f"{_number_text(node.value)} is too large for a 64-bit float "
                                      f"(|x| ≤ {MAX_NUMBER:.3g})")
+
+        def check_length(self, node) -> None:
+            if len(node.value) > MAX_NUMBER_TEXT:
+                raise self.refused(node, f"{_number_text(node.value)}: a number written with more than "
+                                         f"{MAX_NUMBER_TEXT} characters")
 
         def refused(self, node, message: str, parent=None) -> SpecError:
             return _refused(self.source, node.start_mark.line + 1, _yaml_path(self.text, parent or node), message)
@@ -289,7 +302,8 @@ def load_yaml(text: str, source: str = "YAML") -> Any:
 
     The same safe constructors as ``yaml.safe_load`` (no Python objects), and the same
     documents, except that a mapping holding a key twice and a number that is not a finite
-    64-bit float (``.nan``, ``.inf``, ``1e999``, an integer of 400 digits) are refused: a
+    64-bit float (``.nan``, ``.inf``, ``1.0e+999``, an integer of 400 digits, a literal of more
+    than `MAX_NUMBER_TEXT` characters) are refused: a
     second ``gamma:`` would otherwise silently replace the first.  Keys merged from an anchor
     (``<<: *base``) may still be overridden, as YAML says.  The C parser reads a spec of 10⁴
     poses in 0.32 s where the pure-Python one takes 2.15 s (measured); the checks run in
@@ -341,6 +355,8 @@ def _no_constant(token: str):
 
 
 def _finite_float(token: str) -> float:
+    if len(token) > MAX_NUMBER_TEXT:
+        raise _Refusal
     value = float(token)
     if value in (math.inf, -math.inf):
         raise _Refusal
@@ -348,7 +364,7 @@ def _finite_float(token: str) -> float:
 
 
 def _bounded_int(token: str) -> int:
-    if len(token) > 310:  # more digits than the largest float has (309), before int() refuses 4300
+    if len(token) > MAX_NUMBER_TEXT:  # before int() refuses 4300 digits with a traceback
         raise _Refusal
     value = int(token)
     if abs(value) > MAX_NUMBER:
@@ -410,6 +426,9 @@ def _json_refusal(text: str, source: str, first_line: int = 1) -> SpecError:
         m = _JSON_NUMBER.match(text, i)
         if m and m.end() > i:
             token = m.group()
+            if len(token) > MAX_NUMBER_TEXT:
+                raise refuse(i, path, f"{_number_text(token)}: a number written with more than "
+                                      f"{MAX_NUMBER_TEXT} characters")
             try:
                 (_finite_float if (m.group(1) or m.group(2)) else _bounded_int)(token)
             except _Refusal:

@@ -23,13 +23,14 @@ from pathlib import Path
 from typing import Any, Callable, Union
 
 import numpy as np
-from pydantic import Field, field_validator
+from pydantic import field_validator
 
 from impedance_synth.core.claims import Claim, Report
 from impedance_synth.core.documents import RTOL, Mismatch, compare_documents, mismatch_text
 from impedance_synth.core.errors import DimensionError, InputError, SpecError
 from impedance_synth.core.expr import numbers
 from impedance_synth.core.jsonio import plain
+from impedance_synth.core.ranges import Count
 from impedance_synth.core.validate import as_square
 from impedance_synth.methods.schema import Num, StrictModel
 
@@ -115,7 +116,8 @@ class RangeSpec(StrictModel):
 
     start: float
     stop: float
-    num: int = Field(ge=1, le=1_000_000)
+    #: How many values (a whole number).
+    num: Count(1, 1_000_000)
 
     _num = number_fields("start", "stop")
 

@@ -30,18 +30,28 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from impedance_synth.core.errors import InputError, SpecError
 from impedance_synth.core.expr import ExpressionError, evaluate
 from impedance_synth.core.jsonio import load_yaml, read_text
+from impedance_synth.core.ranges import (DEFAULT_MAX_CONDITION, GAMMA_RANGE, LENGTH_RANGE, MASS_RANGE,
+                                         MAX_CONDITION_CEILING, POSE_MAX, WEIGHT_RANGE, Count, bounded, check_pose,
+                                         check_unique, range_text)
 
 __all__ = ["HinfSpec", "RobotSpec", "StrictModel", "Num", "load_spec", "parse_spec", "spec_error_from_validation", "validate_spec",
-           "read_yaml"]
+           "read_yaml", "check_weight"]
 
 #: A number or an expression string (`impedance_synth.core.expr.evaluate`).
 Num = Union[float, str]
 
 
 class StrictModel(BaseModel):
-    """Base of every spec schema: unknown fields are errors."""
+    """Base of every spec schema: unknown fields are errors, and so are NaN and ±inf in any
+    number field (pydantic accepts them by default)."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+
+#: A position in m (of a frame on a link): within ±100 m, the longest `LENGTH_RANGE` of a link.
+Offset = bounded(-LENGTH_RANGE[1], LENGTH_RANGE[1])
+#: A joint value, rad (or m): within ±4π (`impedance_synth.core.ranges.POSE_MAX`).
+JointValue = bounded(-POSE_MAX, POSE_MAX)
 
 
 class PointFrame(StrictModel):
@@ -51,8 +61,8 @@ class PointFrame(StrictModel):
     name: str
     #: The link frame it is fixed to.
     parent: str
-    #: Its position in the parent's axes, m.
-    xyz: list[float] = Field(min_length=3, max_length=3)
+    #: Its position in the parent's axes, m (each within ±100 m).
+    xyz: list[Offset] = Field(min_length=3, max_length=3)
 
 
 class RobotSpec(StrictModel):
@@ -66,14 +76,14 @@ class RobotSpec(StrictModel):
 
     #: The robot model (a string alone is this field).
     name: Literal["planar_2link", "panda", "iiwa14", "urdf"]
-    #: ``planar_2link``: length of link 1, m (default 1).
-    l1: float | None = None
-    #: ``planar_2link``: length of link 2, m (default 1).
-    l2: float | None = None
-    #: ``planar_2link``: mass of link 1, kg (default 3).
-    m1: float | None = None
-    #: ``planar_2link``: mass of link 2, kg (default 3).
-    m2: float | None = None
+    #: ``planar_2link``: length of link 1, m (default 1), within [1e-3, 100] m.
+    l1: bounded(*LENGTH_RANGE) | None = None
+    #: ``planar_2link``: length of link 2, m (default 1), within [1e-3, 100] m.
+    l2: bounded(*LENGTH_RANGE) | None = None
+    #: ``planar_2link``: mass of link 1, kg (default 3), within [1e-6, 1e5] kg (a milligram to 100 t).
+    m1: bounded(*MASS_RANGE) | None = None
+    #: ``planar_2link``: mass of link 2, kg (default 3), within [1e-6, 1e5] kg.
+    m2: bounded(*MASS_RANGE) | None = None
     #: ``planar_2link``: ``point`` (masses at the link tips, the default) or ``rod``.
     mass_distribution: Literal["point", "rod"] | None = None
     #: ``planar_2link``: ``vertical`` (gravity along −y, the default) or ``horizontal``.
@@ -84,8 +94,8 @@ class RobotSpec(StrictModel):
     #: by its path below the package's ``robots`` folder; resolved on this machine, so the spec
     #: is portable.
     example_robot_data: str | None = None
-    #: ``urdf``: joints held at a value (name → rad or m).
-    locked_joints: dict[str, float] | None = None
+    #: ``urdf``: joints held at a value (name → rad or m, within ±4π).
+    locked_joints: dict[str, JointValue] | None = None
     #: Extra points fixed on links, usable wherever a frame is named.
     frames: list[PointFrame] = Field(default_factory=list)
 
@@ -134,13 +144,13 @@ class JointsSpec(StrictModel):
     #: Joint coordinates, rad (or m).
     type: Literal["joints"]
     #: Joints numbered from 1, or their names.
-    joints: list[Union[int, str]] = Field(min_length=1)
+    joints: list[Union[Count(1), str]] = Field(min_length=1)
 
 
 class OrientationReferenceSpec(StrictModel):
     """The reference orientation R_ref of ``frame_orientation``: exactly one field."""
 
-    #: The frame's orientation at this joint configuration, rad (expressions allowed).
+    #: The frame's orientation at this joint configuration, rad (expressions allowed; each within ±4π).
     pose: list[Num] | None = Field(default=None, min_length=1)
     #: Roll, pitch, yaw about the fixed world x, y, z axes, rad: R = R_z(yaw) R_y(pitch) R_x(roll).
     rpy: list[Num] | None = Field(default=None, min_length=3, max_length=3)
@@ -152,7 +162,7 @@ class OrientationReferenceSpec(StrictModel):
     def _evaluate(cls, v):
         from impedance_synth.core.expr import numbers
 
-        return None if v is None else numbers(v, None)
+        return None if v is None else check_pose("pose", numbers(v, None))
 
     @model_validator(mode="after")
     def _one(self) -> "OrientationReferenceSpec":
@@ -178,7 +188,7 @@ class NullspaceComponentSpec(StrictModel):
     #: The task whose null space is measured (its components).
     of: list[Annotated[Union[FramePositionSpec, FrameHeightSpec, FrameOrientationSpec, JointsSpec],
                        Field(discriminator="type")]] = Field(min_length=1)
-    #: The pose q₀ of that Jacobian, rad (expressions allowed).
+    #: The pose q₀ of that Jacobian, rad (expressions allowed; each within ±4π).
     pose: list[Num] = Field(min_length=1)
 
     @field_validator("pose", mode="after")
@@ -186,7 +196,7 @@ class NullspaceComponentSpec(StrictModel):
     def _evaluate(cls, v):
         from impedance_synth.core.expr import numbers
 
-        return numbers(v, None)
+        return check_pose("pose", numbers(v, None))
 
 
 Component = Annotated[Union[FramePositionSpec, FrameHeightSpec, FrameOrientationSpec, JointsSpec,
@@ -199,10 +209,17 @@ class DisturbanceSpec(StrictModel):
 
     #: z_d = h_d(q): ``same`` (z_d = z_c) or operation-space components.
     at: Union[Literal["same"], list[Component]] = "same"
-    #: Weight on the displacement δz_d in y (eq. 5): a number, a diagonal or a full matrix.
+    #: Weight on the displacement δz_d in y (eq. 5): a number, a diagonal or a full symmetric positive
+    #: definite matrix; each number (or eigenvalue) within [1e-6, 1e6] (``WEIGHT_RANGE``).
     W1: Union[float, list[float], list[list[float]]]
-    #: Weight on the velocity ż_d in y (eq. 5): a number, a diagonal or a full matrix.
+    #: Weight on the velocity ż_d in y (eq. 5): a number, a diagonal or a full symmetric positive
+    #: definite matrix; each number (or eigenvalue) within [1e-6, 1e6].
     W2: Union[float, list[float], list[list[float]]]
+
+    @field_validator("W1", "W2")
+    @classmethod
+    def _weight(cls, v):
+        return check_weight(v)
 
 
 class GainLimitsSpec(StrictModel):
@@ -241,8 +258,9 @@ class SynthesisSpec(StrictModel):
     margin: float | None = Field(default=None, gt=0)
     #: Bounds on k and b, in SI units (needed by ``gamma: minimize`` in continuous time).
     gain_limits: GainLimitsSpec | None = None
-    #: Poses whose J_c has a larger condition number are rejected.
-    max_jacobian_condition: float = Field(default=1e8, gt=1)
+    #: Poses whose J_c has a larger condition number are refused (and a pose above 1e3 gets a warning):
+    #: cond(Λ) grows as cond(J_c)², and beyond 1e6 the gains are the solver's round-off.  May be raised to 1e8.
+    max_jacobian_condition: float = Field(default=DEFAULT_MAX_CONDITION, gt=1, le=MAX_CONDITION_CEILING)
     #: Rate of the digital controller, Hz (F_c held over each period, zero-order hold); None:
     #: a continuous-time controller, certified as such (verify then says so as a warning).
     control_rate: float | None = Field(default=None, gt=0)
@@ -274,11 +292,12 @@ class HinfSpec(StrictModel):
     operation_space: list[Component] = Field(min_length=1)
     #: Where F_d acts and the weights of eq. (5).
     disturbance: DisturbanceSpec
-    #: The poses q_i* of the linearisations (7), rad; entries may be expressions.
+    #: The poses q_i* of the linearisations (7), rad (m for a prismatic joint); entries may be
+    #: expressions, each within ±4π (two turns: joint values are in rad, not degrees).
     poses: list[list[float]] = Field(min_length=1)
-    #: One label per pose, used in tables and messages (default 1, 2, ...).
+    #: One label per pose, used in tables and messages (default 1, 2, ...); each different.
     pose_labels: list[str] | None = None
-    #: The L2-gain bound γ of LMI (8), or ``minimize``.
+    #: The L2-gain bound γ of LMI (8), within [1e-6, 1e6] (``GAMMA_RANGE``), or ``minimize``.
     gamma: Union[Literal["minimize"], float]
     #: Options of the LMI synthesis.
     synthesis: SynthesisSpec = Field(default_factory=SynthesisSpec)
@@ -295,7 +314,7 @@ class HinfSpec(StrictModel):
             if not isinstance(q, list):
                 raise InputError(f"pose {i + 1} must be a list of joint values, got {q!r}")
             try:
-                out.append([evaluate(x) for x in q])
+                out.append(check_pose(f"pose {i + 1}", [evaluate(x) for x in q]))
             except ExpressionError as e:
                 raise InputError(f"pose {i + 1}: {e}") from None
         return out
@@ -309,9 +328,20 @@ class HinfSpec(StrictModel):
             g = evaluate(v)
         except ExpressionError as e:
             raise InputError(f"gamma must be a positive number or 'minimize': {e}") from None
+        lo, hi = GAMMA_RANGE
         if g <= 0:
             raise InputError(f"gamma must be positive, got {g}")
+        if not lo <= g <= hi:
+            raise InputError(f"gamma must be within {range_text(lo, hi)} (six decades either side of 1: beyond, "
+                             f"the LMI's -γI block is below the solvers' tolerance or dwarfs the plant), got {g:g}")
         return g
+
+    @field_validator("pose_labels")
+    @classmethod
+    def _unique_labels(cls, v):
+        if v is not None:
+            check_unique(None, v)
+        return v
 
     @model_validator(mode="after")
     def _consistent(self) -> "HinfSpec":
@@ -328,8 +358,37 @@ class HinfSpec(StrictModel):
         return self
 
 
+def check_weight(v):
+    """A weight W1 or W2 of eq. (5) as given (a number, a diagonal or a full matrix), checked:
+    every number (a square matrix: every eigenvalue) within `WEIGHT_RANGE`, a square matrix
+    symmetric (to 1e-9 of its largest entry).  `InputError` otherwise; the shape against z_d is
+    checked when the problem is built."""
+    import numpy as np
+
+    lo, hi = WEIGHT_RANGE
+    try:
+        a = np.asarray(v, dtype=float)
+    except ValueError:
+        raise InputError("the rows of a full weight matrix must have the same length") from None
+    if a.ndim == 2:
+        if a.shape[0] != a.shape[1]:
+            return v  # the size z_d asks for is known when the problem is built, which names both shapes
+        if np.max(np.abs(a - a.T)) > 1e-9 * np.max(np.abs(a)):
+            raise InputError(f"a full weight matrix must be symmetric, got {a.tolist()}")
+        lam = np.linalg.eigvalsh(0.5 * (a + a.T))
+        if not (lam[0] >= lo and lam[-1] <= hi):
+            raise InputError(f"a full weight matrix must be positive definite with eigenvalues within "
+                             f"{range_text(lo, hi)}, got eigenvalues {np.round(lam, 12).tolist()}")
+        return v
+    bad = [float(x) for x in np.atleast_1d(a) if not lo <= x <= hi]
+    if bad:
+        raise InputError(f"weights must be positive, within {range_text(lo, hi)} (a zero or negative weight removes "
+                         f"or inverts a coordinate of y), got {bad[0]:g}")
+    return v
+
+
 def spec_error_from_validation(e: ValidationError, source: str = "spec") -> SpecError:
-    """Turn a pydantic error into a `SpecError` naming each wrong field."""
+    """Turn a pydantic error into a `SpecError` naming each wrong field (one line for one error)."""
     lines = []
     for err in e.errors():
         loc = ""
@@ -346,6 +405,8 @@ def spec_error_from_validation(e: ValidationError, source: str = "spec") -> Spec
         elif err["type"] == "missing":
             msg = "missing field"
         lines.append(f"{loc}: {msg}" if loc else msg)
+    if len(lines) == 1:
+        return SpecError(f"invalid {source}: {lines[0]}")
     return SpecError(f"invalid {source}:\n  " + "\n  ".join(lines))
 
 

@@ -15,7 +15,8 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from impedance_synth.core.errors import SpecError
+from impedance_synth.core.errors import InputError, SpecError
+from impedance_synth.core.ranges import LENGTH_RANGE, MASS_RANGE, check_range
 from impedance_synth.robots.robot import Robot, unique_frame_names
 
 __all__ = ["planar_2link", "panda", "iiwa14", "from_urdf", "example_robot_data_path", "example_robot",
@@ -44,9 +45,10 @@ def planar_2link(
     Parameters
     ----------
     l1, l2 : float
-        Link lengths, m.
+        Link lengths, m, within `impedance_synth.core.ranges.LENGTH_RANGE` (1 mm to 100 m).
     m1, m2 : float
-        Link masses, kg.
+        Link masses, kg, within `impedance_synth.core.ranges.MASS_RANGE` (1 mg to 100 t: the two
+        masses are the arm's whole inertia, so M(q) must stay far from round-off and overflow).
     mass_distribution : {"point", "rod"}
         ``"point"`` (default): each mass is a point at the distal end of its link
         (zero rotational inertia) — the textbook two-link model, and the one
@@ -64,9 +66,14 @@ def planar_2link(
         Frames: ``joint1``, ``joint2`` (joint frames), ``link1``, ``link2``
         (bodies), ``elbow`` (distal end of link 1) and ``ee`` (distal end of link 2).
     """
-    for name, v in (("l1", l1), ("l2", l2), ("m1", m1), ("m2", m2)):
-        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+    for name, v, (lo, hi), unit in (("l1", l1, LENGTH_RANGE, "m"), ("l2", l2, LENGTH_RANGE, "m"),
+                                    ("m1", m1, MASS_RANGE, "kg"), ("m2", m2, MASS_RANGE, "kg")):
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
             raise SpecError(f"robot.{name} must be a positive finite number, got {v!r}")
+        try:
+            check_range(f"robot.{name}", float(v), lo, hi, unit)
+        except (InputError, OverflowError) as e:
+            raise SpecError(str(e) if isinstance(e, InputError) else f"robot.{name}: {v!r} is too large") from None
     if mass_distribution not in ("point", "rod"):
         raise SpecError(f"robot.mass_distribution must be 'point' or 'rod', got {mass_distribution!r}")
     if plane not in ("vertical", "horizontal"):

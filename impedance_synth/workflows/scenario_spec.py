@@ -33,9 +33,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Literal, Union
 
-from pydantic import Field, ValidationError, model_validator
+from pydantic import Field, ValidationError, field_validator, model_validator
 
 from impedance_synth.core.errors import InputError, SpecError
+from impedance_synth.core.ranges import Count, check_pose
 from impedance_synth.methods.common import number_fields
 from impedance_synth.methods.schema import Num, StrictModel, read_yaml, spec_error_from_validation
 
@@ -122,8 +123,10 @@ class SimulationSpec(StrictModel):
     #: How the MuJoCo model is built (see `impedance_synth.sim.model`).
     model_source: Literal["auto", "pinocchio", "urdf"] = "auto"
     #: ``hinf``: the reference pose q* among the spec's poses, 1-based number or label.
-    pose: Union[int, str] = 1
+    pose: Union[Count(1), str] = 1
+    #: Initial joints, rad (default q*); each within ±4π.
     q0: list[Num] | None = None
+    #: Initial joint velocities, rad/s (default 0).
     qd0: list[Num] | None = None
     #: Pulses of F_d (all of one kind); empty: the default disturbance at q*.
     disturbance: list[PulseSpec] = Field(default_factory=list)
@@ -141,6 +144,11 @@ class SimulationSpec(StrictModel):
     mapping: Literal["design", "complete", "classical"] = "design"
 
     _num = number_fields("q0", "qd0", optional=True)
+
+    @field_validator("q0", mode="after")
+    @classmethod
+    def _q0_in_range(cls, v):
+        return None if v is None else check_pose("q0", v)
 
     @model_validator(mode="after")
     def _consistent(self) -> "SimulationSpec":

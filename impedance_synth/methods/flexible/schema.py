@@ -9,6 +9,7 @@ from pydantic import Discriminator, Field, Tag, ValidationError, field_validator
 
 from impedance_synth.core.errors import InputError, SpecError
 from impedance_synth.core.expr import numbers
+from impedance_synth.core.ranges import MASS_RANGE, Count, check_pose, check_range
 from impedance_synth.methods.common import MatrixIn, number_fields
 from impedance_synth.methods.schema import RobotSpec, StrictModel, read_yaml, spec_error_from_validation, validate_spec
 
@@ -21,7 +22,7 @@ class PointMassLink(StrictModel):
 
     #: A mass on one prismatic joint.
     name: Literal["point_mass"]
-    #: M, kg.
+    #: M, kg, within [1e-6, 1e5] kg (``MASS_RANGE``: a milligram to 100 t).
     mass: float
 
     @field_validator("mass", mode="before")
@@ -30,7 +31,7 @@ class PointMassLink(StrictModel):
         m = numbers(v, None)
         if not (isinstance(m, float) and m > 0):
             raise InputError(f"mass must be a positive number (kg), got {v!r}")
-        return m
+        return check_range("mass", m, *MASS_RANGE, "kg")
 
 
 def _link_tag(v: Any) -> str:
@@ -138,8 +139,8 @@ class AnalysisSpec(StrictModel):
     kyp: bool = True
     #: cvxpy solver of the KYP LMI.
     solver: str | None = None
-    #: Frequencies of the positive-realness grid.
-    n_omega: int = Field(default=400, ge=50, le=20000)
+    #: Frequencies of the positive-realness grid (a whole number).
+    n_omega: Count(50, 20000) = 400
 
 
 class FlexibleSpec(StrictModel):
@@ -153,7 +154,7 @@ class FlexibleSpec(StrictModel):
     description: str = ""
     #: The arm, motors and joints.
     robot: FlexibleRobotSpec
-    #: Pose of a rigid link model, rad (or m).
+    #: Pose of a rigid link model, rad (or m), each entry within ±4π.
     pose: list[float] | None = None
     #: Compensate gravity (a rigid link model).
     gravity: bool = True
@@ -177,7 +178,7 @@ class FlexibleSpec(StrictModel):
             return None
         if not isinstance(v, list):
             raise InputError("pose must be a list of joint values (rad or m)")
-        return numbers(v, None)
+        return check_pose("pose", numbers(v, None))
 
 
 def _spec_error(e: ValidationError, source: str) -> SpecError:

@@ -6,6 +6,7 @@ import numpy as np
 
 from impedance_synth.core.errors import SpecError, UnknownFrameError
 from impedance_synth.core.expr import ExpressionError, evaluate
+from impedance_synth.core.ranges import SAMPLES_RANGE, range_text
 from impedance_synth.design.flexible import gains_from_shaped
 from impedance_synth.methods.flexible.model import Problem, matrix_of_spec, target_tf
 from impedance_synth.methods.flexible.schema import PointMassLink
@@ -13,24 +14,50 @@ from impedance_synth.methods.flexible.schema import PointMassLink
 __all__ = ["run_simulation", "simulate_spec"]
 
 
+#: Bounds of the relative and absolute tolerances of the integrator: positive, and below 1 (a
+#: tolerance of 1 or more accepts any answer).
+_TOL_RANGE = (0.0, 1.0)
+
+
 def _sim_options(problem: Problem) -> dict:
-    sim = dict(problem.spec.simulation or {})
+    """The ``simulation`` options of a flexible spec, each checked and named when wrong (`SpecError`)."""
+    sim = problem.spec.simulation or {}
+    if not isinstance(sim, dict):
+        raise SpecError(f"simulation: expected a mapping of options, got {type(sim).__name__}")
+    sim = dict(sim)
     allowed = {"run", "t_final", "step", "J_e_over_J", "n_samples", "rtol", "atol"}
     unknown = sorted(set(sim) - allowed)
     if unknown:
         raise SpecError(f"simulation: unknown field(s) {', '.join(unknown)}; expected {', '.join(sorted(allowed))}")
-    try:
-        t_final = evaluate(sim.get("t_final", 1.0))
-        step = dict(sim.get("step") or {})
-        value = evaluate(step.get("value", 1.0))
-        t_on = evaluate(step.get("t_on", 0.0))
-        rtol = evaluate(sim.get("rtol", 1e-6))
-        atol = evaluate(sim.get("atol", 1e-8))
-        factors = [evaluate(f) for f in sim.get("J_e_over_J", [])]
-    except (ExpressionError, TypeError, AttributeError) as e:
-        raise SpecError(f"simulation: {e}") from None
+    step = sim.get("step") or {}
+    if not isinstance(step, dict):
+        raise SpecError(f"simulation.step: expected a mapping (joint, value, t_on), got {step!r}")
+    unknown = sorted(set(step) - {"joint", "value", "t_on"})
+    if unknown:
+        raise SpecError(f"simulation.step: unknown field(s) {', '.join(map(str, unknown))}; expected joint, value, t_on")
+    factors = sim.get("J_e_over_J", [])
+    if not isinstance(factors, list):
+        raise SpecError(f"simulation.J_e_over_J: expected a list of factors, got {factors!r}")
+
+    def num(field: str, value):
+        try:
+            return evaluate(value)
+        except ExpressionError as e:
+            raise SpecError(f"simulation.{field}: {e}") from None
+
+    t_final = num("t_final", sim.get("t_final", 1.0))
+    value = num("step.value", step.get("value", 1.0))
+    t_on = num("step.t_on", step.get("t_on", 0.0))
+    rtol = num("rtol", sim.get("rtol", 1e-6))
+    atol = num("atol", sim.get("atol", 1e-8))
+    factors = [num(f"J_e_over_J[{i + 1}]", f) for i, f in enumerate(factors)]
     if not t_final > 0:
         raise SpecError(f"simulation.t_final: must be positive (s), got {t_final}")
+    if not 0 <= t_on < t_final:
+        raise SpecError(f"simulation.step.t_on: must be within [0, t_final) s, got {t_on}")
+    for name, tol in (("rtol", rtol), ("atol", atol)):
+        if not _TOL_RANGE[0] < tol < _TOL_RANGE[1]:
+            raise SpecError(f"simulation.{name}: an integrator tolerance within (0, 1) is expected, got {tol:g}")
     if any(not f > 0 for f in factors):
         raise SpecError("simulation.J_e_over_J: factors must be positive")
     joint = step.get("joint", 1)
@@ -38,7 +65,11 @@ def _sim_options(problem: Problem) -> dict:
         j = problem.arm.link.joint_index(joint)
     except UnknownFrameError as e:
         raise SpecError(f"simulation.step.joint: {e}") from None
-    n_samples = int(sim.get("n_samples", 301))
+    n_samples = sim.get("n_samples", 301)
+    lo, hi = SAMPLES_RANGE
+    if isinstance(n_samples, bool) or not isinstance(n_samples, int) or not lo <= n_samples <= hi:
+        raise SpecError(f"simulation.n_samples: a whole number within {range_text(lo, hi)} is expected, got "
+                        f"{n_samples!r}")
     return {"t_final": t_final, "joint": j, "value": value, "t_on": t_on, "rtol": rtol, "atol": atol,
             "factors": factors, "n_samples": n_samples}
 

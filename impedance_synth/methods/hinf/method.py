@@ -225,8 +225,8 @@ def _check_provenance(doc: dict, n_poses: int) -> None:
         raise SpecError(f"result: timing must have exactly the fields {', '.join(sorted(want))}")
     for key in want - {"n_solves", "rounds", "working_set"}:
         v = timing[key]
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not v >= 0:
-            raise SpecError(f"result: timing.{key} must be a number of seconds >= 0, got {v!r}")
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v >= 0):
+            raise SpecError(f"result: timing.{key} must be a finite number of seconds >= 0, got {v!r}")
     if doc.get("spec_dir") is not None and not isinstance(doc["spec_dir"], str):
         raise SpecError("result: spec_dir must be a folder path or null")
 
@@ -622,8 +622,8 @@ def _check_exact_provenance(doc: dict) -> None:
         raise SpecError(f"result: timing of an exact design must have exactly the fields {', '.join(EXACT_TIMING)}")
     for key in ("total_s", "lmi_s", "exact_s", "verify_s"):
         v = timing[key]
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not v >= 0:
-            raise SpecError(f"result: timing.{key} must be a number of seconds >= 0, got {v!r}")
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v >= 0):
+            raise SpecError(f"result: timing.{key} must be a finite number of seconds >= 0, got {v!r}")
     for where, v, low in (("n_solves", doc.get("n_solves"), 1), ("timing.n_solves", timing["n_solves"], 1),
                           ("timing.iterations", timing["iterations"], 0),
                           ("timing.evaluations", timing["evaluations"], 1)):
