@@ -172,11 +172,11 @@ def read_text(path: str | Path, what: str = "file") -> str:
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError as e:
         raise SpecError(f"{path.name}: not a text file: byte 0x{data[e.start]:02x} at offset {e.start} is not "
-                        f"UTF-8 (a {what} is a YAML or JSON text file)") from None
+                        f"UTF-8 (a {what} is a UTF-8 text file)") from None
     nul = text.find("\x00")
     if nul >= 0:
-        raise SpecError(f"{path.name}: not a text file: a NUL byte at offset {nul} (a {what} is a YAML or JSON "
-                        f"text file)")
+        raise SpecError(f"{path.name}: not a text file: a NUL byte at offset {nul} (a {what} is a UTF-8 text "
+                        f"file)")
     return text
 
 

@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from impedance_synth.core.errors import DimensionError, InputError, SingularPoseError
-from impedance_synth.opspace.linearize import DEFAULT_MAX_CONDITION, OpSpacePlant, weight_matrix
+from impedance_synth.opspace.linearize import DEFAULT_MAX_CONDITION, OpSpacePlant, check_inertia, weight_matrix
 from impedance_synth.opspace.maps import TaskMap
 
 __all__ = ["PlantBatch", "linearize_batch"]
@@ -227,6 +227,7 @@ def linearize_batch(
             for X in (Jc, Jd, z_c, z_d):
                 X[i] = np.nan
     mapped = np.array([not t for t in notes], dtype=bool)
+    check_inertia(M, "pose", robot.name)
 
     # numpy, stacked over the poses.
     cond = np.full(P, np.inf)

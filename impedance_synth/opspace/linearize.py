@@ -16,13 +16,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from impedance_synth.core.errors import DimensionError, SingularPoseError
+from impedance_synth.core.errors import DimensionError, InputError, SingularPoseError
 from impedance_synth.core.forked import WORKERS, map_forked
 from impedance_synth.core.validate import as_matrix
 from impedance_synth.opspace.plant import LinearPlant
 from impedance_synth.opspace.maps import TaskMap
 
-__all__ = ["DEFAULT_MAX_CONDITION", "FORK_MIN_POSES", "OpSpacePlant", "linearize", "linearize_poses", "weight_matrix"]
+__all__ = ["DEFAULT_MAX_CONDITION", "FORK_MIN_POSES", "OpSpacePlant", "linearize", "linearize_poses", "weight_matrix",
+           "check_inertia"]
 
 #: Poses from which `linearize_poses` splits the poses between this process and a forked worker.
 #: Measured on the iiwa 14 at 10⁴ poses: 2.1–2.3 s in one process (0.2 ms a pose), 1.75 s split
@@ -146,6 +147,7 @@ def linearize(
         )
     W1m, W2m = weight_matrix("W1", W1, m), weight_matrix("W2", W2, m)
     M = robot.mass_matrix(q)
+    check_inertia(M, where, robot.name)
     Minv_JcT = np.linalg.solve(M, Jc.T)
     Lambda_inv = Jc @ Minv_JcT
     Lambda_inv = 0.5 * (Lambda_inv + Lambda_inv.T)
@@ -161,6 +163,24 @@ def linearize(
         A=A, B1=B1, B2=B2, C=C, label=label, q=q, Lambda=Lambda, M=M, Jc=Jc, Jd=Jd,
         z_c=z_c, z_d=z_d, cond_Jc=cond,
     )
+
+
+def check_inertia(M: np.ndarray, where: str, robot: str = "robot") -> None:
+    """`InputError` naming ``where`` unless M (shape (n, n), or a stack (P, n, n)) is positive definite.
+
+    A robot whose M(q) is singular has a joint that moves no mass or inertia (all links beyond
+    it massless): Λ = (J_c M⁻¹ J_cᵀ)⁻¹ does not exist, and no gain acts on that joint.
+    """
+    try:
+        np.linalg.cholesky(M)
+    except np.linalg.LinAlgError:
+        stack = M if M.ndim == 3 else M[None]
+        lam = np.linalg.eigvalsh(stack)[:, 0]
+        i = int(np.argmin(lam))
+        at = f"{where} {i + 1}" if M.ndim == 3 else where
+        raise InputError(f"{at}: the joint-space inertia M(q) of {robot!r} is not positive definite (smallest "
+                         f"eigenvalue {lam[i]:.3g} kg·m²): a joint moves no mass (every link beyond it is massless)") \
+            from None
 
 
 def linearize_poses(h_c: TaskMap, h_d: TaskMap, poses: Sequence, W1, W2, *, labels=None,

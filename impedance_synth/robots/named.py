@@ -18,6 +18,7 @@ import pinocchio as pin
 from impedance_synth.core.errors import InputError, SpecError
 from impedance_synth.core.ranges import LENGTH_RANGE, MASS_RANGE, check_range
 from impedance_synth.robots.robot import Robot, unique_frame_names
+from impedance_synth.robots.urdf_checks import check_model_masses, check_urdf
 
 __all__ = ["planar_2link", "panda", "iiwa14", "from_urdf", "example_robot_data_path", "example_robot",
            "example_robot_arm", "ExampleArm", "EXAMPLE_ROBOTS", "STANDARD_GRAVITY"]
@@ -228,7 +229,9 @@ def from_urdf(path: str | Path, *, locked_joints: dict[str, float] | None = None
     Parameters
     ----------
     path : str or Path
-        URDF file.  Only kinematics and inertials are read (no meshes).
+        URDF file.  Only kinematics and inertials are read (no meshes).  Its physics is checked
+        first (`impedance_synth.robots.urdf_checks.check_urdf`: finite numbers, masses, inertias
+        and limits), and Pinocchio's model is then checked to hold the file's total mass.
     locked_joints : dict, optional
         Joint name → position (rad or m) for joints to remove from the model
         (Pinocchio ``buildReducedModel``).
@@ -238,10 +241,12 @@ def from_urdf(path: str | Path, *, locked_joints: dict[str, float] | None = None
     path = Path(path)
     if not path.is_file():
         raise SpecError(f"robot.urdf: no such file {str(path)!r}")
+    xml_mass = check_urdf(path)  # the physics, before the parser can drop or accept anything
     try:
         model = pin.buildModelFromUrdf(str(path))
     except Exception as e:  # Pinocchio raises bare RuntimeError/ValueError on bad URDF
         raise SpecError(f"robot.urdf: cannot read {str(path)!r}: {e}") from e
+    check_model_masses(model, xml_mass, path)
     unique_frame_names(model)  # a link and a joint of the same name would stop buildReducedModel
     if locked_joints:
         ids, q0 = [], pin.neutral(model)
@@ -249,6 +254,12 @@ def from_urdf(path: str | Path, *, locked_joints: dict[str, float] | None = None
             if not model.existJointName(jname):
                 raise SpecError(f"robot.locked_joints: unknown joint {jname!r} in {path.name}")
             jid = model.getJointId(jname)
+            idx = model.joints[jid].idx_q
+            if model.joints[jid].nq == 1:  # a revolute or prismatic joint: held within its limits
+                lo, hi = float(model.lowerPositionLimit[idx]), float(model.upperPositionLimit[idx])
+                if not (math.isfinite(float(value)) and lo - 1e-12 <= float(value) <= hi + 1e-12):
+                    raise SpecError(f"robot.locked_joints.{jname}: {value!r} is outside the joint's limits "
+                                    f"[{lo:g}, {hi:g}]")
             ids.append(jid)
             # Locked, its joint frame becomes a fixed frame named after the joint: use the joint
             # frame's name, made unique by unique_frame_names (so100: "gripper" -> "gripper_joint").
