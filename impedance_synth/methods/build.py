@@ -7,7 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from impedance_synth.core.errors import DimensionError, SpecError, UnknownFrameError
+from impedance_synth.core.errors import DimensionError, SingularPoseError, SpecError, UnknownFrameError
+from impedance_synth.core.ranges import MAX_CONDITION_CEILING
 from impedance_synth.opspace import OpSpacePlant, Stack, build_map, linearize_poses
 from impedance_synth.robots import Robot, from_urdf, iiwa14, panda, planar_2link
 from impedance_synth.robots.named import example_robot_arm
@@ -86,7 +87,8 @@ def build_problem(spec: HinfSpec, base_dir: Path | None = None) -> Problem:
     SpecError
         A field does not fit the robot (pose length, unknown frame, weight size).
     SingularPoseError
-        J_c is singular or non-square at a pose (the message names it).
+        J_c is singular or non-square at a pose, or its condition number is above
+        ``synthesis.max_jacobian_condition`` (the message names the pose and how to proceed).
     """
     robot = build_robot(spec.robot, base_dir)
     try:
@@ -110,6 +112,15 @@ def build_problem(spec: HinfSpec, base_dir: Path | None = None) -> Problem:
                                  max_condition=spec.synthesis.max_jacobian_condition)
     except DimensionError as e:
         raise SpecError(f"disturbance: {e} (z_d has {h_d.dim} coordinates: {', '.join(h_d.labels)})") from None
+    except SingularPoseError as e:
+        limit = spec.synthesis.max_jacobian_condition
+        if not (limit < e.condition_number <= MAX_CONDITION_CEILING):
+            raise
+        raise SingularPoseError(
+            f"{e}: the gains there would be the solver's round-off (cond(Λ) grows as cond(J_c)²); move the pose "
+            f"away from the singularity, or raise synthesis.max_jacobian_condition (at most "
+            f"{MAX_CONDITION_CEILING:g}) to accept it", pose_index=e.pose_index, q=e.q,
+            condition_number=e.condition_number) from None
     if spec.synthesis.gain_limits is not None:
         for f in ("k_max", "b_max", "k_min", "b_min"):
             expand(f"synthesis.gain_limits.{f}", getattr(spec.synthesis.gain_limits, f), h_c.dim)

@@ -18,6 +18,7 @@ import numpy as np
 
 from impedance_synth.core.errors import DimensionError, InputError, SingularPoseError
 from impedance_synth.core.forked import WORKERS, map_forked
+from impedance_synth.core.ranges import DEFAULT_MAX_CONDITION as _DEFAULT_MAX_CONDITION
 from impedance_synth.core.validate import as_matrix
 from impedance_synth.opspace.plant import LinearPlant
 from impedance_synth.opspace.maps import TaskMap
@@ -31,9 +32,10 @@ __all__ = ["DEFAULT_MAX_CONDITION", "FORK_MIN_POSES", "OpSpacePlant", "linearize
 #: fork and the pickles cost more than they save.
 FORK_MIN_POSES = 2000
 
-#: Largest 2-norm condition number of J_c(q*) accepted before a pose is called singular.
-#: Beyond it Λ = J_c⁻ᵀ M J_c⁻¹ is dominated by round-off in the inverse.
-DEFAULT_MAX_CONDITION = 1e8
+#: Largest 2-norm condition number of J_c(q*) accepted before a pose is called singular
+#: (`impedance_synth.core.ranges.DEFAULT_MAX_CONDITION`, 1e6, and why): cond(Λ) of
+#: Λ = J_c⁻ᵀ M J_c⁻¹ grows as cond(J_c)², and beyond it the certified gains are round-off.
+DEFAULT_MAX_CONDITION = _DEFAULT_MAX_CONDITION
 
 
 @dataclass(frozen=True)
@@ -141,7 +143,7 @@ def linearize(
     cond = float(np.linalg.cond(Jc))
     if not np.isfinite(cond) or cond > max_condition:
         raise SingularPoseError(
-            f"{where} q = {np.round(q, 6).tolist()}: J_c is singular or nearly so "
+            f"{where} q = [{', '.join(f'{x:.6g}' for x in q)}]: J_c is singular or nearly so "
             f"(condition number {cond:.3g} > {max_condition:.3g})",
             pose_index=pose_index, q=q, condition_number=cond,
         )

@@ -28,6 +28,7 @@ from impedance_synth.design.hinf.exact import EXACT_MARGIN, exact_design, pose_n
 from impedance_synth.design.hinf.limits import ACTIVE_RTOL, Bounds
 from impedance_synth.design.sampled import sample_time_of
 from impedance_synth.core.errors import DimensionError, InputError, SpecError
+from impedance_synth.core.ranges import NEAR_SINGULAR_CONDITION
 from impedance_synth.methods.base import check_options
 from impedance_synth.methods.hinf.result import HinfResult, PoseResult, certificate_text
 from impedance_synth.methods.build import Problem, build_problem, expand
@@ -51,10 +52,36 @@ def gain_limits_of(spec: HinfSpec, n: int) -> GainLimits | None:
     return GainLimits(**{f: None if v is None else tuple(v) for f, v in vec.items()}, norm_max=g.norm_max)
 
 
+#: Near-singular poses named one by one in a result's warnings; the others are counted in one more.
+NEAR_SINGULAR_LISTED = 10
+
+
 def spec_warnings(spec: HinfSpec, problem: Problem) -> list[str]:
-    """What in a valid spec deserves a warning: one scalar gain limit over coordinates of
-    different units (N/m and N·m/rad), which is rarely what was meant."""
+    """What in a valid spec deserves a warning.
+
+    * A pose whose J_c has a condition number above
+      `impedance_synth.core.ranges.NEAR_SINGULAR_CONDITION` (1e3), named by number and label
+      with its condition number (up to `NEAR_SINGULAR_LISTED` of them, the rest counted):
+      cond(Λ) grows as cond(J_c)², so the certified gains along the near-singular direction
+      are large and sensitive to the pose.  Poses above ``synthesis.max_jacobian_condition``
+      never get here: they are refused (`SingularPoseError`).
+    * One scalar gain limit over coordinates of different units (N/m and N·m/rad), which is
+      rarely what was meant.
+
+    ``verify`` recomputes the list from the stored spec, so a result's warnings are checked too.
+    """
     out = []
+    near = [(i, p) for i, p in enumerate(problem.plants) if p.cond_Jc > NEAR_SINGULAR_CONDITION]
+    for i, p in near[:NEAR_SINGULAR_LISTED]:
+        label = f" ({p.label})" if p.label else ""
+        out.append(f"poses[{i + 1}]{label}: J_c is near-singular, condition number {p.cond_Jc:.3g} > "
+                   f"{NEAR_SINGULAR_CONDITION:g}: cond(Λ) grows as its square, and the gains along the near-singular "
+                   f"direction are large and sensitive to the pose")
+    if len(near) > NEAR_SINGULAR_LISTED:
+        rest = near[NEAR_SINGULAR_LISTED:]
+        worst = max(rest, key=lambda ip: ip[1].cond_Jc)
+        out.append(f"and {len(rest)} more poses with a condition number of J_c above {NEAR_SINGULAR_CONDITION:g} "
+                   f"(the largest {worst[1].cond_Jc:.3g}, at poses[{worst[0] + 1}])")
     g = spec.synthesis.gain_limits
     k_units, b_units = problem.units
     if g is not None and len(set(k_units)) > 1:

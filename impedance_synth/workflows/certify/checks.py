@@ -22,13 +22,15 @@ import numpy as np
 
 from impedance_synth.analysis.hinf_norm import AXIS_ATOL, system_hinf_norm
 from impedance_synth.core.errors import SpecError
+from impedance_synth.core.ranges import NEAR_SINGULAR_CONDITION as _NEAR_SINGULAR_CONDITION
 from impedance_synth.workflows.certify.region import Region, reach
 from impedance_synth.workflows.parallel import stable_key
 
 __all__ = ["zoh_batch", "sampled_checks", "certify_poses", "certify_chunk", "reach_points", "NEAR_SINGULAR_CONDITION"]
 
-#: Condition number of J_c above which a pose is listed as near-singular (it is still checked).
-NEAR_SINGULAR_CONDITION = 1e3
+#: Condition number of J_c above which a pose is listed as near-singular (it is still checked):
+#: the threshold at which a solve warns (`impedance_synth.core.ranges.NEAR_SINGULAR_CONDITION`).
+NEAR_SINGULAR_CONDITION = _NEAR_SINGULAR_CONDITION
 
 
 def zoh_batch(batch, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
