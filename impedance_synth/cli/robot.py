@@ -16,6 +16,7 @@ import typer
 
 from impedance_synth.cli.common import console
 from impedance_synth.core.errors import InputError, SpecError
+from impedance_synth.core.ranges import check_pose
 from impedance_synth.core.report import fmt, new_table, text
 
 #: Robots known by name: the package's own, then example-robot-data's arms.
@@ -83,6 +84,7 @@ def pose_of(robot, q: Optional[list[float]], default) -> np.ndarray:
         v = np.asarray(q, dtype=float)
         if v.shape != (robot.n,):
             raise InputError(f"--q: expected {robot.n} joint values (rad or m), got {v.size}")
+        check_pose("--q", v.tolist())
         return v
     if default is not None:
         return default

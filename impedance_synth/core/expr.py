@@ -12,6 +12,7 @@ import ast
 import math
 import operator
 from impedance_synth.core.errors import InputError
+from impedance_synth.core.ranges import MAX_NUMBER
 
 __all__ = ["evaluate", "numbers", "ExpressionError"]
 
@@ -50,7 +51,7 @@ def _eval(node: ast.AST) -> float:
 
 
 def evaluate(value) -> float:
-    """Return ``value`` as a finite float; strings are parsed as safe expressions.
+    """Return ``value`` as a finite float within ±`MAX_NUMBER`; strings are parsed as safe expressions.
 
     Examples
     --------
@@ -88,6 +89,8 @@ def evaluate(value) -> float:
         raise ExpressionError(f"expected a number or an expression string, got {value!r}")
     if not math.isfinite(out):
         raise ExpressionError(f"{value!r} is not a finite number")
+    if abs(out) > MAX_NUMBER:
+        raise ExpressionError(f"{out:g} is beyond ±{MAX_NUMBER:g}, larger than any quantity of an input")
     return out
 
 

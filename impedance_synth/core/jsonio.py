@@ -8,8 +8,8 @@ a result with it.
 Every file the package reads (specs, results, gains, region and scenario files) goes
 through `read_text` (UTF-8 text, not a binary file) and `load_yaml` or `load_json`, which
 refuse what Python's parsers accept silently: a key given twice in one mapping (the last
-would win), and numbers that are not finite 64-bit floats (NaN, ±inf, ``1e999``, an
-integer of 400 digits).  Each refusal is one line naming the file, the line and the field.
+would win), and numbers that are not finite or beyond `MAX_NUMBER` (NaN, ±inf, ``1e999``,
+an integer of 400 digits).  Each refusal is one line naming the file, the line and the field.
 `read_json` reads a result (JSON, or YAML for hand-written gains) with them.
 """
 
@@ -19,7 +19,6 @@ import json
 import math
 import os
 import re
-import sys
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
@@ -28,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from impedance_synth.core.errors import SpecError
+from impedance_synth.core.ranges import MAX_NUMBER, MAX_NUMBER_TEXT
 
 __all__ = ["plain", "atomic_write", "write_json", "read_text", "load_yaml", "load_json", "read_json", "MAX_NUMBER",
            "MAX_NUMBER_TEXT"]
@@ -132,17 +132,6 @@ def write_json(path: str | Path, doc: dict) -> Path:
     return atomic_write(path, json.dumps(plain(doc), indent=2) + "\n")
 
 
-#: The largest magnitude of a number read from a file: that of a 64-bit float.  An integer
-#: beyond it (400 digits) is refused where it is read, as NaN and ±inf are: every number of
-#: every input becomes a float somewhere, and none of them means anything there.
-MAX_NUMBER = sys.float_info.max
-#: The most characters of a number as written.  A 64-bit float holds 17 significant digits, and
-#: an expression (`impedance_synth.core.expr`) may take 200 characters; a literal beyond that (a
-#: pose entry of 5000 digits) is not a value anyone meant, and an integer of more than 4300
-#: digits would stop Python's own conversion with a traceback.
-MAX_NUMBER_TEXT = 200
-
-
 def read_text(path: str | Path, what: str = "file") -> str:
     """The text of a UTF-8 file (a spec, result, gains, region or scenario file).
 
@@ -191,6 +180,10 @@ def _number_text(token: str) -> str:
     return token if len(token) <= 24 else f"a number of {len(token)} characters ({token[:12]}…)"
 
 
+def _too_large(token: str) -> str:
+    return f"{_number_text(token)} is beyond ±{MAX_NUMBER:g}, larger than any quantity of an input"
+
+
 def _refused(source: str, line: int | None, path: str, message: str) -> SpecError:
     where = f"line {line}: " if line is not None else ""
     return SpecError(f"{source}: {where}{path + ': ' if path else ''}{message}")
@@ -199,7 +192,7 @@ def _refused(source: str, line: int | None, path: str, message: str) -> SpecErro
 # --------------------------------------------------------------------------- YAML
 def _yaml_loader():
     """libyaml's safe loader (or PyYAML's own, where it was built without libyaml) that refuses
-    a key given twice in one mapping, and numbers that are not finite 64-bit floats."""
+    a key given twice in one mapping, and numbers that are not finite or beyond `MAX_NUMBER`."""
     import yaml
     from yaml.nodes import MappingNode
 
@@ -233,20 +226,18 @@ def _yaml_loader():
             except ValueError:  # Python's limit of 4300 digits in int(str)
                 value = None
             if value is None or abs(value) > MAX_NUMBER:
-                raise self.refused(node, f"{_number_text(node.value)} is too large for a 64-bit float "
-                                         f"(|x| ≤ {MAX_NUMBER:.3g})")
+                raise self.refused(node, _too_large(node.value))
             return value
 
         def construct_yaml_float(self, node):
             self.check_length(node)
             value = super().construct_yaml_float(node)
-            if math.isfinite(value):
+            if abs(value) <= MAX_NUMBER:
                 return value
             if node.value.lower().lstrip("+-") in (".inf", ".nan"):
                 raise self.refused(node, f"{node.value} is not a finite number (NaN and infinities are refused "
                                          f"in every input)")
-            raise self.refused(node, f"{_number_text(node.value)} is too large for a 64-bit float "
-                                     f"(|x| ≤ {MAX_NUMBER:.3g})")
+            raise self.refused(node, _too_large(node.value))
 
         def check_length(self, node) -> None:
             if len(node.value) > MAX_NUMBER_TEXT:
@@ -301,9 +292,9 @@ def load_yaml(text: str, source: str = "YAML") -> Any:
     """The document of a YAML text, by libyaml's safe parser where PyYAML was built with it.
 
     The same safe constructors as ``yaml.safe_load`` (no Python objects), and the same
-    documents, except that a mapping holding a key twice and a number that is not a finite
-    64-bit float (``.nan``, ``.inf``, ``1.0e+999``, an integer of 400 digits, a literal of more
-    than `MAX_NUMBER_TEXT` characters) are refused: a
+    documents, except that a mapping holding a key twice and a number that is not finite or
+    beyond `MAX_NUMBER` (``.nan``, ``.inf``, ``1.0e+200``, an integer of 400 digits, a literal of
+    more than `MAX_NUMBER_TEXT` characters) are refused: a
     second ``gamma:`` would otherwise silently replace the first.  Keys merged from an anchor
     (``<<: *base``) may still be overridden, as YAML says.  The C parser reads a spec of 10⁴
     poses in 0.32 s where the pure-Python one takes 2.15 s (measured); the checks run in
@@ -358,7 +349,7 @@ def _finite_float(token: str) -> float:
     if len(token) > MAX_NUMBER_TEXT:
         raise _Refusal
     value = float(token)
-    if value in (math.inf, -math.inf):
+    if not abs(value) <= MAX_NUMBER:
         raise _Refusal
     return value
 
@@ -432,8 +423,7 @@ def _json_refusal(text: str, source: str, first_line: int = 1) -> SpecError:
             try:
                 (_finite_float if (m.group(1) or m.group(2)) else _bounded_int)(token)
             except _Refusal:
-                raise refuse(i, path, f"{_number_text(token)} is too large for a 64-bit float "
-                                      f"(|x| ≤ {MAX_NUMBER:.3g})") from None
+                raise refuse(i, path, _too_large(token)) from None
             return m.end()
         return decoder.raw_decode(text, i)[1]  # a string, true, false or null
 
@@ -443,12 +433,12 @@ def _json_refusal(text: str, source: str, first_line: int = 1) -> SpecError:
         return e.args[0]
     except (RecursionError, ValueError, IndexError):  # a text json.loads reads: not met
         pass
-    return SpecError(f"{source}: holds a duplicate key or a number that is not a finite 64-bit float")
+    return SpecError(f"{source}: holds a duplicate key, or a number that is not finite or beyond ±{MAX_NUMBER:g}")
 
 
 def load_json(text: str, source: str = "JSON", *, first_line: int = 1) -> Any:
     """The document of a JSON text; a key given twice in one object, ``NaN``, ``Infinity`` and
-    numbers beyond a 64-bit float (``1e999``, 400-digit integers) are refused.
+    numbers beyond `MAX_NUMBER` (``1e200``, 400-digit integers) are refused.
 
     Python's `json` reads all of these (the last key wins; the constants become floats), and
     the package never writes them (`plain`); in a file they are a hand edit or a tampering.

@@ -21,13 +21,25 @@ from typing import Annotated, Any
 from pydantic import BeforeValidator, Field, Strict
 
 from impedance_synth.core.errors import InputError
-from impedance_synth.core.expr import ExpressionError, evaluate
 
-__all__ = ["POSE_MAX", "GAMMA_RANGE", "WEIGHT_RANGE", "MASS_RANGE", "LINK_MASS_MAX", "LENGTH_RANGE",
-           "INERTIA_RTOL", "NEAR_SINGULAR_CONDITION", "DEFAULT_MAX_CONDITION", "MAX_CONDITION_CEILING",
-           "SAMPLES_RANGE", "Number", "bounded", "Count", "number", "range_text", "check_range", "check_pose",
-           "check_unique"]
+__all__ = ["MAX_NUMBER", "MAX_NUMBER_TEXT", "POSE_MAX", "GAMMA_RANGE", "WEIGHT_RANGE", "MASS_RANGE",
+           "LINK_MASS_MAX", "LENGTH_RANGE", "INERTIA_RTOL", "NEAR_SINGULAR_CONDITION", "DEFAULT_MAX_CONDITION",
+           "MAX_CONDITION_CEILING", "CONTROL_RATE_MAX", "SAMPLES_RANGE", "Number", "bounded", "Count", "number", "range_text",
+           "check_range", "check_pose", "check_unique"]
 
+#: The largest magnitude of a number read from a file.  No quantity of the package comes near
+#: it (gains, masses and frequencies in SI units; the largest stored number is the condition
+#: number of an exactly singular J_c, about 1e17), and below it a product of three input
+#: numbers is still a finite double, so an overflow cannot start in the first steps of the
+#: numerics (a stored K_G entry of 1e308 made A = −M⁻¹K infinite, and an eigenvalue routine
+#: stopped with a traceback).  A 400-digit integer, ``1.0e+200``, NaN and ±inf are refused
+#: where they are read, naming the line and the field.
+MAX_NUMBER = 1e100
+#: The most characters of a number as written.  A 64-bit float holds 17 significant digits, and
+#: an expression (`impedance_synth.core.expr`) may take 200 characters; a literal beyond that (a
+#: pose entry of 5000 digits) is not a value anyone meant, and an integer of more than 4300
+#: digits would stop Python's own conversion with a traceback.
+MAX_NUMBER_TEXT = 200
 #: Largest |q| of a pose entry, rad (or m for a prismatic joint): two turns either way.  Wide
 #: enough for a continuous joint wound twice and for every limit of the shipped arms (UR's
 #: ±2π the widest), and a pose beyond it is a unit slip (degrees for radians: 90 is out) or a
@@ -73,6 +85,10 @@ DEFAULT_MAX_CONDITION = 1e6
 #: The largest ``max_jacobian_condition`` a spec may ask for: at 1e8, cond(Λ) ≈ 1e16 reaches
 #: the precision of a double itself, and Λ is round-off in the inverse.
 MAX_CONDITION_CEILING = 1e8
+#: Fastest controller rate, Hz (``synthesis.control_rate``, a scenario's ``control_rate``): 1 MHz,
+#: twenty times the fastest torque loops of industrial drives; beyond it the zero-order hold is
+#: continuous time to the precision of the certificate, and a simulation needs 10⁶ steps a second.
+CONTROL_RATE_MAX = 1e6
 #: Samples of a time response (``simulation.n_samples``): at least 2 (a start and an end),
 #: at most 10⁶ (a result stores traces of them; more is a typo).
 SAMPLES_RANGE = (2, 1_000_000)
@@ -85,6 +101,8 @@ def number(value: Any, what: str | None = None) -> float:
     large for a float is refused by name.  ``what`` prefixes the message (None: the bare
     reason, for pydantic validators whose error location names the field).
     """
+    from impedance_synth.core.expr import ExpressionError, evaluate  # expr reads MAX_NUMBER from here
+
     try:
         return evaluate(value)
     except ExpressionError as e:
@@ -146,7 +164,13 @@ def check_range(what: str, value: float, lo: float | None, hi: float | None, uni
 
 def check_pose(what: str, q) -> list[float]:
     """Every entry of the pose ``q`` within ±`POSE_MAX`; `InputError` naming ``what`` and the joint."""
+    if not isinstance(q, (list, tuple)):
+        raise InputError(f"{what}: expected a list of joint values, got {q!r}")
     for j, x in enumerate(q, start=1):
+        if isinstance(x, bool) or not isinstance(x, (int, float)):
+            raise InputError(f"{what}, joint {j}: expected a number, got {x!r}")
+        if not math.isfinite(x):
+            raise InputError(f"{what}, joint {j}: {x!r} is not a finite number")
         if not abs(x) <= POSE_MAX:
             raise InputError(f"{what}, joint {j}: {x:g} is beyond ±4π = ±{POSE_MAX:.4g} rad (or m) — two turns; "
                              f"joint values are in rad, not degrees")

@@ -30,7 +30,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from impedance_synth.core.errors import InputError, SpecError
 from impedance_synth.core.expr import ExpressionError, evaluate
 from impedance_synth.core.jsonio import load_yaml, read_text
-from impedance_synth.core.ranges import (DEFAULT_MAX_CONDITION, GAMMA_RANGE, LENGTH_RANGE, MASS_RANGE,
+from impedance_synth.core.ranges import (CONTROL_RATE_MAX, DEFAULT_MAX_CONDITION, GAMMA_RANGE, LENGTH_RANGE, MASS_RANGE,
                                          MAX_CONDITION_CEILING, POSE_MAX, WEIGHT_RANGE, Count, bounded, check_pose,
                                          check_unique, range_text)
 
@@ -262,8 +262,8 @@ class SynthesisSpec(StrictModel):
     #: cond(Λ) grows as cond(J_c)², and beyond 1e6 the gains are the solver's round-off.  May be raised to 1e8.
     max_jacobian_condition: float = Field(default=DEFAULT_MAX_CONDITION, gt=1, le=MAX_CONDITION_CEILING)
     #: Rate of the digital controller, Hz (F_c held over each period, zero-order hold); None:
-    #: a continuous-time controller, certified as such (verify then says so as a warning).
-    control_rate: float | None = Field(default=None, gt=0)
+    #: a continuous-time controller, certified as such (verify then says so as a warning).  At most 1 MHz.
+    control_rate: float | None = Field(default=None, gt=0, le=CONTROL_RATE_MAX)
     #: How γ is met: ``lmi`` (LMI 2: one quadratic storage common to every pose's linearisation)
     #: or ``exact`` (the true H∞ norm of each pose's linearisation, seeded by LMI 2, each pose
     #: certified on its own; structure ``diagonal`` only).

@@ -36,12 +36,18 @@ from typing import Any, Literal, Union
 from pydantic import Field, ValidationError, field_validator, model_validator
 
 from impedance_synth.core.errors import InputError, SpecError
-from impedance_synth.core.ranges import Count, check_pose
+from impedance_synth.core.ranges import CONTROL_RATE_MAX, Count, check_pose
 from impedance_synth.methods.common import number_fields
 from impedance_synth.methods.schema import Num, StrictModel, read_yaml, spec_error_from_validation
 
 __all__ = ["PulseSpec", "GainsSpec", "ReferenceSpec", "SimulationSpec", "parse_simulation", "load_scenario",
            "merge_scenarios", "check_fields_apply"]
+
+
+#: Longest simulated time, s.
+MAX_DURATION = 1e4
+#: Shortest MuJoCo step, s: a tenth of the shortest control period (`CONTROL_RATE_MAX`).
+MIN_PHYSICS_DT = 1e-7
 
 
 class PulseSpec(StrictModel):
@@ -112,12 +118,14 @@ class SimulationSpec(StrictModel):
     name: str | None = Field(default=None, pattern=r"^[A-Za-z0-9_.\-]+$")
     #: Free text.
     description: str = ""
-    #: Simulated time, s (with the default disturbance: as long as it needs).
-    duration: float = Field(default=10.0, gt=0)
-    #: Rate of the controller, Hz (torque held in between); default: the spec's ``synthesis.control_rate``, else 1000.
-    control_rate: float | None = Field(default=None, gt=0)
-    #: MuJoCo step, s; must divide the control period (default: equal to it).
-    physics_dt: float | None = Field(default=None, gt=0)
+    #: Simulated time, s (with the default disturbance: as long as it needs); at most 10⁴ s (10⁷ steps at
+    #: 1 kHz, minutes of MuJoCo; more is a typo).
+    duration: float = Field(default=10.0, gt=0, le=MAX_DURATION)
+    #: Rate of the controller, Hz (torque held in between); default: the spec's ``synthesis.control_rate``, else
+    #: 1000; at most 1 MHz (``CONTROL_RATE_MAX``).
+    control_rate: float | None = Field(default=None, gt=0, le=CONTROL_RATE_MAX)
+    #: MuJoCo step, s; must divide the control period (default: equal to it); at least 1e-7 s.
+    physics_dt: float | None = Field(default=None, ge=MIN_PHYSICS_DT)
     #: MuJoCo's integrator.
     integrator: Literal["RK4", "Euler", "implicit", "implicitfast"] = "RK4"
     #: How the MuJoCo model is built (see `impedance_synth.sim.model`).

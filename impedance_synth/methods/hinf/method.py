@@ -28,7 +28,7 @@ from impedance_synth.design.hinf.exact import EXACT_MARGIN, exact_design, pose_n
 from impedance_synth.design.hinf.limits import ACTIVE_RTOL, Bounds
 from impedance_synth.design.sampled import sample_time_of
 from impedance_synth.core.errors import DimensionError, InputError, SpecError
-from impedance_synth.core.ranges import NEAR_SINGULAR_CONDITION
+from impedance_synth.core.ranges import GAMMA_RANGE, NEAR_SINGULAR_CONDITION, range_text
 from impedance_synth.methods.base import check_options
 from impedance_synth.methods.hinf.result import HinfResult, PoseResult, certificate_text
 from impedance_synth.methods.build import Problem, build_problem, expand
@@ -416,6 +416,9 @@ def _gamma_option(gamma) -> float | None:
         return None
     if isinstance(gamma, bool) or not isinstance(gamma, (int, float)) or not (math.isfinite(gamma) and gamma > 0):
         raise SpecError(f"verify option gamma must be a positive number, got {gamma!r}")
+    lo, hi = GAMMA_RANGE
+    if not lo <= gamma <= hi:  # the LMI is re-assembled at it: the range of a spec's γ, and for the same reason
+        raise SpecError(f"verify option gamma must be within {range_text(lo, hi)}, as a spec's γ, got {gamma:g}")
     return float(gamma)
 
 

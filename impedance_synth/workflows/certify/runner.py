@@ -23,6 +23,7 @@ import numpy as np
 
 from impedance_synth.core.errors import InfeasibleError, SingularPoseError, SolverFailedError, SpecError
 from impedance_synth.core.jsonio import read_json, write_json
+from impedance_synth.core.ranges import GAMMA_RANGE, range_text
 from impedance_synth.workflows.certify.checks import NEAR_SINGULAR_CONDITION, certify_chunk
 from impedance_synth.workflows.certify.modes import DEFAULT_XI_TOL, ModesReport, modes_chunk, modes_design, \
     write_modes_csv
@@ -46,10 +47,32 @@ def _gains(doc: dict, N: int) -> tuple[list[float], list[float]]:
     return expand("gains.k", gains["k"], N).tolist(), expand("gains.b", gains["b"], N).tolist()
 
 
+#: Most poses of one certification: the sample is held in memory (10⁷ poses of a 7-joint arm are
+#: 560 MB), and a run of more would take days at the measured 0.2 ms a pose; more is a typo.
+MAX_POSES = 10_000_000
+
+
 def _bound(g) -> float:
     if isinstance(g, bool) or not isinstance(g, (int, float)) or not (math.isfinite(g) and g > 0):
         raise SpecError(f"gamma: the bound to check against must be a positive number, got {g!r}")
+    lo, hi = GAMMA_RANGE
+    if not lo <= g <= hi:
+        raise SpecError(f"gamma: the bound to check against must be within {range_text(lo, hi)}, as a spec's γ, "
+                        f"got {g:g}")
     return float(g)
+
+
+def _check_options(n, seed, min_damping_ratio) -> None:
+    """The options every certification takes: `SpecError` naming the one that is wrong."""
+    if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_POSES:
+        raise SpecError(f"n: the number of poses must be a whole number within [1, {MAX_POSES:g}], got {n!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise SpecError(f"seed: the seed of the random poses must be a whole number >= 0, got {seed!r}")
+    if min_damping_ratio is not None and (
+            isinstance(min_damping_ratio, bool) or not isinstance(min_damping_ratio, (int, float))
+            or not -1.0 <= min_damping_ratio <= 1.0):
+        raise SpecError(f"min_damping_ratio: a damping ratio within [-1, 1] is expected (ζ = −Re λ / |λ| of a pole "
+                        f"lies there), got {min_damping_ratio!r}")
 
 
 def _read(result) -> tuple[dict, str]:
@@ -177,6 +200,7 @@ def certify(
     from impedance_synth.methods.schema import parse_spec
 
     t0 = time.perf_counter()
+    _check_options(n, seed, min_damping_ratio)
     doc, name = _read(result)
     method = str(doc.get("method", "hinf"))
     if method in ("damping", "modal"):
