@@ -141,6 +141,8 @@ class DampingSpec(StrictModel):
     def _xi(cls, v):
         x = numbers(v, None)
         vals = x if isinstance(x, list) else [x]
+        if any(isinstance(val, list) for val in vals):
+            raise InputError(f"expected one damping ratio or a list of them, got {x}")
         if not vals:
             raise InputError("expected one damping ratio or one per mode")
         if any(not (val > 0) for val in vals):
