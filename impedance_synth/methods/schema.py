@@ -387,24 +387,58 @@ def check_weight(v):
     return v
 
 
+def _union_tag(part) -> bool:
+    """Whether a pydantic location part names a member of a union rather than a field.
+
+    pydantic adds the member it tried to the location of each error of a union field: a type
+    (``int``, ``str``, ``constrained-int``, ``list[...]``, ``function-after[...]``) or a model's
+    class name (``RangeSpec``).  Spec fields are snake_case or matrix names (``W1``, ``K_G``).
+    """
+    if not isinstance(part, str):
+        return False
+    if part in ("int", "str", "float", "bool", "dict", "list", "none") or "[" in part or "-" in part:
+        return True
+    return part[:1].isupper() and any(c.islower() for c in part)
+
+
+def _location(parts) -> str:
+    loc, prev = "", None
+    for part in parts:
+        if isinstance(part, int):
+            loc += f"[{part + 1}]"  # list entries are numbered from 1, like poses and joints
+        elif part in ("frame_position", "frame_height", "frame_orientation", "joints") and isinstance(prev, int):
+            pass  # the discriminator's tag, right after the entry's number, adds nothing for the reader
+        else:
+            loc += f".{part}" if loc else str(part)
+        prev = part
+    return loc
+
+
 def spec_error_from_validation(e: ValidationError, source: str = "spec") -> SpecError:
-    """Turn a pydantic error into a `SpecError` naming each wrong field (one line for one error)."""
-    lines = []
+    """Turn a pydantic error into a `SpecError` naming each wrong field (one line for one field).
+
+    The errors of one union field (one per accepted form) are one line: the field, then what
+    each form expected.
+    """
+    fields: dict[str, list[str]] = {}
     for err in e.errors():
-        loc = ""
-        for part in err["loc"]:
-            if isinstance(part, int):
-                loc += f"[{part + 1}]"  # list entries are numbered from 1, like poses and joints
-            elif part in ("frame_position", "frame_height", "frame_orientation", "joints") and loc.endswith("]"):
-                continue  # the discriminator tag adds nothing for the reader
-            else:
-                loc += f".{part}" if loc else str(part)
+        parts = list(err["loc"])
+        tag = next((i for i, p in enumerate(parts) if _union_tag(p)), None)
         msg = err["msg"].removeprefix("Value error, ")
         if err["type"] == "extra_forbidden":
             msg = "unknown field"
         elif err["type"] == "missing":
             msg = "missing field"
-        lines.append(f"{loc}: {msg}" if loc else msg)
+        if tag is None:
+            fields.setdefault(_location(parts), []).append(msg)
+        else:
+            rest = _location([p for p in parts[tag + 1:] if not _union_tag(p)])
+            fields.setdefault(_location(parts[:tag]), []).append(f"{rest}: {msg}" if rest else msg)
+    lines = []
+    for loc, msgs in fields.items():
+        msgs = list(dict.fromkeys(msgs))
+        text = msgs[0] if len(msgs) == 1 else "matches none of its accepted forms: " + "; or ".join(msgs)
+        lines.append(f"{loc}: {text}" if loc else text)
     if len(lines) == 1:
         return SpecError(f"invalid {source}: {lines[0]}")
     return SpecError(f"invalid {source}:\n  " + "\n  ".join(lines))
