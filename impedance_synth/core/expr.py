@@ -12,6 +12,7 @@ import ast
 import math
 import operator
 from impedance_synth.core.errors import InputError
+from impedance_synth.core.ranges import MAX_NUMBER
 
 __all__ = ["evaluate", "numbers", "ExpressionError"]
 
@@ -50,7 +51,7 @@ def _eval(node: ast.AST) -> float:
 
 
 def evaluate(value) -> float:
-    """Return ``value`` as a finite float; strings are parsed as safe expressions.
+    """Return ``value`` as a finite float within ±`MAX_NUMBER`; strings are parsed as safe expressions.
 
     Examples
     --------
@@ -62,10 +63,17 @@ def evaluate(value) -> float:
     if isinstance(value, bool):
         raise ExpressionError(f"expected a number, got {value!r}")
     if isinstance(value, (int, float)):
-        out = float(value)
+        try:
+            out = float(value)
+        except OverflowError:  # an integer of more than 308 digits
+            digits = int(abs(value).bit_length() * math.log10(2)) + 1  # str() refuses 4300 digits
+            raise ExpressionError(f"an integer of about {digits} digits is too large for a 64-bit float") from None
     elif isinstance(value, str):
         text = value.strip()
-        if not text or len(text) > _MAX_LENGTH:
+        if len(text) > _MAX_LENGTH:
+            raise ExpressionError(f"an expression of {len(text)} characters ({text[:12]!r}…) is longer than the "
+                                  f"{_MAX_LENGTH} allowed")
+        if not text:
             raise ExpressionError(f"expected a numeric expression, got {value!r}")
         try:
             tree = ast.parse(text, mode="eval")
@@ -81,6 +89,8 @@ def evaluate(value) -> float:
         raise ExpressionError(f"expected a number or an expression string, got {value!r}")
     if not math.isfinite(out):
         raise ExpressionError(f"{value!r} is not a finite number")
+    if abs(out) > MAX_NUMBER:
+        raise ExpressionError(f"{out:g} is beyond ±{MAX_NUMBER:g}, larger than any quantity of an input")
     return out
 
 
