@@ -126,6 +126,55 @@ def test_overdamped_roots_paired_by_their_mode(seed):
     assert an.pairing in ("conjugate", "continuation")
 
 
+@pytest.mark.parametrize("seed", range(4))
+@pytest.mark.parametrize("zeta", [1.0, 1.5, 3.0])
+def test_equal_modes_are_paired_by_their_mode(seed, zeta):
+    """Repeated classically damped modes (ω, ζ) = (10, ζ) three times beside (5, ζ) and (20, ζ),
+    hidden by a random congruence T: each copy is the roots ω(−ζ ± √(ζ² − 1)) of one mode.  The
+    copies of λ₊ (and of λ₋) are equal, so their order in the solver's output is rounding; pairing
+    them by that order gave modes (λ₊, λ₊), (λ₋, λ₋) of ζ = 1."""
+    rng = np.random.default_rng(seed)
+    w = np.array([20.0, 10.0, 10.0, 10.0, 5.0])
+    T = rng.normal(size=(5, 5)) + 3 * np.eye(5)
+    M, K, C = T.T @ T, T.T @ np.diag(w**2) @ T, T.T @ np.diag(2 * zeta * w) @ T
+    an = modal_analysis(M, K, C)
+    np.testing.assert_allclose([m.omega_n for m in an.modes], np.sort(w), rtol=1e-6)
+    np.testing.assert_allclose([m.zeta for m in an.modes], zeta, rtol=1e-6)
+
+
+def c8_on_the_appendix_inertia():
+    """C8's stiffness on the printed Panda inertia M(q0) (Saldarriaga et al., Appendix):
+    K = φ⁻¹ Σ_K φ⁻ᵀ with Σ_K = 1000 diag(2.5, 2.5, 2.5, 2.5, 3.6, 2.5, 10) (Coleman et al. §3.1,
+    φ the upper Cholesky factor of M⁻¹), and the naive D = 2K^½ (eq. 19, ξ = 1), which does not
+    diagonalise with M: most roots are real and their split into modes is the continuation's."""
+    phi = np.linalg.cholesky(np.linalg.inv(M_PAPER)).T
+    phi_inv = np.linalg.inv(phi)
+    K = phi_inv @ np.diag([2500.0, 2500, 2500, 2500, 3600, 2500, 10000]) @ phi_inv.T
+    lam, V = np.linalg.eigh(K)
+    return M_PAPER, K, 2 * V @ np.diag(np.sqrt(lam)) @ V.T
+
+
+def test_pairing_of_a_repeated_undamped_frequency_is_not_rounding():
+    """The continuation starts at C = 0, where Σ_K's 2500 is a fivefold ±50i whose copies only the
+    damping separates: labels given to them there are rounding.  Inputs moved by 1e-15 (relative),
+    twenty times, give the same modes, and the modes hold the naive loop's eigenvalues."""
+    M, K, C = c8_on_the_appendix_inertia()
+    ref = modal_analysis(M, K, C)
+    assert ref.pairing == "continuation" and sum(m.kind == "overdamped" for m in ref.modes) >= 4
+    lam = np.linalg.eigvals(state_matrix(M, K, C))
+    cost = np.abs(ref.eigenvalues[:, None] - lam[None, :])
+    r, c = linear_sum_assignment(cost)
+    assert np.max(cost[r, c]) <= 1e-9 * np.max(np.abs(lam))
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        Mp = M * (1 + 1e-15 * rng.standard_normal(M.shape))
+        Kp = K * (1 + 1e-15 * rng.standard_normal(K.shape))
+        an = modal_analysis(0.5 * (Mp + Mp.T), 0.5 * (Kp + Kp.T), C)
+        np.testing.assert_allclose(an.omega_n, ref.omega_n, rtol=1e-9)
+        np.testing.assert_allclose(an.zeta, ref.zeta, rtol=1e-9)
+        assert an.kinds == ref.kinds and an.pairing == ref.pairing
+
+
 def test_zero_modes_of_a_redundant_arm_are_set_apart():
     """Random 6×7 J and SPD K_C, C_C: one ZP mode along null(J), exact zeros, shape ∝ the null vector."""
     rng = np.random.default_rng(3)

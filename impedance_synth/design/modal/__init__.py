@@ -21,7 +21,10 @@ the complement of N that is M-orthogonal to it, where they decouple from the
 ZP coordinates (Nᵀ M q̈ = 0).  Two real roots of A have no unique pairing in
 general; they are paired by following the roots from the undamped system
 (C scaled by s = 0, where each mode is the pair ±√(-μ) of an eigenvalue μ of
-M⁻¹K) to s = 1, matching eigenvalues step by step with a predictor.
+M⁻¹K) to s = 1, matching eigenvalues step by step with a predictor; a complex
+root always pairs with its conjugate, and roots the path cannot tell apart
+(equal modes) pair nested (`impedance_synth.design.modal.analysis`), so that no
+pairing depends on rounding.
 
 A parameter study sets one or more elements of C_C (or K_C) to a sweep of
 values, maps them to joint space (`impedance_synth.design.mapping`) and follows
