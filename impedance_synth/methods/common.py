@@ -24,8 +24,10 @@ from typing import Any, Callable, Union
 
 import numpy as np
 from pydantic import Field, field_validator
+from scipy.optimize import linear_sum_assignment
 
 from impedance_synth.core.claims import Claim, Report
+from impedance_synth.core.clusters import CLUSTER_GAP_RTOL, Spectrum, check_cluster, clusters, mode_roots
 from impedance_synth.core.documents import RTOL, Mismatch, compare_documents, mismatch_text
 from impedance_synth.core.errors import DimensionError, InputError, SpecError
 from impedance_synth.core.expr import numbers
@@ -38,7 +40,7 @@ __all__ = ["matrix_of", "number_fields", "MatrixIn", "RangeSpec", "result_docume
            "spd_detail", "recomputed_document", "matrix_tolerances", "settle_kind", "mode_tolerances",
            "compare_modes", "in_document_order", "disagreement_error", "design_checks_claim",
            "only_checked_fields", "reject_unchecked", "PROVENANCE", "REBUILD_RTOL", "MATRIX_ATOL_REL",
-           "ROOT_ATOL_REL", "CRITICAL_BAND", "KIND_TOL", "RECOMPUTED_CACHE_SIZE"]
+           "KIND_TOL", "RECOMPUTED_CACHE_SIZE", "MODE_FIELDS"]
 
 #: The schema type of a spec matrix: one number (× I), a diagonal, or a full matrix; expressions allowed.
 MatrixIn = Union[float, str, list[Num], list[list[Num]]]
@@ -198,14 +200,6 @@ REBUILD_RTOL = 1e-9
 #: largest |entry| (beside `RTOL`): an entry that is zero up to round-off (K_q[5][7] ≈ 1e-14 beside
 #: entries of 10⁴) carries the round-off of the largest entries, not of its own size.
 MATRIX_ATOL_REL = 1e-12
-#: A critically damped mode (ξ = 1) or one of a cluster of equal modes is a multiple root of A: its
-#: roots split by about the square root of A's error (≈ 1e-5 of ω_n for A by central differences).
-#: Its eigenvalues (and, in a cluster, its ζ and ω_n) get this absolute tolerance, times ω_n for
-#: eigenvalues and ω_n.  The ζ and ω_n of a critically damped mode alone come from the sum and the
-#: product of its two roots, which are as accurate as A: they keep `RTOL`.
-ROOT_ATOL_REL = 1e-4
-#: |ζ - 1| below which a mode's roots count as a double root (for `ROOT_ATOL_REL`).
-CRITICAL_BAND = 1e-3
 #: |ζ - 1| below which a mode may be called underdamped or overdamped (both are right).
 KIND_TOL = 1e-6
 #: Recomputed documents kept, by spec: repeated checks of results of one spec solve it once.
@@ -301,33 +295,180 @@ def _is_num(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
 
-def mode_tolerances(path: str, mode: dict, clustered: bool = False) -> dict[str, tuple[float, float]]:
-    """Tolerances of one recomputed mode at ``path`` (normalised, e.g. ``modes[]``), see `ROOT_ATOL_REL`."""
-    w = mode.get("omega_n") if isinstance(mode, dict) else None
-    z = mode.get("zeta") if isinstance(mode, dict) else None
-    if not _is_num(w):
-        return {}
-    double = clustered or (_is_num(z) and abs(z - 1.0) <= CRITICAL_BAND)
-    lam = np.asarray(mode.get("eigenvalues") or [[0.0, 0.0]], dtype=float)
-    out = {f"{path}.eigenvalues": (RTOL, (ROOT_ATOL_REL * w) if double
-                                   else MATRIX_ATOL_REL * float(np.max(np.abs(lam))))}
-    if clustered:
-        out[f"{path}.zeta"] = (RTOL, ROOT_ATOL_REL)
-        out[f"{path}.omega_n"] = (RTOL, ROOT_ATOL_REL * w)
-    return out
+#: The fields of a mode that describe its roots (compared as a cluster where modes are clustered);
+#: a mode's other fields (its designed ``xi``, ``predicted_zeta``, ``predicted_omega_n``) belong to
+#: its place in the list and are compared there.
+MODE_FIELDS = ("kind", "zeta", "omega_n", "eigenvalues", "stable")
 
 
-def compare_modes(stored: Any, recomputed: list, path: str, clustered=()) -> list[Mismatch]:
-    """A stored list of modes against the recomputed one, each mode with its own `mode_tolerances`."""
+def mode_tolerances(path: str, mode: dict) -> dict[str, tuple[float, float]]:
+    """Tolerances of one recomputed mode at ``path`` (normalised, e.g. ``modes[]``) outside clusters.
+
+    Its eigenvalues are simple and at least `CLUSTER_GAP_RTOL` apart (relative) from any other
+    root (`compare_modes`), so each has a condition number ≲ 1 / `CLUSTER_GAP_RTOL` and moves by
+    far less than `RTOL`; the absolute part, `MATRIX_ATOL_REL` times the largest |λ|, is for a
+    component that is zero up to rounding (the imaginary part of a real root).
+    """
+    lam = np.asarray((mode.get("eigenvalues") if isinstance(mode, dict) else None) or [[0.0, 0.0]], dtype=float)
+    return {f"{path}.eigenvalues": (RTOL, MATRIX_ATOL_REL * float(np.max(np.abs(lam))))}
+
+
+def _roots_of(mode: Any, eigenvalues: bool) -> np.ndarray | None:
+    """A mode's two roots: its ``eigenvalues`` ([re, im] pairs) or, with ``eigenvalues`` False,
+    the roots of its (ζ, ω_n); None where they are missing or malformed."""
+    if not isinstance(mode, dict):
+        return None
+    if eigenvalues:
+        try:
+            lam = np.asarray(mode.get("eigenvalues"), dtype=float)
+        except (TypeError, ValueError):
+            return None
+        if lam.shape != (2, 2) or not np.all(np.isfinite(lam)):
+            return None
+        return lam[:, 0] + 1j * lam[:, 1]
+    z, w = mode.get("zeta"), mode.get("omega_n")
+    if not _is_num(w) or (z is not None and not _is_num(z)):
+        return None
+    return mode_roots(z, w)
+
+
+def _consistency(mode: dict, with_eigenvalues: bool) -> list[str]:
+    """What is wrong inside one stored mode of a cluster: its kind against its ζ, its eigenvalues
+    against its ζ and ω_n (their sum -2ζω_n and product ω_n², within `RTOL`), ``stable``."""
+    from impedance_synth.design.modal.analysis import MARGINAL_RTOL
+
+    z, w, kind = mode.get("zeta"), mode.get("omega_n"), mode.get("kind")
+    wrong = []
+    if kind not in _OSCILLATORY or (z is None and kind != "overdamped") or (
+            _is_num(z) and abs(z - 1.0) > KIND_TOL and kind != ("underdamped" if abs(z) < 1.0 else "overdamped")):
+        wrong.append("kind")
+    if with_eigenvalues:
+        lam = _roots_of(mode, True)
+        if lam is None or not _is_num(w):
+            return wrong + ["eigenvalues"]
+        s, p = complex(lam[0] + lam[1]), complex(lam[0] * lam[1])
+        size = float(np.max(np.abs(lam)))
+        if z is not None and abs(s + 2.0 * z * w) > RTOL * 2.0 * size:
+            wrong.append("eigenvalues")
+        elif abs(abs(p) - w * w) > RTOL * size * size or abs(p.imag) > RTOL * size * size:
+            wrong.append("eigenvalues")
+        if "stable" in mode:
+            unstable = float(np.max(lam.real)) > MARGINAL_RTOL * max(1.0, size)
+            if mode["stable"] is not (not unstable):
+                wrong.append("stable")
+    return wrong
+
+
+def compare_modes(stored: Any, recomputed: list, path: str, *, A=None, A_stored=None) -> list[Mismatch]:
+    """A stored list of modes against the recomputed one: mode by mode, and clusters as clusters.
+
+    Modes whose roots or ω_n are within `CLUSTER_GAP_RTOL` of each other, and a mode whose two
+    roots are (a double root, critically damped), form clusters (`impedance_synth.core.clusters`):
+    rounding decides their order in the list and, for real roots, which of them pair into one
+    mode, and each of their roots alone is only known to about the square root of A's error.
+    A cluster is compared without any index pairing:
+
+    * each stored mode on its own: its kind against its ζ, its eigenvalues against its ζ and
+      ω_n, ``stable`` against its eigenvalues (`_consistency`), and its other fields (the
+      designed ``xi``, ``predicted_*``) in its place;
+    * the cluster: the stored roots (from the eigenvalues, and from ζ, ω_n) against the
+      eigenvalues of the recomputed A, by the coefficients of the cluster's characteristic
+      polynomial (its sum, product, …: eq. (1) of `impedance_synth.core.clusters`), and each
+      stored root by its distance to the pseudospectrum, with ‖E‖ from A against ``A_stored``
+      (`impedance_synth.core.clusters.Spectrum`).  Any valid split of the roots into modes
+      passes; a single mode of a double root keeps its ζ and ω_n to `RTOL`.
+
+    Other modes are compared one to one (`mode_tolerances`); zero modes always are.
+
+    Parameters
+    ----------
+    stored, recomputed : list of dict
+        The modes (``kind``, ``zeta``, ``omega_n``, maybe ``eigenvalues``, ``stable``, others).
+    path : str
+        The list's path in the document, e.g. ``"comparison.modes"``.
+    A, A_stored : array_like, shape (N, N), optional
+        The first-order matrix whose eigenvalues the recomputed modes are, and the one rebuilt
+        from the stored document (None: its error is taken as `RTOL`).  Without ``A`` every mode
+        is compared one to one.
+    """
     if not isinstance(stored, list) or len(stored) != len(recomputed):
         return compare_documents(stored, recomputed, path=path)
+    norm = re.sub(r"\[\d+\]", "[]", path) + "[]"
+    has_eig = [isinstance(b, dict) and "eigenvalues" in b for b in recomputed]
+    live = [i for i, b in enumerate(recomputed) if isinstance(b, dict) and b.get("kind") != "zero"]
+    groups = []
+    if A is not None and live:
+        roots = [_roots_of(recomputed[i], has_eig[i]) for i in live]
+        omega = [float(recomputed[i].get("omega_n") or 0.0) for i in live]
+        groups = [[live[k] for k in g] for g in clusters(roots, omega)]
+    in_cluster = {i for g in groups for i in g}
     out = []
     for i, (a, b) in enumerate(zip(stored, recomputed)):
         a = copy.deepcopy(a)
         settle_kind(a, b)
-        tol = mode_tolerances(re.sub(r"\[\d+\]", "[]", path) + "[]", b, i in clustered)
-        out += compare_documents(a, b, path=f"{path}[{i + 1}]", tolerances=tol)
-    return out
+        tol = mode_tolerances(norm, b)
+        skip = set()
+        if i in in_cluster:
+            single = next(len(g) == 1 for g in groups if i in g)
+            skip = {f"{norm}.{k}" for k in MODE_FIELDS if not (single and k in ("zeta", "omega_n", "kind"))}
+        out += compare_documents(a, b, path=f"{path}[{i + 1}]", tolerances=tol, skip=skip)
+    if groups:
+        spectrum = Spectrum.of(A, A_stored)
+        for g in groups:
+            out += _compare_cluster(stored, recomputed, g, path, norm, spectrum, has_eig[g[0]])
+    return sorted(out, key=lambda m: _mode_index(m.path, path))
+
+
+def _mode_index(p: str, path: str) -> int:
+    m = re.match(re.escape(path) + r"\[(\d+)", p)
+    return int(m.group(1)) if m else 0
+
+
+def _compare_cluster(stored: list, recomputed: list, group: list[int], path: str, norm: str,
+                     spectrum: Spectrum, with_eigenvalues: bool) -> list[Mismatch]:
+    """The cluster ``group`` (indices into both lists) of `compare_modes`."""
+    out = []
+    sets = {"zeta": [], "eigenvalues": []}
+    for i in group:
+        a = stored[i]
+        if not isinstance(a, dict):
+            return []  # compare_documents has named it
+        for key in _consistency(a, with_eigenvalues):
+            out.append(Mismatch(f"{path}[{i + 1}].{key}", a.get(key), recomputed[i].get(key)))
+        sets["zeta"].append(_roots_of(a, False))
+        if with_eigenvalues:
+            sets["eigenvalues"].append(_roots_of(a, True))
+    rec = np.concatenate([_roots_of(recomputed[i], with_eigenvalues) for i in group])
+    stored_sets = []
+    for key, parts in sets.items():
+        if parts and any(p is None for p in parts):
+            bad = [i for i, p in zip(group, parts) if p is None]
+            out += [Mismatch(f"{path}[{i + 1}].{'eigenvalues' if key == 'eigenvalues' else 'zeta'}",
+                             stored[i].get(key), recomputed[i].get(key)) for i in bad]
+        elif parts:
+            stored_sets.append(np.concatenate(parts))
+    if out or not stored_sets:
+        return out
+    check = check_cluster(spectrum, rec, stored_sets)
+    if check.holds:
+        return []
+    # name the fields: each stored mode against the recomputed one nearest to it
+    keys = [(float(stored[i].get("omega_n") or 0.0), float(stored[i].get("zeta") or 0.0)) for i in group]
+    ref = [(float(recomputed[i].get("omega_n") or 0.0), float(recomputed[i].get("zeta") or 0.0)) for i in group]
+    cost = np.array([[abs(math.log(max(a[0], 1e-300) / max(b[0], 1e-300))) + abs(a[1] - b[1]) for b in ref]
+                     for a in keys])
+    r, c = linear_sum_assignment(cost)
+    named = []
+    for k, j in zip(r, c):
+        i, i_rec = group[k], group[j]
+        named += compare_documents({f: stored[i].get(f) for f in MODE_FIELDS if f in stored[i]},
+                                   {f: recomputed[i_rec].get(f) for f in MODE_FIELDS if f in stored[i]},
+                                   path=f"{path}[{i + 1}]", tolerances=mode_tolerances(norm, recomputed[i_rec]))
+    if named:
+        return named
+    label = ",".join(str(i + 1) for i in group)
+    return [Mismatch(f"{path}[{label}]", [[round(z.real, 12), round(z.imag, 12)] for z in stored_sets[0]],
+                     [[round(z.real, 12), round(z.imag, 12)] for z in rec])]
 
 
 def in_document_order(mismatches: list[Mismatch], doc: dict) -> list[Mismatch]:

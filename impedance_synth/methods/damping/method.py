@@ -18,6 +18,7 @@ from scipy.optimize import linear_sum_assignment
 
 from impedance_synth.core.claims import Claim, Report
 from impedance_synth.core.documents import RTOL, Mismatch, compare_documents
+from impedance_synth.core.errors import DimensionError, InputError
 from impedance_synth.design.damping import DampingDesign, design_damping, naive_design
 from impedance_synth.design.mapping import cartesian_to_joint
 from impedance_synth.design.modal import ModalAnalysis, modal_analysis
@@ -27,7 +28,6 @@ from impedance_synth.methods.common import (
     compare_modes,
     in_document_order,
     matrix_tolerances,
-    settle_kind,
     verify_document,
 )
 from impedance_synth.methods.damping.checks import SPECLESS_FIELDS, independent_checks
@@ -357,25 +357,64 @@ def verify(doc: dict, **options) -> Report:
                            specless=lambda _doc: SPECLESS_FIELDS)
 
 
+def _first_order(doc: dict, *keys: str) -> np.ndarray | None:
+    """A = [[0, I], [-M⁻¹K, -M⁻¹D]] of the matrices at ``keys`` (dotted paths) of ``doc``, or the
+    stored ``linearisation.A`` for no keys; None where they are missing or malformed."""
+    def get(path):
+        node = doc
+        for k in path.split("."):
+            node = node.get(k) if isinstance(node, dict) else None
+        return np.asarray(node, dtype=float)
+
+    try:
+        if not keys:
+            A = get("linearisation.A")
+            return A if A.ndim == 2 and A.shape[0] == A.shape[1] and np.all(np.isfinite(A)) else None
+        return state_matrix(*(get(k) for k in keys))
+    except (TypeError, ValueError, InputError, DimensionError, np.linalg.LinAlgError):
+        return None
+
+
+def _max_zeta_error(modes) -> float | None:
+    """max |ζ_i - ξ_i| over a list of modes (``zeta``, ``xi``); None if one is malformed."""
+    try:
+        errs = [abs(float(m["zeta"]) - float(m["xi"])) for m in modes if m.get("zeta") is not None]
+    except (TypeError, KeyError, ValueError, AttributeError):
+        return None
+    return max(errs) if errs else None
+
+
 def damping_mismatches(doc: dict, rec: dict) -> list[Mismatch]:
-    """Fields of ``doc`` that differ from the recomputed ``rec`` (tolerances: see `verify`)."""
+    """Fields of ``doc`` that differ from the recomputed ``rec`` (tolerances: see `verify`).
+
+    The three lists of modes (``modes``, ``comparison.modes``, ``nullspace.modes``) are
+    compared by `compare_modes`, clusters of equal or nearly equal modes as clusters, against
+    the first-order matrix they are the eigenvalues of (``linearisation.A``, or (M, K,
+    ``comparison.D``) for the other design).  ``comparison.max_zeta_error`` depends on how the
+    other design's real roots split into modes; it is compared with the value of the stored
+    modes once they have passed.
+    """
     tol = matrix_tolerances(rec, _DAMPING_ARRAYS)
     lin = rec.get("linearisation") or {}
     if lin.get("A"):
         tol["linearisation.A"] = (RTOL, FD_ATOL_REL * float(np.max(np.abs(np.asarray(lin["A"], dtype=float)))))
     tol["linearisation.relative_error"] = (RTOL, FD_ATOL_REL)
     tol["comparison.max_zeta_error"] = (RTOL, ZETA_ATOL)
-    stored = copy.deepcopy(doc)
+    stored, order = copy.deepcopy(doc), rec
+    rec = copy.deepcopy(rec)
+    A, A_doc = _first_order(rec), _first_order(doc)
+    out = compare_modes(stored.pop("modes", None), rec.pop("modes"), "modes", A=A, A_stored=A_doc)
     cs, cr = stored.get("comparison"), rec.get("comparison") or {}
-    if isinstance(cs, dict) and isinstance(cs.get("modes"), list):
-        for a, b in zip(cs["modes"], cr.get("modes") or []):
-            settle_kind(a, b)
-    ns_out = []
+    if isinstance(cs, dict) and "modes" in cs and "modes" in cr:
+        keys = ("M", "K", "comparison.D")
+        out += compare_modes(cs.pop("modes"), cr.pop("modes"), "comparison.modes",
+                             A=_first_order(rec, *keys), A_stored=_first_order(doc, *keys))
+        passed = not any(m.path.startswith("comparison.modes") for m in out)
+        mine = _max_zeta_error(doc["comparison"]["modes"]) if passed else None
+        if mine is not None and "max_zeta_error" in cr:
+            cr["max_zeta_error"] = mine
     if isinstance(stored.get("nullspace"), dict) and isinstance(rec.get("nullspace"), dict):
-        rec = copy.deepcopy(rec)
-        ns_out = compare_modes(stored["nullspace"].pop("modes", None), rec["nullspace"].pop("modes"), "nullspace.modes")
-    out = compare_documents(stored, rec, skip=set(PROVENANCE) | {"modes"}, tolerances=tol) + ns_out
-    modes = rec["modes"]
-    clustered = {i for i, a in enumerate(modes) for j, b in enumerate(modes) if i != j and a["xi"] == b["xi"]
-                 and abs(a["predicted_omega_n"] - b["predicted_omega_n"]) <= CLUSTER_RTOL * a["predicted_omega_n"]}
-    return in_document_order(compare_modes(doc.get("modes"), modes, "modes", clustered) + out, rec)
+        out += compare_modes(stored["nullspace"].pop("modes", None), rec["nullspace"].pop("modes"),
+                             "nullspace.modes", A=A, A_stored=A_doc)
+    out += compare_documents(stored, rec, skip=set(PROVENANCE), tolerances=tol)
+    return in_document_order(out, order)

@@ -16,7 +16,7 @@ from scipy.optimize import linear_sum_assignment
 
 from impedance_synth.core.claims import Claim, Report
 from impedance_synth.core.documents import compare_documents
-from impedance_synth.core.errors import InputError, SpecError
+from impedance_synth.core.errors import DimensionError, InputError, SpecError
 from impedance_synth.design.mapping import cartesian_to_joint, joint_to_cartesian, nullspace_basis, with_nullspace
 from impedance_synth.design.modal import ModalAnalysis, cartesian_element_study, modal_analysis
 from impedance_synth.methods.base import check_options
@@ -234,8 +234,20 @@ def _specless_fields(doc: dict) -> dict:
     return allowed
 
 
+def _first_order(doc: dict) -> np.ndarray | None:
+    """A (23) of the document's M, K_q and C_q, or None where they are missing or malformed."""
+    try:
+        return state_matrix(*(np.asarray(doc.get(k), dtype=float) for k in ("M", "K_q", "C_q")))
+    except (TypeError, ValueError, InputError, DimensionError, np.linalg.LinAlgError):
+        return None
+
+
 def modal_mismatches(doc: dict, rec: dict) -> list:
-    """Fields of ``doc`` that differ from the recomputed ``rec`` (tolerances: see `verify`)."""
+    """Fields of ``doc`` that differ from the recomputed ``rec`` (tolerances: see `verify`).
+
+    The modes are compared by `compare_modes` against A (23) of M, K_q and C_q: clusters of
+    equal or nearly equal modes as clusters, the others one to one.
+    """
     tol = matrix_tolerances(rec, _MODAL_ARRAYS)
     stored = copy.deepcopy(doc)
     st, rt = stored.get("study"), rec.get("study")
@@ -243,4 +255,5 @@ def modal_mismatches(doc: dict, rec: dict) -> list:
         for a, b, z in zip(st["kind"], rt.get("kind") or [], rt.get("zeta") or []):
             settle_kind(a, b, zeta=z)
     out = compare_documents(stored, rec, skip=set(PROVENANCE) | {"modes"}, tolerances=tol)
-    return in_document_order(compare_modes(doc.get("modes"), rec["modes"], "modes") + out, rec)
+    modes = compare_modes(doc.get("modes"), rec["modes"], "modes", A=_first_order(rec), A_stored=_first_order(doc))
+    return in_document_order(modes + out, rec)
