@@ -14,12 +14,13 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from impedance_synth.core.claims import Claim, Report
+from impedance_synth.core.clusters import clusters, mode_roots
 from impedance_synth.core.errors import SpecError
 from impedance_synth.methods.common import (REBUILD_RTOL, doc_array, doc_square, matrix_of, rel_diff, spd_detail,
                                             stored_method)
 from impedance_synth.methods.damping.model import build_system, design_of
 from impedance_synth.methods.damping.schema import DampingSpec, parse_spec
-from impedance_synth.methods.damping.tolerances import GROUP_TOL, MODES_TOL, TASK_EIG_RTOL, ZETA_TOL
+from impedance_synth.methods.damping.tolerances import MODES_TOL, TASK_EIG_RTOL, ZETA_TOL
 from impedance_synth.opspace.plant import state_matrix
 
 __all__ = ["independent_checks", "SPECLESS_FIELDS"]
@@ -267,38 +268,39 @@ def _modes_vs_eigenvalues(lam: np.ndarray, zeta: np.ndarray, omega: np.ndarray, 
     """Stored (ζ_i, ω_n,i) against the eigenvalues ``lam`` of A: (modes error, |ζ - ξ| error).
 
     Each stored mode stands for the roots ω(-ζ ± √(ζ² - 1)) of λ² + 2ζωλ + ω²; the
-    eigenvalues of A are assigned to these roots one to one (Hungarian), and each
-    cluster of modes (equal ξ, ζ and ω_n within `GROUP_TOL`; usually one mode) is
-    compared through the sum and the product of its assigned eigenvalues, which are
-    as accurate as A even where a multiple root splits: ω̄ = |Π λ|^(1/2k),
-    ζ̄ = -Σ Re λ / (2k ω̄).
+    eigenvalues of A are assigned to these roots one to one (Hungarian).  Modes whose roots
+    are within `CLUSTER_GAP_RTOL` of each other, and a mode whose two roots are (a double
+    root), form clusters (`impedance_synth.core.clusters.clusters`): their roots are only
+    known to about the square root of A's error and their split into modes is rounding, so a
+    cluster of k modes is compared by the invariants of its assigned eigenvalues, which are
+    as accurate as A whatever the split: the sum, -Σ Re λ / 2 = Σ ζ_i ω_n,i (relative to
+    Σ ω_n,i), and the product, |Π λ|^(1/k) = Π ω_n,i (relative).  The damping ratios
+    are compared the same way, Σ ζ_i ω_n,i against Σ ξ_i ω_n,i.  A mode alone is its own
+    cluster of one: ζ and ω_n of its two eigenvalues.
     """
     n = zeta.size
     expected = np.empty(2 * n, dtype=complex)
     for i in range(n):
-        d = np.sqrt(complex(zeta[i] ** 2 - 1.0))
-        expected[2 * i], expected[2 * i + 1] = omega[i] * (-zeta[i] + d), omega[i] * (-zeta[i] - d)
+        expected[2 * i:2 * i + 2] = mode_roots(zeta[i], omega[i])
     cost = np.abs(expected[:, None] - lam[None, :])
     r, c = linear_sum_assignment(cost)
     assigned = np.empty(2 * n, dtype=complex)
     assigned[r] = lam[c]
+    grouped = clusters([expected[2 * i:2 * i + 2] for i in range(n)])
+    grouped += [[i] for i in range(n) if not any(i in g for g in grouped)]
     modes_err = xi_err = 0.0
-    left = list(range(n))
-    while left:
-        i = left[0]
-        group = [j for j in left if xi[j] == xi[i] and abs(zeta[j] - zeta[i]) <= GROUP_TOL
-                 and abs(omega[j] - omega[i]) <= GROUP_TOL * omega[i]]
-        left = [j for j in left if j not in group]
+    for group in grouped:
         k = len(group)
         roots = np.concatenate([assigned[2 * j:2 * j + 2] for j in group])
         if np.any(roots == 0):
             return float("inf"), float("inf")
+        w_sum = float(np.sum(omega[group]))
+        s_a = float(-np.sum(roots.real) / 2.0)
         w_a = float(np.exp(np.sum(np.log(np.abs(roots))) / (2 * k)))
-        z_a = float(-np.sum(roots.real) / (2 * k * w_a))
         w_s = float(np.exp(np.mean(np.log(omega[group]))))
-        z_s = float(np.sum(zeta[group] * omega[group]) / (k * w_s))
-        modes_err = max(modes_err, abs(z_a - z_s), abs(w_a - w_s) / w_s)
-        xi_err = max(xi_err, abs(z_a - xi[i]))
+        modes_err = max(modes_err, abs(s_a - float(np.sum(zeta[group] * omega[group]))) / w_sum,
+                        abs(w_a - w_s) / w_s)
+        xi_err = max(xi_err, abs(s_a - float(np.sum(xi[group] * omega[group]))) / w_sum)
     return modes_err, xi_err
 
 

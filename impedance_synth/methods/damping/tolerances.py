@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ["ZETA_TOL", "LINEARISATION_RTOL", "CLUSTER_RTOL", "FD_RANK_RTOL", "MODES_TOL", "GROUP_TOL",
+__all__ = ["ZETA_TOL", "LINEARISATION_RTOL", "CLUSTER_RTOL", "FD_RANK_RTOL", "MODES_TOL",
            "TASK_EIG_RTOL", "FD_ATOL_REL", "ZETA_ATOL"]
 
 #: Largest |ζ - ξ| accepted by the check of the proposed and inertia-shaped designs.
@@ -13,11 +13,9 @@ LINEARISATION_RTOL = 1e-5
 CLUSTER_RTOL = 1e-4
 #: Relative rank tolerance of the zero (null-space) modes of a redundant task in a finite-difference A.
 FD_RANK_RTOL = 1e-7
-#: Stored modes vs the eigenvalues of A recomputed from the stored matrices: |Δζ| and |Δω_n| / ω_n.
+#: Stored modes vs the eigenvalues of A recomputed from the stored matrices: |Δζ| and |Δω_n| / ω_n of a
+#: mode, or of a cluster's invariants (Σ ζω_n / Σ ω_n and (Π ω_n)^(1/k), `checks._modes_vs_eigenvalues`).
 MODES_TOL = 1e-6
-#: Stored modes with equal ξ whose ζ (absolute) and ω_n (relative) differ by less are checked as one
-#: cluster (a repeated designed mode is a defective multiple root of A, see `method.cluster_errors`).
-GROUP_TOL = 1e-3
 #: Eigenvalues of the joint-space loop vs those of the task-space loop, relative to max |λ|.
 TASK_EIG_RTOL = 1e-6
 #: The linearised A is by central differences (step `model.FD_STEP`): its round-off is ε·|f| / h ≈ 1e-10

@@ -14,6 +14,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from impedance_synth.core.claims import Claim, Report
+from impedance_synth.core.clusters import clusters
 from impedance_synth.core.errors import SpecError
 from impedance_synth.methods.common import KIND_TOL, REBUILD_RTOL, doc_array, doc_square, matrix_of, rel_diff, stored_method
 from impedance_synth.methods.modal.model import build_system
@@ -42,7 +43,11 @@ def independent_checks(doc: dict) -> Report:
       matrix, no null-space reduction) are the stored modes' eigenvalues, one to one;
     * each stored mode's ζ, ω_n and kind follow from the recomputed eigenvalues it
       is matched to (ζ and ω_n from the sum and product of the pair; which two real
-      roots form an overdamped mode is the document's pairing);
+      roots form an overdamped mode is the document's pairing); modes whose roots are
+      within `CLUSTER_GAP_RTOL` of each other (a double root, equal modes) form a
+      cluster whose split into modes is rounding: it is compared by its invariants
+      (Σ ζω_n = -Σ Re λ / 2, Π ω_n² = Π |λ|), and each of its modes against its own
+      stored eigenvalues;
     * with J, K_C and C_C stored: K_q = JᵀK_C J + K_G + K_B and C_q = JᵀC_C J (18)–(19);
     * with a study: at every value the stored ζ_i, ω_n,i, kinds are the eigenvalues of
       A rebuilt with the element(s) set to that value, and ``stable`` and
@@ -146,24 +151,50 @@ def _verify_modes(M: np.ndarray, K_q: np.ndarray, C_q: np.ndarray, modes: list[d
     mine[r] = lam[c]
     zeta_err = omega_err = 0.0
     wrong = []
+    live = [i for i, md in enumerate(modes) if md["kind"] != "zero"]
+    # modes whose roots are within CLUSTER_GAP_RTOL of each other (or a mode's own double root):
+    # their split into modes is rounding, so they are compared by the invariants of the cluster
+    grouped = [[live[k] for k in g] for g in clusters([modes[i]["eigenvalues"] for i in live])]
+    in_cluster = {i for g in grouped for i in g}
     for i, md in enumerate(modes):
         a, b = mine[2 * i], mine[2 * i + 1]
         if md["kind"] == "zero":
             if max(abs(a), abs(b)) > tol or md["omega_n"] != 0.0 or md["zeta"] is not None:
                 wrong.append(f"mode {i + 1} is not a zero mode")
             continue
-        z, w = _pair_values(a, b)
         if max(abs(a), abs(b)) <= tol:
             wrong.append(f"mode {i + 1} is a zero mode")
             continue
-        omega_err = max(omega_err, abs(md["omega_n"] - w) / w)
-        if md["zeta"] is None or not math.isfinite(z):
-            if (md["zeta"] is None) != (not math.isfinite(z)):
-                wrong.append(f"mode {i + 1}: ζ {md['zeta']} vs {z:.6g}")
-            continue
-        zeta_err = max(zeta_err, abs(md["zeta"] - z))
-        if abs(abs(z) - 1.0) > KIND_TOL and md["kind"] != ("underdamped" if abs(z) < 1.0 else "overdamped"):
+        if i in in_cluster:
+            z = md["zeta"] if md["zeta"] is not None else math.nan   # its kind against its own ζ
+        else:
+            z, w = _pair_values(a, b)
+            omega_err = max(omega_err, abs(md["omega_n"] - w) / w)
+            if md["zeta"] is None or not math.isfinite(z):
+                if (md["zeta"] is None) != (not math.isfinite(z)):
+                    wrong.append(f"mode {i + 1}: ζ {md['zeta']} vs {z:.6g}")
+                continue
+            zeta_err = max(zeta_err, abs(md["zeta"] - z))
+        if math.isfinite(z) and abs(abs(z) - 1.0) > KIND_TOL and \
+                md["kind"] != ("underdamped" if abs(z) < 1.0 else "overdamped"):
             wrong.append(f"mode {i + 1}: kind {md['kind']} but ζ = {z:.6g}")
+    for g in grouped:
+        roots = np.concatenate([mine[2 * i:2 * i + 2] for i in g])
+        stored = np.concatenate([modes[i]["eigenvalues"] for i in g])
+        if any(modes[i]["zeta"] is None for i in g) or np.any(roots == 0):
+            wrong.append(f"modes {', '.join(str(i + 1) for i in g)}: a cluster with a mode without ζ")
+            continue
+        zs = np.array([modes[i]["zeta"] for i in g])
+        ws = np.array([modes[i]["omega_n"] for i in g])
+        # Σ ζω_n = -Σ Re λ / 2 and Π ω_n² = Π |λ| of the cluster's eigenvalues, whatever the split
+        zeta_err = max(zeta_err, abs(float(-np.sum(roots.real) / 2) - float(np.sum(zs * ws))) / float(np.sum(ws)))
+        w_a = float(np.exp(np.sum(np.log(np.abs(roots))) / (2 * len(g))))
+        omega_err = max(omega_err, abs(w_a - float(np.exp(np.mean(np.log(ws))))) / w_a)
+        # each stored mode's ζ and ω_n are those of its own two stored eigenvalues
+        for i, z, w in zip(g, zs, ws):
+            zi, wi = _pair_values(*modes[i]["eigenvalues"])
+            if not (abs(zi - z) <= MODE_TOL and abs(wi - w) <= MODE_TOL * w):
+                wrong.append(f"mode {i + 1}: ζ, ω_n {z:.6g}, {w:.6g} are not those of its eigenvalues")
     ok = zeta_err <= MODE_TOL and omega_err <= MODE_TOL and not wrong
     claims.append(Claim("ζ, ω_n and kind of each mode", ok,
                         f"from the sum and product of the recomputed eigenvalues of each mode: max |Δζ| = "
