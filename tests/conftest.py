@@ -25,12 +25,20 @@ def client(cluster):
 
 @pytest.fixture
 def wait_idle(cluster):
-    """Wait until no worker is executing: a task already running when a run was killed finishes
-    on its own, and must not be counted as work of the resumed run."""
+    """Wait until no task of a killed run is left to run: one already running finishes on its own,
+    and one still queued or in flight to the worker would start later; neither must be counted
+    as work of the resumed run.  Idle means no task on the scheduler waiting, queued or
+    processing and none executing or ready on the worker."""
+    pending = ("waiting", "queued", "no-worker", "processing")
+
+    def busy() -> bool:
+        if any(ts.state in pending for ts in cluster.scheduler.tasks.values()):
+            return True
+        return any(w.state.executing_count or w.state.ready for w in cluster.workers.values())
 
     def wait(timeout_s: float = 60.0) -> None:
         deadline = time.monotonic() + timeout_s
-        while any(w.state.executing_count for w in cluster.workers.values()) and time.monotonic() < deadline:
+        while busy() and time.monotonic() < deadline:
             time.sleep(0.05)
 
     return wait
