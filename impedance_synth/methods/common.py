@@ -10,6 +10,9 @@
   with the tolerances of its matrices and modes (`matrix_tolerances`, `compare_modes`,
   `settle_kind`); a document without a spec may hold only the fields its independent claims
   check (`reject_unchecked`).
+* Claim values: the numbers of the claims of ``method: damping`` and ``method: modal`` as
+  `impedance_synth.core.claims.Value` with their tolerances (`residual_value`, `root_value`,
+  `eigenvalue_value`, `spd_part`), and details made of parts (`joined_parts`).
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ import copy
 import json
 import math
 import re
+import string
 from collections import OrderedDict
 from pathlib import Path
 from typing import Any, Callable, Union
@@ -26,19 +30,21 @@ import numpy as np
 from pydantic import field_validator
 from scipy.optimize import linear_sum_assignment
 
-from impedance_synth.core.claims import Claim, Report
+from impedance_synth.core.claims import Claim, Report, Value
 from impedance_synth.core.clusters import CLUSTER_GAP_RTOL, Spectrum, check_cluster, clusters, mode_roots
 from impedance_synth.core.documents import RTOL, Mismatch, compare_documents, mismatch_text
 from impedance_synth.core.errors import DimensionError, InputError, SpecError
 from impedance_synth.core.expr import numbers
 from impedance_synth.core.jsonio import plain
+from impedance_synth.core.noise import noise_atol
 from impedance_synth.core.ranges import Count
 from impedance_synth.core.validate import as_square
 from impedance_synth.methods.schema import Num, StrictModel
 
 __all__ = ["matrix_of", "number_fields", "MatrixIn", "RangeSpec", "result_document",
            "stored_method", "doc_array", "doc_square", "rel_diff", "verify_document",
-           "spd_detail", "recomputed_document", "matrix_tolerances", "settle_kind", "mode_tolerances",
+           "spd_part", "residual_value", "root_value", "eigenvalue_value", "escaped", "joined_parts",
+           "recomputed_document", "matrix_tolerances", "settle_kind", "mode_tolerances",
            "compare_modes", "in_document_order", "disagreement_error", "design_checks_claim",
            "only_checked_fields", "reject_unchecked", "PROVENANCE", "REBUILD_RTOL", "MATRIX_ATOL_REL",
            "KIND_TOL", "RECOMPUTED_CACHE_SIZE", "MODE_FIELDS"]
@@ -181,12 +187,75 @@ def rel_diff(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.max(np.abs(a - b), initial=0.0) / max(1.0, float(np.max(np.abs(b), initial=0.0))))
 
 
-def spd_detail(name: str, X: np.ndarray) -> tuple[bool, str]:
-    """Whether X is symmetric (to 1e-12) positive definite, and the numbers behind it."""
+def spd_part(name: str, X: np.ndarray, unit: str = "") -> tuple[bool, str, dict]:
+    """Whether X is symmetric (to 1e-12) positive definite, and the numbers behind it.
+
+    Returns
+    -------
+    ok : bool
+    template : str
+        ``"{name}: max |{name} - {name}ᵀ| / max |{name}| = …, smallest eigenvalue …"``.
+    values : dict
+        ``{name}_asym``, a relative residual (`residual_value`), and ``{name}_lam``, the smallest
+        eigenvalue in ``unit`` (`eigenvalue_value`).
+    """
     asym = rel_diff(X, X.T)
     lam = np.linalg.eigvalsh(0.5 * (X + X.T))
     ok = asym <= 1e-12 and lam[0] > 0
-    return bool(ok), f"{name}: max |{name} - {name}ᵀ| / max |{name}| = {asym:.2e}, smallest eigenvalue {lam[0]:.6g}"
+    template = (f"{name}: max |{name} - {name}ᵀ| / max |{name}| = {{{name}_asym:.2e}}, "
+                f"smallest eigenvalue {{{name}_lam:.6g}}")
+    return bool(ok), template, {f"{name}_asym": residual_value(asym),
+                                f"{name}_lam": eigenvalue_value(lam[0], lam, unit)}
+
+
+# --------------------------------------------------------------------------- claim values
+def residual_value(err: float, unit: str = "") -> Value:
+    """A relative residual or difference (scale 1) as a claim's value: `MATRIX_ATOL_REL` absolutely.
+
+    Stored matrices and the same matrices rebuilt or mapped back agree to the round-off of their
+    largest entries (`MATRIX_ATOL_REL`); below it the number says "round-off", whatever its digits.
+    """
+    return Value(float(err), unit, atol=noise_atol(MATRIX_ATOL_REL, 1.0))
+
+
+def root_value(x: float, unit: str = "1/s") -> Value:
+    """A real part or modulus of an eigenvalue of A as a claim's value: `CLUSTER_GAP_RTOL` relative.
+
+    Near a double root (a critically damped mode) a computed root moves by √ of A's round-off,
+    ≈ 1e-5 relative for A by central differences; `CLUSTER_GAP_RTOL` bounds that movement.
+    """
+    return Value(float(x), unit, rtol=CLUSTER_GAP_RTOL)
+
+
+def eigenvalue_value(lam: float, eigenvalues, unit: str = "") -> Value:
+    """An eigenvalue of a symmetric matrix as a claim's value: `MATRIX_ATOL_REL` of the decade of
+    its largest |eigenvalue| absolutely (the round-off of the matrix's largest entries)."""
+    scale = float(np.max(np.abs(eigenvalues), initial=0.0))
+    return Value(float(lam), unit, atol=noise_atol(MATRIX_ATOL_REL, scale))
+
+
+def escaped(text: str) -> str:
+    """Fixed text for a claim's template: braces doubled."""
+    return text.replace("{", "{{").replace("}", "}}")
+
+
+def joined_parts(parts: list[tuple[str, dict]], prefix: str, sep: str = ", ") -> tuple[str, dict]:
+    """Parts of a detail, each a (template, values) pair, joined by ``sep``.
+
+    The fields of part k (from 1) are renamed ``{prefix}{k}_{name}``, so that parts may use the
+    same names (``"mode {i}: ζ {z:.6g}"`` for every mode that is wrong).
+    """
+    out, values = [], {}
+    for k, (template, vals) in enumerate(parts, start=1):
+        pre = f"{prefix}{k}_"
+        text = ""
+        for literal, name, spec, conversion in string.Formatter().parse(template):
+            text += escaped(literal)
+            if name is not None:
+                text += "{" + pre + name + (f"!{conversion}" if conversion else "") + (f":{spec}" if spec else "") + "}"
+        out.append(text)
+        values.update({pre + key: v for key, v in vals.items()})
+    return sep.join(out), values
 
 
 # --------------------------------------------------------------------------- the recomputation

@@ -13,14 +13,15 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from impedance_synth.core.claims import Claim, Report
+from impedance_synth.core.claims import Claim, Report, Value
 from impedance_synth.core.clusters import clusters, mode_roots
 from impedance_synth.core.errors import SpecError
-from impedance_synth.methods.common import (REBUILD_RTOL, doc_array, doc_square, matrix_of, rel_diff, spd_detail,
-                                            stored_method)
+from impedance_synth.core.noise import noise_atol
+from impedance_synth.methods.common import (REBUILD_RTOL, doc_array, doc_square, matrix_of, rel_diff, residual_value,
+                                            root_value, spd_part, stored_method)
 from impedance_synth.methods.damping.model import build_system, design_of
 from impedance_synth.methods.damping.schema import DampingSpec, parse_spec
-from impedance_synth.methods.damping.tolerances import MODES_TOL, TASK_EIG_RTOL, ZETA_TOL
+from impedance_synth.methods.damping.tolerances import FD_ATOL_REL, MODES_TOL, TASK_EIG_RTOL, ZETA_TOL
 from impedance_synth.opspace.plant import state_matrix
 
 __all__ = ["independent_checks", "SPECLESS_FIELDS"]
@@ -30,6 +31,18 @@ __all__ = ["independent_checks", "SPECLESS_FIELDS"]
 SPECLESS_FIELDS = {"method": None, "name": None, "approach": None, "space": None, "M": None, "K": None,
                    "D": None, "xi": None, "modes": {"zeta": None, "omega_n": None},
                    "task": {"J": None, "M_q": None, "K_q": None, "D_q": None}}
+
+#: Units of the stored M, K and D by space: joint space, or the task's mixed SI units.
+_UNITS = {"joint": {"M": "kg·m²", "K": "N·m/rad", "D": "N·m·s/rad"}, "task": {"M": "SI", "K": "SI", "D": "SI"}}
+
+
+def _eig_diff_value(err: float) -> Value:
+    """A relative difference of matched eigenvalues as a claim's value: `TASK_EIG_RTOL` absolutely.
+
+    The double roots of ξ = 1 are computed to √ of A's round-off, up to the check's own tolerance.
+    """
+    return Value(float(err), atol=TASK_EIG_RTOL)
+
 
 def independent_checks(doc: dict) -> Report:
     """Re-check a ``method: damping`` result from its stored matrices (and spec), without the design.
@@ -73,11 +86,12 @@ def independent_checks(doc: dict) -> Report:
         raise SpecError(f"result: space must be joint or task, got {space!r}")
 
     claims = []
-    ok_m, det_m = spd_detail("M", M)
-    ok_k, det_k = spd_detail("K", K)
-    claims.append(Claim("M and K symmetric positive definite", ok_m and ok_k, f"{det_m}; {det_k}"))
-    ok_d, det_d = spd_detail("D", D)
-    claims.append(Claim("D symmetric positive definite", ok_d, det_d))
+    units = _UNITS[space]
+    ok_m, t_m, v_m = spd_part("M", M, units["M"])
+    ok_k, t_k, v_k = spd_part("K", K, units["K"])
+    claims.append(Claim("M and K symmetric positive definite", ok_m and ok_k, f"{t_m}; {t_k}", values={**v_m, **v_k}))
+    ok_d, t_d, v_d = spd_part("D", D, units["D"])
+    claims.append(Claim("D symmetric positive definite", ok_d, t_d, values=v_d))
     exact = approach != "naive"
     if ok_m:
         lam = np.linalg.eigvals(state_matrix(M, K, D))
@@ -87,15 +101,20 @@ def independent_checks(doc: dict) -> Report:
         else:
             modes_err = xi_err = float("inf")
             bad = "; a stored mode has no damping ratio or a non-positive ω_n"
+        # the stored modes are those of the finite-difference A: equal to FD_ATOL_REL (relative)
         claims.append(Claim("stored modes are the modes of (M, K, D)", modes_err <= MODES_TOL,
-                            f"eigenvalues of A = [[0, I], [-M⁻¹K, -M⁻¹D]] (numpy) vs the roots of the stored "
-                            f"(ζ, ω_n): max error {modes_err:.2e} (≤ {MODES_TOL:g}){bad}"))
+                            "eigenvalues of A = [[0, I], [-M⁻¹K, -M⁻¹D]] (numpy) vs the roots of the stored "
+                            "(ζ, ω_n): max error {err:.2e} (≤ {tol:g})" + bad,
+                            values={"err": Value(modes_err, atol=FD_ATOL_REL), "tol": MODES_TOL}))
+        # ζ of A against ξ with the stored ω_n, those of the finite-difference A: FD_ATOL_REL (relative)
         claims.append(Claim("damping ratios" if exact else "damping ratios (not claimed: the naive design assumes M = I)",
                             xi_err <= ZETA_TOL,
-                            f"ζ of the eigenvalues of A vs the stored ξ, mode by mode (clusters of equal modes by "
-                            f"their sum and product): max |ζ - ξ| = {xi_err:.2e} (≤ {ZETA_TOL:g})", required=exact))
+                            "ζ of the eigenvalues of A vs the stored ξ, mode by mode (clusters of equal modes by "
+                            "their sum and product): max |ζ - ξ| = {err:.2e} (≤ {tol:g})",
+                            values={"err": Value(xi_err, atol=FD_ATOL_REL), "tol": ZETA_TOL}, required=exact))
         max_re = float(np.max(lam.real))
-        claims.append(Claim("stable", max_re < 0.0, f"largest real part of the eigenvalues of A {max_re:.6g} 1/s"))
+        claims.append(Claim("stable", max_re < 0.0, "largest real part of the eigenvalues of A {max_re:.6g} 1/s",
+                            values={"max_re": root_value(max_re)}))
     if space == "task":
         claims += _verify_task(doc, M, K, D)
     if spec is not None:
@@ -115,9 +134,9 @@ def _verify_task(doc: dict, M: np.ndarray, K: np.ndarray, D: np.ndarray) -> list
     K_q = doc_array(task, "K_q", (n_q, n_q), where="result task")
     D_q = doc_array(task, "D_q", (n_q, n_q), where="result task")
     claims = []
-    ok_mq, det = spd_detail("M_q", M_q)
+    ok_mq, t_mq, v_mq = spd_part("M_q", M_q, "kg·m²")
     if not ok_mq:
-        return [Claim("M_q symmetric positive definite", False, det)]
+        return [Claim("M_q symmetric positive definite", False, t_mq, values=v_mq)]
     G = J @ np.linalg.solve(M_q, J.T)
     try:
         Lam = np.linalg.inv(G)
@@ -125,7 +144,8 @@ def _verify_task(doc: dict, M: np.ndarray, K: np.ndarray, D: np.ndarray) -> list
     except np.linalg.LinAlgError:
         err = float("inf")
     claims.append(Claim("Λ = (J M_q⁻¹ Jᵀ)⁻¹", err <= REBUILD_RTOL,
-                        f"stored M vs the inertia of the task seen through J: relative difference {err:.2e}"))
+                        "stored M vs the inertia of the task seen through J: relative difference {err:.2e}",
+                        values={"err": residual_value(err)}))
     ns = doc.get("nullspace")
     K_N = C_N = np.zeros((n_q, n_q))
     null_lam = np.zeros(0, dtype=complex)
@@ -137,8 +157,9 @@ def _verify_task(doc: dict, M: np.ndarray, K: np.ndarray, D: np.ndarray) -> list
     plus = ("", "") if ns is None else (" + K_N", " + C_N")
     claims.append(Claim("joint matrices Jᵀ K J, Jᵀ D J" + (" + null-space terms" if ns is not None else ""),
                         err <= REBUILD_RTOL,
-                        f"stored K_q, D_q vs Jᵀ K J{plus[0]}, Jᵀ D J{plus[1]}: relative difference {err:.2e}"))
-    lam_x = np.linalg.eigvals(state_matrix(M, K, D)) if spd_detail("M", M)[0] else None
+                        f"stored K_q, D_q vs Jᵀ K J{plus[0]}, Jᵀ D J{plus[1]}: relative difference {{err:.2e}}",
+                        values={"err": residual_value(err)}))
+    lam_x = np.linalg.eigvals(state_matrix(M, K, D)) if spd_part("M", M)[0] else None
     if lam_x is not None:
         A_q = state_matrix(M_q, K_q, D_q)
         lam_q = np.linalg.eigvals(A_q)
@@ -150,10 +171,15 @@ def _verify_task(doc: dict, M: np.ndarray, K: np.ndarray, D: np.ndarray) -> list
         if ns is None:
             zero_tol = 10 * math.sqrt(np.finfo(float).eps * np.linalg.norm(A_q, 2))
             worst_zero = float(np.max(np.abs(rest), initial=0.0))
+            # a defective zero eigenvalue is computed to √(ε‖A_q‖): round-off below the decade of zero_tol
             claims.append(Claim("joint-space loop has the task modes", err <= TASK_EIG_RTOL and worst_zero <= zero_tol,
-                                f"eigenvalues of [[0, I], [-M_q⁻¹K_q, -M_q⁻¹D_q]] vs the task-space ones: max relative "
-                                f"difference {err:.2e} (≤ {TASK_EIG_RTOL:g}); the other {rest.size} (the redundancy, "
-                                f"n - m = {n_q - m} zero modes) within {worst_zero:.2e} of 0 (≤ {zero_tol:.2e})"))
+                                "eigenvalues of [[0, I], [-M_q⁻¹K_q, -M_q⁻¹D_q]] vs the task-space ones: max relative "
+                                "difference {err:.2e} (≤ {tol:g}); the other {k} (the redundancy, "
+                                "n - m = {r} zero modes) within {worst_zero:.2e} of 0 (≤ {zero_tol:.2e})",
+                                values={"err": _eig_diff_value(err), "tol": TASK_EIG_RTOL, "k": int(rest.size),
+                                        "r": int(n_q - m),
+                                        "worst_zero": Value(worst_zero, "1/s", atol=noise_atol(1.0, zero_tol)),
+                                        "zero_tol": Value(zero_tol, "1/s")}))
         else:
             if rest.size == null_lam.size and rest.size:
                 cost = np.abs(null_lam[:, None] - rest[None, :])
@@ -163,9 +189,11 @@ def _verify_task(doc: dict, M: np.ndarray, K: np.ndarray, D: np.ndarray) -> list
                 err_n = float("inf")
             claims.append(Claim("joint-space loop has the task and null-space modes",
                                 err <= TASK_EIG_RTOL and err_n <= TASK_EIG_RTOL,
-                                f"eigenvalues of [[0, I], [-M_q⁻¹K_q, -M_q⁻¹D_q]] vs the task-space ones: max relative "
-                                f"difference {err:.2e}; the other {rest.size} vs those of the self-motion "
-                                f"(ZᵀM_qZ, ZᵀK_nZ, ZᵀD_nZ): {err_n:.2e} (≤ {TASK_EIG_RTOL:g})"))
+                                "eigenvalues of [[0, I], [-M_q⁻¹K_q, -M_q⁻¹D_q]] vs the task-space ones: max relative "
+                                "difference {err:.2e}; the other {k} vs those of the self-motion "
+                                "(ZᵀM_qZ, ZᵀK_nZ, ZᵀD_nZ): {err_n:.2e} (≤ {tol:g})",
+                                values={"err": _eig_diff_value(err), "k": int(rest.size),
+                                        "err_n": _eig_diff_value(err_n), "tol": TASK_EIG_RTOL}))
     return claims
 
 
@@ -190,12 +218,13 @@ def _verify_nullspace(ns, J: np.ndarray, M_q: np.ndarray):
     Z = null_space(J)
     r = Z.shape[1]
     if r == 0:
-        return nsm, [Claim("null-space terms", False, f"J ({J.shape[0]}×{n_q}) has no null space")], np.zeros(0)
+        return nsm, [Claim("null-space terms", False, "J ({rows}×{cols}) has no null space",
+                           values={"rows": int(J.shape[0]), "cols": int(n_q)})], np.zeros(0)
     N = Z @ np.linalg.solve(Z.T @ M_q @ Z, Z.T @ M_q)
     err = max(rel_diff(nsm["K_N"], N.T @ nsm["K_n"] @ N), rel_diff(nsm["C_N"], N.T @ nsm["D_n"] @ N))
     claims = [Claim("null-space terms", err <= REBUILD_RTOL,
-                    f"stored K_N, C_N vs NᵀK_n N, NᵀD_n N with N = Z(ZᵀM_qZ)⁻¹ZᵀM_q ({r} null-space direction(s) "
-                    f"of J): relative difference {err:.2e}")]
+                    "stored K_N, C_N vs NᵀK_n N, NᵀD_n N with N = Z(ZᵀM_qZ)⁻¹ZᵀM_q ({r} null-space direction(s) "
+                    "of J): relative difference {err:.2e}", values={"r": int(r), "err": residual_value(err)})]
     M_s, K_s, D_s = Z.T @ M_q @ Z, Z.T @ nsm["K_n"] @ Z, Z.T @ nsm["D_n"] @ Z
     lam = np.linalg.eigvals(state_matrix(M_s, K_s, D_s))
     modes = ns.get("modes")
@@ -208,14 +237,18 @@ def _verify_nullspace(ns, J: np.ndarray, M_q: np.ndarray):
         modes_err, xi_err = _modes_vs_eigenvalues(lam, zeta, omega, np.nan_to_num(xi, nan=-1.0))
     else:
         modes_err = xi_err = float("inf")
+    # as for the task modes: the stored modes are those of the finite-difference A (FD_ATOL_REL)
     claims.append(Claim("null-space modes", modes_err <= MODES_TOL and float(np.max(lam.real)) < 0,
-                        f"eigenvalues of the self-motion (ZᵀM_qZ, ZᵀK_nZ, ZᵀD_nZ) vs the roots of the stored "
-                        f"nullspace.modes: max error {modes_err:.2e} (≤ {MODES_TOL:g}); largest real part "
-                        f"{float(np.max(lam.real)):.6g} 1/s"))
+                        "eigenvalues of the self-motion (ZᵀM_qZ, ZᵀK_nZ, ZᵀD_nZ) vs the roots of the stored "
+                        "nullspace.modes: max error {err:.2e} (≤ {tol:g}); largest real part {max_re:.6g} 1/s",
+                        values={"err": Value(modes_err, atol=FD_ATOL_REL), "tol": MODES_TOL,
+                                "max_re": root_value(float(np.max(lam.real)))}))
     if xi_raw is not None:
+        # as for the task modes: the stored ω_n are those of the finite-difference A (FD_ATOL_REL)
         claims.append(Claim("null-space damping ratios", xi_err <= ZETA_TOL,
-                            f"ζ of the self-motion's eigenvalues vs the stored nullspace.xi: max |ζ - ξ| = "
-                            f"{xi_err:.2e} (≤ {ZETA_TOL:g})"))
+                            "ζ of the self-motion's eigenvalues vs the stored nullspace.xi: max |ζ - ξ| = "
+                            "{err:.2e} (≤ {tol:g})",
+                            values={"err": Value(xi_err, atol=FD_ATOL_REL), "tol": ZETA_TOL}))
     return nsm, claims, lam
 
 
@@ -224,16 +257,20 @@ def _verify_against_spec(doc: dict, spec: DampingSpec, M: np.ndarray, K: np.ndar
     base = doc.get("spec_dir")
     model = build_system(spec, Path(base) if base else None)
     K_spec = design_of(spec, model).K
-    where = f"{model.robot.name} at q*" if model.robot is not None else "the spec's M"
+    # the robot's name is a label (a value: it may hold digits); a spec without a robot gives its M
+    where, robot = ("{robot} at q*", {"robot": model.robot.name}) if model.robot is not None else ("the spec's M", {})
     what = "M(q*)" if model.space == "joint" else "Λ(q*)"
     claims = [
         Claim(f"M is {what} of the spec", rel_diff(M, model.M) <= REBUILD_RTOL,
-              f"stored M vs {what} rebuilt from {where}: relative difference {rel_diff(M, model.M):.2e}"),
+              f"stored M vs {what} rebuilt from {where}: relative difference {{err:.2e}}",
+              values={**robot, "err": residual_value(rel_diff(M, model.M))}),
         Claim("K is the spec's stiffness", rel_diff(K, K_spec) <= REBUILD_RTOL,
-              f"stored K vs the {model.source} of the spec"
+              "stored K vs the {source} of the spec"
               + (" (the Hessian of V_d at q*)" if model.source == "potential" else "")
-              + f": relative difference {rel_diff(K, K_spec):.2e}"),
-        Claim("ξ is the spec's", rel_diff(xi, model.xi) == 0.0, f"stored ξ {xi.tolist()}, spec {model.xi.tolist()}"),
+              + ": relative difference {err:.2e}",
+              values={"source": str(model.source), "err": residual_value(rel_diff(K, K_spec))}),
+        Claim("ξ is the spec's", rel_diff(xi, model.xi) == 0.0, "stored ξ {xi}, spec {spec}",
+              values={"xi": xi.tolist(), "spec": model.xi.tolist()}),
     ]
     if model.space == "task":
         task = doc.get("task") or {}
@@ -241,7 +278,8 @@ def _verify_against_spec(doc: dict, spec: DampingSpec, M: np.ndarray, K: np.ndar
         M_q = doc_array(task, "M_q", (J.shape[1], J.shape[1]), where="result task")
         err = max(rel_diff(J, model.J), rel_diff(M_q, model.M_q))
         claims.append(Claim("J and M_q of the spec", err <= REBUILD_RTOL,
-                            f"stored J, M_q vs J(q*), M(q*) rebuilt from {where}: relative difference {err:.2e}"))
+                            f"stored J, M_q vs J(q*), M(q*) rebuilt from {where}: relative difference {{err:.2e}}",
+                            values={**robot, "err": residual_value(err)}))
     ns, stored_ns = spec.nullspace, doc.get("nullspace")
     if ns is not None or stored_ns is not None:
         if ns is None or not isinstance(stored_ns, dict):
@@ -260,7 +298,8 @@ def _verify_against_spec(doc: dict, spec: DampingSpec, M: np.ndarray, K: np.ndar
             errs["xi"] = 0.0 if isinstance(stored_xi, list) and np.array_equal(np.asarray(stored_xi, dtype=float), xi_s) \
                 else float("inf")
         claims.append(Claim("null-space terms of the spec", max(errs.values()) <= REBUILD_RTOL,
-                            "stored vs the spec's nullspace: " + ", ".join(f"{k} {e:.2e}" for k, e in errs.items())))
+                            "stored vs the spec's nullspace: " + ", ".join(f"{k} {{{k}:.2e}}" for k in errs),
+                            values={k: residual_value(e) for k, e in errs.items()}))
     return claims
 
 

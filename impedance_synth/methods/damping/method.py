@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from impedance_synth.core.claims import Claim, Report
+from impedance_synth.core.claims import Claim, Report, Value
 from impedance_synth.core.documents import RTOL, Mismatch, compare_documents
 from impedance_synth.core.errors import DimensionError, InputError
 from impedance_synth.design.damping import DampingDesign, design_damping, naive_design
@@ -26,8 +26,11 @@ from impedance_synth.methods.base import check_options
 from impedance_synth.methods.common import (
     PROVENANCE,
     compare_modes,
+    eigenvalue_value,
+    escaped,
     in_document_order,
     matrix_tolerances,
+    root_value,
     verify_document,
 )
 from impedance_synth.methods.damping.checks import SPECLESS_FIELDS, independent_checks
@@ -228,27 +231,38 @@ def solve(spec: DampingSpec | dict, base_dir: Path | None = None, **options) -> 
     nonzero = [m for m in closed.modes if m.kind != "zero"]
     max_re = float(max(np.max(m.eigenvalues.real) for m in nonzero)) if nonzero else -np.inf
     where = "" if model.space == "joint" else " (task modes in the joint-space closed loop)"
+    # ζ and ω_n errors of the linearised loop: at the round-off of the finite-difference A where a
+    # robot is linearised (FD_ATOL_REL), of A formed from the matrices otherwise (ZETA_ATOL)
+    err_atol = FD_ATOL_REL if robot is not None else ZETA_ATOL
+    d_unit = "N·m·s/rad" if model.space == "joint" else "SI"
     claims = [
+        # the relative error of the finite-difference A is held to its round-off, FD_ATOL_REL (scale 1)
         Claim("linearisation", lin_err <= LINEARISATION_RTOL,
-              f"{lin_method}: max |A - A_model| / max |A_model| = {lin_err:.2e} (≤ {LINEARISATION_RTOL:g})"),
+              escaped(lin_method) + ": max |A - A_model| / max |A_model| = {err:.2e} (≤ {tol:g})",
+              values={"err": Value(lin_err, atol=FD_ATOL_REL), "tol": LINEARISATION_RTOL}),
         Claim("damping ratios" if exact else "damping ratios (not claimed: the naive design assumes M = I)",
               zeta_err <= ZETA_TOL,
-              f"closed-loop ζ vs prescribed ξ{where}: max |ζ - ξ| = {zeta_err:.2e} (≤ {ZETA_TOL:g}; modes with "
-              "equal ω_n and ξ compared as a cluster)", required=exact),
+              f"closed-loop ζ vs prescribed ξ{escaped(where)}: max |ζ - ξ| = "
+              "{err:.2e} (≤ {tol:g}; modes with equal ω_n and ξ compared as a cluster)",
+              values={"err": Value(zeta_err, atol=err_atol), "tol": ZETA_TOL}, required=exact),
         Claim("natural frequencies" if exact else "natural frequencies (not claimed: the naive design assumes M = I)",
               omega_err <= ZETA_TOL,
-              f"closed-loop ω_n vs predicted: max relative error {omega_err:.2e} (≤ {ZETA_TOL:g})",
-              required=exact),
+              "closed-loop ω_n vs predicted: max relative error {err:.2e} (≤ {tol:g})",
+              values={"err": Value(omega_err, atol=err_atol), "tol": ZETA_TOL}, required=exact),
+        # D's smallest eigenvalue carries the round-off of D's largest entries (MATRIX_ATOL_REL)
         Claim("D symmetric positive definite", bool(lam_D[0] > 0 and np.allclose(design.D, design.D.T)),
-              f"smallest eigenvalue of D {lam_D[0]:.6g} " + ("N·m·s/rad" if model.space == "joint" else "(SI)")),
+              "smallest eigenvalue of D {lam:.6g} " + ("N·m·s/rad" if model.space == "joint" else "(SI)"),
+              values={"lam": eigenvalue_value(lam_D[0], lam_D, d_unit)}),
         # 4 digits: a critically damped mode is a double root, whose two roots split by √ of A's round-off
-        Claim("stable", max_re < 0.0, f"largest real part of the closed-loop eigenvalues {max_re:.4g} 1/s"
-              + (f" ({closed.n_zero} zero mode(s) of the redundancy left out)" if closed.n_zero else "")),
+        Claim("stable", max_re < 0.0, "largest real part of the closed-loop eigenvalues {max_re:.4g} 1/s"
+              + (" ({n_zero} zero mode(s) of the redundancy left out)" if closed.n_zero else ""),
+              values={"max_re": root_value(max_re), **({"n_zero": int(closed.n_zero)} if closed.n_zero else {})}),
     ]
     ns_modes = None
     if model.space == "task" and ns is None:
         claims.append(Claim("zero modes = redundancy", closed.n_zero == n_q - n,
-                            f"{closed.n_zero} zero mode(s) in the joint-space closed loop; n - m = {n_q} - {n}"))
+                            "{n_zero} zero mode(s) in the joint-space closed loop; n - m = {n_q} - {m}",
+                            values={"n_zero": int(closed.n_zero), "n_q": int(n_q), "m": int(n)}))
     elif ns is not None:
         ns_matched = _match_nullspace(ns, closed, matched)
         ns_modes = []
@@ -262,9 +276,12 @@ def solve(spec: DampingSpec | dict, base_dir: Path | None = None, **options) -> 
                     for i, j in enumerate(ns_matched))
         what = "ξ of nullspace.xi" if ns.xi is not None else "ζ of (ZᵀMZ, ZᵀK_nZ, ZᵀD_nZ)"
         claims.append(Claim("null-space modes", closed.n_zero == 0 and z_err <= ZETA_TOL and w_err <= ZETA_TOL,
-                            f"{closed.n_zero} zero mode(s) in the joint-space closed loop; its {len(ns_matched)} "
-                            f"null-space mode(s) vs the {what}: max |ζ - ζ_pred| = {z_err:.2e}, max relative ω_n "
-                            f"error {w_err:.2e} (≤ {ZETA_TOL:g})"))
+                            "{n_zero} zero mode(s) in the joint-space closed loop; its {k} "
+                            f"null-space mode(s) vs the {escaped(what)}: "
+                            "max |ζ - ζ_pred| = {z_err:.2e}, max relative ω_n error {w_err:.2e} (≤ {tol:g})",
+                            values={"n_zero": int(closed.n_zero), "k": len(ns_matched),
+                                    "z_err": Value(float(z_err), atol=err_atol),
+                                    "w_err": Value(float(w_err), atol=err_atol), "tol": ZETA_TOL}))
     task = None
     if model.space == "task":
         task = {"labels": model.labels, "x_star": model.x_star, "J": model.J, "M_q": M_q, "K_q": K_q, "D_q": D_q,
