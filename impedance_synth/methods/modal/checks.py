@@ -13,16 +13,20 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from impedance_synth.core.claims import Claim, Report
+from impedance_synth.core.claims import Claim, Report, Value
 from impedance_synth.core.clusters import clusters
 from impedance_synth.core.errors import SpecError
-from impedance_synth.methods.common import KIND_TOL, REBUILD_RTOL, doc_array, doc_square, matrix_of, rel_diff, stored_method
+from impedance_synth.core.noise import noise_atol
+from impedance_synth.methods.common import (KIND_TOL, MATRIX_ATOL_REL, REBUILD_RTOL, doc_array, doc_square,
+                                            eigenvalue_value, joined_parts, matrix_of, rel_diff, residual_value,
+                                            root_value, stored_method)
 from impedance_synth.methods.modal.model import build_system
 from impedance_synth.methods.modal.schema import parse_spec
 from impedance_synth.methods.modal.tolerances import EIG_RTOL, MODE_TOL, STUDY_RTOL
 from impedance_synth.opspace.plant import state_matrix
 
-__all__ = ["independent_checks", "eig_tol", "SPECLESS_FIELDS", "SPECLESS_MAPPING", "SPECLESS_STUDY"]
+__all__ = ["independent_checks", "eig_tol", "eig_error_value", "SPECLESS_FIELDS", "SPECLESS_MAPPING",
+           "SPECLESS_STUDY"]
 
 #: The fields a ``method: modal`` document without a spec may hold: each is checked by a claim of
 #: `independent_checks` (``name`` is a label).  J, K_C, C_C, K_G go together (the mapping claim);
@@ -74,7 +78,8 @@ def independent_checks(doc: dict) -> Report:
     claims = []
     lam_M = np.linalg.eigvalsh(0.5 * (M + M.T))
     ok_m = rel_diff(M, M.T) <= 1e-12 and lam_M[0] > 0
-    claims.append(Claim("M symmetric positive definite", bool(ok_m), f"smallest eigenvalue {lam_M[0]:.6g} kg·m²"))
+    claims.append(Claim("M symmetric positive definite", bool(ok_m), "smallest eigenvalue {lam:.6g} kg·m²",
+                        values={"lam": eigenvalue_value(lam_M[0], lam_M, "kg·m²")}))
     if ok_m:
         claims += _verify_modes(M, K_q, C_q, modes)
     mats = {}
@@ -96,10 +101,11 @@ def independent_checks(doc: dict) -> Report:
         plus = ("" if ns is None else " + K_N", "" if ns is None else " + C_N")
         claims.append(Claim("mapping (18)–(19)", err <= REBUILD_RTOL,
                             f"stored K_q, C_q vs JᵀK_C J + K_G + K_B{plus[0]}, JᵀC_C J{plus[1]}: "
-                            f"relative difference {err:.2e}"))
+                            "relative difference {err:.2e}", values={"err": residual_value(err)}))
         if mats["J_dot"] is not None:
             err = rel_diff(mats["K_B"], J.T @ mats["C_C"] @ mats["J_dot"])
-            claims.append(Claim("K_B = JᵀC_C J̇", err <= REBUILD_RTOL, f"relative difference {err:.2e}"))
+            claims.append(Claim("K_B = JᵀC_C J̇", err <= REBUILD_RTOL, "relative difference {err:.2e}",
+                                values={"err": residual_value(err)}))
     if doc.get("nullspace") is not None and not mats:
         raise SpecError("result: nullspace needs J, K_C and C_C to be re-checked")
     if doc.get("nullspace") is not None and ok_m:
@@ -127,10 +133,13 @@ def independent_checks(doc: dict) -> Report:
             pairs += [("nullspace.K_n", nsm["K_n"], matrix_of("nullspace.stiffness", spec.nullspace.stiffness, n)),
                       ("nullspace.D_n", nsm["D_n"], matrix_of("nullspace.damping", spec.nullspace.damping, n))]
         errs = {k: (float("inf") if a is None else rel_diff(a, b)) for k, a, b in pairs}
-        where = f"{spec.robot.name} at q" if spec.robot is not None else "the spec's matrices"
+        # the robot's name is a label (a value: it may hold digits)
+        where, robot = ("{robot} at q", {"robot": spec.robot.name}) if spec.robot is not None \
+            else ("the spec's matrices", {})
         claims.append(Claim("matrices of the spec", max(errs.values()) <= REBUILD_RTOL,
                             f"stored vs rebuilt from {where}: "
-                            + ", ".join(f"{k} {e:.2e}" for k, e in errs.items())))
+                            + ", ".join(f"{k} {{{k.replace('.', '_')}:.2e}}" for k in errs),
+                            values={**robot, **{k.replace(".", "_"): residual_value(e) for k, e in errs.items()}}))
     return Report(claims)
 
 
@@ -145,8 +154,9 @@ def _verify_modes(M: np.ndarray, K_q: np.ndarray, C_q: np.ndarray, modes: list[d
     err = float(np.max(cost[r, c]))
     tol = eig_tol(A, lam, EIG_RTOL)
     claims = [Claim("eigenvalues of A (23)", err <= tol,
-                    f"stored eigenvalues vs numpy's eigenvalues of the full 2n×2n A, one to one: max |Δλ| = "
-                    f"{err:.2e} 1/s (≤ {tol:.2e})")]
+                    "stored eigenvalues vs numpy's eigenvalues of the full 2n×2n A, one to one: max |Δλ| = "
+                    "{err:.2e} 1/s (≤ {tol:.2e})",
+                    values={"err": eig_error_value(err, A, lam), "tol": Value(tol, "1/s")})]
     mine = np.empty(2 * n, dtype=complex)
     mine[r] = lam[c]
     zeta_err = omega_err = 0.0
@@ -160,10 +170,10 @@ def _verify_modes(M: np.ndarray, K_q: np.ndarray, C_q: np.ndarray, modes: list[d
         a, b = mine[2 * i], mine[2 * i + 1]
         if md["kind"] == "zero":
             if max(abs(a), abs(b)) > tol or md["omega_n"] != 0.0 or md["zeta"] is not None:
-                wrong.append(f"mode {i + 1} is not a zero mode")
+                wrong.append(("mode {i} is not a zero mode", {"i": i + 1}))
             continue
         if max(abs(a), abs(b)) <= tol:
-            wrong.append(f"mode {i + 1} is a zero mode")
+            wrong.append(("mode {i} is a zero mode", {"i": i + 1}))
             continue
         if i in in_cluster:
             z = md["zeta"] if md["zeta"] is not None else math.nan   # its kind against its own ζ
@@ -172,17 +182,20 @@ def _verify_modes(M: np.ndarray, K_q: np.ndarray, C_q: np.ndarray, modes: list[d
             omega_err = max(omega_err, abs(md["omega_n"] - w) / w)
             if md["zeta"] is None or not math.isfinite(z):
                 if (md["zeta"] is None) != (not math.isfinite(z)):
-                    wrong.append(f"mode {i + 1}: ζ {md['zeta']} vs {z:.6g}")
+                    wrong.append(("mode {i}: ζ {stored:.6g} vs {z:.6g}",
+                                  {"i": i + 1, "stored": md["zeta"], "z": Value(z, atol=MODE_TOL)}))
                 continue
             zeta_err = max(zeta_err, abs(md["zeta"] - z))
         if math.isfinite(z) and abs(abs(z) - 1.0) > KIND_TOL and \
                 md["kind"] != ("underdamped" if abs(z) < 1.0 else "overdamped"):
-            wrong.append(f"mode {i + 1}: kind {md['kind']} but ζ = {z:.6g}")
+            wrong.append(("mode {i}: kind {kind} but ζ = {z:.6g}", {"i": i + 1, "kind": md["kind"],
+                                                                   "z": Value(z, atol=MODE_TOL)}))
     for g in grouped:
         roots = np.concatenate([mine[2 * i:2 * i + 2] for i in g])
         stored = np.concatenate([modes[i]["eigenvalues"] for i in g])
         if any(modes[i]["zeta"] is None for i in g) or np.any(roots == 0):
-            wrong.append(f"modes {', '.join(str(i + 1) for i in g)}: a cluster with a mode without ζ")
+            which, idx = joined_parts([("{i}", {"i": i + 1}) for i in g], "m")
+            wrong.append((f"modes {which}: a cluster with a mode without ζ", idx))
             continue
         zs = np.array([modes[i]["zeta"] for i in g])
         ws = np.array([modes[i]["omega_n"] for i in g])
@@ -194,13 +207,26 @@ def _verify_modes(M: np.ndarray, K_q: np.ndarray, C_q: np.ndarray, modes: list[d
         for i, z, w in zip(g, zs, ws):
             zi, wi = _pair_values(*modes[i]["eigenvalues"])
             if not (abs(zi - z) <= MODE_TOL and abs(wi - w) <= MODE_TOL * w):
-                wrong.append(f"mode {i + 1}: ζ, ω_n {z:.6g}, {w:.6g} are not those of its eigenvalues")
+                wrong.append(("mode {i}: ζ, ω_n {z:.6g}, {w:.6g} are not those of its eigenvalues",
+                              {"i": i + 1, "z": float(z), "w": Value(float(w), "rad/s")}))
     ok = zeta_err <= MODE_TOL and omega_err <= MODE_TOL and not wrong
+    wrong_text, wrong_values = joined_parts(wrong, "w", "; ")
+    # an eigenvalue's round-off is MATRIX_ATOL_REL of max |λ| (`mode_tolerances`), so ζ and ω_n of the
+    # slowest mode carry it relative to that mode: the spread max |λ| / min |λ| of the live modes
+    live_abs = [abs(x) for i in live for x in mine[2 * i:2 * i + 2] if abs(x) > tol]
+    spread = float(np.max(np.abs(lam))) / min(live_abs) if live_abs else 1.0
+    atol = noise_atol(MATRIX_ATOL_REL, max(1.0, spread))
     claims.append(Claim("ζ, ω_n and kind of each mode", ok,
-                        f"from the sum and product of the recomputed eigenvalues of each mode: max |Δζ| = "
-                        f"{zeta_err:.2e}, max |Δω_n| / ω_n = {omega_err:.2e} (≤ {MODE_TOL:g})"
-                        + ("; " + "; ".join(wrong) if wrong else "")))
+                        "from the sum and product of the recomputed eigenvalues of each mode: max |Δζ| = "
+                        "{zeta_err:.2e}, max |Δω_n| / ω_n = {omega_err:.2e} (≤ {tol:g})"
+                        + ("; " + wrong_text if wrong else ""),
+                        values={"zeta_err": Value(zeta_err, atol=atol), "omega_err": Value(omega_err, atol=atol),
+                                "tol": MODE_TOL, **wrong_values}))
     return claims
+
+
+#: Unit of a study's values, elements of C_C or K_C: the task's mixed SI units (forces and moments).
+_STUDY_UNIT = "SI"
 
 
 def _study_elements(st: dict, m: int) -> list[tuple[int, int]]:
@@ -277,30 +303,40 @@ def _verify_study(st: dict, M: np.ndarray, mats: dict) -> list[Claim]:
         r, c = linear_sum_assignment(cost)
         err = float(np.max(cost[r, c]))
         worst = max(worst, err / tol)
+        at = Value(float(v), _STUDY_UNIT)
         if err > tol:
-            bad_values.append(f"{v:.6g}")
+            bad_values.append(("{v:.6g}", {"v": at}))
         for i in range(n):
             if kinds[i][k] != "zero" and abs(abs(zeta[i, k]) - 1.0) > KIND_TOL and \
                     kinds[i][k] != ("underdamped" if abs(zeta[i, k]) < 1.0 else "overdamped"):
-                bad_values.append(f"{v:.6g} (kind of mode {i + 1})")
+                bad_values.append(("{v:.6g} (kind of mode {i})", {"v": at, "i": i + 1}))
         live = lam[np.abs(lam) > tol]
         max_re = float(np.max(live.real / np.abs(live), initial=-np.inf))
         if abs(max_re) > 1e-9 and flags["stable"][k] != (max_re < 0):
-            stable_wrong.append(f"{v:.6g}")
+            stable_wrong.append(("{v:.6g}", {"v": at}))
         sym = np.linalg.eigvalsh(0.5 * (X + X.T))[0]
         if abs(sym) > 1e-12 * max(1.0, float(np.max(np.abs(X)))) and flags["positive_definite"][k] != (sym > 0):
-            pd_wrong.append(f"{v:.6g}")
+            pd_wrong.append(("{v:.6g}", {"v": at}))
+    bad_text, bad = joined_parts(bad_values[:5], "bad")
+    stable_text, stable = joined_parts(stable_wrong[:5], "stable")
+    pd_text, pd = joined_parts(pd_wrong[:5], "pd")
+    # the worst eigenvalue error in units of its tolerance STUDY_RTOL·max|λ|: the eigenvalues' own
+    # round-off, EIG_RTOL·max|λ| (`eig_error_value`), is EIG_RTOL / STUDY_RTOL of it
     claims = [Claim("study: modes at every value", not bad_values and skipped < nv,
-                    f"roots of the stored (ζ_i, ω_n,i) vs the eigenvalues of A with {matrix} element(s) = v, "
-                    f"{nv - skipped} of {nv} values: worst error {worst:.2e} of its tolerance "
-                    f"({STUDY_RTOL:g} · max |λ|)"
-                    + (f"; wrong at {', '.join(bad_values[:5])}" if bad_values else "")
-                    + (f"; {skipped} value(s) with a saddle mode not checked" if skipped else "")),
+                    "roots of the stored (ζ_i, ω_n,i) vs the eigenvalues of A with {matrix} element(s) = v, "
+                    "{checked} of {nv} values: worst error {worst:.2e} of its tolerance "
+                    "({tol:g} · max |λ|)"
+                    + (f"; wrong at {bad_text}" if bad_values else "")
+                    + ("; {skipped} value(s) with a saddle mode not checked" if skipped else ""),
+                    values={"matrix": matrix, "checked": int(nv - skipped), "nv": int(nv),
+                            "worst": Value(worst, atol=EIG_RTOL / STUDY_RTOL), "tol": STUDY_RTOL, **bad,
+                            **({"skipped": int(skipped)} if skipped else {})}),
               Claim("study: stable and positive definite", not stable_wrong and not pd_wrong,
                     "recomputed per value (largest Re λ of the non-zero eigenvalues; smallest eigenvalue of the "
-                    f"symmetric part of {matrix})"
-                    + (f"; stable wrong at {', '.join(stable_wrong[:5])}" if stable_wrong else "")
-                    + (f"; positive definite wrong at {', '.join(pd_wrong[:5])}" if pd_wrong else ""))]
+                    "symmetric part of {matrix})"
+                    + (f"; stable wrong at {stable_text}" if stable_wrong else "")
+                    + (f"; positive definite wrong at {pd_text}" if pd_wrong else ""),
+                    values={"matrix": matrix, **stable, **pd})]
     return claims
 
 
@@ -323,12 +359,14 @@ def _check_nullspace(M: np.ndarray, J: np.ndarray, nsm: dict) -> Claim:
 
     Z = null_space(J)
     if Z.shape[1] == 0:
-        return Claim("null-space terms", False, f"J ({J.shape[0]}×{J.shape[1]}) has no null space")
+        return Claim("null-space terms", False, "J ({rows}×{cols}) has no null space",
+                     values={"rows": int(J.shape[0]), "cols": int(J.shape[1])})
     N = Z @ np.linalg.solve(Z.T @ M @ Z, Z.T @ M)
     err = max(rel_diff(nsm["K_N"], N.T @ nsm["K_n"] @ N), rel_diff(nsm["C_N"], N.T @ nsm["D_n"] @ N))
     return Claim("null-space terms", err <= REBUILD_RTOL,
-                 f"stored K_N, C_N vs NᵀK_n N, NᵀD_n N with N = Z(ZᵀMZ)⁻¹ZᵀM ({Z.shape[1]} null-space "
-                 f"direction(s) of J): relative difference {err:.2e}")
+                 "stored K_N, C_N vs NᵀK_n N, NᵀD_n N with N = Z(ZᵀMZ)⁻¹ZᵀM ({r} null-space "
+                 "direction(s) of J): relative difference {err:.2e}",
+                 values={"r": int(Z.shape[1]), "err": residual_value(err)})
 
 
 def _no_undamped_mode(M: np.ndarray, K_q: np.ndarray, C_q: np.ndarray) -> Claim:
@@ -338,14 +376,27 @@ def _no_undamped_mode(M: np.ndarray, K_q: np.ndarray, C_q: np.ndarray) -> Claim:
     worst = lam[np.argmax(lam.real)]
     margin = -float(worst.real) / max(1.0, float(np.max(np.abs(lam))))
     return Claim("no undamped mode", margin > EIG_RTOL,
-                 f"with the null-space terms every eigenvalue of A has Re λ < 0 (ζ > 0, ω_n > 0): the largest "
-                 f"Re λ is {worst.real:.6g} 1/s (at |λ| = {abs(worst):.6g} 1/s)")
+                 "with the null-space terms every eigenvalue of A has Re λ < 0 (ζ > 0, ω_n > 0): the largest "
+                 "Re λ is {re:.6g} 1/s (at |λ| = {abs:.6g} 1/s)",
+                 values={"re": root_value(float(worst.real)), "abs": root_value(float(abs(worst)))})
 
 
 def eig_tol(A: np.ndarray, lam: np.ndarray, rtol: float) -> float:
     """Tolerance for eigenvalues of A: rtol · max(1, max |λ|), and a defective zero's √(ε‖A‖)."""
     return max(rtol * max(1.0, float(np.max(np.abs(lam), initial=0.0))),
                10 * math.sqrt(np.finfo(float).eps * np.linalg.norm(A, 2)))
+
+
+def eig_error_value(err: float, A: np.ndarray, lam: np.ndarray) -> Value:
+    """A difference of matched eigenvalues of A (23) as a claim's value, in 1/s.
+
+    It is round-off below the accuracy of the eigenvalue solver (`eig_tol`): `EIG_RTOL` of
+    max(1, max |λ|), or √(ε‖A‖₂) for a defective zero (the ZP mode), whichever is larger; held to
+    the decade of that level absolutely (`impedance_synth.core.noise.noise_atol`).
+    """
+    level = max(EIG_RTOL * max(1.0, float(np.max(np.abs(lam), initial=0.0))),
+                math.sqrt(np.finfo(float).eps * float(np.linalg.norm(A, 2))))
+    return Value(float(err), "1/s", atol=noise_atol(1.0, level))
 
 
 def _stored_mode_list(doc: dict, n: int) -> list[dict]:

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from impedance_synth.core.claims import Claim, Report
+from impedance_synth.core.claims import Claim, Report, Value
 from impedance_synth.core.documents import compare_documents
 from impedance_synth.core.errors import DimensionError, InputError, SpecError
 from impedance_synth.design.mapping import cartesian_to_joint, joint_to_cartesian, nullspace_basis, with_nullspace
@@ -26,6 +26,8 @@ from impedance_synth.methods.common import (
     in_document_order,
     matrix_of,
     matrix_tolerances,
+    residual_value,
+    root_value,
     settle_kind,
     verify_document,
 )
@@ -33,6 +35,7 @@ from impedance_synth.methods.modal.checks import (
     SPECLESS_FIELDS,
     SPECLESS_MAPPING,
     SPECLESS_STUDY,
+    eig_error_value,
     eig_tol,
     independent_checks,
 )
@@ -46,8 +49,12 @@ __all__ = ["solve", "solve_file", "verify", "modal_mismatches"]
 
 
 # --------------------------------------------------------------------------- solve
-def _eig_check(an: ModalAnalysis) -> tuple[bool, float]:
-    """Mode eigenvalues vs numpy's eigenvalues of the full A (23), matched one to one."""
+def _eig_check(an: ModalAnalysis) -> tuple[bool, Value]:
+    """Mode eigenvalues vs numpy's eigenvalues of the full A (23), matched one to one.
+
+    Returns whether they agree within `eig_tol`, and the largest difference as a claim's value
+    (`eig_error_value`).
+    """
     lam_full = np.linalg.eigvals(an.A)
     lam = an.eigenvalues
     cost = np.abs(lam[:, None] - lam_full[None, :])
@@ -55,7 +62,7 @@ def _eig_check(an: ModalAnalysis) -> tuple[bool, float]:
     err = float(np.max(cost[r, c])) if lam.size else 0.0
     # a defective zero eigenvalue (ZP mode) is computed by numpy only to ~√ε·‖A‖
     tol = eig_tol(an.A, lam_full, EIG_RTOL)
-    return err <= tol, err
+    return err <= tol, eig_error_value(err, an.A, lam_full)
 
 
 def solve(spec: ModalSpec | dict, base_dir: Path | None = None, **options) -> ModalResult:
@@ -112,20 +119,24 @@ def solve(spec: ModalSpec | dict, base_dir: Path | None = None, **options) -> Mo
     # independent checks
     ok_eig, eig_err = _eig_check(an)
     claims = [Claim("eigenvalues of A (23)", ok_eig,
-                    f"modes vs numpy's eigenvalues of the full 2n×2n A, matched one to one: max |Δλ| = {eig_err:.2e} 1/s")]
+                    "modes vs numpy's eigenvalues of the full 2n×2n A, matched one to one: max |Δλ| = {err:.2e} 1/s",
+                    values={"err": eig_err})]
     worst = 0.0
     for md in an.modes:
         if md.kind == "underdamped":
             l0 = md.eigenvalues[0]
             worst = max(worst, abs(-l0.real / abs(l0) - md.zeta), abs(abs(l0) - md.omega_n) / abs(l0))
+    # the same eigenvalue two ways: a relative residual at round-off (MATRIX_ATOL_REL)
     claims.append(Claim("ζ and ω_n of each underdamped pair", worst <= 1e-9,
-                        f"ζ = -Re λ/|λ|, ω_n = |λ| recomputed: max difference {worst:.2e}"))
+                        "ζ = -Re λ/|λ|, ω_n = |λ| recomputed: max difference {err:.2e}",
+                        values={"err": residual_value(worst)}))
     rank_J = int(np.linalg.matrix_rank(J))
     exact_zp = not np.any(imp.K_G) and not np.any(imp.K_B)
     if imp.K_N is None:
         claims.append(Claim("ZP modes = redundancy", an.n_zero == n - rank_J,
-                            f"{an.n_zero} zero mode(s); n - rank J = {n} - {rank_J} = {n - rank_J}"
+                            "{n_zero} zero mode(s); n - rank J = {n} - {rank} = {diff}"
                             + ("" if exact_zp else " (K_G or K_B present: ZP modes need not stay at zero)"),
+                            values={"n_zero": int(an.n_zero), "n": int(n), "rank": rank_J, "diff": int(n - rank_J)},
                             required=exact_zp))
     else:
         claims.append(_nullspace_claim(an, M, J, K_n, D_n))
@@ -135,9 +146,10 @@ def solve(spec: ModalSpec | dict, base_dir: Path | None = None, **options) -> Mo
         K_back, C_back = joint_to_cartesian(J, K_task, C_task, K_G=imp.K_G, K_B=imp.K_B)
         rt = max(float(np.max(np.abs(K_back - K_C))) / max(1.0, float(np.max(np.abs(K_C)))),
                  float(np.max(np.abs(C_back - C_C))) / max(1.0, float(np.max(np.abs(C_C)))))
+        # K_C, C_C mapped there and back: a relative residual at round-off (MATRIX_ATOL_REL)
         claims.append(Claim("mapping round trip", rt <= ROUND_TRIP_RTOL,
-                            f"(Jᵀ)*(K_q - K_G - K_B)J* and (Jᵀ)*C_q J* give back K_C, C_C (eqs 20–21): "
-                            f"relative error {rt:.2e}"))
+                            "(Jᵀ)*(K_q - K_G - K_B)J* and (Jᵀ)*C_q J* give back K_C, C_C (eqs 20–21): "
+                            "relative error {err:.2e}", values={"err": residual_value(rt)}))
     t1 = time.perf_counter()
     return ModalResult(
         name=spec.name, M=M, J=J, K_C=K_C, C_C=C_C, impedance=imp, analysis=an, mapping=spec.mapping,
@@ -164,8 +176,10 @@ def _nullspace_claim(an: ModalAnalysis, M, J, K_n, D_n) -> Claim:
     tol = eig_tol(an.A, lam, EIG_RTOL)
     damped = bool(np.all(lam_ns.real < 0))
     return Claim("null-space modes", an.n_zero == 0 and damped and err <= tol,
-                 f"{an.n_zero} zero mode(s); the {r} null-space mode(s) of (ZᵀMZ, ZᵀK_nZ, ZᵀD_nZ) have "
-                 f"max Re λ = {float(np.max(lam_ns.real)):.4g} 1/s and are eigenvalues of A to {err:.2e} 1/s")
+                 "{n_zero} zero mode(s); the {r} null-space mode(s) of (ZᵀMZ, ZᵀK_nZ, ZᵀD_nZ) have "
+                 "max Re λ = {max_re:.4g} 1/s and are eigenvalues of A to {err:.2e} 1/s",
+                 values={"n_zero": int(an.n_zero), "r": int(r), "max_re": root_value(float(np.max(lam_ns.real))),
+                         "err": eig_error_value(err, an.A, lam)})
 
 
 def solve_file(path: str | Path, **options) -> ModalResult:
