@@ -139,8 +139,8 @@ def test_stored_verification_must_agree(docs):
 def test_round_off_in_the_inputs_is_not_a_disagreement(docs, problem):
     """A recomputation from inputs moved by 1e-15 (relative) agrees in every numeric field: the
     double roots of ξ = 1 (C1), the cluster of five equal modes (C8) and the round-off zeros of
-    K_q (circle) have their own tolerances.  Claim details print noise-level errors to three digits
-    and are compared as printed; they are left out here."""
+    K_q (circle) have their own tolerances, and so do the claims' values (noise-level errors
+    included: see test_claim_values_modes.py)."""
     module, _ = CORPUS[problem]
     doc = docs[problem]
     spec = copy.deepcopy(doc["spec"])
@@ -150,7 +150,7 @@ def test_round_off_in_the_inputs_is_not_a_disagreement(docs, problem):
     other = as_json(module.solve(spec, Path(doc["spec_dir"])))
     other["spec"] = doc["spec"]
     mismatches = (damping_mismatches if module is spec_damping else modal_mismatches)(doc, other)
-    assert [str(m) for m in mismatches if not m.path.startswith("verification.claims")] == []
+    assert [str(m) for m in mismatches] == []
 
 
 # --------------------------------------------------------------------------- without a spec
