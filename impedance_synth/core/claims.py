@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Claim", "Report", "Value", "render", "VALUE_RTOL"]
+__all__ = ["Claim", "Report", "Value", "render", "escaped", "renamed_fields", "VALUE_RTOL"]
 
 #: Default relative tolerance of a claim's value against its recomputation (the documents'
 #: ``RTOL``): recomputation repeats the same operations; 1e-6 leaves room for another BLAS.
@@ -90,6 +90,22 @@ def _plain_value(v: Any) -> Any:
         return [_plain_value(x) for x in v]  # arrays, tuples, lists
     except TypeError:
         return str(v)
+
+
+def escaped(text: str) -> str:
+    """Fixed text for a claim's template: braces doubled."""
+    return text.replace("{", "{{").replace("}", "}}")
+
+
+def renamed_fields(template: str, prefix: str) -> str:
+    """``template`` with every field name ``x`` renamed ``prefix + x`` (conversions, format specs
+    and literal braces kept): the parts of a detail made of several items' templates."""
+    out = []
+    for literal, name, spec, conversion in string.Formatter().parse(template):
+        out.append(escaped(literal))
+        if name is not None:
+            out.append("{" + prefix + name + (f"!{conversion}" if conversion else "") + (f":{spec}" if spec else "") + "}")
+    return "".join(out)
 
 
 def _as_value(v: Any) -> Value:

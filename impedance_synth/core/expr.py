@@ -12,9 +12,17 @@ import ast
 import math
 import operator
 from impedance_synth.core.errors import InputError
-from impedance_synth.core.ranges import MAX_NUMBER
 
-__all__ = ["evaluate", "numbers", "ExpressionError"]
+__all__ = ["evaluate", "numbers", "ExpressionError", "MAX_NUMBER"]
+
+#: The largest magnitude of a number read from a file.  No quantity of the package comes near
+#: it (gains, masses and frequencies in SI units; the largest stored number is the condition
+#: number of an exactly singular J_c, about 1e17), and below it a product of three input
+#: numbers is still a finite double, so an overflow cannot start in the first steps of the
+#: numerics (a stored K_G entry of 1e308 made A = −M⁻¹K infinite, and an eigenvalue routine
+#: stopped with a traceback).  A 400-digit integer, ``1.0e+200``, NaN and ±inf are refused
+#: where they are read, naming the line and the field.
+MAX_NUMBER = 1e100
 
 _CONSTANTS = {"pi": math.pi, "tau": math.tau, "e": math.e}
 _FUNCTIONS = {"deg": math.radians, "sqrt": math.sqrt, "sin": math.sin, "cos": math.cos}

@@ -21,20 +21,13 @@ from typing import Annotated, Any
 from pydantic import BeforeValidator, Field, Strict
 
 from impedance_synth.core.errors import InputError
+from impedance_synth.core.expr import MAX_NUMBER, ExpressionError, evaluate  # MAX_NUMBER: defined where every number read is evaluated
 
 __all__ = ["MAX_NUMBER", "MAX_NUMBER_TEXT", "POSE_MAX", "GAMMA_RANGE", "WEIGHT_RANGE", "MASS_RANGE",
            "LINK_MASS_MAX", "LENGTH_RANGE", "INERTIA_RTOL", "NEAR_SINGULAR_CONDITION", "DEFAULT_MAX_CONDITION",
            "MAX_CONDITION_CEILING", "CONTROL_RATE_MAX", "SAMPLES_RANGE", "Number", "bounded", "Count", "number", "range_text",
            "check_range", "check_pose", "check_unique"]
 
-#: The largest magnitude of a number read from a file.  No quantity of the package comes near
-#: it (gains, masses and frequencies in SI units; the largest stored number is the condition
-#: number of an exactly singular J_c, about 1e17), and below it a product of three input
-#: numbers is still a finite double, so an overflow cannot start in the first steps of the
-#: numerics (a stored K_G entry of 1e308 made A = −M⁻¹K infinite, and an eigenvalue routine
-#: stopped with a traceback).  A 400-digit integer, ``1.0e+200``, NaN and ±inf are refused
-#: where they are read, naming the line and the field.
-MAX_NUMBER = 1e100
 #: The most characters of a number as written.  A 64-bit float holds 17 significant digits, and
 #: an expression (`impedance_synth.core.expr`) may take 200 characters; a literal beyond that (a
 #: pose entry of 5000 digits) is not a value anyone meant, and an integer of more than 4300
@@ -101,8 +94,6 @@ def number(value: Any, what: str | None = None) -> float:
     large for a float is refused by name.  ``what`` prefixes the message (None: the bare
     reason, for pydantic validators whose error location names the field).
     """
-    from impedance_synth.core.expr import ExpressionError, evaluate  # expr reads MAX_NUMBER from here
-
     try:
         return evaluate(value)
     except ExpressionError as e:

@@ -21,7 +21,6 @@ import copy
 import json
 import math
 import re
-import string
 from collections import OrderedDict
 from pathlib import Path
 from typing import Any, Callable, Union
@@ -30,7 +29,7 @@ import numpy as np
 from pydantic import field_validator
 from scipy.optimize import linear_sum_assignment
 
-from impedance_synth.core.claims import Claim, Report, Value
+from impedance_synth.core.claims import Claim, Report, Value, escaped, renamed_fields
 from impedance_synth.core.clusters import CLUSTER_GAP_RTOL, Spectrum, check_cluster, clusters, mode_roots
 from impedance_synth.core.documents import RTOL, Mismatch, compare_documents, mismatch_text
 from impedance_synth.core.errors import DimensionError, InputError, SpecError
@@ -234,11 +233,6 @@ def eigenvalue_value(lam: float, eigenvalues, unit: str = "") -> Value:
     return Value(float(lam), unit, atol=noise_atol(MATRIX_ATOL_REL, scale))
 
 
-def escaped(text: str) -> str:
-    """Fixed text for a claim's template: braces doubled."""
-    return text.replace("{", "{{").replace("}", "}}")
-
-
 def joined_parts(parts: list[tuple[str, dict]], prefix: str, sep: str = ", ") -> tuple[str, dict]:
     """Parts of a detail, each a (template, values) pair, joined by ``sep``.
 
@@ -248,12 +242,7 @@ def joined_parts(parts: list[tuple[str, dict]], prefix: str, sep: str = ", ") ->
     out, values = [], {}
     for k, (template, vals) in enumerate(parts, start=1):
         pre = f"{prefix}{k}_"
-        text = ""
-        for literal, name, spec, conversion in string.Formatter().parse(template):
-            text += escaped(literal)
-            if name is not None:
-                text += "{" + pre + name + (f"!{conversion}" if conversion else "") + (f":{spec}" if spec else "") + "}"
-        out.append(text)
+        out.append(renamed_fields(template, pre))
         values.update({pre + key: v for key, v in vals.items()})
     return sep.join(out), values
 

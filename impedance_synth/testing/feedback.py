@@ -12,13 +12,12 @@ every pose that fails, its joint values and the number against its bound.
 from __future__ import annotations
 
 import math
-import string
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from impedance_synth.core.claims import Claim, Report, Value
+from impedance_synth.core.claims import Claim, Report, Value, escaped, renamed_fields
 from impedance_synth.core.errors import DimensionError, InputError
 from impedance_synth.core.noise import noise_atol
 from impedance_synth.testing.specs import Pose
@@ -138,25 +137,11 @@ class FeedbackCheck(Report):
         return max(p.hinf_norm for p in self.poses)
 
 
-def _escaped(text: str) -> str:
-    return text.replace("{", "{{").replace("}", "}}")
-
-
-def renamed_fields(template: str, prefix: str) -> str:
-    """``template`` with every field name ``x`` renamed ``prefix + x``."""
-    out = []
-    for literal, name, spec, conversion in string.Formatter().parse(template):
-        out.append(_escaped(literal))
-        if name is not None:
-            out.append("{" + prefix + name + (f"!{conversion}" if conversion else "") + (f":{spec}" if spec else "") + "}")
-    return "".join(out)
-
-
 def _part(said, prefix: str) -> tuple[str, dict]:
     """One item's text as (template, values), its value names prefixed: ``said`` is fixed text
     or a (template, values) pair."""
     if isinstance(said, str):
-        return _escaped(said), {}
+        return escaped(said), {}
     template, values = said
     return renamed_fields(template, prefix), {prefix + k: v for k, v in values.items()}
 
@@ -174,7 +159,7 @@ def joined(*parts) -> tuple[str, dict]:
     template, values = "", {}
     for p in parts:
         if isinstance(p, str):
-            template += _escaped(p)
+            template += escaped(p)
         else:
             template += p[0]
             values.update(p[1])
