@@ -21,10 +21,11 @@ the complement of N that is M-orthogonal to it, where they decouple from the
 ZP coordinates (Nᵀ M q̈ = 0).  Two real roots of A have no unique pairing in
 general; they are paired by following the roots from the undamped system
 (C scaled by s = 0, where each mode is the pair ±√(-μ) of an eigenvalue μ of
-M⁻¹K) to s = 1, matching eigenvalues step by step with a predictor; a complex
-root always pairs with its conjugate, and roots the path cannot tell apart
-(equal modes) pair nested (`impedance_synth.design.modal.analysis`), so that no
-pairing depends on rounding.
+M⁻¹K) to s = 1, matching eigenvalues step by step with a predictor and steps
+short enough to resolve every encounter of two modes; a complex root always
+pairs with its conjugate, and roots the path cannot tell apart (equal modes)
+pair nested (`impedance_synth.design.modal.analysis`, which also states why no
+pairing depends on rounding).  `follow_modes` follows many systems at once.
 
 A parameter study sets one or more elements of C_C (or K_C) to a sweep of
 values, maps them to joint space (`impedance_synth.design.mapping`) and follows
@@ -38,7 +39,8 @@ Impedance Control Transformations: An Experimental Study", §4, eqs. (22)–(24)
 §5.2 (the modal table), §6 and Fig. 7 (the study of element (3, 5) of C_C).
 """
 
-from impedance_synth.design.modal.analysis import KINDS, ModalAnalysis, Mode, modal_analysis, mode_of_pair
+from impedance_synth.design.modal.analysis import (KINDS, ModalAnalysis, Mode, follow_modes, modal_analysis,
+                                                   mode_of_pair, pairs_from_labels, reduced_system)
 from impedance_synth.design.modal.studies import ModalStudy, cartesian_element_study, study_modes, track_modes
 
 __all__ = [
@@ -48,6 +50,9 @@ __all__ = [
     "ModalStudy",
     "modal_analysis",
     "mode_of_pair",
+    "follow_modes",
+    "pairs_from_labels",
+    "reduced_system",
     "track_modes",
     "study_modes",
     "cartesian_element_study",

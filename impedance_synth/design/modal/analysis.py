@@ -4,7 +4,7 @@ Each mode is a pair of eigenvalues of the state matrix A of eq. (23); zero-poten
 modes are split off exactly and real roots are paired by continuation from the
 undamped system.  Conventions and references: `impedance_synth.design.modal`.
 
-Pairing rules (`_continuation_owners`), chosen so that rounding cannot change them:
+Pairing rules (`follow_modes`, `pairs_from_labels`), chosen so that rounding cannot change them:
 
 * a complex root pairs with its conjugate, always (the factor (λ - a)(λ - ā) is real);
 * real roots keep the partner they had along A(s) = [[0, I], [-M⁻¹K, -s M⁻¹C]] from
@@ -12,12 +12,38 @@ Pairing rules (`_continuation_owners`), chosen so that rounding cannot change th
   s = 0 mean nothing (a repeated eigenvalue of M⁻¹K, as for the inertia-shaped stiffness of
   Coleman et al. §3.1 whose Σ_K repeats, has copies that only the damping tells apart), only
   which roots were conjugates does; a conjugate pair that reaches the real axis gives the
-  two real roots of one mode;
-* roots of different modes that the path cannot tell apart (within `COINCIDENT_RTOL`: equal
-  modes, or equal modes meeting at one exceptional point) are paired nested once real,
-  slowest with fastest (`_nested_labels`), exact for a cluster of equal classically damped
-  modes (λ₊λ₋ = ω_n² for each, Coleman et al. eq. (12)); pairing such copies by the order
-  the solver returns them made e.g. K = 100·M with ξ = 1.5 into modes of ζ = 1.
+  two real roots of one mode, and two real roots of different modes that meet and leave the
+  real axis become one mode (their former partners the other).  Wherever at most two roots
+  are real the split is forced, so the path is followed from the last such s found
+  (`_forced_start`), not from s = 0;
+* whole modes that the path cannot tell apart (within `COINCIDENT_RTOL`: equal modes, or
+  equal modes meeting at one exceptional point) are paired nested once real, slowest with
+  fastest (`_nested_labels`), exact for a cluster of equal classically damped modes
+  (λ₊λ₋ = ω_n² for each, Coleman et al. eq. (12)); pairing such copies by the order the
+  solver returns them made e.g. K = 100·M with ξ = 1.5 into modes of ζ = 1.  A single root of
+  one mode crossing a single root of another (a decoupled system) is carried through by the
+  prediction instead.
+
+Why rounding cannot change the pairing.  The eigenvalues of A(s) are continuous in s (Kato,
+*Perturbation Theory for Linear Operators*, 1995, II §5.1), and the sum and product of a
+mode's two roots are analytic while the mode stays apart from the others (Kato II §1.8), so
+"the roots a mode's pair ±iω_k becomes at s = 1" is well defined wherever modes do not meet
+on the way; `follow_modes` follows them with steps that must resolve every encounter (each
+root within a quarter of its gap to other modes, no distance between modes changing by half
+of itself within a step).  Computed eigenvalues are those of A(s) + E with ‖E‖ ≲ c·n·u·‖A(s)‖
+(the QR algorithm is backward stable, Golub & Van Loan, *Matrix Computations*, 4th ed.,
+§7.5.6), hence within κ(X)‖E‖ of the exact ones (Bauer & Fike, Numer. Math. 2 (1960) 137;
+within ‖E‖^{1/2} near a defective double root, the worst case of Elsner's bound, Stewart &
+Sun, *Matrix Perturbation Theory*, 1990, IV.1.3).  Both acceptance margins are relative to
+distances above `COINCIDENT_RTOL` · max |λ| ≈ √u · max |λ|, which exceed these bounds by
+orders of magnitude, so moving the inputs by rounding cannot change the match of an accepted
+step.  It can move an accept/reject decision that sits at its threshold, which changes the
+steps taken but not the labels, since every sequence of accepted steps resolves the same
+paths (tests/test_certify_pairing.py: steps 64 times shorter give the same pairs).  What
+remains decided by rounding is what the module cannot resolve and says so: modes within
+`COINCIDENT_RTOL` of each other (paired nested, exact for equal modes), a step taken at the
+smallest step without passing its tests (status `UNRESOLVED`) and a path not completed in
+`MAX_STEPS` steps (`NOT_FOLLOWED`: pairing ``"sorted"``).
 """
 
 from __future__ import annotations
@@ -30,7 +56,8 @@ from scipy.optimize import linear_sum_assignment
 from impedance_synth.core.validate import as_matrix, check_spd
 from impedance_synth.opspace.plant import state_matrix
 
-__all__ = ["KINDS", "Mode", "ModalAnalysis", "modal_analysis", "mode_of_pair"]
+__all__ = ["KINDS", "Mode", "ModalAnalysis", "modal_analysis", "mode_of_pair", "follow_modes", "pairs_from_labels",
+           "reduced_system"]
 
 #: The kinds of mode, in the order they are listed in a `ModalAnalysis`.
 KINDS = ("underdamped", "overdamped", "zero")
@@ -56,6 +83,29 @@ MARGINAL_RTOL = 1e-12
 
 #: Relative rank tolerance for the common null space of K and C (ZP modes).
 DEFAULT_RANK_RTOL = 1e-9
+
+#: A continuation step is accepted only if every root lands within this fraction of its gap (the
+#: distance from its prediction to the nearest root of another mode), see `follow_modes`.
+MATCH_FRACTION = 0.25
+
+#: ... and if the distance between any two roots of different modes changes by less than this
+#: fraction of itself within the step (`follow_modes`).
+MOTION_FRACTION = 0.5
+
+#: Most steps tried on one continuation path (`follow_modes`).
+MAX_STEPS = 5000
+
+#: `follow_modes` status: followed, but a step was taken at the smallest step without passing its tests.
+UNRESOLVED = 1
+
+#: `follow_modes` status: not completed in ``max_steps`` steps.
+NOT_FOLLOWED = 2
+
+#: First, largest and smallest step in s of the continuation.
+_H0, _H_MAX, _H_MIN = 1.0 / 64, 1.0 / 16, 1e-10
+
+#: Halvings of [0, 1] in the search for the start of the continuation (`_forced_start`).
+_START_LEVELS = 4
 
 
 @dataclass(frozen=True)
@@ -305,11 +355,22 @@ def _nested_labels(roots: np.ndarray, owner: np.ndarray, members: np.ndarray) ->
 
 
 def _label_groups(roots: np.ndarray, owner: np.ndarray, tiny: float) -> np.ndarray:
-    """Group of each root: labels joined where roots of different labels lie within ``tiny``.
+    """Group of each root: labels joined where whole modes coincide (roots within ``tiny``).
 
-    Returns an array of group numbers (the smallest label of the group), one per root;
-    a label whose roots coincide with no other label's is a group of its own.
+    A label joins a group only when *both* its roots lie within ``tiny`` of roots of other
+    labels: copies of one repeated mode (equal modes, or equal modes meeting at one exceptional
+    point), which only `_split_coincident` can tell apart.  A single root of one mode meeting a
+    single root of another (two real roots crossing, as in a decoupled system) leaves both labels
+    apart: the match by prediction carries them through, and nesting them would pair the crossing
+    roots with each other's partners.
+
+    Returns an array of group numbers (the smallest label of the group), one per root; a label
+    that coincides with no other as a whole is a group of its own.
     """
+    close = (np.abs(roots[:, None] - roots[None, :]) <= tiny) & (owner[:, None] != owner[None, :])
+    covered = {int(l): True for l in owner}
+    for i in range(roots.size):
+        covered[int(owner[i])] &= bool(close[i].any())
     rep = {int(l): int(l) for l in owner}
 
     def find(l):
@@ -318,10 +379,10 @@ def _label_groups(roots: np.ndarray, owner: np.ndarray, tiny: float) -> np.ndarr
             l = rep[l]
         return l
 
-    close = np.abs(roots[:, None] - roots[None, :]) <= tiny
     for i, j in zip(*np.nonzero(np.triu(close, 1))):
-        if owner[i] != owner[j]:
-            a, b = find(int(owner[i])), find(int(owner[j]))
+        a, b = int(owner[i]), int(owner[j])
+        if covered[a] and covered[b]:
+            a, b = find(a), find(b)
             if a != b:
                 rep[max(a, b)] = min(a, b)
     return np.array([find(int(l)) for l in owner])
@@ -341,17 +402,105 @@ def _split_coincident(group: np.ndarray, new: np.ndarray, owner: np.ndarray) -> 
             _nested_labels(new, owner, members)
 
 
-def _continuation_owners(Mr, Kr, Cr, lam_end: np.ndarray, max_steps: int = 5000) -> np.ndarray | None:
-    """Mode label of each eigenvalue at s = 1, following the roots of A(s) from s = 0.
+def _label_pairs(owner: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Indices of the two roots of each label, shape (P, m) each, for labels (P, 2m) used twice each."""
+    order = np.argsort(owner, axis=1, kind="stable")
+    return order[:, 0::2], order[:, 1::2]
 
-    A(s) = [[0, I], [-M⁻¹K, -s M⁻¹C]].  At s = 0 the roots are ±√(-μ_k) for the
-    eigenvalues μ_k of M⁻¹K: a conjugate pair ±iω_k per mode.  Each step predicts the
-    roots linearly from the last two steps, computes the eigenvalues at the new s and
-    matches them to the predictions (Hungarian assignment).  A step is accepted when
-    every root lands within a quarter of the distance from its prediction to the nearest
-    root of another mode, and the predictor's error expected from the last step (it grows
-    like h²) is as small: then the match is unambiguous, also where two real roots of
-    different modes cross.  Otherwise the step is halved.
+
+def _conjugates_paired(roots: np.ndarray, owner: np.ndarray) -> np.ndarray:
+    """Per row: every label holds two real roots or an exact conjugate pair, shape (P,), bool.
+
+    Then `_conjugates_share_labels` changes nothing (for rows without coincident roots, where
+    the conjugate of a root is the only root at its place).
+    """
+    i1, i2 = _label_pairs(owner)
+    a, b = np.take_along_axis(roots, i1, axis=1), np.take_along_axis(roots, i2, axis=1)
+    ra, rb = _is_real(a), _is_real(b)
+    return np.all((ra & rb) | (~ra & ~rb & (b == np.conj(a))), axis=1)
+
+
+def _coincident(roots: np.ndarray, owner: np.ndarray, tiny: np.ndarray) -> np.ndarray:
+    """Per row: two roots of different labels lie within ``tiny`` of each other, shape (P,), bool."""
+    close = np.abs(roots[:, :, None] - roots[:, None, :]) <= tiny[:, None, None]
+    return np.any(close & (owner[:, :, None] != owner[:, None, :]), axis=(1, 2))
+
+
+def _predict(cur: np.ndarray, prev: np.ndarray, owner: np.ndarray, ratio: np.ndarray) -> np.ndarray:
+    """The roots predicted at the next step, mode by mode, shape (P, 2m).
+
+    The sum σ and product π of the two roots of each label are extrapolated linearly (secant
+    through the last two steps, ``ratio`` = h / previous h, shape (P, 1)), and the prediction
+    is the two roots of λ² − σλ + π.  σ and π of a mode are analytic in s as long as its roots
+    stay apart from the other modes' (Kato, *Perturbation Theory for Linear Operators*, II §1.8:
+    the symmetric functions of a separated group of eigenvalues), also where the two roots meet
+    the real axis, at which each root alone has a square-root singularity that a root-by-root
+    extrapolation cannot follow.  Each predicted root goes to the index whose own secant
+    prediction it is nearer to (which of a mode's two roots is which does not matter).
+    """
+    lin = cur + (cur - prev) * ratio
+    i1, i2 = _label_pairs(owner)
+    a, b = np.take_along_axis(cur, i1, 1), np.take_along_axis(cur, i2, 1)
+    pa, pb = np.take_along_axis(prev, i1, 1), np.take_along_axis(prev, i2, 1)
+    sig = (a + b) + ((a + b) - (pa + pb)) * ratio
+    pi = a * b + (a * b - pa * pb) * ratio
+    d = np.sqrt(sig * sig / 4 - pi)
+    d = np.where(sig.real * d.real + sig.imag * d.imag < 0, -d, d)   # z1 the root of larger modulus
+    z1 = sig / 2 + d
+    safe = np.where(z1 != 0, z1, 1.0)
+    z2 = np.where(z1 != 0, pi / safe, sig / 2 - d)                    # the other from the product
+    la, lb = np.take_along_axis(lin, i1, 1), np.take_along_axis(lin, i2, 1)
+    swap = np.abs(z1 - la) + np.abs(z2 - lb) > np.abs(z1 - lb) + np.abs(z2 - la)
+    pred = np.empty_like(cur)
+    np.put_along_axis(pred, i1, np.where(swap, z2, z1), 1)
+    np.put_along_axis(pred, i2, np.where(swap, z1, z2), 1)
+    return pred
+
+
+@dataclass
+class _Paths:
+    """The state of many continuations (rows: paths), advanced together by `follow_modes`."""
+
+    cur: np.ndarray       # (P, 2m) roots at s, in the order of the labels' indices
+    prev: np.ndarray      # (P, 2m) the same roots one accepted step earlier
+    owner: np.ndarray     # (P, 2m) label of each root
+    prev_h: np.ndarray    # (P,) the last accepted step
+    last_err: np.ndarray  # (P, 2m) its prediction errors
+    has_prev: np.ndarray  # (P,) bool
+    s: np.ndarray         # (P,)
+    h: np.ndarray         # (P,) the next step to try
+    tries: np.ndarray     # (P,) steps tried
+    forced: np.ndarray    # (P,) steps taken at _H_MIN without passing the tests
+    at_end: np.ndarray    # (P, 2m) index into lam_end of each root at s = 1
+    done: np.ndarray      # (P,) bool
+    failed: np.ndarray    # (P,) bool
+
+
+def follow_modes(A, lam_end, *, max_steps: int = MAX_STEPS, max_step: float = _H_MAX) -> tuple[np.ndarray, np.ndarray]:
+    """Mode label of each eigenvalue of many state matrices, following the roots of A(s) from s = 0.
+
+    For each A = [[0, I], [-M⁻¹K, -M⁻¹C]] (Saldarriaga et al. eq. (23)) the path is
+    A(s) = [[0, I], [-M⁻¹K, -s M⁻¹C]], s from 0 to 1.  At s = 0 the roots are ±√(-μ_k) for
+    the eigenvalues μ_k of M⁻¹K: a conjugate pair ±iω_k per mode.  Each step predicts the
+    roots mode by mode (`_predict`), computes the eigenvalues at the new s (one batched
+    ``eigvals`` for all paths) and matches them to the predictions (Hungarian assignment).
+    A step is accepted when
+
+    * every root lands within a quarter of the distance from its prediction to the nearest
+      root of another mode (the *gap*), and so would the prediction error expected from the
+      last step (it grows like h²): the match is then unambiguous;
+    * the distance between any two roots of different modes changes in the step by less than
+      `MOTION_FRACTION` (half) of itself: no two modes can have passed through each other
+      within the step, which the end points alone do not show where a step jumps over a
+      narrow avoided crossing (two real roots that approach and part again, exchanging their
+      velocities, look like two roots that cross).
+
+    Otherwise the step is halved; the next step after an accepted one is twice as long, up to
+    ``max_step``.  Roots of different modes closer than `COINCIDENT_RTOL` · max |λ| are not told apart
+    (the limit below which rounding decides, see the module notes) and exempt from both tests;
+    two roots that become a conjugate pair in the step (two real roots of different modes that
+    meet and leave the real axis) are exempt from each other, since they are one mode
+    afterwards whichever way they were matched (`_conjugates_share_labels`).
 
     What a label means is only which two roots share it, and two rules keep that free of
     round-off where the matching alone is not:
@@ -361,83 +510,225 @@ def _continuation_owners(Mr, Kr, Cr, lam_end: np.ndarray, max_steps: int = 5000)
       μ (the inertia-shaped K of Coleman et al. §3.1, whose Σ_K repeats) needs no
       labelling of its copies, and a conjugate pair that meets the real axis gives two
       real roots of one mode;
-    * roots of different modes that coincide (within `COINCIDENT_RTOL` of the largest
-      |λ|, where the matching cannot tell them apart) are relabelled nested once they
-      are real (`_split_coincident`), which is exact for equal modes.
+    * whole modes that coincide (within `COINCIDENT_RTOL` of the largest |λ|, where the
+      matching cannot tell them apart) are relabelled nested once they are real
+      (`_split_coincident`), which is exact for equal modes.
 
-    Returns None if the path could not be followed in ``max_steps`` steps (the caller
-    then falls back to a sorted pairing and says so).
+    Parameters
+    ----------
+    A : array_like, shape (P, 2m, 2m)
+        The state matrices at s = 1 (`impedance_synth.opspace.plant.state_matrix`), 1/s and 1/s².
+    lam_end : array_like, shape (P, 2m), complex
+        Their eigenvalues, 1/s (the last step matches to these, so the labels refer to them).
+    max_steps : int
+        Most steps tried per path.
+    max_step : float
+        Longest step in s (default 1/16).  Shorter steps follow the same paths at more cost
+        (the tests use it to check that the steps resolve them).
+
+    Returns
+    -------
+    labels : ndarray, shape (P, 2m), int
+        The mode (0 … m − 1) of each entry of ``lam_end``: each label is used twice; -1 on a
+        row whose path was not followed.
+    status : ndarray, shape (P,), int
+        0: followed; `UNRESOLVED`: followed, but some step was taken at the smallest step without
+        passing the tests (the match there is the prediction's, not a verified one);
+        `NOT_FOLLOWED`: not completed in ``max_steps`` steps.
     """
-    m = Mr.shape[0]
-    A1 = state_matrix(Mr, Kr, Cr)
-    MiK = -A1[m:, :m]
-    As = A1.copy()
-
-    def eig(s):
-        As[m:, m:] = s * A1[m:, m:]  # A(s): the damping block -M⁻¹C scaled by s
-        return np.linalg.eigvals(As)
-
-    mu = np.linalg.eigvals(MiK)
-    r = np.sqrt(-mu.astype(complex))
-    cur = np.concatenate([r, -r])
-    owner = np.concatenate([np.arange(m), np.arange(m)])
-    _conjugates_share_labels(cur, owner)
-    prev, prev_h, last_err = None, None, None
-    scale = max(1.0, float(np.max(np.abs(lam_end))), float(np.max(np.abs(cur))))
+    A1 = np.asarray(A, dtype=float)
+    lam_end = np.asarray(lam_end, dtype=complex)
+    P, N = lam_end.shape
+    m = N // 2
+    if P == 0:
+        return np.zeros((0, N), dtype=int), np.zeros(0, dtype=int)
+    damping = A1[:, m:, m:].copy()
+    r = np.sqrt(-np.linalg.eigvals(-A1[:, m:, :m]).astype(complex))
+    cur = np.concatenate([r, -r], axis=1)
+    owner = np.tile(np.concatenate([np.arange(m), np.arange(m)]), (P, 1))
+    scale = np.maximum(1.0, np.maximum(np.max(np.abs(lam_end), axis=1), np.max(np.abs(cur), axis=1)))
     tiny = COINCIDENT_RTOL * scale          # roots of different modes closer than this cannot be told apart
-    s, h, h_max, h_min = 0.0, 1.0 / 64, 1.0 / 16, 1e-10
-    at_end = None
-    for _ in range(max_steps):
-        if s >= 1.0:
+    As = A1.copy()
+    s0, at_s0 = _forced_start(As, damping, m)
+    late = s0 > 0
+    cur[late] = at_s0[late]
+    for p in np.flatnonzero(late):
+        owner[p] = _forced_labels(cur[p])
+    for p in np.flatnonzero(~_conjugates_paired(cur, owner)):
+        _conjugates_share_labels(cur[p], owner[p])
+    st = _Paths(cur=cur, prev=cur.copy(), owner=owner, prev_h=np.ones(P), last_err=np.zeros((P, N)),
+                has_prev=np.zeros(P, dtype=bool), s=s0, h=np.full(P, min(_H0, max_step)), tries=np.zeros(P, dtype=int),
+                forced=np.zeros(P, dtype=int), at_end=np.zeros((P, N), dtype=int), done=np.zeros(P, dtype=bool),
+                failed=np.zeros(P, dtype=bool))
+    while True:
+        idx = np.flatnonzero(~st.done & ~st.failed)
+        over = st.tries[idx] >= max_steps
+        st.failed[idx[over]] = True
+        idx = idx[~over]
+        if idx.size == 0:
             break
-        h = min(h, 1.0 - s)
-        last = s + h >= 1.0
-        pred = cur if prev is None else cur + (cur - prev) * (h / prev_h)
-        new = lam_end if last else eig(s + h)
-        cost = np.abs(pred[:, None] - new[None, :])
-        ri, ci = linear_sum_assignment(cost)
-        err = cost[ri, ci]
-        new_owner = np.empty(2 * m, dtype=int)
-        new_owner[ci] = owner[ri]
-        # the distance to the nearest root of another mode, where roots that coincided at the
-        # last step (copies of one repeated mode) count as one mode: their order is settled below
-        group = _label_groups(cur, owner, tiny)
-        new_group = np.empty(2 * m, dtype=int)
-        new_group[ci] = group[ri]
-        other = cost.copy()
-        other[group[:, None] == new_group[None, :]] = np.inf
-        gap = other.min(axis=1)
-        # the predictor's error grows like h²: expect last_err · (h / prev_h)² from the last step
-        expected = np.zeros(2 * m) if last_err is None else last_err * (h / prev_h) ** 2
-        ok = (gap <= tiny) | ((err < 0.25 * gap) & (expected < 0.25 * gap))
-        if np.all(ok) or h <= h_min:
-            step = new[ci]
-            _split_coincident(group, step, owner)
-            _conjugates_share_labels(step, owner)
-            prev, prev_h, last_err = cur, h, err
-            cur = step
-            s = 1.0 if last else s + h
-            h = min(2 * h, h_max)
-            if last:
-                at_end = ci
-        else:
-            h /= 2
-    else:
-        return None
-    out = np.empty(2 * m, dtype=int)
-    out[at_end] = owner
-    return out
+        _advance(st, idx, As, damping, lam_end, tiny, m, max_step)
+    labels = np.full((P, N), -1, dtype=int)
+    for p in np.flatnonzero(~st.failed):
+        labels[p, st.at_end[p]] = st.owner[p]
+    status = np.where(st.failed, NOT_FOLLOWED, np.where(st.forced > 0, UNRESOLVED, 0))
+    return labels, status
 
 
-def _pair_roots(Mr, Kr, Cr, lam: np.ndarray, zero_tol: float) -> tuple[list[tuple[int, int]], str]:
-    """Indices of the eigenvalues ``lam`` of the reduced A, paired into modes.
+def _forced_start(As: np.ndarray, damping: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per path, an s where at most two roots of A(s) are real, found by bisection, and the roots there.
 
-    Complex roots pair with their conjugates; real roots by `_continuation_owners` (which
-    pairs the two roots of a critically damped mode, a double root that rounding splits
-    into two close real ones, with each other, and a cluster of equal modes nested).  The
-    pairing is called ``"conjugate"`` when every real pair is such a double root (within
-    `DOUBLE_ROOT_RTOL`), so that the name does not depend on whether rounding leaves a
-    double root real or makes it a complex pair.
+    Where at most two roots are real, the split of the roots into modes is forced: a complex
+    root pairs with its conjugate, and the two real roots, if any, are the mode left.  The
+    labels there do not depend on the path before, so the continuation starts at the largest
+    such s the bisection finds (`_START_LEVELS` halvings of [0, 1]; s = 0 if none: the
+    undamped roots ±iω_k).  The property need not hold on all of [0, s]: any s where it
+    holds will do.
+
+    Returns
+    -------
+    s0 : ndarray, shape (P,)
+    roots : ndarray, shape (P, 2m), complex
+        The eigenvalues of A(s0) (unused where s0 = 0).
+    """
+    P = As.shape[0]
+    lo, hi = np.zeros(P), np.ones(P)
+    roots = np.zeros((P, 2 * m), dtype=complex)
+    for _ in range(_START_LEVELS):
+        mid = 0.5 * (lo + hi)
+        As[:, m:, m:] = mid[:, None, None] * damping
+        lam = np.linalg.eigvals(As)
+        few = np.count_nonzero(_is_real(lam), axis=1) <= 2
+        roots[few] = lam[few]
+        lo = np.where(few, mid, lo)
+        hi = np.where(few, hi, mid)
+    return lo, roots
+
+
+def _forced_labels(roots: np.ndarray) -> np.ndarray:
+    """Labels of roots with at most two real ones: conjugates share a label, the real ones the last."""
+    labels = np.empty(roots.size, dtype=int)
+    real = np.flatnonzero(_is_real(roots))
+    pairs = _conjugate_pairs([int(i) for i in np.flatnonzero(~_is_real(roots))], roots)
+    if real.size == 2:
+        pairs.append((int(real[0]), int(real[1])))
+    for k, (i, j) in enumerate(pairs):
+        labels[i] = labels[j] = k
+    return labels
+
+
+def _advance(st: _Paths, idx: np.ndarray, As: np.ndarray, damping: np.ndarray, lam_end: np.ndarray,
+             tiny: np.ndarray, m: int, max_step: float) -> None:
+    """Try one step on each path ``idx`` of ``st`` (the rules: `follow_modes`); update ``st`` in place."""
+    N = 2 * m
+    st.tries[idx] += 1
+    h = np.minimum(st.h[idx], 1.0 - st.s[idx])
+    st.h[idx] = h
+    last = st.s[idx] + h >= 1.0
+    new = np.empty((idx.size, N), dtype=complex)
+    mid = idx[~last]
+    if mid.size:
+        As[mid, m:, m:] = (st.s[mid] + st.h[mid])[:, None, None] * damping[mid]  # A(s): the damping block scaled
+        new[~last] = np.linalg.eigvals(As[mid])
+    new[last] = lam_end[idx[last]]
+    ratio = np.where(st.has_prev[idx], h / st.prev_h[idx], 0.0)[:, None]
+    cur, own = st.cur[idx], st.owner[idx]
+    pred = _predict(cur, st.prev[idx], own, ratio)
+    cost = np.abs(pred[:, :, None] - new[:, None, :])
+    ci = np.argmin(cost, axis=2)
+    for k in np.flatnonzero(~np.all(np.sort(ci, axis=1) == np.arange(N), axis=1)):
+        ci[k] = linear_sum_assignment(cost[k])[1]       # nearest roots clash: the optimal assignment
+    err = np.take_along_axis(cost, ci[:, :, None], axis=2)[:, :, 0]
+    t = tiny[idx][:, None]
+    # groups: a label each, except where whole modes coincided at the last step (copies of one
+    # repeated mode count as one mode; their order is settled below)
+    coinc = _coincident(cur, own, tiny[idx])
+    group = own.copy()
+    for k in np.flatnonzero(coinc):
+        group[k] = _label_groups(cur[k], own[k], float(tiny[idx[k]]))
+    new_group = np.empty_like(group)
+    np.put_along_axis(new_group, ci, group, axis=1)
+    # the gap: distance from each prediction to the nearest root of another group, leaving out the
+    # conjugate of the root it matched (the two are one mode after the step, however matched)
+    other = np.where(group[:, :, None] == new_group[:, None, :], np.inf, cost)
+    step = np.take_along_axis(new, ci, axis=1)
+    conj_col = np.argmin(np.abs(new[:, :, None] - np.conj(new)[:, None, :]), axis=2)
+    conj_of_match = np.take_along_axis(conj_col, ci, axis=1)
+    is_conj = (~_is_real(step)) & (np.abs(np.take_along_axis(new, conj_of_match, axis=1) - np.conj(step)) <= t)
+    rows, cols = np.nonzero(is_conj)
+    other[rows, cols, conj_of_match[rows, cols]] = np.inf
+    gap = other.min(axis=2)
+    expected = st.last_err[idx] * ratio ** 2
+    ok = np.all((gap <= t) | ((err < MATCH_FRACTION * gap) & (expected < MATCH_FRACTION * gap)), axis=1)
+    # no two modes pass through each other within the step
+    d0 = cur[:, :, None] - cur[:, None, :]
+    d1 = step[:, :, None] - step[:, None, :]
+    a0, a1 = np.abs(d0), np.abs(d1)
+    conj_pair = (np.abs(step[:, :, None] - np.conj(step)[:, None, :]) <= t[:, :, None]) & ~_is_real(step)[:, :, None]
+    watched = ((group[:, :, None] != group[:, None, :]) & ~conj_pair & ~conj_pair.transpose(0, 2, 1)
+               & (np.minimum(a0, a1) > t[:, :, None]))
+    ok &= ~np.any(watched & (np.abs(d1 - d0) >= MOTION_FRACTION * np.minimum(a0, a1)), axis=(1, 2))
+    small = h <= _H_MIN
+    st.forced[idx[~ok & small]] += 1
+    accept = ok | small
+    st.h[idx[~accept]] /= 2
+    ka = np.flatnonzero(accept)
+    if ka.size == 0:
+        return
+    pa = idx[ka]
+    for k in ka[coinc[ka]]:
+        _split_coincident(group[k], step[k], st.owner[idx[k]])
+    for k in ka[~_conjugates_paired(step[ka], st.owner[pa])]:
+        _conjugates_share_labels(step[k], st.owner[idx[k]])
+    st.prev[pa] = st.cur[pa]
+    st.prev_h[pa] = h[ka]
+    st.last_err[pa] = err[ka]
+    st.has_prev[pa] = True
+    st.cur[pa] = step[ka]
+    fin = last[ka]
+    st.s[pa[~fin]] += h[ka][~fin]
+    st.s[pa[fin]] = 1.0
+    st.done[pa[fin]] = True
+    st.at_end[pa[fin]] = ci[ka][fin]
+    st.h[pa] = np.minimum(2.0 * h[ka], max_step)
+
+
+def _continuation_owners(Mr, Kr, Cr, lam_end: np.ndarray, max_steps: int = MAX_STEPS) -> np.ndarray | None:
+    """Mode label of each eigenvalue ``lam_end`` of the state matrix of (Mr, Kr, Cr) (`follow_modes`).
+
+    Returns None if the path could not be followed in ``max_steps`` steps (the caller then
+    falls back to a sorted pairing and says so).
+    """
+    labels, status = follow_modes(state_matrix(Mr, Kr, Cr)[None], np.asarray(lam_end, dtype=complex)[None],
+                                  max_steps=max_steps)
+    return None if status[0] == NOT_FOLLOWED else labels[0]
+
+
+def pairs_from_labels(lam: np.ndarray, labels: np.ndarray | None,
+                      zero_tol: float = 0.0) -> tuple[list[tuple[int, int]], str]:
+    """Indices of the eigenvalues ``lam`` paired into modes: complex roots with their conjugates,
+    real roots by their ``labels`` (`follow_modes`).
+
+    Parameters
+    ----------
+    lam : ndarray, shape (2m,), complex
+        Eigenvalues of a state matrix, 1/s.
+    labels : ndarray, shape (2m,), int, or None
+        Their mode labels; None (or a real root whose label is not shared with another real
+        root) falls back to pairing the real roots left by sorted order.
+    zero_tol : float
+        Roots within this of 0 count as nearly double with each other (for the name only), 1/s.
+
+    Returns
+    -------
+    pairs : list of (int, int)
+        m pairs of indices into ``lam``.
+    pairing : str
+        ``"conjugate"`` when every real pair is a (nearly) double root (within
+        `DOUBLE_ROOT_RTOL`: a critically damped mode, whichever way rounding leaves it, real or
+        a complex pair), ``"continuation"`` when the labels paired other real roots,
+        ``"sorted"`` or ``"continuation+sorted"`` when all or some real roots were paired by
+        sorted order (see `ModalAnalysis.pairing`).
     """
     is_real = _is_real(lam)
     real = [i for i in range(lam.size) if is_real[i]]
@@ -445,30 +736,75 @@ def _pair_roots(Mr, Kr, Cr, lam: np.ndarray, zero_tol: float) -> tuple[list[tupl
     pairs = _conjugate_pairs(cplx, lam)
     if not real:
         return pairs, "conjugate"
-    owners = _continuation_owners(Mr, Kr, Cr, lam)
     left = list(real)
-    if owners is not None:
-        by_owner: dict[int, list[int]] = {}
+    if labels is not None and len(real) > 2:
+        by_label: dict[int, list[int]] = {}
         for i in real:
-            by_owner.setdefault(int(owners[i]), []).append(i)
+            by_label.setdefault(int(labels[i]), []).append(i)
         left = []
-        for idx in by_owner.values():
-            if len(idx) == 2:
-                pairs.append((idx[0], idx[1]))
+        for ij in by_label.values():
+            if len(ij) == 2:
+                pairs.append((ij[0], ij[1]))
             else:
-                left += idx
+                left += ij
+    elif len(real) == 2:  # two real roots are one mode, whatever their labels
+        pairs.append((real[0], real[1]))
+        left = []
+
     def double(i, j):
         return abs(lam[i] - lam[j]) <= DOUBLE_ROOT_RTOL * max(abs(lam[i]), abs(lam[j]), zero_tol)
 
     method = "conjugate" if all(double(i, j) for i, j in pairs if i in real) else "continuation"
     if left:
-        method = "sorted" if owners is None or len(left) == len(real) else "continuation+sorted"
+        method = "sorted" if labels is None or len(left) == len(real) else "continuation+sorted"
         left.sort(key=lambda i: lam[i].real)
         pairs += [(left[k], left[k + 1]) for k in range(0, len(left) - 1, 2)]
     return pairs, method
 
 
+def _pair_roots(Mr, Kr, Cr, lam: np.ndarray, zero_tol: float) -> tuple[list[tuple[int, int]], str]:
+    """Indices of the eigenvalues ``lam`` of the reduced A, paired into modes (`pairs_from_labels`).
+
+    The continuation (`follow_modes`) is run only where more than two roots are real: two real
+    roots are one mode, and complex roots pair with their conjugates.
+    """
+    labels = _continuation_owners(Mr, Kr, Cr, lam) if np.count_nonzero(_is_real(lam)) > 2 else None
+    return pairs_from_labels(lam, labels, zero_tol)
+
+
 # --------------------------------------------------------------------------- analysis
+def reduced_system(M, K, C, rank_rtol: float = DEFAULT_RANK_RTOL):
+    """The ZP directions of (M, K, C) and the system on the complement that is M-orthogonal to them.
+
+    Parameters
+    ----------
+    M, K, C : ndarray, shape (n, n)
+        Inertia (SPD), stiffness and damping (SI joint units).
+    rank_rtol : float
+        Relative singular-value tolerance for the common null space of [K; C; Kᵀ; Cᵀ].
+
+    Returns
+    -------
+    N : ndarray, shape (n, d)
+        Orthonormal basis of the common null space (the ZP directions; d may be 0).
+    V : ndarray, shape (n, n - d)
+        Basis of its complement with Nᵀ M V = 0 (the identity when d = 0).
+    (Mr, Kr, Cr) : tuple of ndarray, each shape (n - d, n - d)
+        VᵀMV (symmetrised), VᵀKV, VᵀCV: the NZP dynamics, which decouple from the ZP
+        coordinates (Nᵀ M q̈ = 0 along N); their 2(n - d) roots are the nonzero roots of the
+        full state matrix.
+    """
+    n = M.shape[0]
+    N = _null_space(np.vstack([K, C, K.T, C.T]), rank_rtol)
+    if N.shape[1]:
+        # V: basis of the complement of N that is M-orthogonal to it (Nᵀ M V = 0)
+        V = _null_space((M @ N).T, 1e-12) if N.shape[1] < n else np.zeros((n, 0))
+    else:
+        V = np.eye(n)
+    Mr, Kr, Cr = V.T @ M @ V, V.T @ K @ V, V.T @ C @ V
+    return N, V, (0.5 * (Mr + Mr.T), Kr, Cr)
+
+
 def modal_analysis(M, K, C, *, zero_tol: float | None = None, rank_rtol: float = DEFAULT_RANK_RTOL) -> ModalAnalysis:
     """Modes of M q̈ + C q̇ + K q = 0: ζ_i and ω_n,i per mode, ZP modes set apart.
 
@@ -496,20 +832,12 @@ def modal_analysis(M, K, C, *, zero_tol: float | None = None, rank_rtol: float =
     ModalAnalysis
     """
     M, K, C = _check_system(M, K, C)
-    n = M.shape[0]
     A = state_matrix(M, K, C)
-    N = _null_space(np.vstack([K, C, K.T, C.T]), rank_rtol)
-    if N.shape[1]:
-        # V: basis of the complement of N that is M-orthogonal to it (Nᵀ M V = 0)
-        V = _null_space((M @ N).T, 1e-12) if N.shape[1] < n else np.zeros((n, 0))
-    else:
-        V = np.eye(n)
+    N, V, (Mr, Kr, Cr) = reduced_system(M, K, C, rank_rtol)
     modes: list[Mode] = []
     pairing = "conjugate"
     r = V.shape[1]
     if r:
-        Mr, Kr, Cr = V.T @ M @ V, V.T @ K @ V, V.T @ C @ V
-        Mr = 0.5 * (Mr + Mr.T)
         Ar = state_matrix(Mr, Kr, Cr)
         lam, X = np.linalg.eig(Ar)
         tol = zero_tol if zero_tol is not None else 1e-6 * max(1.0, float(np.max(np.abs(lam))))
