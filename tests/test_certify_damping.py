@@ -78,16 +78,16 @@ def _same_roots(a, b, atol):
 def test_modes_of_decoupled_systems_are_closed_form():
     """M q̈ + D q̇ + K q = 0 with diagonal M, K, D: mode i has ω = √(k/m), ζ = d / (2√(k m))."""
     M, K, D = np.diag([1.0, 2.0]), np.diag([1.0, 200.0]), np.diag([3.0, 60.0])  # both ζ = 1.5
-    lam, V = np.linalg.eig(state_matrix(M, K, D))
-    assert np.sum(lam.imag == 0) == 4  # roots −0.38, −2.62 and −3.82, −26.2 interleave
-    got, margin = modes_module.pose_modes(lam, V, M)
-    assert margin == pytest.approx(1.0) and [m["kind"] for m in got] == ["overdamped", "overdamped"]
+    lam = np.linalg.eigvals(state_matrix(M, K, D))
+    assert np.sum(lam.imag == 0) == 4  # roots −0.38, −2.62 and −3.82, −26.2
+    got, pairing = modes_module.pose_modes(lam, M, K, D)
+    assert pairing == "continuation" and [m["kind"] for m in got] == ["overdamped", "overdamped"]
     np.testing.assert_allclose([m["omega_n"] for m in got], [10.0, 1.0], rtol=1e-12)
     np.testing.assert_allclose([m["zeta"] for m in got], [1.5, 1.5], rtol=1e-12)
     # an undamped mode, and a direction with neither stiffness nor damping
     M, K, D = np.eye(3), np.diag([4.0, 1.0, 0.0]), np.diag([0.4, 0.0, 0.0])
-    lam, V = np.linalg.eig(state_matrix(M, K, D))
-    got, _ = modes_module.pose_modes(lam, V, M)
+    lam = np.linalg.eigvals(state_matrix(M, K, D))
+    got, _ = modes_module.pose_modes(lam, M, K, D)
     assert [m["kind"] for m in got] == ["underdamped", "undamped", "zero"]
     np.testing.assert_allclose([got[0]["omega_n"], got[0]["zeta"]], [2.0, 0.4 / 4.0], rtol=1e-12)
     assert got[1]["omega_n"] == pytest.approx(1.0) and abs(got[1]["zeta"]) <= modes_module.UNDAMPED_ZETA

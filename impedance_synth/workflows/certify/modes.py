@@ -24,8 +24,8 @@ controller applies at q:
   spec's wrench (eq. 17) and K_B = J(q)ᵀC_C J̇(q, q̇) of the spec's q̇ for the complete mapping.
 
 A(q) is `impedance_synth.opspace.plant.state_matrix` with M(q) from the robot (Pinocchio's
-CRBA).  The modes are computed here from the eigenvalues and eigenvectors of A(q) (numpy's
-``eig`` on the stack of poses), not by the design's diagonalisation:
+CRBA).  The modes are computed here from the eigenvalues of A(q) (numpy's ``eigvals`` on the
+stack of poses), not by the design's diagonalisation:
 
 * a root with |λ| ≤ `ZERO_RTOL` · max|λ| is a zero root; zero roots pair into **zero
   modes** (no stiffness: the self-motion of a redundant task), ω_n = 0, ζ undefined;
@@ -33,15 +33,32 @@ CRBA).  The modes are computed here from the eigenvalues and eigenvectors of A(q
   is flagged **undamped** (kind ``undamped``), Re λ > 0 **unstable**;
 * two real roots make an overdamped mode, ω_n = √(λ_a λ_b), ζ = −(λ_a + λ_b) / (2 ω_n)
   (≥ 1 for any two negative roots; from the sum and product, which stay accurate where a
-  double root splits); a pair of opposite signs is **unstable** (ζ undefined).  Real roots
-  pair by their mode shapes (the q part of the eigenvectors): most nearly parallel in the
-  metric of M(q) first.  At q* of Coleman's design the two roots of a mode share one shape
-  and shapes of different modes are M-orthogonal, so the pairing is exact there; away from
-  q* the damping is not proportional, and where the shapes of real roots are far from
-  parallel (``pairing_margin`` < `PAIRING_MARGIN`, flagged ``ambiguous_pairing``) the split
-  of the real roots into modes is not fixed by the dynamics: the ζ (> 1) of those
-  overdamped modes is then one reading of several.  Stability, zero and undamped modes, the
-  ζ and ω_n of underdamped modes, and min ζ (whenever it is below 1) do not depend on it.
+  double root splits); a pair of opposite signs is **unstable** (ζ undefined).
+
+**Which real roots make a mode** (`pose_pairings`).  With more than two real roots the split
+is not given by A(q) alone; it is the modal analysis's (`impedance_synth.design.modal`),
+applied pose by pose: the roots are followed along A(s) = [[0, I], [-M⁻¹K_q, -s M⁻¹D_q]]
+from the undamped loop s = 0, where every mode is a conjugate pair ±iω_k, to s = 1, and each
+real root keeps the mode it came from (`impedance_synth.design.modal.follow_modes`; the
+exact zero modes of a redundant task are split off first and the rest followed on the
+reduced system).  At q* of Coleman's design, where the damping is proportional, this is
+the split by mode shapes; elsewhere it is still one split, and one that rounding cannot
+change.  The argument (details in `impedance_synth.design.modal.analysis`): the eigenvalues
+of A(s) are continuous in s (Kato, *Perturbation Theory for Linear Operators*, II §5.1), so
+following them from s = 0 defines the split wherever modes do not meet on the way; a step of
+the continuation is accepted only when each root lands within a quarter of its distance to
+other modes' roots and no distance between two modes changes by half of itself, margins on
+distances above √u · max|λ| (`impedance_synth.design.modal.analysis.COINCIDENT_RTOL`); the
+computed eigenvalues are exact for A(s) + E, ‖E‖ ≲ c·n·u·‖A(s)‖ (backward stability of the
+QR algorithm), and so by Bauer–Fike within κ(X)‖E‖ of the exact ones (√‖E‖ at worst, at a
+defective double root), far inside those margins: inputs moved by rounding (another machine,
+BLAS, the last bit of M(q)) give the same matches, hence the same split and the same ζ to
+rounding (tests/test_certify_pairing.py).  Where the continuation itself cannot decide — a
+path not completed in `impedance_synth.design.modal.analysis.MAX_STEPS` steps (the real roots
+are then paired by sorted order) or a step taken at the smallest step size without passing
+its tests — the pose is flagged ``ambiguous_pairing`` (`UNDECIDED_PAIRINGS`) and its
+overdamped ζ is the fallback's reading.  Stability, zero and undamped modes, the ζ and ω_n of
+underdamped modes, and min ζ (whenever it is below 1) never depend on the split.
 
 Nonzero modes are numbered by decreasing ω_n, the numbering of the design (Coleman et al.
 eq. 10; `impedance_synth.methods.damping`), and mode i is compared with the reference ratio
@@ -57,10 +74,12 @@ is missed by overdamping as well as by underdamping), and, if given, every ζ_i 
 reading.  Coleman's ξ holds exactly only at q*: the report states how far ζ drifts over
 the region (the worst |ζ − ξ| and its pose, the least damped pose, the range of ω_n), and
 the region is certified only if the drift stays within the tolerance everywhere.  The report
-counts the poses whose real roots pair ambiguously.
+counts the poses whose real roots the continuation did not split (``n_ambiguous_pairing``).
 
-**Cost.**  M(q) and the Jacobians pose by pose (Pinocchio), then one batched ``eig`` of the
-stacked A(q) and the pairing: 1000 poses of the 7-DoF Panda in 1–2.5 s on one worker.
+**Cost.**  M(q) and the Jacobians pose by pose (Pinocchio), one batched ``eigvals`` of the
+stacked A(q), then the continuations of all poses of a chunk together, one batched
+``eigvals`` per step (about 40 steps a pose): 1000 poses of the 7-DoF Panda in a few seconds
+on one worker (benchmarks/bench_certify_modes.py).
 """
 
 from __future__ import annotations
@@ -73,14 +92,17 @@ from pathlib import Path
 import numpy as np
 
 from impedance_synth.core.errors import SpecError
+from impedance_synth.design.modal.analysis import (NOT_FOLLOWED, UNRESOLVED, follow_modes, pairs_from_labels,
+                                                   reduced_system)
+from impedance_synth.design.modal.analysis import _is_real
 from impedance_synth.opspace.plant import state_matrix
 from impedance_synth.workflows.certify.region import Region
 from impedance_synth.workflows.certify.report import RecordsMixin, pose_columns
 from impedance_synth.workflows.parallel import stable_key
 from impedance_synth.workflows.sweep.table import write_table
 
-__all__ = ["DEFAULT_XI_TOL", "ZERO_RTOL", "UNDAMPED_ZETA", "ModesDesign", "modes_design", "pose_modes",
-           "modes_chunk", "ModesReport", "write_modes_csv", "modes_severity"]
+__all__ = ["DEFAULT_XI_TOL", "ZERO_RTOL", "UNDAMPED_ZETA", "UNDECIDED_PAIRINGS", "ModesDesign", "modes_design",
+           "pose_pairings", "pose_modes", "modes_chunk", "ModesReport", "write_modes_csv", "modes_severity"]
 
 #: Default tolerance on |ζ − ξ| (dimensionless): a 0.1 drift of a damping ratio is a visible
 #: change of overshoot (about 16 % to 5 % from ζ = 0.5 to 0.7), smaller drifts hardly are.
@@ -96,10 +118,10 @@ UNDAMPED_ZETA = 1e-9
 #: The real part of a root above this times |λ| is instability, below it rounding.
 _MARGINAL_RTOL = 1e-12
 
-#: Real roots paired with a smaller M-metric |cos| of their shapes than this are flagged
-#: (``ambiguous_pairing``): their split into modes, hence the ζ of those overdamped modes, is one
-#: reading of several.
-PAIRING_MARGIN = 0.9
+#: The pairings of a pose that the continuation did not decide (`pose_pairings`), flagged
+#: ``ambiguous_pairing``: ``unresolved`` (a step was taken at the smallest step without passing
+#: its tests) and ``sorted`` (the path was not completed; the real roots paired by sorted order).
+UNDECIDED_PAIRINGS = ("unresolved", "sorted")
 
 
 # ------------------------------------------------------------------------------ the design
@@ -236,8 +258,8 @@ def modes_design(doc: dict, xi: float | None = None) -> tuple[ModesDesign, objec
     if (method == "modal" or ns is not None) and xi is None:
         M = robot.mass_matrix(q_ref)
         K_q, D_q, _ = joint_gains(design, spec, robot, task_map, q_ref)
-        lam, V = np.linalg.eig(state_matrix(M, K_q, D_q))
-        live = [x for x in pose_modes(lam, V, M)[0] if x["kind"] != "zero"]
+        lam = np.linalg.eigvals(state_matrix(M, K_q, D_q))
+        live = [x for x in pose_modes(lam, M, K_q, D_q)[0] if x["kind"] != "zero"]
         design.xi = np.array([x["zeta"] for x in live], dtype=float)
     elif xi is not None and (method == "modal" or ns is not None):
         design.xi = np.full(n - n_zero, float(xi))
@@ -339,60 +361,137 @@ def _mode(la: complex, lb: complex, zero: bool) -> dict:
     return {"kind": kind, "zeta": z, "omega_n": w, "roots": roots}
 
 
-def pose_modes(lam: np.ndarray, V: np.ndarray, M: np.ndarray) -> tuple[list[dict], float | None]:
-    """The modes of one pose from the eigenvalues and eigenvectors of A (rules: the module's notes).
+@dataclass
+class Pairing:
+    """How the roots of A at one pose split into modes (`pose_pairings`).
+
+    Attributes
+    ----------
+    pairs : list of (int, int)
+        Indices into the pose's eigenvalues, one pair per mode that is not a zero mode of the
+        exact null space (a pair may still hold a zero root: damping without stiffness).
+    zeros : list of (int, int)
+        The pairs of zero roots along the common null space of K_q and D_q (zero modes).
+    pairing : {"conjugate", "continuation", "unresolved", "sorted"}
+        ``conjugate``: at most two nonzero roots are real, nothing to decide (complex roots
+        pair with their conjugates, two real roots are one mode); ``continuation``: the real
+        roots were split by following them from C = 0; ``unresolved``: so, but a step was
+        taken at the smallest step without passing its tests; ``sorted``: the path was not
+        completed, the real roots were paired by sorted order.
+    """
+
+    pairs: list
+    zeros: list
+    pairing: str
+
+
+def _nonzero_roots(lam: np.ndarray, M, K, C) -> tuple[np.ndarray, np.ndarray, tuple | None]:
+    """(indices of the roots to pair, indices of the exact zero roots, reduced (Mr, Kr, Cr) or None).
+
+    The common null space N of K, C, Kᵀ and Cᵀ (d directions: the self-motion of a redundant
+    task) gives 2d zero roots that decouple exactly (`impedance_synth.design.modal.reduced_system`);
+    they are set apart when the 2d smallest roots are zero roots (|λ| ≤ `ZERO_RTOL` · max |λ|),
+    and the other roots are followed on the reduced system, whose roots they are.  Otherwise
+    (no such N, or its roots not among the zero roots) every root is followed on the full system.
+    """
+    order = np.argsort(np.abs(lam), kind="stable")
+    scale = float(np.max(np.abs(lam))) if lam.size else 0.0
+    if not lam.size or np.abs(lam[order[0]]) > ZERO_RTOL * scale:  # no zero root: nothing to split off
+        return np.arange(lam.size), np.zeros(0, dtype=int), None
+    N, _, reduced = reduced_system(np.asarray(M, dtype=float), np.asarray(K, dtype=float),
+                                   np.asarray(C, dtype=float))
+    d = N.shape[1]
+    if d and np.all(np.abs(lam[order[:2 * d]]) <= ZERO_RTOL * scale):
+        return np.sort(order[2 * d:]), np.sort(order[:2 * d]), reduced
+    return np.arange(lam.size), np.zeros(0, dtype=int), None
+
+
+def pose_pairings(systems: list[tuple[np.ndarray, np.ndarray, np.ndarray]], lam: np.ndarray,
+                  A: np.ndarray | None = None) -> list[Pairing]:
+    """Split the roots of A(q) into modes at many poses: complex roots with their conjugates, real
+    roots by following them from C = 0 (`impedance_synth.design.modal.follow_modes`).
+
+    The rule is the modal analysis's (`impedance_synth.design.modal.pairs_from_labels`); the
+    continuations of all poses of one size are followed together (one batched ``eigvals`` per
+    step).
+
+    Parameters
+    ----------
+    systems : list of (M, K_q, D_q)
+        Per pose, the inertia (kg·m²), stiffness (N·m/rad) and damping (N·m·s/rad), each (n, n).
+    lam : ndarray, shape (P, 2n), complex
+        The eigenvalues of each pose's A(q), 1/s.
+    A : ndarray, shape (P, 2n, 2n), optional
+        The A(q) themselves, if already formed (`impedance_synth.opspace.plant.state_matrix`).
+
+    Returns
+    -------
+    list of Pairing
+        One per pose.
+    """
+    lam = np.asarray(lam, dtype=complex)
+    out: list[Pairing | None] = [None] * len(systems)
+    todo: dict[int, list] = {}  # size of the followed system → [(pose, roots, zeros, A)]
+    for p, (M, K, C) in enumerate(systems):
+        keep, zero_idx, reduced = _nonzero_roots(lam[p], M, K, C)
+        zeros = [(int(zero_idx[k]), int(zero_idx[k + 1])) for k in range(0, zero_idx.size - 1, 2)]
+        roots = lam[p][keep]
+        if np.count_nonzero(_is_real(roots)) <= 2:
+            pairs, _ = pairs_from_labels(roots, None)
+            out[p] = Pairing([(int(keep[i]), int(keep[j])) for i, j in pairs], zeros, "conjugate")
+            continue
+        if reduced is not None:
+            Ap = state_matrix(*reduced)
+        else:
+            Ap = A[p] if A is not None else state_matrix(M, K, C)
+        todo.setdefault(Ap.shape[0], []).append((p, keep, zeros, Ap))
+    for items in todo.values():
+        labels, status = follow_modes(np.stack([x[3] for x in items]), np.stack([lam[x[0]][x[1]] for x in items]))
+        for (p, keep, zeros, _), lab, stat in zip(items, labels, status):
+            pairs, _ = pairs_from_labels(lam[p][keep], None if stat == NOT_FOLLOWED else lab)
+            name = {NOT_FOLLOWED: "sorted", UNRESOLVED: "unresolved"}.get(int(stat), "continuation")
+            out[p] = Pairing([(int(keep[i]), int(keep[j])) for i, j in pairs], zeros, name)
+    return out
+
+
+def pose_modes(lam: np.ndarray, M: np.ndarray, K: np.ndarray, C: np.ndarray,
+               pairing: Pairing | None = None) -> tuple[list[dict], str]:
+    """The modes of one pose from the eigenvalues of A (rules: the module's notes).
 
     Parameters
     ----------
     lam : ndarray, shape (2n,), complex
         Eigenvalues of A(q), 1/s (numpy's ``eig`` of a real matrix: real roots have a zero
         imaginary part, complex ones come with their exact conjugates).
-    V : ndarray, shape (2n, 2n), complex
-        The right eigenvectors (columns); their first n rows are the mode shapes.
-    M : ndarray, shape (n, n)
-        M(q), the metric in which the shapes of real roots are compared.
+    M, K, C : ndarray, shape (n, n)
+        M(q), K_q(q) and D_q(q) of A(q) (kg·m², N·m/rad, N·m·s/rad): the real roots are split
+        into modes by following A(s) = [[0, I], [-M⁻¹K, -s M⁻¹C]] from s = 0.
+    pairing : Pairing, optional
+        The split, if already computed for a batch of poses (`pose_pairings`).
 
     Returns
     -------
     modes : list of dict
         One per mode: ``kind`` (``underdamped`` | ``undamped`` | ``overdamped`` | ``zero`` |
         ``unstable``), ``zeta`` (NaN for zero modes and saddles), ``omega_n`` (rad/s),
-        ``roots``; nonzero modes by decreasing ω_n, then zero modes.
-    pairing_margin : float or None
-        The smallest |cos| (in the metric of M) between the shapes of two real roots paired
-        into one mode: 1 when each pair shares its shape (proportional damping, as at q* of
-        Coleman's design), small when the split of the real roots into modes is not fixed by
-        the dynamics; None with fewer than four real roots (nothing to choose).
+        ``roots`` (the complex one with Im > 0 first, of real ones the slower first);
+        nonzero modes by decreasing ω_n, then zero modes.
+    pairing : str
+        How the real roots were split (`Pairing.pairing`).
     """
-    n = M.shape[0]
     lam = np.asarray(lam, dtype=complex)
+    if pairing is None:
+        pairing = pose_pairings([(M, K, C)], lam[None])[0]
     scale = float(np.max(np.abs(lam))) if lam.size else 0.0
     zero = np.abs(lam) <= ZERO_RTOL * scale
-    modes = [_mode(lam[i], lam[i].conjugate(), False) for i in range(lam.size) if not zero[i] and lam[i].imag > 0]
-    zeros = [i for i in range(lam.size) if zero[i]]
-    modes += [_mode(lam[zeros[2 * k]], lam[zeros[2 * k + 1]], True) for k in range(len(zeros) // 2)]
-    real = [i for i in range(lam.size) if not zero[i] and lam[i].imag == 0]
-    if len(zeros) % 2:  # damping without stiffness: a zero root and a real one
-        real.append(zeros[-1])
-    margin = None
-    if real:
-        X = V[:n, real]
-        G = X.conj().T @ M @ X
-        d = np.sqrt(np.abs(np.real(np.diag(G))))
-        with np.errstate(invalid="ignore", divide="ignore"):
-            S = np.nan_to_num(np.abs(G) / np.outer(d, d))
-        order = sorted(((S[a, b], a, b) for a in range(len(real)) for b in range(a + 1, len(real))), reverse=True)
-        used: set[int] = set()
-        for sim, a, b in order:  # the most nearly parallel shapes first
-            if a in used or b in used:
-                continue
-            used.update((a, b))
-            if len(real) > 2:  # two real roots are one mode whatever their shapes
-                margin = float(sim) if margin is None else min(margin, float(sim))
-            i, j = real[a], real[b]
-            modes.append(_mode(lam[i], lam[j], bool(zero[i] or zero[j])))
+    modes = [_mode(lam[i], lam[j], True) for i, j in pairing.zeros]
+    for i, j in pairing.pairs:
+        a, b = lam[i], lam[j]
+        if a.imag < 0 or (a.imag == 0 and abs(b) < abs(a)):
+            a, b = b, a
+        modes.append(_mode(a, b, bool(zero[i] or zero[j])))
     live = sorted((x for x in modes if x["kind"] != "zero"), key=lambda x: -x["omega_n"])
-    return live + [x for x in modes if x["kind"] == "zero"], margin
+    return live + [x for x in modes if x["kind"] == "zero"], pairing.pairing
 
 
 def check_modes(modes: list[dict], design: ModesDesign, xi_tol: float,
@@ -456,7 +555,8 @@ def modes_chunk(task: dict) -> list[dict]:
     ``worst_mode`` (its number), ``min_damping_ratio``, ``omega_min``, ``omega_max``,
     ``n_zero_modes``, ``max_real_pole`` (1/s), ``stable``, ``ratio`` (the pose's miss against
     its criteria: |ζ − ξ| / xi_tol, or min_damping_ratio / min ζ if larger; > 1 fails),
-    ``pairing_margin`` and ``ambiguous_pairing`` (see `pose_modes`),
+    ``pairing`` (how the real roots were split into modes, `Pairing.pairing`) and
+    ``ambiguous_pairing`` (the continuation did not decide it: `UNDECIDED_PAIRINGS`),
     ``cond_J`` and ``near_singular`` (task and modal designs); ``target`` and ``ik_error``
     (m) for ee regions.
     """
@@ -477,13 +577,15 @@ def modes_chunk(task: dict) -> list[dict]:
             systems.append((M, K_q, D_q))
             As.append(state_matrix(M, K_q, D_q))
             conds.append(c)
-        lam, V = np.linalg.eig(np.stack(As))
+        As = np.stack(As)
+        lam = np.linalg.eigvals(As)
+        pairings = pose_pairings(systems, lam, As)
         for j, i in enumerate(idx):
             r = recs[i]
-            modes, margin = pose_modes(lam[j], V[j], systems[j][0])
+            modes, pairing = pose_modes(lam[j], *systems[j], pairings[j])
             r.update(check_modes(modes, design, task["xi_tol"], task["min_damping_ratio"]))
-            r["pairing_margin"] = margin
-            r["ambiguous_pairing"] = margin is not None and margin < PAIRING_MARGIN
+            r["pairing"] = pairing
+            r["ambiguous_pairing"] = pairing in UNDECIDED_PAIRINGS
             r["cond_J"] = conds[j]
             r["near_singular"] = bool(conds[j] is not None and not conds[j] <= task["near_singular"])
     return recs
@@ -591,7 +693,7 @@ class ModesReport(RecordsMixin):
 
     @property
     def n_ambiguous(self) -> int:
-        """Poses whose real roots pair into modes ambiguously (``ambiguous_pairing``)."""
+        """Poses whose real roots the continuation did not split into modes (``ambiguous_pairing``)."""
         return sum(bool(r.get("ambiguous_pairing")) for r in self.records)
 
     @property
@@ -651,9 +753,9 @@ class ModesReport(RecordsMixin):
                          f"(ξ = {', '.join(f'{x:.4g}' for x in sorted(set(self.xi.tolist())))}), ω_n from "
                          f"{_num(d['omega_min'], 4)} to {_num(d['omega_max'], 4)} rad/s")
         if self.n_ambiguous:
-            lines.append(f"{self.n_ambiguous} pose(s) with real roots whose split into modes is ambiguous (shapes "
-                         f"less parallel than |cos| {PAIRING_MARGIN:g}): their overdamped ζ (> 1) is one reading; "
-                         f"stability and every ζ < 1 are not affected")
+            lines.append(f"{self.n_ambiguous} pose(s) whose real roots the continuation from C = 0 did not split into "
+                         f"modes (a path not completed, or a step not resolved): their overdamped ζ (> 1) is the "
+                         f"fallback's reading; stability and every ζ < 1 are not affected")
         return "\n".join(lines)
 
 
@@ -667,14 +769,15 @@ def write_modes_csv(path: Path, records: list[dict], region: Region, n_modes: in
     Columns: ``index``, ``status``, ``q1 … qn`` (rad), for an ee region ``target_x/y/z`` (m) (and ``target_rx/ry/rz``, rad, ``ik_rotation_error``) and
     ``ik_error`` (m), then ``max_zeta_error``, ``worst_mode``, ``min_damping_ratio``,
     ``omega_min``, ``omega_max`` (rad/s), ``n_zero_modes``, ``max_real_pole`` (1/s),
-    ``stable``, ``cond_J``, ``near_singular``, ``zeta_1 … zeta_m`` and ``omega_n_1 …
-    omega_n_m`` (rad/s, by decreasing ω_n), last ``reason``.  Undefined values are empty cells.
+    ``stable``, ``pairing``, ``ambiguous_pairing``, ``cond_J``, ``near_singular``, ``zeta_1 …
+    zeta_m`` and ``omega_n_1 … omega_n_m`` (rad/s, by decreasing ω_n), last ``reason``.
+    Undefined values are empty cells.
     """
     rows = []
     for r in records:
         row = pose_columns(r, region)
         for f in ("max_zeta_error", "worst_mode", "min_damping_ratio", "omega_min", "omega_max", "n_zero_modes",
-                  "max_real_pole", "stable", "pairing_margin", "ambiguous_pairing", "cond_J", "near_singular"):
+                  "max_real_pole", "stable", "pairing", "ambiguous_pairing", "cond_J", "near_singular"):
             row[f] = r.get(f)
         z, w = r.get("zeta") or [], r.get("omega_n") or []
         for i in range(n_modes):
