@@ -420,12 +420,6 @@ def _conjugates_paired(roots: np.ndarray, owner: np.ndarray) -> np.ndarray:
     return np.all((ra & rb) | (~ra & ~rb & (b == np.conj(a))), axis=1)
 
 
-def _coincident(roots: np.ndarray, owner: np.ndarray, tiny: np.ndarray) -> np.ndarray:
-    """Per row: two roots of different labels lie within ``tiny`` of each other, shape (P,), bool."""
-    close = np.abs(roots[:, :, None] - roots[:, None, :]) <= tiny[:, None, None]
-    return np.any(close & (owner[:, :, None] != owner[:, None, :]), axis=(1, 2))
-
-
 def _predict(cur: np.ndarray, prev: np.ndarray, owner: np.ndarray, ratio: np.ndarray) -> np.ndarray:
     """The roots predicted at the next step, mode by mode, shape (P, 2m).
 
@@ -471,6 +465,7 @@ class _Paths:
     h: np.ndarray         # (P,) the next step to try
     tries: np.ndarray     # (P,) steps tried
     forced: np.ndarray    # (P,) steps taken at _H_MIN without passing the tests
+    halved: np.ndarray    # (P,) bool: the last step tried was rejected
     at_end: np.ndarray    # (P, 2m) index into lam_end of each root at s = 1
     done: np.ndarray      # (P,) bool
     failed: np.ndarray    # (P,) bool
@@ -558,7 +553,8 @@ def follow_modes(A, lam_end, *, max_steps: int = MAX_STEPS, max_step: float = _H
         _conjugates_share_labels(cur[p], owner[p])
     st = _Paths(cur=cur, prev=cur.copy(), owner=owner, prev_h=np.ones(P), last_err=np.zeros((P, N)),
                 has_prev=np.zeros(P, dtype=bool), s=s0, h=np.full(P, min(_H0, max_step)), tries=np.zeros(P, dtype=int),
-                forced=np.zeros(P, dtype=int), at_end=np.zeros((P, N), dtype=int), done=np.zeros(P, dtype=bool),
+                forced=np.zeros(P, dtype=int), halved=np.zeros(P, dtype=bool), at_end=np.zeros((P, N), dtype=int),
+                done=np.zeros(P, dtype=bool),
                 failed=np.zeros(P, dtype=bool))
     while True:
         idx = np.flatnonzero(~st.done & ~st.failed)
@@ -640,38 +636,41 @@ def _advance(st: _Paths, idx: np.ndarray, As: np.ndarray, damping: np.ndarray, l
         ci[k] = linear_sum_assignment(cost[k])[1]       # nearest roots clash: the optimal assignment
     err = np.take_along_axis(cost, ci[:, :, None], axis=2)[:, :, 0]
     t = tiny[idx][:, None]
+    t3 = t[:, :, None]
+    d0 = cur[:, :, None] - cur[:, None, :]
+    a0 = np.abs(d0)
     # groups: a label each, except where whole modes coincided at the last step (copies of one
     # repeated mode count as one mode; their order is settled below)
-    coinc = _coincident(cur, own, tiny[idx])
+    differ = own[:, :, None] != own[:, None, :]
+    coinc = np.any((a0 <= t3) & differ, axis=(1, 2))
     group = own.copy()
     for k in np.flatnonzero(coinc):
         group[k] = _label_groups(cur[k], own[k], float(tiny[idx[k]]))
+        differ[k] = group[k][:, None] != group[k][None, :]
     new_group = np.empty_like(group)
     np.put_along_axis(new_group, ci, group, axis=1)
-    # the gap: distance from each prediction to the nearest root of another group, leaving out the
-    # conjugate of the root it matched (the two are one mode after the step, however matched)
-    other = np.where(group[:, :, None] == new_group[:, None, :], np.inf, cost)
     step = np.take_along_axis(new, ci, axis=1)
-    conj_col = np.argmin(np.abs(new[:, :, None] - np.conj(new)[:, None, :]), axis=2)
-    conj_of_match = np.take_along_axis(conj_col, ci, axis=1)
-    is_conj = (~_is_real(step)) & (np.abs(np.take_along_axis(new, conj_of_match, axis=1) - np.conj(step)) <= t)
-    rows, cols = np.nonzero(is_conj)
-    other[rows, cols, conj_of_match[rows, cols]] = np.inf
+    # conj[k, i, j]: step j is the conjugate of step i (non-real): the two are one mode after the
+    # step however they were matched, so neither counts in the other's gap or motion
+    conj = (np.abs(step[:, :, None] - np.conj(step)[:, None, :]) <= t3) & ~_is_real(step)[:, :, None]
+    # the gap: distance from each prediction to the nearest root of another group
+    other = np.where(group[:, :, None] == new_group[:, None, :], np.inf, cost)
+    kk, ii, jj = np.nonzero(conj)
+    other[kk, ii, ci[kk, jj]] = np.inf
     gap = other.min(axis=2)
     expected = st.last_err[idx] * ratio ** 2
     ok = np.all((gap <= t) | ((err < MATCH_FRACTION * gap) & (expected < MATCH_FRACTION * gap)), axis=1)
     # no two modes pass through each other within the step
-    d0 = cur[:, :, None] - cur[:, None, :]
     d1 = step[:, :, None] - step[:, None, :]
-    a0, a1 = np.abs(d0), np.abs(d1)
-    conj_pair = (np.abs(step[:, :, None] - np.conj(step)[:, None, :]) <= t[:, :, None]) & ~_is_real(step)[:, :, None]
-    watched = ((group[:, :, None] != group[:, None, :]) & ~conj_pair & ~conj_pair.transpose(0, 2, 1)
-               & (np.minimum(a0, a1) > t[:, :, None]))
-    ok &= ~np.any(watched & (np.abs(d1 - d0) >= MOTION_FRACTION * np.minimum(a0, a1)), axis=(1, 2))
+    amin = np.minimum(a0, np.abs(d1))
+    watched = differ & ~conj & ~conj.transpose(0, 2, 1) & (amin > t3)
+    ok &= ~np.any(watched & (np.abs(d1 - d0) >= MOTION_FRACTION * amin), axis=(1, 2))
     small = h <= _H_MIN
     st.forced[idx[~ok & small]] += 1
     accept = ok | small
+    was_halved = st.halved[idx]
     st.h[idx[~accept]] /= 2
+    st.halved[idx] = ~accept
     ka = np.flatnonzero(accept)
     if ka.size == 0:
         return
@@ -690,7 +689,7 @@ def _advance(st: _Paths, idx: np.ndarray, As: np.ndarray, damping: np.ndarray, l
     st.s[pa[fin]] = 1.0
     st.done[pa[fin]] = True
     st.at_end[pa[fin]] = ci[ka][fin]
-    st.h[pa] = np.minimum(2.0 * h[ka], max_step)
+    st.h[pa] = np.minimum(np.where(was_halved[ka], 1.0, 2.0) * h[ka], max_step)  # no growth right after a halving
 
 
 def _continuation_owners(Mr, Kr, Cr, lam_end: np.ndarray, max_steps: int = MAX_STEPS) -> np.ndarray | None:
