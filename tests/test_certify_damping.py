@@ -3,9 +3,9 @@
 References: at q* the design's ξ (Coleman et al. Proposition 1) and its predicted ω_n; away from
 q* the eigenvalues of the nonlinear closed loop linearised by central differences of Pinocchio's
 forward dynamics (`methods.damping.model.linearise_robot`), and the underdamped modes of a second
-algorithm (`design.modal.modal_analysis`; the split of real roots into overdamped modes is a
-convention there as here, so only pairing-free quantities are compared away from q*);
-closed-form modes of decoupled toy systems.
+algorithm (`design.modal.modal_analysis`, whose split of real roots into overdamped modes certify
+shares: tests/test_certify_pairing.py compares those too); closed-form modes of decoupled toy
+systems.
 """
 
 import json
