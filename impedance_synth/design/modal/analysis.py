@@ -34,13 +34,15 @@ of itself within a step).  Computed eigenvalues are those of A(s) + E with ‖E�
 (the QR algorithm is backward stable, Golub & Van Loan, *Matrix Computations*, 4th ed.,
 §7.5.6), hence within κ(X)‖E‖ of the exact ones (Bauer & Fike, Numer. Math. 2 (1960) 137;
 within ‖E‖^{1/2} near a defective double root, the worst case of Elsner's bound, Stewart &
-Sun, *Matrix Perturbation Theory*, 1990, IV.1.3).  Both acceptance margins are relative to
-distances above `COINCIDENT_RTOL` · max |λ| ≈ √u · max |λ|, which exceed these bounds by
-orders of magnitude, so moving the inputs by rounding cannot change the match of an accepted
-step.  It can move an accept/reject decision that sits at its threshold, which changes the
-steps taken but not the labels, since every sequence of accepted steps resolves the same
-paths (tests/test_certify_pairing.py: steps 64 times shorter give the same pairs).  What
-remains decided by rounding is what the module cannot resolve and says so: modes within
+Sun, *Matrix Perturbation Theory*, 1990, IV.1.3).  The step tests compare errors and
+motions with distances between roots of different modes, and only distances above
+`COINCIDENT_RTOL` · max |λ| ≈ √u · max |λ| count: that is the size of the rounding error at a
+defective double root, and a simple root moves by κ(X)‖E‖, orders of magnitude less, so
+moving the inputs by rounding cannot change the match of an accepted step.  It can move an
+accept/reject decision that sits at its threshold, which changes the steps taken but not
+the labels, since every sequence of accepted steps resolves the same paths
+(tests/test_certify_pairing.py: steps 64 times shorter give the same pairs).  What remains
+decided by rounding is what the module cannot resolve, and it says so: modes within
 `COINCIDENT_RTOL` of each other (paired nested, exact for equal modes), a step taken at the
 smallest step without passing its tests (status `UNRESOLVED`) and a path not completed in
 `MAX_STEPS` steps (`NOT_FOLLOWED`: pairing ``"sorted"``).
@@ -471,12 +473,14 @@ class _Paths:
     failed: np.ndarray    # (P,) bool
 
 
-def follow_modes(A, lam_end, *, max_steps: int = MAX_STEPS, max_step: float = _H_MAX) -> tuple[np.ndarray, np.ndarray]:
+def follow_modes(A, lam_end, *, max_steps: int = MAX_STEPS,
+                 max_step: float = _H_MAX) -> tuple[np.ndarray, np.ndarray]:
     """Mode label of each eigenvalue of many state matrices, following the roots of A(s) from s = 0.
 
     For each A = [[0, I], [-M⁻¹K, -M⁻¹C]] (Saldarriaga et al. eq. (23)) the path is
     A(s) = [[0, I], [-M⁻¹K, -s M⁻¹C]], s from 0 to 1.  At s = 0 the roots are ±√(-μ_k) for
-    the eigenvalues μ_k of M⁻¹K: a conjugate pair ±iω_k per mode.  Each step predicts the
+    the eigenvalues μ_k of M⁻¹K: a conjugate pair ±iω_k per mode; the path is taken up where
+    the split is forced (at most two real roots, `_forced_start`).  Each step predicts the
     roots mode by mode (`_predict`), computes the eigenvalues at the new s (one batched
     ``eigvals`` for all paths) and matches them to the predictions (Hungarian assignment).
     A step is accepted when
@@ -490,9 +494,10 @@ def follow_modes(A, lam_end, *, max_steps: int = MAX_STEPS, max_step: float = _H
       narrow avoided crossing (two real roots that approach and part again, exchanging their
       velocities, look like two roots that cross).
 
-    Otherwise the step is halved; the next step after an accepted one is twice as long, up to
-    ``max_step``.  Roots of different modes closer than `COINCIDENT_RTOL` · max |λ| are not told apart
-    (the limit below which rounding decides, see the module notes) and exempt from both tests;
+    Otherwise the step is halved; the step after an accepted one is twice as long (as long, right
+    after a halving), up to ``max_step``.  Roots of different modes closer than
+    `COINCIDENT_RTOL` · max |λ| are not told apart (the limit below which rounding decides, see
+    the module notes) and exempt from both tests;
     two roots that become a conjugate pair in the step (two real roots of different modes that
     meet and leave the real axis) are exempt from each other, since they are one mode
     afterwards whichever way they were matched (`_conjugates_share_labels`).

@@ -47,13 +47,13 @@ change.  The argument (details in `impedance_synth.design.modal.analysis`): the 
 of A(s) are continuous in s (Kato, *Perturbation Theory for Linear Operators*, II §5.1), so
 following them from s = 0 defines the split wherever modes do not meet on the way; a step of
 the continuation is accepted only when each root lands within a quarter of its distance to
-other modes' roots and no distance between two modes changes by half of itself, margins on
-distances above √u · max|λ| (`impedance_synth.design.modal.analysis.COINCIDENT_RTOL`); the
-computed eigenvalues are exact for A(s) + E, ‖E‖ ≲ c·n·u·‖A(s)‖ (backward stability of the
-QR algorithm), and so by Bauer–Fike within κ(X)‖E‖ of the exact ones (√‖E‖ at worst, at a
-defective double root), far inside those margins: inputs moved by rounding (another machine,
-BLAS, the last bit of M(q)) give the same matches, hence the same split and the same ζ to
-rounding (tests/test_certify_pairing.py).  Where the continuation itself cannot decide — a
+other modes' roots and no distance between two modes changes by half of itself, tests on
+distances above √u · max|λ| only (`impedance_synth.design.modal.analysis.COINCIDENT_RTOL`);
+the computed eigenvalues are exact for A(s) + E, ‖E‖ ≲ c·n·u·‖A(s)‖ (backward stability of
+the QR algorithm), so by Bauer–Fike within κ(X)‖E‖ of the exact ones, orders of magnitude
+below that scale (which is the worst case, √‖E‖, at a defective double root): inputs moved by
+rounding (another machine, BLAS, the last bit of M(q)) give the same matches, hence the same
+split and the same ζ to rounding (tests/test_certify_pairing.py).  Where the continuation itself cannot decide — a
 path not completed in `impedance_synth.design.modal.analysis.MAX_STEPS` steps (the real roots
 are then paired by sorted order) or a step taken at the smallest step size without passing
 its tests — the pose is flagged ``ambiguous_pairing`` (`UNDECIDED_PAIRINGS`) and its
@@ -79,7 +79,7 @@ counts the poses whose real roots the continuation did not split (``n_ambiguous_
 **Cost.**  M(q) and the Jacobians pose by pose (Pinocchio), one batched ``eigvals`` of the
 stacked A(q), then the continuations of all poses of a chunk together, one batched
 ``eigvals`` per step (about 40 steps a pose): 1000 poses of the 7-DoF Panda in a few seconds
-on one worker (benchmarks/bench_certify_modes.py).
+on one worker, 10⁴ in about half a minute (benchmarks/bench_certify_modes.py).
 """
 
 from __future__ import annotations
