@@ -150,6 +150,7 @@ def check_lmi_certificate(
     structure: str = "diagonal",
     margin: float = 0.0,
     sample_time: float | None = None,
+    delay: int = 0,
 ) -> LmiCertificateCheck:
     """Re-check an LMI 1 / LMI 2 certificate ``(γ, Q, L)`` with numpy (Larby & Forni §IV).
 
@@ -174,12 +175,21 @@ def check_lmi_certificate(
         Sample time h (s) of a zero-order-hold controller: M̄ is then the sampled-data LMI
         (:func:`impedance_synth.analysis.lmi.lmi_matrix` with a sample time, assembled from
         python-control's discretisation).
+    delay : int
+        Samples of computational delay N (with a sample time): the certificate is that of the
+        loop whose state ``x_a = [x_k; c_{k−N}; …; c_{k−1}]`` holds the pending forces
+        (:func:`impedance_synth.analysis.sampled.sampled_lmi_matrix`): Q of size
+        n_a = 2N_c + N·N_c is the inverse of the storage matrix of ``x_a``, L has shape
+        (N_c, n_a), and ``L Q⁻¹`` must be ``[K, 0]``: the feedback sees x only.
 
     Returns
     -------
     LmiCertificateCheck
         Claims: Q symmetric, Q ≻ 0, M̄(P_i) ≺ 0 at every pose and, for "diagonal", the five
-        blocks diagonal, Q12 ≺ 0, L1, L2 ≻ 0, K = L Q⁻¹ block-diagonal with k, b > 0.
+        blocks diagonal, Q12 ≺ 0, L1, L2 ≻ 0, K = L Q⁻¹ block-diagonal with k, b > 0.  With a
+        delay Q is a full storage matrix of ``x_a``: the claims on its blocks are replaced by
+        ``L Q⁻¹ = [diag(k) diag(b) 0]`` with k, b > 0 (the diagonal spring–damper of Lemma 1,
+        passive by Theorem 1, seeing x only).
     """
     plants = list(plants)
     if not plants:
@@ -190,8 +200,12 @@ def check_lmi_certificate(
     if not (math.isfinite(g) and g > 0.0):
         raise InputError(f"gamma must be a positive finite number, got {gamma!r}")
     n = plants[0].n
-    Q = as_matrix("Q", Q, (2 * n, 2 * n))
-    L = as_matrix("L", L, (n, 2 * n))
+    delay = int(delay)
+    if delay and sample_time is None:
+        raise InputError(f"delay = {delay} samples needs a sample time")
+    na = 2 * n + delay * n
+    Q = as_matrix("Q", Q, (na, na))
+    L = as_matrix("L", L, (n, na))
     claims: list[Claim] = []
 
     asym = float(np.max(np.abs(Q - Q.T)))
@@ -210,8 +224,8 @@ def check_lmi_certificate(
     mscale = 0.0
     for start in range(0, len(plants), LMI_CHUNK):
         chunk = plants[start:start + LMI_CHUNK]
-        M = lmi_matrices(chunk, g, Qs, L, sample_time=sample_time)
-        gammas[start:start + len(chunk)] = gammas_of(M, chunk, Qs, L, sample_time=sample_time)
+        M = lmi_matrices(chunk, g, Qs, L, sample_time=sample_time, delay=delay)
+        gammas[start:start + len(chunk)] = gammas_of(M, chunk, Qs, L, sample_time=sample_time, delay=delay)
         M = 0.5 * (M + np.swapaxes(M, 1, 2))
         mscale = max(mscale, float(np.max(np.abs(M))))
         lam = np.linalg.eigvalsh(M)[:, -1]
@@ -228,7 +242,8 @@ def check_lmi_certificate(
     gamma_lmi = float(np.max(gammas))
     lab = plants[worst].label or f"pose {worst + 1}"
     name = "M̄(P_i, γ, Q, L) ≺ 0 at every pose" if sample_time is None else (
-        "sampled-data M̄_d(P_i, γ, Q, L) ≺ 0 at every pose")
+        "sampled-data M̄_d(P_i, γ, Q, L) ≺ 0 at every pose" if not delay else
+        f"sampled-data M̄_d(P_i, γ, Q, L) ≺ 0 at every pose with {delay} sample(s) of delay")
     claims.append(Claim(name, ok, "max λ_max(M̄) = {lam:.6g} at {pose} (must be < {bound:g}; γ = {gamma:.6g})",
                         values={"lam": Value(float(max_eig[worst]), atol=eig_atol), "pose": lab,
                                 "bound": -float(margin) if margin else 0.0, "gamma": Value(g)},
@@ -236,7 +251,24 @@ def check_lmi_certificate(
     K = gain_matrix(Qs, L)
     k = b = None
     offdiag_rel = None
-    if structure == "diagonal":
+    if delay:
+        # The feedback of the delayed loop sees x only: L Q⁻¹ = [K, 0], K = [diag(k) diag(b)].
+        K, K_pending = K[:, :2 * n], K[:, 2 * n:]
+        K1, K2 = K[:, :n], K[:, n:]
+        k, b = np.diag(K1).copy(), np.diag(K2).copy()
+        dscale = float(max(np.max(np.abs(k)), np.max(np.abs(b)))) if np.all(np.isfinite(K)) else math.nan
+        off = max(_offdiag_max(K1), _offdiag_max(K2), float(np.max(np.abs(K_pending))))
+        offdiag_rel = off / dscale if dscale > 0 else math.inf
+        claims.append(Claim("L Q⁻¹ = [diag(k) diag(b) 0]", bool(offdiag_rel <= GAIN_DIAG_RTOL),
+                            "off-diagonal of K1, K2 and the pending-force block relative to diagonal = {rel:.3g}",
+                            values={"rel": Value(offdiag_rel, atol=GAINS_RTOL)}, id="gain_structure"))
+        pos = bool(np.all(k > 0) and np.all(b > 0))
+        g_atol = GAINS_RTOL * dscale if math.isfinite(dscale) else 0.0
+        claims.append(Claim("k > 0 and b > 0 (Lemma 1)", pos, "min k = {k:.6g}, min b = {b:.6g}",
+                            values={"k": Value(float(np.min(k)), K_UNIT, GAINS_RTOL, g_atol),
+                                    "b": Value(float(np.min(b)), B_UNIT, GAINS_RTOL, g_atol)},
+                            id="gains_positive"))
+    elif structure == "diagonal":
         blocks = {"Q11": Q[:n, :n], "Q12": Q[:n, n:], "Q22": Q[n:, n:], "L1": L[:, :n], "L2": L[:, n:]}
         scale = max(qscale, float(np.max(np.abs(L))) or 1.0)
         off = {name: _offdiag_max(X) for name, X in blocks.items()}
@@ -577,7 +609,7 @@ def _pose_name(labels: list[str], i: int) -> str:
 
 
 def _check_norms(plants, K, gamma, *, passivity: bool, passivity_required: bool, kyp: bool,
-                 sample_time: float | None = None, batched: bool = True) -> GainReport:
+                 sample_time: float | None = None, batched: bool = True, delay: int = 0) -> GainReport:
     claims: list[Claim] = []
     labels = [P.label for P in plants]
     finite = bool(np.all(np.isfinite(K)))
@@ -609,19 +641,21 @@ def _check_norms(plants, K, gamma, *, passivity: bool, passivity_required: bool,
     if sampled:
         rate = 1.0 / sample_time
         if finite:
-            radii = np.array([spectral_radius(P, K, sample_time) for P in plants])
-            dnorms = np.array([discrete_hinf_norm(P, K, sample_time) for P in plants])
+            radii = np.array([spectral_radius(P, K, sample_time, delay) for P in plants])
+            dnorms = np.array([discrete_hinf_norm(P, K, sample_time, delay=delay) for P in plants])
         else:
             radii = dnorms = np.full(len(plants), math.nan)
         ir = first_worst(radii, VALUE_RTOL, 0.0)
-        claims.append(Claim(f"sampled loop stable at {rate:g} Hz at every pose (zero-order hold)",
+        late = f" with {delay} sample(s) of delay" if delay else ""
+        claims.append(Claim(f"sampled loop stable at {rate:g} Hz{late} at every pose (zero-order hold)",
                             finite and bool(np.all(radii < 1.0)),
                             "largest spectral radius {rho:.9g} at {pose} (must be < 1)",
                             values={"rho": float(radii[ir]), "pose": _pose_name(labels, ir)}, id="sampled_stable"))
         if gamma is not None:
             idn = first_worst(dnorms, VALUE_RTOL, 0.0)
             dworst = float(np.max(dnorms)) if finite else math.nan
-            claims.append(Claim(f"sampled ‖F_d → y‖ ≤ γ at {rate:g} Hz at every pose", finite and bool(np.all(dnorms <= gamma)),
+            claims.append(Claim(f"sampled ‖F_d → y‖ ≤ γ at {rate:g} Hz{late} at every pose",
+                                finite and bool(np.all(dnorms <= gamma)),
                                 "worst ℓ2 gain {worst:.6g} at {pose} vs γ = {gamma:.6g} (ratio {ratio:.3g})",
                                 values={"worst": dworst, "pose": _pose_name(labels, idn), "gamma": gamma,
                                         "ratio": dworst / gamma}, id="sampled_data"))
@@ -655,7 +689,7 @@ def _check_norms(plants, K, gamma, *, passivity: bool, passivity_required: bool,
     return GainReport(
         claims=claims, norms=norms, worst_norm=worst, gamma=gamma,
         labels=labels, K=K, passivity=checks, sample_time=sample_time, spectral_radii=radii,
-        discrete_norms=dnorms,
+        discrete_norms=dnorms, delay=int(delay),
     )
 
 
@@ -679,6 +713,7 @@ def verify_gains(
     kyp: bool = True,
     sample_time: float | None = None,
     batched: bool = True,
+    delay: int = 0,
 ) -> GainReport:
     """Check spring–damper gains without an LMI certificate (Larby & Forni eq. (3), Thm 1).
 
@@ -702,6 +737,10 @@ def verify_gains(
     batched : bool
         Run the passivity test of every pose at once (:func:`positive_real_checks`); False:
         pose by pose with :func:`is_positive_real`.  Same claims and verdicts either way.
+    delay : int
+        Samples of computational delay N of the sampled loop (with ``sample_time``): the force
+        applied over period k is computed from the state of period k − N
+        (:func:`impedance_synth.analysis.sampled.delayed_closed_loop`).
 
     Returns
     -------
@@ -724,8 +763,10 @@ def verify_gains(
                             f"{name} = {{{name}:.6g}}", values={name: Value(v.tolist(), unit, GAINS_RTOL)},
                             id=f"{name}_positive"))
     K = np.hstack([np.diag(k), np.diag(b)])
+    if delay and sample_time is None:
+        raise InputError(f"delay = {delay} samples needs a sample time")
     rep = _check_norms(plants, K, gamma, passivity=True, passivity_required=True, kyp=kyp, sample_time=sample_time,
-                       batched=batched)
+                       batched=batched, delay=delay)
     rep.claims = claims + rep.claims
     return rep
 
@@ -747,7 +788,8 @@ def verify_design(
     design : object
         Any object with the attributes of :data:`DESIGN_ATTRIBUTES` (``gamma``; ``Q``, shape
         (2N, 2N); ``L``, shape (N, 2N); ``K``, shape (N, 2N); ``structure``, "diagonal" or
-        "full") and optionally ``sample_time`` (s, None for a continuous-time controller),
+        "full") and optionally ``sample_time`` (s, None for a continuous-time controller) and
+        ``delay`` (samples of computational delay; Q and L are then those of the delayed loop),
         such as a :class:`~impedance_synth.design.hinf.HinfDesign`; read by name, not by type.
     kyp : bool
         Run the KYP LMI at every pose.
@@ -765,8 +807,9 @@ def verify_design(
         raise InputTypeError(f"design must be an H∞ design with attributes {', '.join(DESIGN_ATTRIBUTES)} "
                              f"(a HinfDesign), got {type(design).__name__} without {', '.join(missing)}")
     h = getattr(design, "sample_time", None)
+    delay = int(getattr(design, "delay", 0) or 0)
     cert = check_lmi_certificate(plants, design.gamma, design.Q, design.L, design.structure, margin=0.0,
-                                 sample_time=h)
+                                 sample_time=h, delay=delay)
     K = np.asarray(design.K, dtype=float)
     kscale = float(np.max(np.abs(cert.K))) if np.all(np.isfinite(cert.K)) else math.nan
     dev = float(np.max(np.abs(K - cert.K))) if K.shape == cert.K.shape else math.inf
@@ -780,7 +823,7 @@ def verify_design(
                         id="gain_consistency"))
     diag = design.structure == "diagonal"
     gains = _check_norms(plants, cert.K, design.gamma, passivity=True, passivity_required=diag, kyp=kyp,
-                         sample_time=h, batched=batched)
+                         sample_time=h, batched=batched, delay=delay)
     claims += gains.claims
     worst = gains.worst_norm if h is None else float(np.max(gains.discrete_norms))
     claims.append(Claim("true worst-case norm ≤ smallest certified γ (Q, L)" if h is None else

@@ -32,9 +32,10 @@ from impedance_synth.opspace.plant import LinearPlant
 __all__ = ["lmi_matrix", "lmi_matrices", "lmi_gamma", "lmi_gammas", "gammas_of", "gain_matrix"]
 
 
-def _check(plant: LinearPlant, Q, L) -> tuple[np.ndarray, np.ndarray]:
+def _check(plant: LinearPlant, Q, L, delay: int = 0) -> tuple[np.ndarray, np.ndarray]:
     n = plant.n
-    return as_matrix("Q", Q, (2 * n, 2 * n)), as_matrix("L", L, (n, 2 * n))
+    na = 2 * n + int(delay) * n  # x and, with a delay, the pending forces
+    return as_matrix("Q", Q, (na, na)), as_matrix("L", L, (n, na))
 
 
 def _gamma(gamma) -> float:
@@ -47,7 +48,8 @@ def _gamma(gamma) -> float:
     return g
 
 
-def lmi_matrix(plant: LinearPlant, gamma: float, Q, L, *, sample_time: float | None = None) -> np.ndarray:
+def lmi_matrix(plant: LinearPlant, gamma: float, Q, L, *, sample_time: float | None = None,
+               delay: int = 0) -> np.ndarray:
     """``M̄(P_i, γ, Q, L)`` of Larby & Forni, eq. (8); ``≺ 0`` certifies ``‖F_d → y‖∞ < γ``.
 
     Parameters
@@ -64,10 +66,14 @@ def lmi_matrix(plant: LinearPlant, gamma: float, Q, L, *, sample_time: float | N
         Sample time h (s) of a zero-order-hold controller: the matrix is then ``−M_d`` of
         :func:`impedance_synth.analysis.sampled.sampled_lmi_matrix` (the discrete bounded-real
         inequality, assembled from python-control's discretisation).
+    delay : int
+        Samples of computational delay (with a sample time): the inequality of the loop whose
+        state holds the pending forces, Q of size 2N + delay·N and ``L = [K, 0] Q``
+        (:func:`impedance_synth.analysis.sampled.sampled_lmi_matrix`).
 
     Returns
     -------
-    ndarray, shape (2N + m + p, 2N + m + p), or (4N + m + p, 4N + m + p) with a sample time
+    ndarray, shape (2N + m + p, 2N + m + p), or (2 n_a + m + p, ·) with a sample time (n_a = 2N + delay·N)
         ``[[Q Aᵢᵀ − Lᵀ B1ᵢᵀ + Aᵢ Q − B1ᵢ L, B2ᵢ, Q Cᵢᵀ], [B2ᵢᵀ, −γI, 0], [Cᵢ Q, 0, −γI]]``.
 
     References
@@ -75,9 +81,11 @@ def lmi_matrix(plant: LinearPlant, gamma: float, Q, L, *, sample_time: float | N
     Larby & Forni, eq. (8), LMI 1 and LMI 2.
     """
     g = _gamma(gamma)
-    Q, L = _check(plant, Q, L)
+    if delay and sample_time is None:
+        raise InputError(f"delay = {delay} samples needs a sample time")
+    Q, L = _check(plant, Q, L, delay)
     if sample_time is not None:
-        return sampled_lmi_matrix(plant, g, Q, L, sample_time)
+        return sampled_lmi_matrix(plant, g, Q, L, sample_time, delay)
     m, p = plant.n_inputs, plant.n_outputs
     top_left = Q @ plant.A.T - L.T @ plant.B1.T + plant.A @ Q - plant.B1 @ L
     CQ = plant.C @ Q
@@ -90,7 +98,7 @@ def lmi_matrix(plant: LinearPlant, gamma: float, Q, L, *, sample_time: float | N
     )
 
 
-def lmi_gamma(plant: LinearPlant, Q, L, *, sample_time: float | None = None) -> float:
+def lmi_gamma(plant: LinearPlant, Q, L, *, sample_time: float | None = None, delay: int = 0) -> float:
     """Smallest γ with ``M̄(P_i, γ, Q, L) ≺ 0`` (an infimum, not attained).
 
     ``M̄ = [[X, G], [Gᵀ, −γI]]`` (the two γ blocks together) is negative definite iff ``X ≺ 0``
@@ -107,16 +115,18 @@ def lmi_gamma(plant: LinearPlant, Q, L, *, sample_time: float | None = None) -> 
     L : array_like, shape (N, 2N)
     sample_time : float, optional
         Sample time h (s) of a zero-order-hold controller.
+    delay : int
+        Samples of computational delay (with a sample time), as for :func:`lmi_matrix`.
 
     Returns
     -------
     float
         ``λ_max(Gᵀ (−X)⁻¹ G)``, or ``inf`` when ``X`` is not negative definite.
     """
-    Q, L = _check(plant, Q, L)
+    Q, L = _check(plant, Q, L, delay)
     Qs = 0.5 * (Q + Q.T)
     # The γ-free part: M̄ at γ = 1 plus the identity on the γ blocks.
-    M1 = lmi_matrix(plant, 1.0, Qs, L, sample_time=sample_time)
+    M1 = lmi_matrix(plant, 1.0, Qs, L, sample_time=sample_time, delay=delay)
     k = M1.shape[0] - plant.n_inputs - plant.n_outputs
     negX = -0.5 * (M1[:k, :k] + M1[:k, :k].T)
     G = M1[:k, k:]
@@ -128,7 +138,7 @@ def lmi_gamma(plant: LinearPlant, Q, L, *, sample_time: float | None = None) -> 
     return float(np.linalg.norm(Y, 2) ** 2)
 
 
-def lmi_matrices(plants, gamma: float, Q, L, *, sample_time: float | None = None) -> np.ndarray:
+def lmi_matrices(plants, gamma: float, Q, L, *, sample_time: float | None = None, delay: int = 0) -> np.ndarray:
     """:func:`lmi_matrix` of every plant, stacked: shape (P, s, s).
 
     Continuous time: the blocks are written into one array from batched products (``A_i Q`` of
@@ -138,7 +148,7 @@ def lmi_matrices(plants, gamma: float, Q, L, *, sample_time: float | None = None
     ----------
     plants : sequence of LinearPlant
         Linearisations of one shape (N, m, p).
-    gamma, Q, L, sample_time
+    gamma, Q, L, sample_time, delay
         As for :func:`lmi_matrix`.
 
     Returns
@@ -147,12 +157,12 @@ def lmi_matrices(plants, gamma: float, Q, L, *, sample_time: float | None = None
     """
     plants = list(plants)
     g = _gamma(gamma)
-    Q, L = _check(plants[0], Q, L)
+    Q, L = _check(plants[0], Q, L, delay)
     shapes = sorted({(P.n, P.n_inputs, P.n_outputs) for P in plants})
     if len(shapes) != 1:
         raise DimensionError(f"plants must share one shape (N, m, p) to be stacked, got {shapes}")
     if sample_time is not None:
-        return np.stack([lmi_matrix(P, g, Q, L, sample_time=sample_time) for P in plants])
+        return np.stack([lmi_matrix(P, g, Q, L, sample_time=sample_time, delay=delay) for P in plants])
     A = np.stack([P.A for P in plants])
     B1 = np.stack([P.B1 for P in plants])
     B2 = np.stack([P.B2 for P in plants])
@@ -170,20 +180,20 @@ def lmi_matrices(plants, gamma: float, Q, L, *, sample_time: float | None = None
     return M
 
 
-def lmi_gammas(plants, Q, L, *, sample_time: float | None = None) -> np.ndarray:
+def lmi_gammas(plants, Q, L, *, sample_time: float | None = None, delay: int = 0) -> np.ndarray:
     """:func:`lmi_gamma` of every plant, shape (P,), from :func:`lmi_matrices` with batched factorisations.
 
     Where some pose's ``−X`` is not positive definite (its γ is ``inf``) every pose is done by
     :func:`lmi_gamma` on its own.
     """
     plants = list(plants)
-    Q, L = _check(plants[0], Q, L)
+    Q, L = _check(plants[0], Q, L, delay)
     Qs = 0.5 * (Q + Q.T)
-    return gammas_of(lmi_matrices(plants, 1.0, Qs, L, sample_time=sample_time), plants, Qs, L,
-                     sample_time=sample_time)
+    return gammas_of(lmi_matrices(plants, 1.0, Qs, L, sample_time=sample_time, delay=delay), plants, Qs, L,
+                     sample_time=sample_time, delay=delay)
 
 
-def gammas_of(M: np.ndarray, plants, Q, L, *, sample_time: float | None = None) -> np.ndarray:
+def gammas_of(M: np.ndarray, plants, Q, L, *, sample_time: float | None = None, delay: int = 0) -> np.ndarray:
     """:func:`lmi_gammas` from the stacked :func:`lmi_matrices` ``M`` of ``plants`` at any γ (Q symmetric).
 
     Only the blocks without γ are read (``X`` and ``G`` of :func:`lmi_gamma`), so a caller that has
@@ -195,7 +205,7 @@ def gammas_of(M: np.ndarray, plants, Q, L, *, sample_time: float | None = None) 
     try:
         U = np.linalg.cholesky(negX)
     except np.linalg.LinAlgError:  # some pose's −X is not positive definite (γ = inf): each on its own
-        return np.array([lmi_gamma(P, Q, L, sample_time=sample_time) for P in plants])
+        return np.array([lmi_gamma(P, Q, L, sample_time=sample_time, delay=delay) for P in plants])
     Y = np.linalg.solve(U, M[:, :k, k:])
     return np.linalg.norm(Y, 2, axis=(1, 2)) ** 2
 
@@ -206,12 +216,13 @@ def gain_matrix(Q, L) -> np.ndarray:
     Parameters
     ----------
     Q : array_like, shape (2N, 2N)
-        Symmetric; ``P = Q⁻¹`` is eq. (9).
-    L : array_like, shape (N, 2N)
+        Symmetric; ``P = Q⁻¹`` is eq. (9).  With a delay: shape (n_a, n_a), the state of the
+        loop with its pending forces.
+    L : array_like, shape (N, 2N), or (N, n_a) with a delay
 
     Returns
     -------
-    ndarray, shape (N, 2N)
+    ndarray, shape (N, 2N), or (N, n_a) with a delay (``[K, 0]`` for a delayed certificate)
         ``[K1 K2] = [L1 P11 + L2 P12ᵀ, L1 P12 + L2 P22]`` (eq. (10)).
     """
     Q = np.asarray(Q, dtype=float)

@@ -175,6 +175,8 @@ class GainReport(_PerPoseNorms):
         Spectral radius of the sampled closed loop per pose (< 1: stable at that rate).
     discrete_norms : ndarray, shape (n_poses,), or None
         ℓ2 gain of the sampled closed loop per pose (inf if unstable at that rate).
+    delay : int
+        Samples of computational delay of the sampled loop that was checked (0: none).
     """
 
     norms: np.ndarray
@@ -186,6 +188,7 @@ class GainReport(_PerPoseNorms):
     sample_time: float | None = None
     spectral_radii: np.ndarray | None = None
     discrete_norms: np.ndarray | None = None
+    delay: int = 0
 
     def summary(self) -> str:
         g = "—" if self.gamma is None else f"{self.gamma:.6g}"
@@ -203,6 +206,8 @@ class GainReport(_PerPoseNorms):
         if self.sample_time is not None:
             d.update(sample_time=self.sample_time, spectral_radii=self.spectral_radii,
                      discrete_norms=self.discrete_norms)
+            if self.delay:
+                d["delay_samples"] = self.delay
         return self._document(d)
 
 

@@ -10,7 +10,14 @@ Re-derived from the definitions with python-control, never from the design code:
   ``ab13dd`` (python-control), ``inf`` when ρ ≥ 1;
 * :func:`sampled_lmi_matrix` — the discrete bounded-real inequality of a certificate (Q, L, γ),
   assembled from the python-control discretisation.
+
+Each takes ``delay`` = N, samples of computational delay: the force applied over period k is
+``−K x_{k−N}``, computed N periods earlier and held.  The loop's state is then
+``x_a = [x_k; c_{k−N}; …; c_{k−1}]`` with the pending forces ``c_j = −K x_j``
+(:func:`delayed_open_loop`, :func:`delayed_closed_loop`), and the spectral radius, the ℓ2 gain
+and the inequality are those of that loop (N = 0: the loop without delay, the same numbers).
 """
+
 
 from __future__ import annotations
 
@@ -26,7 +33,8 @@ from impedance_synth.core.errors import InputError
 if TYPE_CHECKING:  # annotations only; python-control is imported where it is used
     import control
 
-__all__ = ["discretize", "spectral_radius", "discrete_hinf_norm", "sampled_lmi_matrix", "open_loop_zoh"]
+__all__ = ["delayed_closed_loop", "delayed_open_loop", "discretize", "spectral_radius", "discrete_hinf_norm",
+           "sampled_lmi_matrix", "open_loop_zoh"]
 
 
 def _check_h(h: float) -> float:
@@ -48,7 +56,76 @@ def open_loop_zoh(plant: LinearPlant, h: float) -> tuple[np.ndarray, np.ndarray,
     return np.asarray(sysd.A), np.asarray(sysd.B[:, :n]), np.asarray(sysd.B[:, n:])
 
 
-def discretize(plant: LinearPlant, K, h: float) -> control.StateSpace:
+def _check_delay(delay) -> int:
+    if isinstance(delay, bool) or not isinstance(delay, (int, np.integer)) or delay < 0:
+        raise InputError(f"delay must be a whole number of samples >= 0, got {delay!r}")
+    return int(delay)
+
+
+def delayed_open_loop(plant: LinearPlant, h: float, delay: int) -> tuple[np.ndarray, ...]:
+    """``(Φ_a, Γ_u, Γ2_a, C_a)``: the held plant with N pending forces in its state, open.
+
+    With ``x_a = [x_k; c_{k−N}; …; c_{k−1}]``: ``x_{k+1} = Φ x_k + Γ1 c_{k−N} + Γ2 F_d,k``, the
+    pending forces move up one slot, and the force computed now, ``c_k``, enters the last slot
+    through ``Γ_u``.  Built here from :func:`open_loop_zoh` (python-control), on its own.
+
+    Parameters
+    ----------
+    plant : LinearPlant
+        Linearisation at a pose, eq. (7): 2N_c states, N_c forces, m disturbances, p outputs.
+    h : float
+        Sample time, s.
+    delay : int
+        N ≥ 1.
+
+    Returns
+    -------
+    Phi_a : ndarray, shape (2N_c + N N_c, 2N_c + N N_c)
+    G_u : ndarray, shape (2N_c + N N_c, N_c)
+    G2_a : ndarray, shape (2N_c + N N_c, m)
+    C_a : ndarray, shape (p, 2N_c + N N_c)
+    """
+    N = _check_delay(delay)
+    if N < 1:
+        raise InputError("delayed_open_loop needs delay >= 1 (0 is the loop of open_loop_zoh)")
+    Phi, G1, G2 = open_loop_zoh(plant, h)
+    nx, nc = Phi.shape[0], plant.n
+    shift = np.kron(np.eye(N, k=1), np.eye(nc))          # slot j + 1 → slot j
+    first = np.hstack([G1, np.zeros((nx, (N - 1) * nc))])  # the oldest force is applied now
+    Phi_a = np.block([[Phi, first], [np.zeros((N * nc, nx)), shift]])
+    G_u = np.vstack([np.zeros((nx + (N - 1) * nc, nc)), np.eye(nc)])
+    G2_a = np.vstack([G2, np.zeros((N * nc, G2.shape[1]))])
+    C_a = np.hstack([plant.C, np.zeros((plant.n_outputs, N * nc))])
+    return Phi_a, G_u, G2_a, C_a
+
+
+def delayed_closed_loop(plant: LinearPlant, K, h: float, delay: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(Φ_cl, Γ, C)`` of the held loop ``F_c = −K x_{k−N}``: the pending forces in the state.
+
+    N = 0: ``(Φ − Γ1 K, Γ2, C)``.  N ≥ 1: the last slot of the shift register takes
+    ``c_k = −K x_k``, so ``Φ_cl = Φ_a − Γ_u [K, 0]`` (:func:`delayed_open_loop`).
+
+    Parameters
+    ----------
+    plant : LinearPlant
+    K : array_like, shape (N_c, 2N_c)
+        ``F_c = −K x`` (for LMI 2, ``[diag(k) diag(b)]``).
+    h : float
+        Sample time, s.
+    delay : int
+        N ≥ 0, samples of computational delay.
+    """
+    N = _check_delay(delay)
+    K = np.asarray(K, dtype=float)
+    if N == 0:
+        Phi, G1, G2 = open_loop_zoh(plant, h)
+        return Phi - G1 @ K, G2, plant.C
+    Phi_a, G_u, G2_a, C_a = delayed_open_loop(plant, h, N)
+    K_a = np.hstack([K, np.zeros((K.shape[0], Phi_a.shape[0] - K.shape[1]))])
+    return Phi_a - G_u @ K_a, G2_a, C_a
+
+
+def discretize(plant: LinearPlant, K, h: float, delay: int = 0) -> control.StateSpace:
     """The sampled closed loop at period h: ``(Φ − Γ1 K, Γ2, C, 0)`` with time step h.
 
     Parameters
@@ -59,39 +136,52 @@ def discretize(plant: LinearPlant, K, h: float) -> control.StateSpace:
         State feedback ``F_c,k = −K x_k`` (for LMI 2, ``[diag(k) diag(b)]``).
     h : float
         Sample time, s.
+    delay : int
+        Samples of computational delay: the loop of :func:`delayed_closed_loop`, whose state
+        holds the pending forces.
     """
     import control  # here, not at import: python-control loads scipy.signal and matplotlib
 
-    Phi, G1, G2 = open_loop_zoh(plant, h)
-    K = np.asarray(K, dtype=float)
-    return control.ss(Phi - G1 @ K, G2, plant.C, np.zeros((plant.n_outputs, plant.n_inputs)), h)
+    A, B, C = delayed_closed_loop(plant, K, h, delay)
+    return control.ss(A, B, C, np.zeros((plant.n_outputs, plant.n_inputs)), h)
 
 
-def spectral_radius(plant: LinearPlant, K, h: float) -> float:
-    """Largest eigenvalue modulus of the sampled closed loop (< 1: stable at that rate)."""
-    return float(np.max(np.abs(np.linalg.eigvals(discretize(plant, K, h).A))))
+def spectral_radius(plant: LinearPlant, K, h: float, delay: int = 0) -> float:
+    """Largest eigenvalue modulus of the sampled closed loop (< 1: stable at that rate), with
+    ``delay`` samples of computational delay."""
+    return float(np.max(np.abs(np.linalg.eigvals(delayed_closed_loop(plant, K, h, delay)[0]))))
 
 
-def discrete_hinf_norm(plant: LinearPlant, K, h: float, *, tol: float = 1e-10) -> float:
-    """ℓ2 gain from the held ``F_d`` to the sampled ``y`` (``inf`` if not stable at that rate)."""
-    sysd = discretize(plant, K, h)
-    return system_hinf_norm(sysd.A, sysd.B, sysd.C, sample_time=h, tol=tol)
+def discrete_hinf_norm(plant: LinearPlant, K, h: float, *, tol: float = 1e-10, delay: int = 0) -> float:
+    """ℓ2 gain from the held ``F_d`` to the sampled ``y`` (``inf`` if not stable at that rate),
+    with ``delay`` samples of computational delay."""
+    A, B, C = delayed_closed_loop(plant, K, h, delay)
+    return system_hinf_norm(A, B, C, sample_time=h, tol=tol)
 
 
-def sampled_lmi_matrix(plant: LinearPlant, gamma: float, Q, L, h: float) -> np.ndarray:
+def sampled_lmi_matrix(plant: LinearPlant, gamma: float, Q, L, h: float, delay: int = 0) -> np.ndarray:
     """``−M_d``: the discrete bounded-real inequality of (Q, L, γ), which must be ≺ 0.
 
     ``M_d = [[Q, ΦQ − Γ1L, Γ2, 0], [·ᵀ, Q, 0, QCᵀ], [Γ2ᵀ, 0, γI, 0], [0, CQ, 0, γI]]``.  The
     congruence with ``blkdiag(I, Q⁻¹, I, I)`` and Schur complements make ``M_d ≻ 0`` the
     bounded-real lemma of the sampled loop ``Φ_cl = Φ − Γ1 L Q⁻¹`` with the storage
     ``xᵀ Q⁻¹ x``: stable, with ℓ2 gain below γ from ``F_d,k`` to ``y_k``.
+
+    With ``delay`` = N ≥ 1 the same inequality for the loop whose state holds the pending forces
+    (:func:`delayed_open_loop`: Φ, Γ1, Γ2, C replaced by Φ_a, Γ_u, Γ2_a, C_a), Q of size
+    2N_c + N N_c and ``L = [K, 0] Q``: ``Φ_a − Γ_u L Q⁻¹`` is the delayed loop when
+    ``L Q⁻¹ = [K, 0]``.
     """
-    Phi, G1, G2 = open_loop_zoh(plant, h)
+    if _check_delay(delay):
+        Phi, G1, G2, C = delayed_open_loop(plant, h, delay)
+    else:
+        Phi, G1, G2 = open_loop_zoh(plant, h)
+        C = plant.C
     Q = np.asarray(Q, dtype=float)
     L = np.asarray(L, dtype=float)
     n2, m, p = Q.shape[0], plant.n_inputs, plant.n_outputs
     X = Phi @ Q - G1 @ L
-    CQ = plant.C @ Q
+    CQ = C @ Q
     g = float(gamma)
     Md = np.block(
         [

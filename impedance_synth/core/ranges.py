@@ -24,7 +24,7 @@ from impedance_synth.core.errors import InputError
 
 __all__ = ["MAX_NUMBER", "MAX_NUMBER_TEXT", "POSE_MAX", "GAMMA_RANGE", "WEIGHT_RANGE", "MASS_RANGE",
            "LINK_MASS_MAX", "LENGTH_RANGE", "INERTIA_RTOL", "NEAR_SINGULAR_CONDITION", "DEFAULT_MAX_CONDITION",
-           "MAX_CONDITION_CEILING", "CONTROL_RATE_MAX", "SAMPLES_RANGE", "Number", "bounded", "Count", "number", "range_text",
+           "MAX_CONDITION_CEILING", "CONTROL_RATE_MAX", "DELAY_SAMPLES_MAX", "SAMPLES_RANGE", "Number", "bounded", "Count", "number", "range_text",
            "check_range", "check_pose", "check_unique"]
 
 #: The largest magnitude of a number read from a file.  No quantity of the package comes near
@@ -89,6 +89,12 @@ MAX_CONDITION_CEILING = 1e8
 #: twenty times the fastest torque loops of industrial drives; beyond it the zero-order hold is
 #: continuous time to the precision of the certificate, and a simulation needs 10⁶ steps a second.
 CONTROL_RATE_MAX = 1e6
+#: Most samples of computational delay (``synthesis.delay_samples``): the torque of period k is
+#: computed from the state of period k − N.  Real torque loops have one (ros2_control's
+#: read → update → write, libfranka, KUKA FRI) or two; ten is 10 ms at 1 kHz, beyond any
+#: computational delay, and each sample adds N_c states to the certified loop (the pending
+#: torques): at 7 coordinates and N = 10 the sampled LMI's blocks are 186 × 186.
+DELAY_SAMPLES_MAX = 10
 #: Samples of a time response (``simulation.n_samples``): at least 2 (a start and an end),
 #: at most 10⁶ (a result stores traces of them; more is a typo).
 SAMPLES_RANGE = (2, 1_000_000)

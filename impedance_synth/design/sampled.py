@@ -12,6 +12,25 @@ exponential of the augmented matrix ``[[A, B1, B2], [0, 0, 0]] h`` (Van Loan).  
 where ``A = [[0, I], [0, 0]]``, this gives ``Φ = [[I, hI], [0, I]]`` and
 ``Γ = [[h²/2 Λ⁻¹ ·], [h Λ⁻¹ ·]]``; the general form is kept so that any LinearPlant works.
 
+**Computational delay** (`delayed`).  A torque loop computes the force of period k from an
+older measurement: with N samples of delay, ``c_j = −K x_j`` is computed at period j and
+applied (held) over period j + N.  The N forces computed but not yet applied are states of
+the loop; with ``x_a,k = [x_k; c_{k−N}; …; c_{k−1}]`` (the first of them applied now)
+
+    x_{k+1} = Φ x_k + Γ1 c_{k−N} + Γ2 F_d,k,   c_{j} shifted up one slot,   c_k = −K x_k,      (D1)
+
+i.e. ``x_a,k+1 = (Φ_a − Γ_u K E) x_a,k + Γ2,a F_d,k``, ``y_k = C_a x_a,k`` with
+
+    Φ_a = [[Φ, Γ1, 0, …, 0],          Γ_u = [0; …; 0; I],   Γ2,a = [Γ2; 0; …; 0],
+           [0, 0,  I, …, 0],          E = [I_2N, 0, …, 0],  C_a = [C, 0, …, 0],           (D2)
+           [ …             ],
+           [0, 0,  0, …, I],
+           [0, 0,  0, …, 0]]
+
+of size ``2N_c + N·N_c`` (N_c the coordinates of the plant).  The feedback K sees only the
+x entry of the augmented state, through the newest slot of the shift register.  N = 0 is the
+undelayed loop itself (Φ, Γ1, Γ2, C).
+
 Pure numpy and scipy; the analysis layer re-derives the same matrices with python-control.
 """
 
@@ -26,7 +45,7 @@ import scipy.linalg
 from impedance_synth.core.errors import InputError
 from impedance_synth.opspace.plant import LinearPlant
 
-__all__ = ["SampledPlant", "zoh", "sample_time_of"]
+__all__ = ["SampledPlant", "delayed", "zoh", "sample_time_of"]
 
 
 @dataclass(frozen=True)
@@ -78,3 +97,42 @@ def zoh(plant: LinearPlant, h: float) -> SampledPlant:
     aug[:nx, nx + n:] = plant.B2
     E = scipy.linalg.expm(aug * h)
     return SampledPlant(E[:nx, :nx], E[:nx, nx:nx + n], E[:nx, nx + n:], plant.C, h, plant.label)
+
+
+def delayed(d: SampledPlant, delay: int) -> SampledPlant:
+    """The loop of ``d`` with ``delay`` samples of computational delay, open: eq. (D2).
+
+    Parameters
+    ----------
+    d : SampledPlant
+        ZOH plant ``(Φ, Γ1, Γ2, C)``, 2N_c states, N_c control inputs.
+    delay : int
+        N ≥ 0, samples between the measurement a force is computed from and the period it is
+        applied over.
+
+    Returns
+    -------
+    SampledPlant
+        ``(Φ_a, Γ_u, Γ2,a, C_a)`` of (D2), ``2N_c + N·N_c`` states; the control input ``Γ_u``
+        is the force computed now, ``c_k = −K x_k``, so the closed loop is
+        ``Φ_a − Γ_u [K, 0]``.  ``d`` itself when N = 0.
+    """
+    N = int(delay)
+    if N != delay or N < 0:
+        raise InputError(f"delay must be a whole number of samples >= 0, got {delay!r}")
+    if N == 0:
+        return d
+    nx, nc = d.Phi.shape[0], d.G1.shape[1]
+    na = nx + N * nc
+    Phi = np.zeros((na, na))
+    Phi[:nx, :nx] = d.Phi
+    Phi[:nx, nx:nx + nc] = d.G1
+    for j in range(N - 1):  # slot j + 1 moves to slot j
+        Phi[nx + j * nc:nx + (j + 1) * nc, nx + (j + 1) * nc:nx + (j + 2) * nc] = np.eye(nc)
+    Gu = np.zeros((na, nc))
+    Gu[nx + (N - 1) * nc:] = np.eye(nc)
+    G2 = np.zeros((na, d.G2.shape[1]))
+    G2[:nx] = d.G2
+    C = np.zeros((d.C.shape[0], na))
+    C[:, :nx] = d.C
+    return SampledPlant(Phi, Gu, G2, C, d.h, d.label)

@@ -30,7 +30,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from impedance_synth.core.errors import InputError, SpecError
 from impedance_synth.core.expr import ExpressionError, evaluate
 from impedance_synth.core.jsonio import load_yaml, read_text
-from impedance_synth.core.ranges import (CONTROL_RATE_MAX, DEFAULT_MAX_CONDITION, GAMMA_RANGE, LENGTH_RANGE, MASS_RANGE,
+from impedance_synth.core.ranges import (CONTROL_RATE_MAX, DEFAULT_MAX_CONDITION, DELAY_SAMPLES_MAX, GAMMA_RANGE, LENGTH_RANGE, MASS_RANGE,
                                          MAX_CONDITION_CEILING, POSE_MAX, WEIGHT_RANGE, Count, bounded, check_pose,
                                          check_unique, range_text)
 
@@ -264,6 +264,11 @@ class SynthesisSpec(StrictModel):
     #: Rate of the digital controller, Hz (F_c held over each period, zero-order hold); None:
     #: a continuous-time controller, certified as such (verify then says so as a warning).  At most 1 MHz.
     control_rate: float | None = Field(default=None, gt=0, le=CONTROL_RATE_MAX)
+    #: Samples of computational delay N (a whole number, 0 … 10, with ``control_rate`` only): the
+    #: force applied over period k is computed from the state of period k − N and held (zero-order
+    #: hold).  Not given: 0, with a warning when a control rate is set (real torque loops have at
+    #: least one sample of delay).
+    delay_samples: Count(0, DELAY_SAMPLES_MAX) | None = None
     #: How γ is met: ``lmi`` (LMI 2: one quadratic storage common to every pose's linearisation)
     #: or ``exact`` (the true H∞ norm of each pose's linearisation, seeded by LMI 2, each pose
     #: certified on its own; structure ``diagonal`` only).
@@ -274,7 +279,22 @@ class SynthesisSpec(StrictModel):
         if self.bound == "exact" and self.structure != "diagonal":
             raise InputError("bound: 'exact' designs diagonal k, b (structure: diagonal), not structure "
                              f"{self.structure!r}")
+        if self.delay_samples:
+            if self.control_rate is None:
+                raise InputError(f"synthesis.delay_samples = {self.delay_samples} needs synthesis.control_rate (Hz): "
+                                 "a delay counts periods of a sampled controller")
+            if self.structure != "diagonal":
+                raise InputError("synthesis.delay_samples: a delayed loop is designed for structure 'diagonal' (LMI 2) only, "
+                                 f"not structure {self.structure!r}")
+            if self.bound != "lmi":
+                raise InputError("synthesis.delay_samples: a delayed loop is certified with bound 'lmi' only (for now), not bound "
+                                 f"{self.bound!r}")
         return self
+
+    @property
+    def delay(self) -> int:
+        """Samples of delay N, 0 when ``delay_samples`` is not given."""
+        return int(self.delay_samples or 0)
 
 
 class HinfSpec(StrictModel):

@@ -16,7 +16,8 @@ problem (``isx.load(...)``); gains are diagonals or full matrices; ``poses=`` ad
 ``at=`` replaces the spec's, ``tol=`` loosens the bound.
 
 * `assert_l2_gain`, `assert_passive` — operation-space gains on an H∞ spec (Larby & Forni),
-  with ``control_rate=`` (Hz) for the zero-order-hold loop;
+  with ``control_rate=`` (Hz) for the zero-order-hold loop and ``delay_samples=`` for its
+  computational delay;
 * `assert_damping_ratio` — stiffness and damping on a damping spec (Coleman et al.);
 * `assert_positive_real` — a flexible-joint admittance (Donaire et al.), or any square system;
 * `assert_certified` — a stored result of any method still verifies;

@@ -97,7 +97,8 @@ class PoseNumbers:
     passivity : PassivityCheck or None
         The co-located port ``F_d → ż_d`` (when checked).
     spectral_radius, sampled_norm : float or None
-        The zero-order-hold loop at the control rate (when one is given).
+        The zero-order-hold loop at the control rate (when one is given), with its samples of
+        computational delay.
     pole_scale : float
         Largest modulus of the closed-loop poles, 1/s: the scale of ``max_real``'s round-off.
     """
@@ -124,6 +125,8 @@ class FeedbackCheck(Report):
     gamma : float or None
     control_rate : float or None
         Hz.
+    delay_samples : int
+        Samples of computational delay of the sampled loop (0: none).
     poses : list of PoseNumbers
     """
 
@@ -131,6 +134,7 @@ class FeedbackCheck(Report):
     gamma: float | None
     control_rate: float | None
     poses: list[PoseNumbers] = field(default_factory=list)
+    delay_samples: int = 0
 
     @property
     def worst_norm(self) -> float:
@@ -210,7 +214,8 @@ def _nan_last(x: float) -> float:
 
 
 def check_feedback(plants, poses: Sequence[Pose], K, *, gamma: float | None = None, passivity: bool = False,
-                   kyp: bool = True, control_rate: float | None = None, tol: float = 0.0) -> FeedbackCheck:
+                   kyp: bool = True, control_rate: float | None = None, delay_samples: int = 0,
+                   tol: float = 0.0) -> FeedbackCheck:
     """Stability, L2 gain, passivity and the sampled loop of ``F_c = −K x`` at every pose.
 
     Parameters
@@ -229,6 +234,9 @@ def check_feedback(plants, poses: Sequence[Pose], K, *, gamma: float | None = No
     control_rate : float, optional
         Rate of a zero-order-hold controller, Hz: adds its stability and ℓ2 gain.  γ then bounds
         the sampled loop, and the continuous-time norm is reported for information.
+    delay_samples : int
+        Samples of computational delay N of that controller: the force applied over period k
+        is ``−K x_{k−N}`` (:func:`impedance_synth.analysis.sampled.delayed_closed_loop`).
     tol : float
         Relative slack of every bound: a norm passes up to ``γ (1 + tol)``; passivity passes
         when ``λ_min(G + Gᴴ) ≥ −2 tol max‖G‖`` on the grid even if the checker's own δ fails.
@@ -248,6 +256,11 @@ def check_feedback(plants, poses: Sequence[Pose], K, *, gamma: float | None = No
         if not (math.isfinite(float(control_rate)) and float(control_rate) > 0):
             raise InputError(f"control_rate must be a positive number of Hz, got {control_rate!r}")
         h = 1.0 / float(control_rate)
+    if isinstance(delay_samples, bool) or not isinstance(delay_samples, (int, np.integer)) or delay_samples < 0:
+        raise InputError(f"delay_samples must be a whole number of samples >= 0, got {delay_samples!r}")
+    delay = int(delay_samples)
+    if delay and h is None:
+        raise InputError(f"delay_samples = {delay} needs a control_rate (Hz)")
     rows = []
     for P, pose in zip(plants, poses):
         lam = np.linalg.eigvals(P.A - P.B1 @ K)
@@ -255,8 +268,8 @@ def check_feedback(plants, poses: Sequence[Pose], K, *, gamma: float | None = No
         if passivity:
             row.passivity = is_positive_real(P, K, kyp=kyp)
         if h is not None:
-            row.spectral_radius = spectral_radius(P, K, h)
-            row.sampled_norm = discrete_hinf_norm(P, K, h)
+            row.spectral_radius = spectral_radius(P, K, h, delay)
+            row.sampled_norm = discrete_hinf_norm(P, K, h, delay=delay)
         rows.append(row)
     from impedance_synth.analysis.certificates import G_UNIT, freq_min_atol
 
@@ -281,14 +294,15 @@ def check_feedback(plants, poses: Sequence[Pose], K, *, gamma: float | None = No
             lambda r: _nan_last(r.hinf_norm), required=h is None))
     if h is not None:
         rate = float(control_rate)
+        late = f" with {delay} sample(s) of delay" if delay else ""
         claims.append(per_pose_claim(
-            "sampled_stable", f"sampled loop stable at {rate:g} Hz at every pose (zero-order hold)", rows,
+            "sampled_stable", f"sampled loop stable at {rate:g} Hz{late} at every pose (zero-order hold)", rows,
             lambda r: r.spectral_radius < 1.0,
             lambda r: said(r, "spectral radius {rho:.9g} (must be < 1)", {"rho": r.spectral_radius}),
             lambda r: r.spectral_radius))
         if gamma is not None:
             claims.append(per_pose_claim(
-                "sampled_data", f"sampled ‖F_d → y‖ ≤ γ at {rate:g} Hz at every pose", rows,
+                "sampled_data", f"sampled ‖F_d → y‖ ≤ γ at {rate:g} Hz{late} at every pose", rows,
                 lambda r: r.sampled_norm <= g * slack,
                 lambda r: said(r, "ℓ2 gain {norm:.6g} vs γ = {gamma:.6g} (ratio {ratio:.3g})",
                                {"norm": r.sampled_norm, "gamma": g, "ratio": r.sampled_norm / g}),
@@ -315,4 +329,5 @@ def check_feedback(plants, poses: Sequence[Pose], K, *, gamma: float | None = No
         claims.append(per_pose_claim("positive_real", "passive at F_d → ż_d at every pose", rows, passive, say,
                                      lambda r: -r.passivity.freq_min_eig))
     return FeedbackCheck(claims=claims, K=K, gamma=None if gamma is None else float(gamma),
-                         control_rate=None if control_rate is None else float(control_rate), poses=rows)
+                         control_rate=None if control_rate is None else float(control_rate), poses=rows,
+                         delay_samples=delay)

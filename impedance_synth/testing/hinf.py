@@ -20,11 +20,13 @@ __all__ = ["assert_l2_gain", "assert_passive", "check_hinf_gains"]
 
 
 def check_hinf_gains(spec, k, b, *, gamma=None, passivity=False, poses=None, at=None, control_rate=None,
-                     tol=0.0, kyp=True) -> tuple[FeedbackCheck, str]:
+                     delay_samples=None, tol=0.0, kyp=True) -> tuple[FeedbackCheck, str]:
     """The `FeedbackCheck` of gains on a ``method: hinf`` spec, and how messages name the spec.
 
     The plants (7) are built at the spec's poses (or at ``at``) and at ``poses``; the control
-    rate is ``control_rate`` or else the spec's ``synthesis.control_rate``.
+    rate is ``control_rate`` or else the spec's ``synthesis.control_rate``, and the samples of
+    computational delay ``delay_samples`` or else the spec's ``synthesis.delay_samples`` (0
+    without a rate).
     """
     from impedance_synth.methods.build import build_problem
 
@@ -38,14 +40,16 @@ def check_hinf_gains(spec, k, b, *, gamma=None, passivity=False, poses=None, at=
     problem = respecified(problem, poses=[list(p.q) for p in chosen], pose_labels=[p.label for p in chosen])
     built = build_problem(problem.spec, problem.base_dir)
     K = feedback_matrix(k, b, built.h_c.dim)
-    rate = problem.spec.synthesis.control_rate if control_rate is None else control_rate
+    syn = problem.spec.synthesis
+    rate = syn.control_rate if control_rate is None else control_rate
+    delay = (syn.delay if rate is not None else 0) if delay_samples is None else delay_samples
     report = check_feedback(built.plants, chosen, K, gamma=gamma, passivity=passivity, kyp=kyp,
-                            control_rate=rate, tol=tol)
+                            control_rate=rate, delay_samples=delay, tol=tol)
     return report, problem.source
 
 
-def assert_l2_gain(spec, k, b=None, gamma=None, *, poses=None, at=None, control_rate=None, tol: float = 0.0,
-                   passive: bool = False, kyp: bool = True) -> FeedbackCheck:
+def assert_l2_gain(spec, k, b=None, gamma=None, *, poses=None, at=None, control_rate=None, delay_samples=None,
+                   tol: float = 0.0, passive: bool = False, kyp: bool = True) -> FeedbackCheck:
     """Assert that gains keep ‖F_d → y‖∞ ≤ γ at every pose of a spec (Larby & Forni eq. (3)).
 
     Parameters
@@ -68,6 +72,9 @@ def assert_l2_gain(spec, k, b=None, gamma=None, *, poses=None, at=None, control_
     control_rate : float, optional
         Hz: also check the zero-order-hold loop at this rate (stability, ℓ2 gain ≤ γ).  Default:
         the spec's ``synthesis.control_rate``.
+    delay_samples : int, optional
+        Samples of computational delay of that loop (the force of period k computed from the
+        state of period k − N).  Default: the spec's ``synthesis.delay_samples`` (0 if not given).
     tol : float
         Relative slack of the bound (passes up to ``γ (1 + tol)``).
     passive : bool
@@ -93,19 +100,19 @@ def assert_l2_gain(spec, k, b=None, gamma=None, *, poses=None, at=None, control_
     if gamma is None:
         raise InputError("gamma: the bound of the L2 gain is required")
     report, source = check_hinf_gains(spec, k, b, gamma=gamma, passivity=passive, poses=poses, at=at,
-                                      control_rate=control_rate, tol=tol, kyp=kyp)
+                                      control_rate=control_rate, delay_samples=delay_samples, tol=tol, kyp=kyp)
     return raise_unless_passed(f"L2 gain ≤ γ = {float(gamma):g}", source, report)
 
 
-def assert_passive(spec, k, b=None, *, poses=None, at=None, control_rate=None, tol: float = 0.0,
-                   kyp: bool = True) -> FeedbackCheck:
+def assert_passive(spec, k, b=None, *, poses=None, at=None, control_rate=None, delay_samples=None,
+                   tol: float = 0.0, kyp: bool = True) -> FeedbackCheck:
     """Assert that gains keep the port ``F_d → ż_d`` passive at every pose (Larby & Forni Thm 1).
 
     The closed loop must be stable and its admittance positive real at each pose (the frequency
     test and, with ``kyp``, a KYP certificate; :func:`impedance_synth.analysis.certificates.is_positive_real`).
     Theorem 1 promises it for ``diag(k), diag(b) ≻ 0``; a full K1, K2 is checked, not assumed.
-    Parameters as for `assert_l2_gain` (without γ); with a control rate the sampled loop must
-    also be stable.  ``tol`` lets ``λ_min(G + Gᴴ)`` go down to ``−2 tol max‖G‖``.
+    Parameters as for `assert_l2_gain` (without γ); with a control rate the sampled loop (with
+    its delay) must also be stable.  ``tol`` lets ``λ_min(G + Gᴴ)`` go down to ``−2 tol max‖G‖``.
 
     Returns
     -------
@@ -118,5 +125,5 @@ def assert_passive(spec, k, b=None, *, poses=None, at=None, control_rate=None, t
     """
     __tracebackhide__ = True
     report, source = check_hinf_gains(spec, k, b, passivity=True, poses=poses, at=at,
-                                      control_rate=control_rate, tol=tol, kyp=kyp)
+                                      control_rate=control_rate, delay_samples=delay_samples, tol=tol, kyp=kyp)
     return raise_unless_passed("passivity at F_d → ż_d", source, report)

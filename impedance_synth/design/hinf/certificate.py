@@ -42,10 +42,12 @@ class HinfDesign:
         The certified LMI bound: the γ in the final LMI (8) that was solved.
     gamma_requested : float or None
         The γ asked for; ``None`` for objective "min_gamma".
-    Q : ndarray, shape (2N, 2N)
-        LMI variable, ``Q = P⁻¹`` of the storage function ``xᵀ P x`` (proof of Theorem 1).
-    L : ndarray, shape (N, 2N)
-        LMI variable ``L = K Q``.
+    Q : ndarray, shape (2N, 2N), or (n_a, n_a) with a delay
+        LMI variable, ``Q = P⁻¹`` of the storage function ``xᵀ P x`` (proof of Theorem 1); with
+        ``delay`` = N_d samples, of the storage ``x_aᵀ Q⁻¹ x_a`` of the delayed loop (state x
+        and the N_d pending forces, n_a = 2N + N_d·N; :mod:`impedance_synth.design.hinf.delay`).
+    L : ndarray, shape (N, 2N), or (N, n_a) with a delay
+        LMI variable ``L = K Q`` (with a delay ``[K, 0] Q``).
     status : str
         Status of the final solve, in cvxpy's words ("optimal", "optimal_inaccurate").
     solver : str
@@ -93,6 +95,14 @@ class HinfDesign:
     sample_time : float or None
         Sample time h (s) of the zero-order-hold controller the certificate is for; None for
         a continuous-time controller.
+    delay : int
+        Samples of computational delay of that controller (0: none).
+    delay_method : str or None
+        With a delay: how the gains were found, "dilated" (the dilated LMI of
+        :mod:`impedance_synth.design.hinf.delay`) or "scaled" (the LMI 2 design without delay,
+        scaled by ``delay_scale``); the certificate (Q, L) is the same kind either way.
+    delay_scale : float or None
+        "scaled": the factor of the LMI 2 gains.
     """
 
     structure: str
@@ -121,6 +131,9 @@ class HinfDesign:
     scale: float | None = None
     limits: GainLimits | None = None
     sample_time: float | None = None
+    delay: int = 0
+    delay_method: str | None = None
+    delay_scale: float | None = None
 
     @property
     def certified(self) -> bool:
@@ -183,36 +196,46 @@ def gains_of(Q: np.ndarray, L: np.ndarray) -> np.ndarray:
 def certificate_design(plants, *, structure: str, objective: str, Q, L, gamma: float, gamma_requested,
                        status: str, solver: str, margin: float, limits: GainLimits | None = None,
                        sample_time: float | None = None, n_solves: int = 1, rounds: int = 1,
-                       working_set=None) -> HinfDesign:
+                       working_set=None, delay: int = 0) -> HinfDesign:
     """The `HinfDesign` a stored certificate (Q, L, γ) states, its derived numbers recomputed.
 
     ``K = L Q⁻¹``, k, b, the re-assembled M̄'s largest eigenvalues, ``gamma_lmi`` and the active
     limits are computed exactly as :func:`impedance_synth.design.hinf.synthesize` computes them for its answer, so a result
     file can be compared with them field by field, and so are the binding poses.  Timings are NaN
     (not known); ``n_solves``, ``rounds`` and ``working_set`` (pose indices from 0; default every
-    pose) say how the certificate was found and are taken as given.
+    pose) say how the certificate was found and are taken as given.  With ``delay`` samples,
+    (Q, L) is the certificate of the delayed loop, of its augmented size.
     """
     plants = check_plants(plants)
-    Q = as_matrix("Q", Q, (2 * plants[0].n, 2 * plants[0].n))
-    L = as_matrix("L", L, (plants[0].n, 2 * plants[0].n))
+    na = (2 + int(delay)) * plants[0].n
+    Q = as_matrix("Q", Q, (na, na))
+    L = as_matrix("L", L, (plants[0].n, na))
     bounds = Bounds.resolve(limits, plants[0].n)
     ws = WorkingSet(len(plants), list(range(len(plants))) if working_set is None else sorted(working_set),
                     rounds=rounds, solves=n_solves)
     return make_design(plants, structure, objective, Q, L, float(gamma), gamma_requested, status, solver, math.nan,
                        math.nan, float(margin), bounds, limits, n_solves=n_solves, sample_time=sample_time,
-                       working_set=ws)
+                       working_set=ws, delay=int(delay))
 
 
 def make_design(plants, structure, obj, Q, L, g, g_req, status, solver, solve_time, setup_time, margin, bounds,
-            limits, *, n_solves, scale=None, sample_time=None, working_set: WorkingSet | None = None) -> HinfDesign:
+                limits, *, n_solves, scale=None, sample_time=None, working_set: WorkingSet | None = None,
+                delay: int = 0, delay_method: str | None = None, delay_scale: float | None = None) -> HinfDesign:
     K = gains_of(Q, L)
     n = plants[0].n
+    if delay:
+        K = K[:, :2 * n]  # [K, 0] = L Q⁻¹: the feedback sees x only
     if structure == "diagonal":
         k, b = np.diag(K[:, :n]).copy(), np.diag(K[:, n:]).copy()
     else:
         k = b = None
     ws = WorkingSet(len(plants), list(range(len(plants)))) if working_set is None else working_set
-    lam = ws.max_eigs_at(plants, g, Q, L, sample_time)
+    lam = ws.max_eigs_at(plants, g, Q, L, sample_time, delay)
+    if delay:
+        # The storage of the delayed loop proves no norm bound on K: the gains are held to it directly.
+        active = active_limits(k, b, np.eye(2 * n), K, bounds, ACTIVE_RTOL)
+    else:
+        active = active_limits(k, b, Q, L, bounds, ACTIVE_RTOL)
     return HinfDesign(
         structure=structure,
         objective=obj,
@@ -228,7 +251,7 @@ def make_design(plants, structure, obj, Q, L, g, g_req, status, solver, solve_ti
         solve_time=solve_time,
         setup_time=setup_time,
         margin=margin,
-        active_limits=active_limits(k, b, Q, L, bounds, ACTIVE_RTOL),
+        active_limits=active,
         n_solves=n_solves,
         rounds=max(ws.rounds, 1),
         working_set=list(ws.active),
@@ -236,8 +259,11 @@ def make_design(plants, structure, obj, Q, L, g, g_req, status, solver, solve_ti
         n_poses=len(plants),
         labels=[P.label for P in plants],
         lmi_max_eig=lam,
-        gamma_lmi=float(np.max(lmi_gammas(plants, Q, L, sample_time=sample_time))),
+        gamma_lmi=float(np.max(lmi_gammas(plants, Q, L, sample_time=sample_time, delay=delay))),
         scale=scale,
         limits=limits,
         sample_time=sample_time,
+        delay=int(delay),
+        delay_method=delay_method,
+        delay_scale=delay_scale,
     )

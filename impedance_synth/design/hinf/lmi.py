@@ -17,7 +17,7 @@ import numpy as np
 
 from impedance_synth.core.errors import InputError, InputTypeError
 from impedance_synth.core.validate import as_matrix
-from impedance_synth.design.sampled import zoh
+from impedance_synth.design.sampled import delayed, zoh
 from impedance_synth.opspace.plant import LinearPlant
 
 __all__ = ["CERTIFICATE_RTOL", "DEFAULT_MARGIN", "certified_robustly", "check_gamma", "clear_stacks", "jacobi_scaled",
@@ -40,11 +40,24 @@ DEFAULT_MARGIN = 1e-6
 CERTIFICATE_RTOL = 1e-10
 
 
-def _check_QL(plant: LinearPlant, Q, L) -> tuple[np.ndarray, np.ndarray]:
+def _check_QL(plant: LinearPlant, Q, L, delay: int = 0) -> tuple[np.ndarray, np.ndarray]:
     n = plant.n
-    Q = as_matrix("Q", Q, (2 * n, 2 * n))
-    L = as_matrix("L", L, (n, 2 * n))
+    na = (2 + int(delay)) * n  # the state of (D1): x and the pending forces
+    Q = as_matrix("Q", Q, (na, na))
+    L = as_matrix("L", L, (n, na))
     return Q, L
+
+
+def _sampled(plant: LinearPlant, sample_time: float, delay: int = 0):
+    """The ZOH plant at ``sample_time`` with ``delay`` samples of delay, open: eq. (D2) of
+    :mod:`impedance_synth.design.sampled` (the plain ZOH plant when the delay is 0)."""
+    return delayed(zoh(plant, sample_time), delay)
+
+
+def _no_delay_without_rate(sample_time, delay) -> None:
+    if delay and sample_time is None:
+        raise InputError(f"delay = {delay} samples needs a sample time: a delay counts periods of a sampled "
+                         "controller")
 
 
 def check_gamma(gamma) -> float:
@@ -56,7 +69,8 @@ def check_gamma(gamma) -> float:
     return g
 
 
-def lmi_matrix(plant: LinearPlant, gamma: float, Q, L, *, sample_time: float | None = None) -> np.ndarray:
+def lmi_matrix(plant: LinearPlant, gamma: float, Q, L, *, sample_time: float | None = None,
+               delay: int = 0) -> np.ndarray:
     """Assemble ``M̄(P, γ, Q, L)`` of Larby & Forni, eq. (8), with numpy.
 
     Parameters
@@ -73,6 +87,11 @@ def lmi_matrix(plant: LinearPlant, gamma: float, Q, L, *, sample_time: float | N
         Sample time h (s) of a controller that holds ``F_c`` over each period (zero-order
         hold).  Given, the matrix is the sampled-data counterpart of (8): the discrete
         bounded-real inequality of the ZOH plant (see Notes).
+    delay : int
+        Samples of computational delay N (with a sample time): the inequality is that of the
+        loop (D1) of :mod:`impedance_synth.design.sampled`, whose state ``x_a`` holds the N
+        pending forces too; Q then has shape (2N_c + N·N_c,)·2 and L shape (N_c, 2N_c + N·N_c),
+        with ``[K, 0] = L Q⁻¹`` (see Notes).
 
     Returns
     -------
@@ -93,13 +112,21 @@ def lmi_matrix(plant: LinearPlant, gamma: float, Q, L, *, sample_time: float | N
     It is affine in (Q, L, γ) like (8), so LMI 2's structure (diagonal Q11, Q12, Q22, L1,
     L2 with Q12 ≺ 0, L ≻ 0) gives ``K = [diag(k) diag(b)]`` with k, b > 0 exactly as in
     Lemma 1, and the gain limits carry over unchanged.
+
+    With N samples of delay the same inequality is written for the loop (D1): ``(Φ, Γ1, Γ2, C)``
+    replaced by ``(Φ_a, Γ_u, Γ2,a, C_a)`` of (D2), Q by the inverse storage matrix of ``x_a``
+    and L by ``[K, 0] Q``.  It certifies a given K (Q is then found by an SDP in Q alone), but
+    the gain structure ``L Q⁻¹ = [K, 0]`` is not a linear condition on (Q, L); the delayed
+    synthesis is in :mod:`impedance_synth.design.hinf.delay`.
     """
     g = check_gamma(gamma)
-    Q, L = _check_QL(plant, Q, L)
-    return np.block(lmi_blocks(plant, g, Q, L, sample_time=sample_time))
+    _no_delay_without_rate(sample_time, delay)
+    Q, L = _check_QL(plant, Q, L, delay)
+    return np.block(lmi_blocks(plant, g, Q, L, sample_time=sample_time, delay=delay))
 
 
-def lmi_blocks(plant: LinearPlant, gamma, Q, L, *, sample_time: float | None = None, AQ=None) -> list[list]:
+def lmi_blocks(plant: LinearPlant, gamma, Q, L, *, sample_time: float | None = None, AQ=None,
+               delay: int = 0) -> list[list]:
     """The blocks of the matrix that must be negative definite, for numpy or `Affine` operands.
 
     Parameters
@@ -116,6 +143,9 @@ def lmi_blocks(plant: LinearPlant, gamma, Q, L, *, sample_time: float | None = N
     AQ : ndarray or Affine, optional
         ``plant.A @ Q`` when the caller already has it (continuous time; poses of eq. (7)
         share one A, so the SDP forms it once).
+    delay : int
+        Samples of computational delay (with a sample time): the blocks of the delayed loop
+        (D1), Q and L of its augmented size (see :func:`lmi_matrix`).
 
     Returns
     -------
@@ -124,15 +154,18 @@ def lmi_blocks(plant: LinearPlant, gamma, Q, L, *, sample_time: float | None = N
     """
     m, p = plant.n_inputs, plant.n_outputs
     Z_mp = np.zeros((m, p))
-    CQ = plant.C @ Q
     if sample_time is None:
+        _no_delay_without_rate(sample_time, delay)
+        CQ = plant.C @ Q
         S = (plant.A @ Q if AQ is None else AQ) - plant.B1 @ L
         return [
             [S + S.T, plant.B2, CQ.T],
             [plant.B2.T, -gamma * np.eye(m), Z_mp],
             [CQ, Z_mp.T, -gamma * np.eye(p)],
         ]
-    d = zoh(plant, sample_time)
+    _no_delay_without_rate(sample_time, delay)
+    d = _sampled(plant, sample_time, delay)
+    CQ = d.C @ Q
     X = d.Phi @ Q - d.G1 @ L
     n2 = d.Phi.shape[0]
     return [
@@ -143,7 +176,7 @@ def lmi_blocks(plant: LinearPlant, gamma, Q, L, *, sample_time: float | None = N
     ]
 
 
-def lmi_gamma(plant: LinearPlant, Q, L, *, sample_time: float | None = None) -> float:
+def lmi_gamma(plant: LinearPlant, Q, L, *, sample_time: float | None = None, delay: int = 0) -> float:
     """Smallest γ for which given ``Q, L`` satisfy ``M̄(P, γ, Q, L) ≺ 0`` (eq. (8)).
 
     With ``X = Q Aᵀ − Lᵀ B1ᵀ + A Q − B1 L`` and ``G = [B2, Q Cᵀ]``, the Schur complement of the
@@ -160,20 +193,23 @@ def lmi_gamma(plant: LinearPlant, Q, L, *, sample_time: float | None = None) -> 
     L : array_like, shape (N, 2N)
     sample_time : float, optional
         Sample time h (s) of a zero-order-hold controller.
+    delay : int
+        Samples of computational delay (with a sample time), see :func:`lmi_matrix`.
 
     Returns
     -------
     float
         ``λ_max(Gᵀ (−X)⁻¹ G)``, or ``inf`` when ``X`` is not negative definite.
     """
-    Q, L = _check_QL(plant, Q, L)
+    _no_delay_without_rate(sample_time, delay)
+    Q, L = _check_QL(plant, Q, L, delay)
     if sample_time is not None:
-        d = zoh(plant, sample_time)
+        d = _sampled(plant, sample_time, delay)
         X = d.Phi @ Q - d.G1 @ L
         Qs = 0.5 * (Q + Q.T)
         W = np.block([[Qs, X], [X.T, Qs]])
         n2, m, p = Q.shape[0], plant.n_inputs, plant.n_outputs
-        G = np.block([[d.G2, np.zeros((n2, p))], [np.zeros((n2, m)), Qs @ plant.C.T]])
+        G = np.block([[d.G2, np.zeros((n2, p))], [np.zeros((n2, m)), Qs @ d.C.T]])
         negX = W
     else:
         S = plant.A @ Q - plant.B1 @ L
@@ -206,9 +242,11 @@ def clear_stacks() -> None:
     _STACKS.clear()
 
 
-def _stacked(plants, sample_time):
-    """The plants' (A or Φ, B1 or Γ1, B2 or Γ2, C) stacked, shapes (P, ·, ·) (plants of one shape)."""
-    key = (tuple(map(id, plants)), sample_time)
+def _stacked(plants, sample_time, delay: int = 0):
+    """The plants' (A or Φ, B1 or Γ1, B2 or Γ2, C) stacked, shapes (P, ·, ·) (plants of one shape);
+    with a delay, those of the delayed loop (D2)."""
+    _no_delay_without_rate(sample_time, delay)
+    key = (tuple(map(id, plants)), sample_time, int(delay))
     hit = _STACKS.get(key)
     if hit is not None:
         _STACKS.move_to_end(key)
@@ -216,7 +254,7 @@ def _stacked(plants, sample_time):
     if sample_time is None:
         mats = [(P.A, P.B1, P.B2, P.C) for P in plants]
     else:
-        mats = [(d.Phi, d.G1, d.G2, d.C) for d in (zoh(P, sample_time) for P in plants)]
+        mats = [(d.Phi, d.G1, d.G2, d.C) for d in (_sampled(P, sample_time, delay) for P in plants)]
     stacks = tuple(np.stack(x) for x in zip(*mats))
     _STACKS[key] = (tuple(plants), stacks)
     while len(_STACKS) > _STACKS_KEPT:
@@ -255,12 +293,12 @@ def _assemble(stacks, gamma: float, Q: np.ndarray, L: np.ndarray, sample_time) -
     return M
 
 
-def lmi_stack(plants, gamma, Q, L, sample_time=None) -> np.ndarray:
+def lmi_stack(plants, gamma, Q, L, sample_time=None, delay: int = 0) -> np.ndarray:
     """``M̄(P_i, γ, Q, L)`` of every pose (of one shape) stacked, symmetrised: shape (P, s, s).
 
     The blocks of `lmi_blocks`, written into one array for all poses at once (batched products).
     """
-    M = _assemble(_stacked(list(plants), sample_time), float(gamma), np.asarray(Q, dtype=float),
+    M = _assemble(_stacked(list(plants), sample_time, delay), float(gamma), np.asarray(Q, dtype=float),
                   np.asarray(L, dtype=float), sample_time)
     return 0.5 * (M + np.swapaxes(M, 1, 2))
 
@@ -270,12 +308,13 @@ def _chunks(plants):
     return [plants[s:s + STACK_CHUNK] for s in range(0, len(plants), STACK_CHUNK)]
 
 
-def max_eigs(plants, gamma, Q, L, sample_time=None) -> np.ndarray:
+def max_eigs(plants, gamma, Q, L, sample_time=None, delay: int = 0) -> np.ndarray:
     """``λ_max(M̄(P_i, γ, Q, L))`` of every pose, shape (P,): batched ``eigvalsh`` over `lmi_stack`, by chunks."""
-    return np.concatenate([np.linalg.eigvalsh(lmi_stack(c, gamma, Q, L, sample_time))[:, -1] for c in _chunks(plants)])
+    return np.concatenate([np.linalg.eigvalsh(lmi_stack(c, gamma, Q, L, sample_time, delay))[:, -1]
+                           for c in _chunks(plants)])
 
 
-def violated_eigs(plants, gamma, Q, L, margin: float, sample_time=None) -> np.ndarray:
+def violated_eigs(plants, gamma, Q, L, margin: float, sample_time=None, delay: int = 0) -> np.ndarray:
     """``λ_max(M̄_i)`` at the poses where ``M̄_i ⪯ −margin·I`` fails, ``−inf`` where it holds; shape (P,).
 
     M̄ ends in the block ``−γI`` (size m + p, nothing else in it), so with ``M̄ = [[X, G], [Gᵀ, −γI]]``
@@ -289,7 +328,7 @@ def violated_eigs(plants, gamma, Q, L, margin: float, sample_time=None) -> np.nd
     eps = float(margin)
     out = []
     for c in _chunks(plants):
-        M = lmi_stack(c, gamma, Q, L, sample_time)
+        M = lmi_stack(c, gamma, Q, L, sample_time, delay)
         lam = np.full(M.shape[0], -np.inf)
         if float(gamma) <= eps:
             bad = np.ones(M.shape[0], dtype=bool)
@@ -304,12 +343,13 @@ def violated_eigs(plants, gamma, Q, L, margin: float, sample_time=None) -> np.nd
     return np.concatenate(out)
 
 
-def lmi_gammas(plants, Q, L, *, sample_time: float | None = None) -> np.ndarray:
+def lmi_gammas(plants, Q, L, *, sample_time: float | None = None, delay: int = 0) -> np.ndarray:
     """`lmi_gamma` of every pose, shape (P,): batched Cholesky factors and 2-norms, by chunks."""
     out = []
     for c in _chunks(plants):
-        Q_, L_ = _check_QL(c[0], Q, L)
-        M1 = _assemble(_stacked(c, sample_time), 1.0, 0.5 * (Q_ + Q_.T) if sample_time is not None else Q_, L_, sample_time)
+        Q_, L_ = _check_QL(c[0], Q, L, delay)
+        M1 = _assemble(_stacked(c, sample_time, delay), 1.0, 0.5 * (Q_ + Q_.T) if sample_time is not None else Q_, L_,
+                       sample_time)
         k = M1.shape[1] - c[0].n_inputs - c[0].n_outputs
         X = M1[:, :k, :k]
         negX = -0.5 * (X + np.swapaxes(X, 1, 2))
@@ -317,7 +357,7 @@ def lmi_gammas(plants, Q, L, *, sample_time: float | None = None) -> np.ndarray:
         try:
             U = np.linalg.cholesky(negX)
         except np.linalg.LinAlgError:  # some pose's −X is not positive definite: each on its own
-            out.append(np.array([lmi_gamma(P, Q_, L_, sample_time=sample_time) for P in c]))
+            out.append(np.array([lmi_gamma(P, Q_, L_, sample_time=sample_time, delay=delay) for P in c]))
             continue
         Y = np.linalg.solve(U, G)
         out.append(np.linalg.norm(Y, 2, axis=(1, 2)) ** 2)
@@ -334,16 +374,16 @@ def jacobi_scaled(M: np.ndarray) -> np.ndarray:
     return M / (d[..., :, None] * d[..., None, :])
 
 
-def certified_robustly(plants, gamma, Q, L, sample_time=None) -> bool:
+def certified_robustly(plants, gamma, Q, L, sample_time=None, delay: int = 0) -> bool:
     """λ_max(S M̄_i S) ≤ −CERTIFICATE_RTOL·‖S M̄_i S‖₂ at every pose (see CERTIFICATE_RTOL)."""
     for c in _chunks(plants):
-        lam = np.linalg.eigvalsh(jacobi_scaled(lmi_stack(c, gamma, Q, L, sample_time)))
+        lam = np.linalg.eigvalsh(jacobi_scaled(lmi_stack(c, gamma, Q, L, sample_time, delay)))
         if not np.all(lam[:, -1] <= -CERTIFICATE_RTOL * np.max(np.abs(lam), axis=1)):
             return False
     return True
 
 
-def robust_margin(plants, gamma, Q, L, sample_time=None) -> float:
+def robust_margin(plants, gamma, Q, L, sample_time=None, delay: int = 0) -> float:
     """An absolute margin large against round-off at this scale: CERTIFICATE_RTOL·max_i ‖M̄_i‖₂."""
-    return CERTIFICATE_RTOL * max(float(np.max(np.abs(np.linalg.eigvalsh(lmi_stack(c, gamma, Q, L, sample_time)))))
-                                  for c in _chunks(plants))
+    return CERTIFICATE_RTOL * max(
+        float(np.max(np.abs(np.linalg.eigvalsh(lmi_stack(c, gamma, Q, L, sample_time, delay))))) for c in _chunks(plants))

@@ -9,6 +9,7 @@ import numpy as np
 
 from impedance_synth.core.errors import InfeasibleError, InputError, InputTypeError
 from impedance_synth.design.hinf.certificate import HinfDesign, check_plants
+from impedance_synth.design.hinf.delay import delayed_design
 from impedance_synth.design.hinf.diagnose import diagnose
 from impedance_synth.design.hinf.limits import Bounds, GainLimits
 from impedance_synth.design.hinf.lmi import DEFAULT_MARGIN, check_gamma, clear_stacks
@@ -92,6 +93,7 @@ def synthesize(
     solver: str | None = None,
     solver_options: dict | None = None,
     sample_time: float | None = None,
+    delay: int = 0,
     working_set: bool = True,
     progress: Callable[[Round], None] | None = None,
     scaled: bool | None = None,
@@ -131,6 +133,13 @@ def synthesize(
         (discrete bounded-real lemma of the zero-order-hold plant): the design is then stable
         at that rate with discrete ℓ2 gain below γ at every pose, the structure and the
         gain limits unchanged.  ``gamma="minimize"`` needs no gain limits then.
+    delay : int
+        Samples of computational delay N ≥ 0 of that controller (with ``sample_time``; structure
+        "diagonal"): the force applied over period k is computed from the state of period k − N.
+        N ≥ 1 certifies the delayed loop, whose state holds the N pending forces, by the
+        sampled LMI of that loop; its gains come from the dilated LMI 2 or, where that is
+        infeasible at γ, from the LMI 2 design without delay scaled down
+        (:mod:`impedance_synth.design.hinf.delay`).  0 (default): the design above, unchanged.
     working_set : bool
         True (default): constraint generation over the poses (below); False: one SDP with
         every pose's LMI.  Both return a certificate checked at every pose.
@@ -277,6 +286,14 @@ def synthesize(
         if not (math.isfinite(sample_time) and sample_time > 0.0):
             raise InputError(f"sample_time must be a positive number of seconds, got {sample_time!r}")
     g_req, obj = _resolve_problem(gamma, objective, structure, bounds, sampled=sample_time is not None)
+    if isinstance(delay, bool) or not isinstance(delay, (int, np.integer)) or delay < 0:
+        raise InputError(f"delay must be a whole number of samples >= 0, got {delay!r}")
+    delay = int(delay)
+    if delay and sample_time is None:
+        raise InputError(f"delay = {delay} samples needs a sample_time: a delay counts periods of a sampled "
+                         "controller")
+    if delay and structure != "diagonal":
+        raise InputError(f"delay = {delay} samples is designed for structure 'diagonal' (LMI 2), not {structure!r}")
     margin = float(margin)
     if not math.isfinite(margin) or margin < 0.0:
         raise InputError(f"margin must be a finite number >= 0, got {margin!r}")
@@ -293,6 +310,18 @@ def synthesize(
         raise InputTypeError(f"progress must be callable, got {type(progress).__name__}")
     if scaled is not None and not isinstance(scaled, bool):
         raise InputTypeError(f"scaled must be True, False or None, got {scaled!r}")
+    if delay:
+        def undelayed() -> HinfDesign:
+            return synthesize(plants, gamma, structure=structure, objective=objective, limits=limits, margin=margin,
+                              solver=name, solver_options=solver_options, sample_time=h, working_set=working_set,
+                              scaled=scaled)
+
+        try:
+            return delayed_design(plants, g_req, obj, bounds, limits, margin, name, options, h, delay,
+                                  WorkingSet.start(plants, working_set, progress), undelayed)
+        finally:
+            clear_stacks()
+
     def run(scaled_now):
         ws = WorkingSet.start(plants, working_set, progress)
         if obj == "compliant":

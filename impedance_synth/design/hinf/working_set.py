@@ -167,12 +167,12 @@ class WorkingSet:
         self.active = sorted(self.active + [int(i) for i in worst])
         return True
 
-    def max_eigs_at(self, plants, gamma, Q, L, sample_time=None) -> np.ndarray:
+    def max_eigs_at(self, plants, gamma, Q, L, sample_time=None, delay: int = 0) -> np.ndarray:
         """`max_eigs` of the answer (γ, Q, L): the one `generate` computed if it is that answer."""
         c = self.checked
         if c is not None and c[0] is Q and c[1] is L and c[2] == gamma:
             return c[3]
-        return max_eigs(plants, gamma, Q, L, sample_time)
+        return max_eigs(plants, gamma, Q, L, sample_time, delay)
 
     def proof_text(self) -> str:
         """What an infeasible SDP on this set proves (empty when the set is every pose)."""
@@ -182,14 +182,15 @@ class WorkingSet:
                 "whole problem's, so no design exists for all poses")
 
 
-def generate(ws: WorkingSet, plants, solve_on: Callable, margin: float, sample_time=None):
+def generate(ws: WorkingSet, plants, solve_on: Callable, margin: float, sample_time=None, delay: int = 0):
     """Constraint generation: ``solve_on(subset)`` until every pose holds with ``margin``.
 
     ``solve_on`` takes the working set's pose indices (sorted) and returns ``(Q, L, γ)``, or None when that
     SDP gave no answer (then None is returned; infeasibility is the caller's to report or
     raise).  After each answer every pose is checked (`violated_eigs`: ``λ_max(M̄_i)`` where
     ``M̄_i ⪯ −εI`` fails) and the violated poses join the set (`WorkingSet.grow`); the answer on
-    which no pose outside the set is violated is returned.
+    which no pose outside the set is violated is returned.  With ``delay`` samples of delay the
+    check is that of the delayed loop's certificate (:mod:`impedance_synth.design.hinf.delay`).
     """
     while True:
         vals = solve_on(list(ws.active))
@@ -201,12 +202,12 @@ def generate(ws: WorkingSet, plants, solve_on: Callable, margin: float, sample_t
         if ws.complete:
             ws.report(float(g), None)
             return vals
-        lam = violated_eigs(plants, g, Q, L, margin, sample_time)
+        lam = violated_eigs(plants, g, Q, L, margin, sample_time, delay)
         if ws.grow(lam, margin):
             ws.report(float(g), float(np.max(lam)))
             continue
         if ws.progress is not None:  # every pose holds: the largest λ_max over all of them
-            ws.checked = (Q, L, g, max_eigs(plants, g, Q, L, sample_time))
+            ws.checked = (Q, L, g, max_eigs(plants, g, Q, L, sample_time, delay))
             ws.report(float(g), float(np.max(ws.checked[3])))
         return vals
 

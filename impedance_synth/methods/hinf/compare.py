@@ -100,6 +100,9 @@ def compare(spec: HinfSpec | dict, base_dir: Path | None = None, *, solver: str 
         spec = parse_spec(data, source="spec with the objective given")
     if spec.synthesis.structure != "diagonal":
         raise SpecError("compare: synthesis.structure must be 'diagonal' (the exact design is of diagonal k, b)")
+    if spec.synthesis.delay:
+        raise SpecError(f"compare: synthesis.delay_samples = {spec.synthesis.delay}: the exact per-pose bound does not "
+                        "yet model computational delay, so the two bounds cannot be compared for a delayed loop")
     results, times = {}, {}
     for bound in ("lmi", "exact"):
         s = spec.model_copy(update={"synthesis": spec.synthesis.model_copy(update={"bound": bound})})

@@ -28,6 +28,7 @@ from impedance_synth.core.validate import as_matrix
 from impedance_synth.design.hinf import DEFAULT_MARGIN, SOLVERS, GainLimits, HinfDesign, certificate_design, synthesize
 from impedance_synth.design.hinf.certificate import gains_of
 from impedance_synth.design.hinf.exact import EXACT_MARGIN, ExactDesign, exact_design, kyp_certificate, pose_norms, scale_of
+from impedance_synth.design.hinf.delay import MARGIN_FLOOR
 from impedance_synth.design.hinf.limits import ACTIVE_RTOL, Bounds
 from impedance_synth.design.sampled import sample_time_of
 from impedance_synth.core.errors import DimensionError, InputError, SpecError
@@ -70,6 +71,8 @@ def spec_warnings(spec: HinfSpec, problem: Problem) -> list[str]:
       never get here: they are refused (`SingularPoseError`).
     * One scalar gain limit over coordinates of different units (N/m and N·m/rad), which is
       rarely what was meant.
+    * A ``synthesis.control_rate`` without ``synthesis.delay_samples``: the loop is certified
+      without computational delay, and real torque loops have at least one sample of it.
 
     ``verify`` recomputes the list from the stored spec, so a result's warnings are checked too.
     """
@@ -94,6 +97,12 @@ def spec_warnings(spec: HinfSpec, problem: Problem) -> list[str]:
                 units = k_units if f.startswith("k") else b_units
                 out.append(f"synthesis.gain_limits.{f}: one number ({v:g}) for coordinates of different units "
                            f"({', '.join(sorted(set(units)))}); give one value per coordinate if that is not meant")
+    syn = spec.synthesis
+    if syn.control_rate is not None and syn.delay_samples is None:
+        out.append(f"synthesis.control_rate = {syn.control_rate:g} Hz without synthesis.delay_samples: certified for a "
+                   "torque computed and applied in the same period, but real torque loops (ros2_control's read → "
+                   "update → write, libfranka, KUKA FRI) have at least one sample of delay, which can destabilise "
+                   "the design; set synthesis.delay_samples (1 for these), or 0 to state that there is none")
     return out
 
 
@@ -120,6 +129,8 @@ def _result(spec: HinfSpec, base_dir: Path | None, problem: Problem, design: Hin
     """The result document of a design and its verification report (used by solve and verify)."""
     k_units, b_units = problem.units
     dnorms = report.gains.discrete_norms
+    syn = spec.synthesis
+    delay = syn.delay
     return HinfResult(
         name=spec.name, structure=design.structure, objective=design.objective,
         labels=problem.labels, units={"k": k_units, "b": b_units},
@@ -131,13 +142,16 @@ def _result(spec: HinfSpec, base_dir: Path | None, problem: Problem, design: Hin
         worst_hinf_norm=float(np.max(report.hinf_norms)),
         timing=timing,
         spec=spec.model_dump(mode="json"), spec_dir=None if base_dir is None else str(base_dir),
-        # The margin the spec asks for (a re-solve against round-off may have used a larger one).
-        Q=design.Q.tolist(), L=design.L.tolist(), margin=_spec_margin(spec),
+        # The margin the spec asks for (a re-solve against round-off may have used a larger one); with a
+        # delay, the margin the storage has (at most the spec's, see design.hinf.delay.certificate_for).
+        Q=design.Q.tolist(), L=design.L.tolist(), margin=float(design.margin) if delay else _spec_margin(spec),
         active_limits=list(design.active_limits), n_solves=design.n_solves,
         verification=report.to_dict(), control_rate=spec.synthesis.control_rate,
         worst_discrete_hinf_norm=None if dnorms is None else float(np.max(dnorms)),
         warnings=spec_warnings(spec, problem),
-        bound="lmi", proves=certificate_text("lmi", spec.synthesis.control_rate),
+        bound="lmi", proves=certificate_text("lmi", spec.synthesis.control_rate, delay),
+        delay_samples=None if syn.control_rate is None else delay,
+        delay_design=None if not delay else {"gains": design.delay_method, "scale": design.delay_scale},
     )
 
 
@@ -168,7 +182,10 @@ def solve(spec: HinfSpec | dict, base_dir: Path | None = None, **options) -> Hin
     With ``synthesis.control_rate`` the design is the sampled-data LMI 2 at that rate
     (:func:`impedance_synth.design.hinf.synthesize` with ``sample_time``): γ bounds the
     ℓ2 gain of the zero-order-hold loop at every pose, and the verification checks its
-    stability and gain independently.
+    stability and gain independently.  With ``synthesis.delay_samples`` = N ≥ 1 as well, the
+    loop certified is the one whose force is computed from the state N periods earlier
+    (:mod:`impedance_synth.design.hinf.delay`): the certificate (Q, L) is that of its augmented
+    state, and the verification checks the delayed loop.
     """
     check_options("hinf", options, SOLVE_OPTIONS, what="solve")
     solver = options.get("solver")
@@ -188,7 +205,7 @@ def solve(spec: HinfSpec | dict, base_dir: Path | None = None, **options) -> Hin
     design = synthesize(
         problem.plants, spec.gamma, structure=syn.structure, objective=objective,
         limits=gain_limits_of(spec, problem.h_c.dim), solver=solver or syn.solver,
-        sample_time=sample_time_of(syn.control_rate), **kwargs,
+        sample_time=sample_time_of(syn.control_rate), delay=syn.delay, **kwargs,
     )
     if syn.bound == "exact":
         return _solve_exact(spec, base_dir, problem, design, objective, t0)
@@ -215,7 +232,9 @@ def solve_file(path: str | Path, **options) -> HinfResult:
 #: pose numbers in increasing order); ``spec_dir`` says where the spec's relative paths point
 #: (it is an input: verify uses it).  The binding poses (``poses[].binding``) are not
 #: provenance: verify recomputes them from the certificate.
-PROVENANCE = frozenset({"timing", "solver", "n_solves", "spec_dir"})
+#: ``delay_design`` (with a delay) says how the gains were found (the dilated LMI 2, or the LMI 2 design
+#: without delay scaled by ``scale``): checked for form, the certificate proves the rest.
+PROVENANCE = frozenset({"timing", "solver", "n_solves", "spec_dir", "delay_design"})
 
 #: Statuses of a solve that returned a design.
 _SOLVED_STATUSES = ("optimal", "optimal_inaccurate")
@@ -268,6 +287,24 @@ def _check_provenance(doc: dict, n_poses: int) -> None:
         raise SpecError("result: spec_dir must be a folder path or null")
 
 
+def _check_delay_design(doc: dict, delay: int) -> None:
+    """The form of ``delay_design`` (provenance of a delayed design; absent without a delay)."""
+    dd = doc.get("delay_design")
+    if not delay:
+        if dd is not None:
+            raise SpecError("result: delay_design belongs to a design with synthesis.delay_samples >= 1")
+        return
+    ok = isinstance(dd, dict) and set(dd) == {"gains", "scale"} and dd["gains"] in ("dilated", "scaled")
+    if ok and dd["gains"] == "scaled":
+        v = dd["scale"]
+        ok = not isinstance(v, bool) and isinstance(v, (int, float)) and 0 < v <= 1
+    elif ok:
+        ok = dd["scale"] is None
+    if not ok:
+        raise SpecError("result: delay_design must be {gains: dilated, scale: null} or {gains: scaled, scale: s} "
+                        f"with 0 < s <= 1, got {dd!r}")
+
+
 def _design_from_doc(doc: dict, spec: HinfSpec, problem: Problem) -> tuple[HinfDesign, HinfDesign]:
     """The design a result document's certificate (Q, L, γ, margin) states, and its stored K.
 
@@ -277,11 +314,13 @@ def _design_from_doc(doc: dict, spec: HinfSpec, problem: Problem) -> tuple[HinfD
     first with the stored ``gains.K``, for the verification's claim K = L Q⁻¹.
     """
     N = problem.h_c.dim
+    delay = spec.synthesis.delay
+    na = (2 + delay) * N  # with a delay, the state holds the pending forces too
     gains, cert = _field(doc, "gains"), _field(doc, "certificate")
     if not isinstance(gains, dict) or not isinstance(cert, dict):
         raise SpecError("result: gains and certificate must be mappings")
-    Q = _matrix("certificate.Q", _field(cert, "Q", "result certificate"), (2 * N, 2 * N))
-    L = _matrix("certificate.L", _field(cert, "L", "result certificate"), (N, 2 * N))
+    Q = _matrix("certificate.Q", _field(cert, "Q", "result certificate"), (na, na))
+    L = _matrix("certificate.L", _field(cert, "L", "result certificate"), (N, na))
     K = _matrix("gains.K", _field(gains, "K", "result gains"), (N, 2 * N))
     gamma = doc.get("gamma")
     if isinstance(gamma, bool) or not isinstance(gamma, (int, float)) or not (math.isfinite(gamma) and gamma > 0):
@@ -289,6 +328,12 @@ def _design_from_doc(doc: dict, spec: HinfSpec, problem: Problem) -> tuple[HinfD
     margin = cert.get("margin")
     if isinstance(margin, bool) or not isinstance(margin, (int, float)) or not margin >= 0:
         raise SpecError(f"result: certificate.margin must be a number >= 0, got {margin!r}")
+    if delay:
+        # The storage of a delayed loop is stated with the margin it has, up to the spec's.
+        asked = _spec_margin(spec)
+        if not MARGIN_FLOOR * asked <= margin <= asked:
+            raise SpecError(f"result: certificate.margin of a delayed design must be within [{MARGIN_FLOOR * asked:g}, "
+                            f"{asked:g}] (the spec's margin, and the least a storage is stated with), got {margin!r}")
     status = doc.get("status")
     syn = spec.synthesis
     objective = "min_gamma" if spec.gamma == "minimize" else syn.objective
@@ -298,8 +343,11 @@ def _design_from_doc(doc: dict, spec: HinfSpec, problem: Problem) -> tuple[HinfD
         status=status if status in _SOLVED_STATUSES else "optimal", solver=str(doc.get("solver")),
         margin=float(margin), limits=gain_limits_of(spec, N), sample_time=sample_time_of(syn.control_rate),
         n_solves=int(doc.get("n_solves", 1)), rounds=int(doc["timing"]["rounds"]),
-        working_set=[i - 1 for i in doc["timing"]["working_set"]],
+        working_set=[i - 1 for i in doc["timing"]["working_set"]], delay=delay,
     )
+    if delay:
+        dd = doc["delay_design"]
+        design.delay_method, design.delay_scale = dd["gains"], dd["scale"]
     return design, replace(design, K=K)
 
 
@@ -426,8 +474,10 @@ def verify(doc: dict, **options) -> Report:
     if spec.synthesis.bound == "exact" and doc.get("certificate") is not None:
         return _verify_exact(doc, spec, problem, Path(base) if base else None, gamma)
     if doc.get("certificate") is None:
-        return _verify_gains_file(doc, problem, gamma, sample_time_of(spec.synthesis.control_rate))
+        return _verify_gains_file(doc, problem, gamma, sample_time_of(spec.synthesis.control_rate),
+                                  spec.synthesis.delay)
     _check_provenance(doc, len(problem.plants))
+    _check_delay_design(doc, spec.synthesis.delay)
     recomputed, design = _design_from_doc(doc, spec, problem)
     stored = _stored_gain_set(doc, problem.h_c.dim)
     report = _lmi_report(spec, problem, design, stored)
@@ -480,7 +530,7 @@ def _gamma_option(gamma) -> float | None:
     return float(gamma)
 
 
-def _verify_gains_file(doc: dict, problem: Problem, gamma, h):
+def _verify_gains_file(doc: dict, problem: Problem, gamma, h, delay: int = 0):
     unknown = sorted(set(doc) - _GAINS_FILE_KEYS)
     if unknown:
         raise SpecError(f"result: field(s) {', '.join(unknown)} are not recomputed by verify; a file without a "
@@ -494,7 +544,7 @@ def _verify_gains_file(doc: dict, problem: Problem, gamma, h):
     N = problem.h_c.dim
     k = expand("gains.k", gains["k"], N)
     b = expand("gains.b", gains["b"], N)
-    return verify_gains(problem.plants, k, b, float(g), sample_time=h)
+    return verify_gains(problem.plants, k, b, float(g), sample_time=h, delay=delay)
 
 
 def print_result(result: HinfResult, console) -> None:
@@ -829,6 +879,7 @@ def _exact_result(spec: HinfSpec, base_dir: Path | None, problem: Problem, k, b,
         spec_dir=None if base_dir is None else str(base_dir), Q=None, L=None, margin=margin,
         active_limits=_exact_active_limits(k, b, bounds), n_solves=n_solves,
         verification=report.to_dict(), control_rate=spec.synthesis.control_rate,
+        delay_samples=None if spec.synthesis.control_rate is None else spec.synthesis.delay,
         worst_discrete_hinf_norm=None if dnorms is None else float(np.max(dnorms)),
         warnings=spec_warnings(spec, problem), bound="exact", proves=certificate_text("exact", spec.synthesis.control_rate),
         exact={"scale": scale_of(k, b, k_ref, b_ref) if objective == "compliant" else None,

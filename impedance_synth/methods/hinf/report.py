@@ -18,6 +18,12 @@ def gamma_text(result, digits: int = BOUNDARY_DIGITS) -> str:
     return fmt(result.gamma, digits)
 
 
+def _late(result) -> str:
+    """", N sample(s) of delay" for a result with a computational delay, else ""."""
+    n = getattr(result, "delay_samples", None) or 0
+    return f", {n} sample{'s' if n != 1 else ''} of delay" if n else ""
+
+
 def print_hinf_result(result, console, *, title: str | None = None) -> None:
     """Gains per coordinate with units, the γ bound beside the true H∞ norm per pose, status, time.
 
@@ -40,7 +46,7 @@ def print_hinf_result(result, console, *, title: str | None = None) -> None:
                *(("sampled ℓ2 gain", "spectral radius") if rate else ()), "γ bound", last)
     p = new_table(("L2 gain F_d → y: γ and true H∞ norm per pose, each pose certified on its own" if exact else
                    "L2 gain F_d → y: LMI bound and true H∞ norm per pose")
-                  + (f" (controller at {rate:g} Hz, zero-order hold)" if rate else ""), columns,
+                  + (f" (controller at {rate:g} Hz, zero-order hold{_late(result)})" if rate else ""), columns,
                   left={"pose", "q* (rad)"})
     for i, pose in enumerate(result.poses):
         sampled = [cell(pose.discrete_hinf_norm, 5), cell(pose.spectral_radius, 7)] if rate else []
@@ -68,6 +74,11 @@ def print_hinf_result(result, console, *, title: str | None = None) -> None:
     proves = getattr(result, "proves", "")
     if proves:
         console.print(f"certificate: {text(proves)}")
+    dd = getattr(result, "delay_design", None)
+    if dd:
+        how = ("the dilated LMI 2" if dd["gains"] == "dilated" else
+               f"the LMI 2 design without delay scaled by {dd['scale']:.4g} (the dilated LMI 2 is infeasible at this γ)")
+        console.print(f"gains with the delay: {text(how)}")
     if exact:
         ex = result.exact
         seed = ex["seed"]

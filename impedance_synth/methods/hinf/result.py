@@ -19,10 +19,17 @@ from impedance_synth.methods.base import Result
 __all__ = ["PoseResult", "HinfResult", "certificate_text"]
 
 
-def certificate_text(bound: str, control_rate: float | None) -> str:
-    """What a result's certificate proves, for ``synthesis.bound`` and the control rate (Hz or None)."""
+def certificate_text(bound: str, control_rate: float | None, delay: int = 0) -> str:
+    """What a result's certificate proves, for ``synthesis.bound``, the control rate (Hz or None)
+    and the samples of computational delay."""
     loop = ("the zero-order-hold loop at {:g} Hz".format(control_rate) if control_rate else
             "the continuous-time loop")
+    if delay:
+        late = f"{delay} sample{'s' if delay != 1 else ''}"
+        return (f"one quadratic storage x_aᵀ Q⁻¹ x_a of the loop's state and its {delay} pending force "
+                f"vector{'s' if delay != 1 else ''} (the force applied over a period computed {late} earlier), "
+                f"common to every pose's linearisation, for {loop} with {late} of delay: ‖F_d → y‖ < γ at every "
+                "pose with the same storage")
     if bound == "exact":
         return (f"each pose's own bounded-real certificate for {loop}: a stored KYP matrix P_i ≻ 0 with "
                 "KYP(P_i, γ) ⪯ −δ_i I, checked with a rigorous round-off bound: ‖F_d → y‖ < γ at every pose's "
@@ -68,6 +75,11 @@ class HinfResult(Result):
         Largest true closed-loop H∞ norm F_d → y over the poses (continuous time).
     control_rate : float or None
         Rate (Hz) of the zero-order-hold controller that γ is certified for; None: continuous.
+    delay_samples : int or None
+        With a rate: the samples of computational delay of that controller (the force applied
+        over period k computed from the state of period k − N); None without a rate.
+    delay_design : dict or None
+        With a delay: how the gains were found (``gains``: "dilated" or "scaled", ``scale``).
     worst_discrete_hinf_norm : float or None
         With a rate: the largest ℓ2 gain of the sampled loops, the number γ bounds.
     timing : dict
@@ -133,6 +145,12 @@ class HinfResult(Result):
     proves: str = ""
     #: ``bound: exact``: scale, seed and per-pose certificates (see the class notes).
     exact: dict | None = None
+    #: With a control rate: samples of computational delay of the loop certified (``synthesis.delay_samples``,
+    #: 0 when not given); None without a rate.
+    delay_samples: int | None = None
+    #: With a delay: how the gains were found, ``{"gains": "dilated" | "scaled", "scale": s or None}``
+    #: (:mod:`impedance_synth.design.hinf.delay`); provenance, the certificate proves the rest.
+    delay_design: dict | None = None
 
     @property
     def claims(self) -> list[Claim]:
@@ -169,6 +187,10 @@ class HinfResult(Result):
         }
         if self.exact is not None:
             d["exact"] = self.exact
+        if self.delay_samples is not None:  # with a control rate only
+            d["delay_samples"] = self.delay_samples
+        if self.delay_design is not None:
+            d["delay_design"] = self.delay_design
         return plain(d)
 
     def plot(self, ax=None, *, omega=None):

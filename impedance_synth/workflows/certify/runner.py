@@ -249,6 +249,11 @@ def certify(
         options["rotation_ref"] = reg.rotation_ref.tolist()
     rate = spec_model.synthesis.control_rate
     h = None
+    if spec_model.synthesis.delay:
+        # The batched checks of a region evaluate the loop without delay: certifying a delayed
+        # design with them would prove a loop the arm does not run.
+        raise SpecError(f"synthesis.delay_samples = {spec_model.synthesis.delay}: certify checks the sampled loop "
+                        "without computational delay and cannot yet certify a delayed design")
     if rate is not None:
         rate = float(rate)
         if not (math.isfinite(rate) and rate > 0):

@@ -274,6 +274,8 @@ def _hinf(doc: dict, spec, robot) -> ExportDesign:
     for key in ("objective", "structure", "worst_hinf_norm", "worst_discrete_hinf_norm"):
         if doc.get(key) is not None:
             cert[key] = doc[key]
+    if doc.get("delay_samples"):  # the samples of computational delay the design is certified with
+        cert["delay_samples"] = doc["delay_samples"]
     if doc.get("certificate") is None:
         cert["type"] = "hand-written gains checked against γ at every pose (no LMI certificate)"
     return ExportDesign(doc.get("name", spec.name), "hinf", spec.description, "task", coords, np.diag(k), np.diag(b),

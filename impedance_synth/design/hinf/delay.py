@@ -1,0 +1,608 @@
+"""LMI 2 for a sampled controller with computational delay: the certificate, the dilated LMI
+and the scaled LMI 2 family.
+
+**The loop.**  With N samples of delay the force applied over period k is ``−K x_{k−N}``,
+computed N periods earlier and held (zero-order hold).  Its state holds the N forces computed
+but not applied yet, ``x_a = [x_k; c_{k−N}; …; c_{k−1}]`` (n_a = 2N_c + N·N_c entries for N_c
+coordinates), and it reads ``x_a,k+1 = (Φ_a − Γ_u [K, 0]) x_a,k + Γ2,a F_d,k``,
+``y_k = C_a x_a,k`` with the matrices (D2) of :mod:`impedance_synth.design.sampled`: the gain
+sees the x entry only, through the newest slot of the shift register.
+
+**The certificate.**  The discrete bounded-real lemma of that loop with the storage
+``x_aᵀ Q⁻¹ x_a``:
+
+    M_d(Q, L) = [[Q,  Φ_a Q − Γ_u L,  Γ2,a,  0    ],
+                 [ ·ᵀ, Q,             0,     Q C_aᵀ],                                     (D3)
+                 [Γ2,aᵀ, 0,           γI,    0    ],
+                 [0,   C_a Q,         0,     γI   ]]  ≻ 0,    Q ≻ 0,    L = [K, 0] Q,
+
+the sampled LMI of :func:`impedance_synth.design.hinf.lmi.lmi_matrix` written for the delayed
+loop (``delay=N``): stable at the rate, with ℓ2 gain below γ from the held F_d to y.  For a
+given K it is an LMI in Q alone, necessary and sufficient at one pose; over several poses it
+asks for one storage common to them, as LMI 2 does.  Every delayed design is stored and
+re-checked as (Q, L, γ) of (D3), whatever found its gains.
+
+**Why LMI 2's change of variables does not carry over.**  ``L = [K, 0] Q`` is linear in
+(K, Q) only when Q's x row is ``[Q_x, 0]``, i.e. ``Q = blkdiag(Q_x, Q_c)``: then ``L = [K Q_x, 0]``
+and the structure of LMI 2 on Q_x (diagonal Q11, Q12, Q22, L1, L2, Q12 ≺ 0) gives
+``K = [diag(k) diag(b)]`` as in Lemma 1.  But no such storage exists: at ``c = 0`` the state
+moves by ``x_{k+1} = Φ x_k`` while ``c`` takes ``−K x_k``, and (D3) with that Q asks for
+``Φᵀ P_x Φ + Kᵀ P_c K ≺ P_x`` (P = Q⁻¹), hence ``Φᵀ P_x Φ ≺ P_x``: Φ Schur stable.  Φ = e^{A h}
+of the plant (7) has every eigenvalue at 1.  The storage must couple x with the pending forces.
+
+**The dilated LMI** (de Oliveira, Geromel & Bernussou, *Int. J. Control* 75(9), 2002) separates
+the storage Y from the matrix the gain multiplies, a slack G (not symmetric):
+
+    E(Y, G, L_a) = [[Y,  Φ_a G − Γ_u L_a,  Γ2,a, 0     ],
+                    [ ·ᵀ, G + Gᵀ − Y,       0,    Gᵀ C_aᵀ],                               (D4)
+                    [Γ2,aᵀ, 0,              γI,   0     ],
+                    [0,   C_a G,            0,    γI    ]]  ≻ 0.
+
+Since ``(G − Y)ᵀ Y⁻¹ (G − Y) ⪰ 0``, ``Gᵀ Y⁻¹ G ⪰ G + Gᵀ − Y``: (D4) stays positive with its
+(2,2) block replaced by ``Gᵀ Y⁻¹ G``, and the congruences with ``blkdiag(I, G⁻¹, I, I)`` and
+``blkdiag(I, Y, I, I)`` give (D3) with ``Q = Y`` and ``[K, 0] = L_a G⁻¹``.  Y is free (full),
+so the storage couples x and the pending forces; only the slack carries LMI 2's structure:
+
+    G = [[Q_x, 0], [G21, G22]],   L_a = [L, 0],   Q_x = [[Q11, Q12], [Q12, Q22]],   L = [L1, L2],
+
+with Q11, Q12, Q22, L1, L2 diagonal, Q12 ≺ 0, Q_x ≻ 0, L1, L2 ≻ 0 and G21, G22 free.  Then
+``L_a G⁻¹ = [L Q_x⁻¹, 0]`` and ``K = L Q_x⁻¹ = [diag(k) diag(b)]`` with k, b > 0 (Lemma 1, the
+same algebra on Q_x), passive by Theorem 1; the gain limits, the compliance scale and the norm
+bound are LMI 2's linear conditions on (Q_x, L), unchanged.  (D4) is convex in
+(Y, Q_x, L, G21, G22, γ): γ is minimised in one SDP, and the poses share the slack (hence K)
+and the storage Y.  `DilatedProgram` is this programme; its gains are then certified by (D3)
+(`certificate_for`), which (D4) implies.  For N = 0 the package keeps LMI 2's own sampled
+LMI (:func:`impedance_synth.design.hinf.synthesize`); (D4) is used for N ≥ 1 only.
+
+**Its cost, measured.**  The KUKA iiwa 14 at q* (``problems/larby_iiwa14_gamma1_1khz.yaml``) at
+1 kHz with one sample of delay: the smallest γ of (D4) with LMI 2's slack is 4.28, with a full
+slack Q_x and a full L (LMI 1's structure) 0.38; without delay LMI 2 reaches 0.514 and LMI 1
+0.11.  The LMI 2 gains for γ = 1 (without delay) diverge with the delay (spectral radius 1.353),
+but the same gains halved have spectral radius 0.99993 and ℓ2 gain 0.319 with it.  So at γ = 1
+(D4) is infeasible while diagonal gains that meet γ exist: LMI 2's structure on the slack costs
+a factor of 11 in γ with the delay, against 4.6 without.
+
+**The scaled LMI 2 family.**  Where (D4) is infeasible at the requested γ (objectives
+"feasibility" and "compliant") the gains are taken from the LMI 2 design for the same task
+without delay, ``K_0 = [diag(k_0) diag(b_0)]`` (its certificate proves the undelayed loop),
+scaled by ``s = 2^(−j/2)``, j = 0, 1, … `FAMILY_STEPS` − 1: each ``s K_0`` is diagonal with
+positive gains (passive by Theorem 1) and within the upper limits, and is kept when (D3) finds
+a storage for it at γ at every pose.  Softer gains move the delayed loop's poles back inside
+the unit circle, and its ℓ2 gain grows about as 1/s, from the LMI 2 design's true gain, which
+LMI 2's own conservatism keeps well below γ.  Objective "feasibility" keeps the largest s
+certified (the gains nearest LMI 2's), "compliant" the smallest in the run of certified s.
+Not an optimum: a sound point of a one-parameter family, each certified exactly as (D4)'s.
+
+**Scaling.**  The pending forces are of the size of K x, many decades above x for stiff gains
+(k ≈ 5000 N/m on the iiwa).  (D3) is solved for fixed K in the coordinates
+``x̃_a = T x_a``, ``T = blkdiag(I, I/σ)`` with ``σ = max(1, max|K|)``: a congruence of (D3) by
+``blkdiag(T⁻¹, T⁻¹, I, I)``, whose smallest singular value is 1, so a margin ε in the scaled
+coordinates is at least ε in the physical ones, where the certificate is stored.
+
+The delayed programmes are modelled with cvxpy (the blocks of (D3) and (D4) as written above);
+they are solved by the solver the task names.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+
+import numpy as np
+
+from impedance_synth.core.errors import InfeasibleError, InputError, SolverFailedError
+from impedance_synth.design.hinf.certificate import HinfDesign, make_design
+from impedance_synth.design.hinf.limits import Bounds, within_limits
+from impedance_synth.design.hinf.lmi import _sampled, certified_robustly, robust_margin
+from impedance_synth.design.hinf.sdp import LIMIT_TIGHTENING, SOLVED, INFEASIBLE
+from impedance_synth.design.hinf.solve import COMPLIANT_RTOL, geometric_search, gamma_text
+from impedance_synth.design.hinf.working_set import WorkingSet, generate
+
+__all__ = ["FAMILY_RATIO", "FAMILY_STEPS", "DilatedProgram", "certificate_for", "delayed_design",
+           "delayed_loop_radius"]
+
+
+#: Ratio of two successive gain scales of the scaled LMI 2 family (see the module notes).
+FAMILY_RATIO = 2.0 ** -0.5
+#: Scales tried: s = 1 down to FAMILY_RATIO^(FAMILY_STEPS − 1) ≈ 1/181.
+FAMILY_STEPS = 16
+#: How many times (D3) is solved again with a margin relative to its size when the storage found
+#: certifies only to round-off.
+CERTIFICATE_RETRIES = 2
+
+
+def _late(delay: int) -> str:
+    return f"{delay} sample{'s' if delay != 1 else ''} of delay"
+
+
+def delayed_loop_radius(plant, K: np.ndarray, h: float, delay: int) -> float:
+    """Spectral radius of the delayed loop ``Φ_a − Γ_u [K, 0]`` (D2) at one pose (design side:
+    a quick screen of a candidate; the independent check is :mod:`impedance_synth.analysis.sampled`)."""
+    d = _sampled(plant, h, delay)
+    K_a = np.hstack([K, np.zeros((K.shape[0], d.Phi.shape[0] - K.shape[1]))])
+    return float(np.max(np.abs(np.linalg.eigvals(d.Phi - d.G1 @ K_a))))
+
+
+#: Condition number the reference storage of the scaling is held to (`_reference_factor`).
+REFERENCE_CONDITION = 1e3
+
+
+def _reference_factor(A, B, C, gamma) -> np.ndarray:
+    """R with ``R Rᵀ = Q_ref``: the inverse of a storage of the loop (A, B, C), for the scaling.
+
+    ``P`` is the stabilising solution of the discrete H∞ Riccati equation of the loop at the
+    level γ (twice its ℓ2 gain when γ is minimised), lightly regularised, with its small
+    eigenvalues raised to ``λ_max / REFERENCE_CONDITION`` (the pending forces need almost no
+    storage, and a Q̃ of order one is what the scaling is for).  Where the equation has no
+    solution the factor is the identity: only the conditioning of the programme depends on R.
+    """
+    import scipy.linalg
+
+    na = A.shape[0]
+    level = gamma
+    try:
+        with np.errstate(all="ignore"):
+            if level is None:
+                from impedance_synth.design.hinf.exact import _sampled_peak
+
+                level = 2.0 * _sampled_peak(A, B, C).norm
+            X = scipy.linalg.solve_discrete_are(A, B, C.T @ C + 1e-9 * np.eye(na), -float(level) ** 2 * np.eye(B.shape[1]))
+        X = 0.5 * (X + X.T)
+        lam, V = np.linalg.eigh(X)
+        if not (np.all(np.isfinite(lam)) and lam[-1] > 0):
+            return np.eye(na)
+        lam = np.maximum(lam, lam[-1] / REFERENCE_CONDITION)
+        return V / np.sqrt(lam)[None, :]  # (V Λ^(-1/2)) (V Λ^(-1/2))ᵀ = P⁻¹
+    except (np.linalg.LinAlgError, ValueError):
+        return np.eye(na)
+
+
+def _cvxpy_solve(prob, solver: str, options: dict, what: str) -> str:
+    import cvxpy as cp
+
+    try:
+        prob.solve(solver=solver, **options)
+    except cp.error.SolverError as e:
+        raise SolverFailedError(f"{solver} stopped without an answer on {what}: {e}") from e
+    return str(prob.status)
+
+
+#: Smallest margin a storage of the delayed loop may be stated with, relative to the one asked
+#: for (`certificate_for`): below it the storage is taken as not found.
+MARGIN_FLOOR = 1e-4
+
+
+def certificate_for(plants, K, h: float, delay: int, gamma: float | None, margin: float, solver: str,
+                    options: dict) -> tuple[str, np.ndarray | None, np.ndarray | None, float | None, float]:
+    """The storage of the delayed loop of gains K at every plant: (D3) solved for Q.
+
+    The margin is maximised up to ``margin``: ``max t ≤ ε`` subject to ``M_d ⪰ tI`` and
+    ``Q ⪰ tI`` in physical coordinates.  A held loop with a slow mode (a pole at 1 − 7e-5 on
+    the iiwa) admits only a small absolute margin: the largest for LMI 2's gains at γ = 1 on the
+    iiwa at 1 kHz is 1.35e-6 without delay, and 6.9e-7 for the same gains halved with one
+    sample of delay, below the default ε = 1e-6.  The certificate is then stated with the margin
+    it has (at least ``MARGIN_FLOOR·ε``; the verification holds it to half of it and checks its
+    strictness against round-off on its own).  With γ minimised, the margin is found first and
+    γ is minimised at half of it.
+
+    Parameters
+    ----------
+    plants : sequence of LinearPlant
+        The poses to certify (a working set).
+    K : ndarray, shape (N_c, 2N_c)
+        The gains ``[diag(k) diag(b)]`` (any K is accepted).
+    h : float
+        Sample time, s.
+    delay : int
+        N ≥ 1 samples of delay.
+    gamma : float or None
+        The bound γ; None: the smallest γ that one storage certifies at every plant.
+    margin : float
+        ε, the largest margin asked for (physical coordinates, see the module notes).
+    solver : str
+        A cvxpy solver name.
+    options : dict
+        Its options.
+
+    Returns
+    -------
+    status : str
+        cvxpy's status ("infeasible" when no storage with a margin of at least
+        ``MARGIN_FLOOR·ε`` was found).
+    Q : ndarray, shape (n_a, n_a), or None
+        The inverse storage matrix of ``x_a`` (symmetric).
+    L : ndarray, shape (N_c, n_a), or None
+        ``[K, 0] Q``.
+    gamma : float or None
+        The γ certified (the one given, or the minimum).
+    margin : float
+        The margin t of the answer (0 without one).
+    """
+    import cvxpy as cp
+
+    K = np.asarray(K, dtype=float)
+    nc = K.shape[0]
+    na = (2 + delay) * nc
+    K_a = np.hstack([K, np.zeros((nc, delay * nc))])
+    loops = []
+    for P in plants:
+        d = _sampled(P, h, delay)
+        loops.append((d.Phi - d.G1 @ K_a, d.G2, d.C))
+    # x_a = R x̃ with R Rᵀ = Q_ref, a storage of the first loop (module notes, "Scaling").
+    R = _reference_factor(*loops[0], gamma)
+    Ri = np.linalg.inv(R)
+    Rt = Ri @ Ri.T  # Q ⪰ tI ⇔ Q̃ ⪰ t R⁻¹R⁻ᵀ
+    Rt = 0.5 * (Rt + Rt.T)
+    Qs = cp.Variable((na, na), symmetric=True)
+    scaled = [(Ri @ A @ R, Ri @ B, C @ R) for A, B, C in loops]
+
+    def inequalities(g, t):
+        """``M̃ ⪰ t blkdiag(R⁻¹R⁻ᵀ, R⁻¹R⁻ᵀ, I, I)`` at every loop, i.e. ``M_d ⪰ tI`` (M_d = D M̃ Dᵀ,
+        D = blkdiag(R, R, I, I)), and ``Q̃ ⪰ t R⁻¹R⁻ᵀ``, i.e. ``Q ⪰ tI``."""
+        out = [Qs >> t * Rt]
+        for A, B, C in scaled:
+            m, p = B.shape[1], C.shape[0]
+            AQ = A @ Qs
+            CQ = C @ Qs
+            M = cp.bmat([[Qs, AQ, B, np.zeros((na, p))],
+                         [AQ.T, Qs, np.zeros((na, m)), CQ.T],
+                         [B.T, np.zeros((m, na)), g * np.eye(m), np.zeros((m, p))],
+                         [np.zeros((p, na)), CQ, np.zeros((p, m)), g * np.eye(p)]])
+            E = np.zeros(M.shape)
+            E[:na, :na] = E[na:2 * na, na:2 * na] = Rt
+            E[2 * na:, 2 * na:] = np.eye(m + p)
+            out.append(0.5 * (M + M.T) >> t * E)
+        return out
+
+    what = f"the storage of the delayed loop ({_late(delay)}, {len(plants)} pose(s), {gamma_text(gamma)})"
+    if gamma is None:
+        # The margin is found at twice the largest ℓ2 gain over the loops (with γ free the
+        # programme has a direction of recession, on which CVXOPT stops).
+        from impedance_synth.design.hinf.exact import _sampled_peak
+
+        peak = max(_sampled_peak(A, B, C).norm for A, B, C in loops)
+        if not (math.isfinite(peak) and peak > 0):
+            return "infeasible", None, None, None, 0.0
+        level = 2.0 * peak
+    else:
+        level = float(gamma)
+    # 1: the largest margin up to ε
+    t = cp.Variable()
+    prob = cp.Problem(cp.Maximize(t), inequalities(level, t) + [t <= float(margin)])
+    status = _cvxpy_solve(prob, solver, options, what)
+    if status not in SOLVED or t.value is None or not float(t.value) >= MARGIN_FLOOR * float(margin):
+        return ("infeasible" if status in SOLVED else status), None, None, None, 0.0
+    got = float(t.value)
+    if gamma is None:  # 2: the smallest γ at half that margin
+        got *= 0.5
+        g = cp.Variable(nonneg=True)
+        prob = cp.Problem(cp.Minimize(g), inequalities(g, got))
+        status = _cvxpy_solve(prob, solver, options, what)
+        if status not in SOLVED or Qs.value is None:
+            return status, None, None, None, 0.0
+        level = float(g.value)
+    Q = R @ Qs.value @ R.T
+    Q = 0.5 * (Q + Q.T)
+    return status, Q, K_a @ Q, level, got
+
+
+class DilatedProgram:
+    """The dilated LMI (D4) with LMI 2's structure on the slack, over any subset of the poses.
+
+    Parameters
+    ----------
+    plants : sequence of LinearPlant
+        All poses of the problem.
+    bounds : Bounds
+        Gain limits: LMI 2's linear conditions on (Q_x, L) (see
+        :func:`impedance_synth.design.hinf.synthesize`).
+    margin : float
+        ε of ``E ⪰ εI``, ``Y ⪰ εI``, ``Q_x,j ⪰ εI``, ``Q12 ⪯ −εI`` and ``L1, L2 ≥ ε``.
+    h : float
+        Sample time, s.
+    delay : int
+        N ≥ 1 samples of delay.
+    compliant_ref : (ndarray, ndarray), optional
+        ``(k_ref, b_ref)``: adds ``s [k_ref_j, b_ref_j] Q_x,j − l_j ≥ 0`` for a scale s given per solve.
+    """
+
+    def __init__(self, plants, bounds: Bounds, margin: float, h: float, delay: int, *, compliant_ref=None):
+        self.plants = list(plants)
+        self.bounds = bounds
+        self.margin = float(margin)
+        self.h = float(h)
+        self.delay = int(delay)
+        self.compliant_ref = compliant_ref
+        self.tightening = LIMIT_TIGHTENING
+
+    def solve(self, active, solver: str, options: dict, *, gamma: float | None = None,
+              scale: float | None = None) -> tuple[str, np.ndarray | None, float | None]:
+        """(D4) on the poses ``active``: min γ (``gamma=None``) or feasibility at γ.
+
+        Returns
+        -------
+        status : str
+        K : ndarray, shape (N_c, 2N_c), or None
+            ``L Q_x⁻¹`` = ``[diag(k) diag(b)]``.
+        gamma : float or None
+        """
+        import cvxpy as cp
+
+        n, N, eps, b = self.plants[0].n, self.delay, self.margin, self.bounds
+        na = (2 + N) * n
+        q11, q12, q22, l1, l2 = (cp.Variable(n) for _ in range(5))
+        Qx = cp.bmat([[cp.diag(q11), cp.diag(q12)], [cp.diag(q12), cp.diag(q22)]])
+        L = cp.hstack([cp.diag(l1), cp.diag(l2)])
+        G21, G22 = cp.Variable((N * n, 2 * n)), cp.Variable((N * n, N * n))
+        G = cp.bmat([[Qx, np.zeros((2 * n, N * n))], [G21, G22]])
+        La = cp.hstack([L, np.zeros((n, N * n))])
+        Y = cp.Variable((na, na), symmetric=True)
+        g = cp.Variable(nonneg=True) if gamma is None else float(gamma)
+        cons = [Y >> eps * np.eye(na), q12 <= -eps, l1 >= eps, l2 >= eps]
+        for j in range(n):  # Q_x ≻ 0 is, after a permutation, the blocks [[q11_j, q12_j], [q12_j, q22_j]]
+            cons.append(cp.bmat([[q11[j:j + 1, None], q12[j:j + 1, None]],
+                                 [q12[j:j + 1, None], q22[j:j + 1, None]]]) >> eps * np.eye(2))
+        up, down = 1.0 - self.tightening, 1.0 + self.tightening
+        if b.k_max is not None:
+            kx, bx = b.k_max * up, b.b_max * up
+            cons += [cp.multiply(kx, q11) + cp.multiply(bx, q12) - l1 >= 0,
+                     cp.multiply(kx, q12) + cp.multiply(bx, q22) - l2 >= 0]
+        if b.has_lower:
+            kn, bn = b.k_min * down, b.b_min * down
+            cons += [l1 - cp.multiply(kn, q11) - cp.multiply(bn, q12) >= 0,
+                     l2 - cp.multiply(kn, q12) - cp.multiply(bn, q22) >= 0]
+        if self.compliant_ref is not None:
+            if scale is None:
+                raise InputError("the compliance condition needs a scale s")
+            kr, br = (np.asarray(v, dtype=float) * float(scale) for v in self.compliant_ref)
+            cons += [cp.multiply(kr, q11) + cp.multiply(br, q12) - l1 >= 0,
+                     cp.multiply(kr, q12) + cp.multiply(br, q22) - l2 >= 0]
+        if b.norm_max is not None:
+            alpha = cp.Variable(nonneg=True)
+            tn = alpha * (b.norm_max * up)
+            cons += [0.5 * (Qx + Qx.T) >> alpha * np.eye(2 * n),
+                     cp.bmat([[tn * np.eye(n), L], [L.T, tn * np.eye(2 * n)]]) >> 0]
+        for i in active:
+            d = _sampled(self.plants[i], self.h, N)
+            m, p = d.G2.shape[1], d.C.shape[0]
+            X = d.Phi @ G - d.G1 @ La
+            CG = d.C @ G
+            E = cp.bmat([[Y, X, d.G2, np.zeros((na, p))],
+                         [X.T, G + G.T - Y, np.zeros((na, m)), CG.T],
+                         [d.G2.T, np.zeros((m, na)), g * np.eye(m), np.zeros((m, p))],
+                         [np.zeros((p, na)), CG, np.zeros((p, m)), g * np.eye(p)]])
+            cons.append(0.5 * (E + E.T) >> eps * np.eye(E.shape[0]))
+        prob = cp.Problem(cp.Minimize(g if gamma is None else 0), cons)
+        what = (f"the dilated LMI 2 with {_late(N)} ({len(active)} pose(s), {gamma_text(gamma)}"
+                + ("" if scale is None else f", compliance scale {scale:g}") + ")")
+        status = _cvxpy_solve(prob, solver, options, what)
+        if status not in SOLVED or q11.value is None:
+            return status, None, None
+        Qxv = np.block([[np.diag(q11.value), np.diag(q12.value)], [np.diag(q12.value), np.diag(q22.value)]])
+        Lv = np.hstack([np.diag(l1.value), np.diag(l2.value)])
+        K = np.linalg.solve(Qxv, Lv.T).T
+        return status, K, float(gamma) if gamma is not None else float(g.value)
+
+    def tighten(self, factor: float = 10.0) -> None:
+        """Tighten the gain limits by ``factor`` (an answer met them only to the solver's tolerance)."""
+        self.tightening = factor * max(self.tightening, LIMIT_TIGHTENING)
+
+
+def _diagonal(K: np.ndarray) -> np.ndarray:
+    """``[diag(k) diag(b)]`` of K's diagonal blocks (the round-off of ``L Q_x⁻¹`` off them removed)."""
+    n = K.shape[0]
+    return np.hstack([np.diag(np.diag(K[:, :n])), np.diag(np.diag(K[:, n:]))])
+
+
+def _gains_within(K: np.ndarray, bounds: Bounds) -> bool:
+    n = K.shape[0]
+    return within_limits(np.diag(K[:, :n]), np.diag(K[:, n:]), K, bounds)
+
+
+class _Run:
+    """Counts and times of the SDPs of one delayed design, and the working set they share."""
+
+    def __init__(self, plants, ws: WorkingSet):
+        self.plants = plants
+        self.ws = ws
+        self.solve_time = 0.0
+        self.status = None
+        #: The margin of the last storage found (`certificate_for`).
+        self.margin = math.nan
+
+
+def _certify(run: _Run, K, h, delay, gamma, margin, solver, options):
+    """Constraint generation over the poses of (D3) for fixed gains K: ``(Q, L, γ, margin)`` or None."""
+    plants, ws = run.plants, run.ws
+
+    def solve_on(active):
+        ws.solves += 1
+        t0 = time.perf_counter()
+        try:
+            status, Q, L, g, got = certificate_for([plants[i] for i in active], K, h, delay, gamma, margin_now,
+                                                   solver, options)
+        except SolverFailedError:
+            return None
+        finally:
+            run.solve_time += time.perf_counter() - t0
+        run.status = status
+        if Q is None:
+            return None
+        run.margin = got
+        return Q, L, g
+
+    margin_now = margin
+
+    vals = generate(ws, plants, solve_on, margin, h, delay)
+    retries = CERTIFICATE_RETRIES
+    while vals is not None and not certified_robustly(plants, vals[2], vals[0], vals[1], h, delay) and retries:
+        # The storage certifies only to round-off: solve again with a margin relative to ‖M_d‖.
+        retries -= 1
+        margin_now = max(margin, 2.0 * robust_margin(plants, vals[2], vals[0], vals[1], h, delay))
+        vals = generate(ws, plants, solve_on, margin_now, h, delay)
+    if vals is None or not certified_robustly(plants, vals[2], vals[0], vals[1], h, delay):
+        return None
+    return (*vals, run.margin)
+
+
+def _dilated(run: _Run, program: DilatedProgram, gamma, scale, h, delay, margin, solver, options):
+    """(D4) on the working set, its gains certified by (D3) at every pose (constraint generation
+    driven by (D3)'s check): ``(Q, L, γ, margin, K)``, or None when (D4) is infeasible on the working set.
+    Raises `SolverFailedError` when a solver stops on (D4)."""
+    plants, ws = run.plants, run.ws
+    found = {}
+
+    def solve_on(active):
+        for _ in range(4):  # tighten the limits when a solver met them only to its tolerance
+            ws.solves += 1
+            t0 = time.perf_counter()
+            try:
+                status, K, g = program.solve(active, solver, options, gamma=gamma, scale=scale)
+            finally:
+                run.solve_time += time.perf_counter() - t0
+            run.status = status
+            if K is None:
+                if status in INFEASIBLE:
+                    return None
+                raise SolverFailedError(f"{solver} returned status {status!r} on the dilated LMI 2 with {_late(delay)}")
+            K = _diagonal(K)
+            if _gains_within(K, program.bounds):
+                break
+            program.tighten()
+        else:
+            return None
+        ws.solves += 1
+        t0 = time.perf_counter()
+        try:
+            status, Q, L, g2, got = certificate_for([plants[i] for i in active], K, h, delay, gamma, margin, solver,
+                                                    options)
+        finally:
+            run.solve_time += time.perf_counter() - t0
+        if Q is None:
+            return None
+        found["K"] = K
+        run.margin = got
+        return Q, L, g2
+
+    vals = generate(ws, plants, solve_on, margin, h, delay)
+    if vals is None:
+        return None
+    Q, L, g = vals
+    got = run.margin
+    if not certified_robustly(plants, g, Q, L, h, delay):
+        vals = _certify(run, found["K"], h, delay, g, margin, solver, options)
+        if vals is None:
+            return None
+        Q, L, g, got = vals
+    return Q, L, g, got, found["K"]
+
+
+def delayed_design(plants, g_req, obj, bounds: Bounds, limits, margin, solver, options, h, delay,
+                   ws: WorkingSet, undelayed) -> HinfDesign:
+    """The design of :func:`impedance_synth.design.hinf.synthesize` for a loop with ``delay`` samples.
+
+    ``min_gamma``: (D4) with γ minimised, then the smallest γ of (D3) for its gains.
+    ``feasibility``: (D4) at γ, its gains certified by (D3); where (D4) is infeasible, the scaled
+    LMI 2 family.  ``compliant``: the bisection on the compliance scale of (D4), each step
+    certified by (D3); where no scale is feasible, the scaled family.  ``undelayed`` is a
+    callable returning the LMI 2 design of the same task without delay (the family's K_0).
+    See the module notes.
+
+    Raises
+    ------
+    InfeasibleError
+        Neither (D4) nor any scale of the family is certified (the message says both).
+    """
+    t0 = time.perf_counter()
+    run = _Run(plants, ws)
+    what = f"LMI 2 with {len(plants)} pose(s), {gamma_text(g_req)}, sampled at {1.0 / h:g} Hz with {_late(delay)}"
+    best = None  # (Q, L, γ, margin, K, method, scale)
+    if obj in ("min_gamma", "feasibility"):
+        program = DilatedProgram(plants, bounds, margin, h, delay)
+        try:
+            out = _dilated(run, program, g_req, None, h, delay, margin, solver, options)
+        except SolverFailedError:
+            out = None  # (γ minimised: CVXOPT stops on the badly scaled programme; the family decides)
+        if out is not None:
+            best = (*out, "dilated", None)
+    else:  # compliant: bisection on the compliance scale of (D4)
+        if bounds.k_max is not None:
+            ref, cap = (bounds.k_max, bounds.b_max), 1.0
+        else:
+            n = plants[0].n
+            ref, cap = (np.ones(n), np.ones(n)), 1e12
+        program = DilatedProgram(plants, bounds, margin, h, delay, compliant_ref=ref)
+        found = []
+
+        def feasible(s):
+            try:
+                out = _dilated(run, program, g_req, s, h, delay, margin, solver, options)
+            except SolverFailedError:
+                return False
+            if out is None:
+                return False
+            if not found or s < found[0][0]:
+                found[:] = [(s, out)]
+            return True
+
+        if geometric_search(feasible, 1.0, COMPLIANT_RTOL, cap=cap):
+            best = (*found[0][1], "dilated", None)
+    if best is None or obj == "min_gamma":
+        try:
+            scaled = _family(run, undelayed, g_req, obj, bounds, h, delay, margin, solver, options, what)
+        except InfeasibleError:
+            if best is None:
+                raise
+            scaled = None
+        if best is None or (scaled is not None and scaled[2] < best[2]):
+            best = scaled
+    Q, L, g, got, K, method, s = best
+    design = make_design(plants, "diagonal", obj, Q, L, g, g_req, run.status or "optimal", solver,
+                         run.solve_time, time.perf_counter() - t0 - run.solve_time, got, bounds, limits,
+                         n_solves=ws.solves, sample_time=h, working_set=ws, delay=delay, delay_method=method,
+                         delay_scale=s)
+    if not design.certified:
+        warnings.warn(f"{solver}'s storage for the delayed loop on {what} has a re-assembled M_d with eigenvalue "
+                      f"{np.max(design.lmi_max_eig):.3g} >= 0: not certified; try another solver", RuntimeWarning,
+                      stacklevel=3)
+    return design
+
+
+def _family(run: _Run, undelayed, gamma, obj, bounds: Bounds, h, delay, margin, solver, options, what):
+    """The scaled LMI 2 family (module notes): ``(Q, L, γ, margin, K, "scaled", s)``; `InfeasibleError`
+    if no scale is certified.  γ minimised: the scale with the smallest certified γ (the scan
+    stops once γ grows again)."""
+    try:
+        base = undelayed()
+    except (InfeasibleError, SolverFailedError) as e:
+        raise InfeasibleError(f"{what}: the dilated LMI 2 is infeasible, and so is LMI 2 without the delay, whose "
+                              f"gains the scaled family starts from: {e}", solver=solver) from None
+    K0 = np.hstack([np.diag(base.k), np.diag(base.b)])
+    run.ws.solves += base.n_solves
+    run.solve_time += base.solve_time
+    kept = None
+    for j in range(FAMILY_STEPS):
+        s = FAMILY_RATIO ** j
+        K = s * K0
+        if np.any(s * base.k < bounds.k_min) or np.any(s * base.b < bounds.b_min):
+            break  # below the lower limits: every smaller scale is too
+        if max(delayed_loop_radius(P, K, h, delay) for P in run.plants) >= 1.0:
+            ok = None  # unstable with the delay at some pose: no storage exists
+        else:
+            ok = _certify(run, K, h, delay, gamma, margin, solver, options)
+        if ok is not None:
+            if obj == "min_gamma" and kept is not None and ok[2] >= kept[2]:
+                break  # past the smallest γ of the scan
+            kept = (*ok, K, "scaled", s)
+            if obj == "feasibility":
+                break
+        elif kept is not None:
+            break  # past the run of certified scales
+    if kept is None:
+        raise InfeasibleError(
+            f"{what}: no certified design.  The dilated LMI 2 is infeasible at this γ, and none of the LMI 2 gains "
+            f"without delay scaled by 2^(-j/2), j = 0 … {FAMILY_STEPS - 1}, has a storage for the delayed loop at "
+            f"every pose ({solver}); a larger γ, a lower rate's stiffness or fewer samples of delay may be "
+            "certified", solver=solver)
+    return kept

@@ -1,0 +1,281 @@
+"""Computational delay: ``synthesis.delay_samples``, the certificate of the delayed zero-order-hold
+loop, its independent checks, and the designs that keep the iiwa stable with one sample of delay.
+
+The delayed loops of these tests are built here by hand, from ``scipy.signal.cont2discrete`` and
+the definition of the delay (the force applied over period k is ``−K x_{k−N}``), never from the
+package's augmentation."""
+
+from __future__ import annotations
+
+import copy
+import json
+import warnings
+
+import numpy as np
+import pytest
+import scipy.signal
+import yaml
+from typer.testing import CliRunner
+
+from impedance_synth.analysis.hinf_norm import system_hinf_norm
+from impedance_synth.analysis.sampled import discrete_hinf_norm, spectral_radius
+from impedance_synth.cli.app import app
+from impedance_synth.core.errors import InputError, SpecError
+from impedance_synth.design.hinf import synthesize
+from impedance_synth.design.hinf.delay import delayed_loop_radius
+from impedance_synth.methods.build import build_problem
+from impedance_synth.methods.hinf import solve, verify
+from impedance_synth.methods.schema import parse_spec
+from impedance_synth.testing import assert_l2_gain
+from paths import PROBLEMS
+
+H = 1e-3  # 1 kHz
+IIWA = "larby_iiwa14_gamma1_1khz.yaml"
+#: Relative agreement of two eigenvalue computations of the same 21 × 21 loop.
+RHO_RTOL = 1e-9
+
+
+def _spec(name: str = IIWA, **synthesis) -> dict:
+    doc = yaml.safe_load((PROBLEMS / name).read_text())
+    doc["synthesis"] = {**doc.get("synthesis", {}), **synthesis}
+    return doc
+
+
+def _solve(doc: dict):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return solve(doc, PROBLEMS)
+
+
+def _hand_loop(plant, k, b, h, delay):
+    """The delayed ZOH loop, by hand: ``cont2discrete`` of (7), then the state
+    ``[x_k; F_{k−N}; …; F_{k−1}]`` written out from ``F_applied,k = −K x_{k−N}``.
+
+    Returns (Φ_cl, Γ, C) of ``x_{k+1} = Φ x_k + Γ1 F_{k−N} + Γ2 F_d,k`` closed by the register."""
+    n = plant.n
+    B = np.hstack([plant.B1, plant.B2])
+    Phi, Gam, *_ = scipy.signal.cont2discrete((plant.A, B, plant.C, np.zeros((plant.C.shape[0], B.shape[1]))), h,
+                                              method="zoh")
+    G1, G2 = Gam[:, :n], Gam[:, n:]
+    K = np.hstack([np.diag(k), np.diag(b)])
+    if delay == 0:
+        return Phi - G1 @ K, G2, plant.C
+    nx = 2 * n
+    size = nx + delay * n
+    A = np.zeros((size, size))
+    A[:nx, :nx] = Phi
+    A[:nx, nx:nx + n] = G1                 # the oldest pending force is the one applied now
+    for j in range(delay - 1):             # every other pending force moves one slot closer
+        A[nx + j * n:nx + (j + 1) * n, nx + (j + 1) * n:nx + (j + 2) * n] = np.eye(n)
+    A[nx + (delay - 1) * n:, :nx] = -K     # the force computed now waits N periods
+    Gd = np.vstack([G2, np.zeros((delay * n, G2.shape[1]))])
+    Cd = np.hstack([plant.C, np.zeros((plant.C.shape[0], delay * n))])
+    return A, Gd, Cd
+
+
+def _hand_rho(plant, k, b, h, delay) -> float:
+    return float(np.max(np.abs(np.linalg.eigvals(_hand_loop(plant, k, b, h, delay)[0]))))
+
+
+def _hand_norm(plant, k, b, h, delay, n_theta: int = 3000) -> float:
+    """max over a frequency grid of σ_max(C (e^{jθ} I − Φ + Γ1 K e^{−jNθ})⁻¹ Γ2): the transfer
+    function of the delay itself, with no augmented state (a lower bound of the ℓ2 gain)."""
+    n = plant.n
+    B = np.hstack([plant.B1, plant.B2])
+    Phi, Gam, *_ = scipy.signal.cont2discrete((plant.A, B, plant.C, np.zeros((plant.C.shape[0], B.shape[1]))), h,
+                                              method="zoh")
+    G1, G2 = Gam[:, :n], Gam[:, n:]
+    K = np.hstack([np.diag(k), np.diag(b)])
+    theta = np.concatenate([[0.0], np.logspace(-7, np.log10(np.pi), n_theta)])
+    out = 0.0
+    for t in theta:
+        z = np.exp(1j * t)
+        T = plant.C @ np.linalg.solve(z * np.eye(2 * n) - Phi + G1 @ K * z ** (-delay), G2)
+        out = max(out, float(np.linalg.norm(T, 2)))
+    return out
+
+
+@pytest.fixture(scope="module")
+def iiwa():
+    return build_problem(parse_spec(_spec()), PROBLEMS)
+
+
+@pytest.fixture(scope="module")
+def today(iiwa):
+    """The shipped spec solved as it is: no delay_samples, so no delay in the certificate."""
+    return _solve(_spec())
+
+
+@pytest.fixture(scope="module")
+def delayed():
+    """The same spec with one sample of delay."""
+    return _solve(_spec(delay_samples=1))
+
+
+# ------------------------------------------------------------------------------------------ (a)
+@pytest.mark.parametrize("delay", [0, 1, 2, 3])
+def test_the_package_delayed_loop_has_the_hand_built_spectral_radius(iiwa, today, delay):
+    P = iiwa.plants[0]
+    k, b = 0.5 * np.array(today.k), 0.5 * np.array(today.b)
+    K = np.hstack([np.diag(k), np.diag(b)])
+    ref = _hand_rho(P, k, b, H, delay)
+    assert spectral_radius(P, K, H, delay) == pytest.approx(ref, rel=RHO_RTOL)
+    assert delayed_loop_radius(P, K, H, delay) == pytest.approx(ref, rel=RHO_RTOL)
+
+
+def test_the_delayed_norm_matches_a_sweep_of_the_delay_transfer_function(iiwa, today):
+    P = iiwa.plants[0]
+    k, b = 0.5 * np.array(today.k), 0.5 * np.array(today.b)
+    K = np.hstack([np.diag(k), np.diag(b)])
+    assert _hand_rho(P, k, b, H, 1) < 1
+    sweep = _hand_norm(P, k, b, H, 1)
+    norm = discrete_hinf_norm(P, K, H, delay=1)
+    assert sweep <= norm * (1 + 1e-8)       # a grid never exceeds the peak
+    assert norm == pytest.approx(sweep, rel=1e-3)
+
+
+def test_an_unstable_delayed_loop_has_an_infinite_norm(iiwa, today):
+    P = iiwa.plants[0]
+    K = np.hstack([np.diag(today.k), np.diag(today.b)])
+    assert discrete_hinf_norm(P, K, H, delay=1) == np.inf
+
+
+# ------------------------------------------------------------------------------------------ (b)
+def test_todays_1khz_design_diverges_with_one_sample_of_delay(iiwa, today):
+    P = iiwa.plants[0]
+    assert today.delay_samples == 0 and today.passed
+    assert _hand_rho(P, today.k, today.b, H, 0) < 1           # certified without the delay
+    rho = _hand_rho(P, today.k, today.b, H, 1)
+    assert rho > 1                                           # and unstable with one sample (1.35)
+    assert rho == pytest.approx(1.353, abs=0.01)
+
+
+# ------------------------------------------------------------------------------------------ (c)
+def test_one_sample_of_delay_gives_a_design_stable_and_within_gamma_with_it(iiwa, delayed):
+    r = delayed
+    assert r.passed and r.delay_samples == 1 and r.gamma == 1.0
+    for P in iiwa.plants:
+        assert _hand_rho(P, r.k, r.b, H, 1) < 1
+        A, B, C = _hand_loop(P, r.k, r.b, H, 1)
+        assert system_hinf_norm(A, B, C, sample_time=H) <= r.gamma
+        assert _hand_norm(P, r.k, r.b, H, 1) <= r.gamma
+    # the result's numbers are those of the delayed loop
+    assert r.poses[0].spectral_radius == pytest.approx(_hand_rho(iiwa.plants[0], r.k, r.b, H, 1), rel=RHO_RTOL)
+    assert r.worst_discrete_hinf_norm <= r.gamma
+    names = {c.name: c.holds for c in r.claims}
+    assert names["sampled loop stable at 1000 Hz with 1 sample(s) of delay at every pose (zero-order hold)"]
+    assert names["sampled ‖F_d → y‖ ≤ γ at 1000 Hz with 1 sample(s) of delay at every pose"]
+    assert names["L Q⁻¹ = [diag(k) diag(b) 0]"]
+    # the certificate is that of the augmented state: x and the 7 pending forces
+    n = len(r.k)
+    assert np.shape(r.Q) == (3 * n, 3 * n) and np.shape(r.L) == (n, 3 * n)
+    assert r.delay_design["gains"] in ("dilated", "scaled")
+
+
+def test_verify_passes_the_delayed_design_and_rejects_a_tampered_one(delayed, tmp_path):
+    doc = json.loads(json.dumps(delayed.to_dict()))
+    assert verify(copy.deepcopy(doc)).passed
+    p = tmp_path / "delayed.json"
+    p.write_text(json.dumps(doc))
+    r = CliRunner().invoke(app, ["verify", str(p)])
+    assert r.exit_code == 0, r.output
+    bad = copy.deepcopy(doc)
+    bad["gains"]["k"][0] *= 1.01
+    with pytest.raises(SpecError, match="gains"):
+        verify(bad)
+    bad = copy.deepcopy(doc)
+    bad["delay_samples"] = 0
+    with pytest.raises(SpecError, match="delay_samples"):
+        verify(bad)
+    # the same certificate read as an undelayed one does not even have the right shape
+    bad = copy.deepcopy(doc)
+    bad["spec"]["synthesis"]["delay_samples"] = 0
+    del bad["delay_design"]
+    with pytest.raises(SpecError, match="certificate.Q"):
+        verify(bad)
+    bad = copy.deepcopy(doc)
+    bad["delay_design"] = {"gains": "scaled", "scale": 2.0}
+    with pytest.raises(SpecError, match="delay_design"):
+        verify(bad)
+
+
+def test_the_testing_helpers_check_the_delayed_loop(today, delayed):
+    spec = PROBLEMS / IIWA
+    # today's gains pass at the spec's rate without delay, and fail with one sample
+    assert_l2_gain(spec, today.k, today.b, gamma=1.0)
+    with pytest.raises(AssertionError, match="delay"):
+        assert_l2_gain(spec, today.k, today.b, gamma=1.0, delay_samples=1)
+    report = assert_l2_gain(_spec(delay_samples=1), delayed.k, delayed.b, gamma=1.0)
+    assert report.delay_samples == 1
+    with pytest.raises(InputError, match="delay_samples"):
+        assert_l2_gain(spec, today.k, today.b, gamma=1.0, delay_samples=-1)
+
+
+def test_the_dilated_lmi_certifies_where_it_is_feasible(iiwa):
+    d = synthesize(iiwa.plants, 10.0, sample_time=H, delay=1)
+    assert d.delay_method == "dilated" and d.certified
+    for P in iiwa.plants:
+        assert _hand_rho(P, d.k, d.b, H, 1) < 1
+        assert _hand_norm(P, d.k, d.b, H, 1) <= 10.0
+    assert np.all(d.k > 0) and np.all(d.b > 0)
+
+
+# ------------------------------------------------------------------------------------------ (d)
+def test_zero_samples_of_delay_is_todays_design(iiwa, today):
+    zero = _solve(_spec(delay_samples=0))
+    a, b = today.to_dict(), zero.to_dict()
+    for key in ("gains", "gamma", "certificate", "poses", "worst_hinf_norm", "worst_discrete_hinf_norm",
+                "verification", "active_limits", "control_rate", "delay_samples"):
+        assert a[key] == b[key], key
+    assert "delay_design" not in a and "delay_design" not in b
+    d0 = synthesize(iiwa.plants, 1.0, sample_time=H)
+    d1 = synthesize(iiwa.plants, 1.0, sample_time=H, delay=0)
+    assert np.array_equal(d0.Q, d1.Q) and np.array_equal(d0.L, d1.L) and np.array_equal(d0.K, d1.K)
+
+
+# ------------------------------------------------------------------------------------------ (e)
+@pytest.mark.parametrize("value, match", [(-1, "greater than or equal to 0"), (1.5, "valid integer"),
+                                          (True, "valid integer"), ("1", "valid integer"),
+                                          (11, "less than or equal to 10")])
+def test_bad_delays_are_refused_with_the_field_named(value, match):
+    with pytest.raises(SpecError, match=f"synthesis.delay_samples.*{match}"):
+        parse_spec(_spec(delay_samples=value))
+
+
+def test_a_delay_without_a_rate_is_refused():
+    doc = _spec(delay_samples=1)
+    del doc["synthesis"]["control_rate"]
+    with pytest.raises(SpecError, match="synthesis.delay_samples = 1 needs synthesis.control_rate"):
+        parse_spec(doc)
+    doc["synthesis"]["delay_samples"] = 0  # "no delay" needs no rate
+    parse_spec(doc)
+
+
+@pytest.mark.parametrize("value", [-1, 1.5, "no-rate"])
+def test_the_cli_exits_2_on_a_bad_delay(tmp_path, value):
+    doc = _spec(delay_samples=1 if value == "no-rate" else value)
+    if value == "no-rate":
+        del doc["synthesis"]["control_rate"]
+    p = tmp_path / "bad.yaml"
+    p.write_text(yaml.safe_dump(doc))
+    r = CliRunner().invoke(app, ["solve", str(p), "-o", str(tmp_path), "-q"])
+    assert r.exit_code == 2, r.output
+    assert "delay_samples" in r.output
+
+
+def test_the_design_layer_refuses_a_delay_without_a_sample_time(iiwa):
+    with pytest.raises(InputError, match="sample_time"):
+        synthesize(iiwa.plants, 1.0, delay=1)
+    with pytest.raises(InputError, match="whole number"):
+        synthesize(iiwa.plants, 1.0, sample_time=H, delay=1.5)
+
+
+# ------------------------------------------------------------------------------------------ warning
+def test_a_rate_without_a_delay_is_warned_about(today, delayed):
+    (w,) = [w for w in today.warnings if "delay_samples" in w]
+    assert "at least one sample of delay" in w
+    assert not [w for w in delayed.warnings if "delay_samples" in w]
+    zero = _spec(delay_samples=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", UserWarning)
+        assert solve(zero, PROBLEMS).warnings == []
