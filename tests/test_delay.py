@@ -279,3 +279,44 @@ def test_a_rate_without_a_delay_is_warned_about(today, delayed):
     with warnings.catch_warnings():
         warnings.simplefilter("error", UserWarning)
         assert solve(zero, PROBLEMS).warnings == []
+
+
+# ------------------------------------------------------------------------------------------ more poses, more samples
+@pytest.mark.parametrize("delay, n_poses", [(2, 3), (3, 9)])
+def test_the_two_link_arm_with_several_samples_of_delay_over_many_poses(delay, n_poses):
+    doc = _spec("larby_two_link_gamma0p1.yaml", control_rate=1000, delay_samples=delay)
+    if n_poses != len(doc["poses"]):
+        doc["poses"] = [[-1.0 + 0.1 * i, np.pi / 2 + 0.8 + 0.05 * i] for i in range(n_poses)]
+        doc.pop("pose_labels", None)
+    r = _solve(doc)
+    assert r.passed and r.delay_samples == delay
+    n = len(r.k)
+    assert np.shape(r.Q) == ((2 + delay) * n,) * 2
+    problem = build_problem(parse_spec(doc), PROBLEMS)
+    for P in problem.plants:
+        assert _hand_rho(P, r.k, r.b, H, delay) < 1
+        A, B, C = _hand_loop(P, r.k, r.b, H, delay)
+        assert system_hinf_norm(A, B, C, sample_time=H) <= r.gamma
+    assert verify(json.loads(json.dumps(r.to_dict()))).passed
+
+
+def test_sparse_affine_matches_the_dense_one():
+    from impedance_synth.design.hinf.conic import Affine, SparseAffine, affine_block, sparse_block
+
+    rng = np.random.default_rng(3)
+    n, m = 4, 2
+    iu = np.triu_indices(n)
+    K = iu[0].size + 1
+    index = [(k, (a, b)) for k, (a, b) in enumerate(zip(*iu))] + [(k, (b, a)) for k, (a, b) in enumerate(zip(*iu))
+                                                                   if a != b]
+    Qs, Qd = SparseAffine.variable(K, index, (n, n)), Affine.variable(K, index, (n, n))
+    ts, td = SparseAffine.variable(K, [(K - 1, ())], ()), Affine.variable(K, [(K - 1, ())], ())
+    A, B, C, E = rng.normal(size=(n, n)), rng.normal(size=(n, m)), rng.normal(size=(m, n)), rng.normal(size=(n, n))
+    x = rng.normal(size=K)
+
+    def rows(Q, t):
+        return [[Q, A @ Q, B], [(A @ Q).T, Q @ A.T - t * E, (C @ Q).T], [B.T, C @ Q, 2.0 * np.eye(m)]]
+
+    S = sparse_block(rows(Qs, ts), K)
+    D = affine_block(rows(Qd, td), K)
+    assert np.allclose(S.value(x), D.value(x), rtol=0, atol=1e-13)

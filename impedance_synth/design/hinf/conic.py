@@ -126,3 +126,153 @@ def affine_block(rows, n_vars: int) -> Affine:
 
 def _shape(b) -> tuple[int, int]:
     return b.shape if isinstance(b, Affine) else np.shape(b)
+
+
+class SparseAffine:
+    """``F(x) = F_0 + mat(J x)``: an affine matrix function with a sparse coefficient map.
+
+    The counterpart of `Affine` for programmes with many variables (the storage matrix of a loop
+    with pending forces has n_a(n_a + 1)/2 entries), where the dense coefficient stack
+    ``(K + 1) × r × c`` of `Affine` would not fit in memory: ``J`` maps x to the entries of F in
+    row-major order, and the operations use ``vec(U X V) = (U ⊗ Vᵀ) vec(X)`` (row-major vec).
+
+    Parameters
+    ----------
+    const : ndarray, shape () or (r, c)
+        ``F_0``.
+    J : scipy.sparse matrix, shape (r·c, K) (or (1, K) for a scalar)
+    """
+
+    __array_ufunc__ = None  # numpy defers to the reflected operators below
+
+    def __init__(self, const, J):
+        import scipy.sparse as sp
+
+        self.const = np.asarray(const, dtype=float)
+        self.J = sp.csr_matrix(J)
+
+    @classmethod
+    def variable(cls, n_vars: int, index, shape: tuple[int, ...]) -> SparseAffine:
+        """Entry ``pos`` of the result is ``x_k`` for each ``(k, pos)`` of ``index`` (`Affine.variable`)."""
+        import scipy.sparse as sp
+
+        size = int(np.prod(shape)) if shape else 1
+        rows = [int(np.ravel_multi_index(pos, shape)) if shape else 0 for _, pos in index]
+        cols = [int(k) for k, _ in index]
+        J = sp.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(size, n_vars))
+        return cls(np.zeros(shape), J)
+
+    @classmethod
+    def constant(cls, value, n_vars: int) -> SparseAffine:
+        import scipy.sparse as sp
+
+        value = np.asarray(value, dtype=float)
+        return cls(value, sp.csr_matrix((max(value.size, 1), n_vars)))
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return self.const.shape
+
+    @property
+    def n_vars(self) -> int:
+        return self.J.shape[1]
+
+    def value(self, x) -> np.ndarray:
+        """``F(x)``."""
+        return self.const + (self.J @ np.asarray(x, dtype=float)).reshape(self.shape)
+
+    @property
+    def T(self) -> SparseAffine:
+        if self.const.ndim < 2:
+            return self
+        r, c = self.shape
+        perm = np.arange(r * c).reshape(r, c).T.ravel()  # entry (j, i) of Fᵀ is entry (i, j) of F
+        return SparseAffine(self.const.T, self.J[perm])
+
+    def _other(self, other) -> SparseAffine:
+        if isinstance(other, SparseAffine):
+            return other
+        return SparseAffine.constant(np.broadcast_to(np.asarray(other, dtype=float), self.shape), self.n_vars)
+
+    def __add__(self, other) -> SparseAffine:
+        o = self._other(other)
+        return SparseAffine(self.const + o.const, self.J + o.J)
+
+    __radd__ = __add__
+
+    def __neg__(self) -> SparseAffine:
+        return SparseAffine(-self.const, -self.J)
+
+    def __sub__(self, other) -> SparseAffine:
+        return self + (-self._other(other))
+
+    def __rsub__(self, other) -> SparseAffine:
+        return (-self) + other
+
+    def __mul__(self, other) -> SparseAffine:
+        """A constant times F; a scalar F (shape ()) times a constant matrix."""
+        import scipy.sparse as sp
+
+        if isinstance(other, SparseAffine):
+            raise TypeError("the product of two affine functions is not affine")
+        a = np.asarray(other, dtype=float)
+        if self.const.ndim == 0 and a.ndim:
+            return SparseAffine(self.const * a, sp.csr_matrix(a.reshape(-1, 1)) @ self.J)
+        if a.ndim == 0:
+            return SparseAffine(self.const * a, self.J * float(a))
+        return SparseAffine(self.const * a, sp.diags(np.broadcast_to(a, self.shape).ravel()) @ self.J)
+
+    __rmul__ = __mul__
+
+    def __matmul__(self, other) -> SparseAffine:
+        """``F V``: ``vec(F V) = (I ⊗ Vᵀ) vec(F)``."""
+        import scipy.sparse as sp
+
+        V = np.asarray(other, dtype=float)
+        r = self.shape[0]
+        return SparseAffine(self.const @ V, sp.kron(sp.identity(r), sp.csr_matrix(V.T), format="csr") @ self.J)
+
+    def __rmatmul__(self, other) -> SparseAffine:
+        """``U F``: ``vec(U F) = (U ⊗ I) vec(F)``."""
+        import scipy.sparse as sp
+
+        U = np.asarray(other, dtype=float)
+        c = self.shape[1]
+        return SparseAffine(U @ self.const, sp.kron(sp.csr_matrix(U), sp.identity(c), format="csr") @ self.J)
+
+
+def sparse_block(rows, n_vars: int) -> SparseAffine:
+    """``np.block`` for rows of `SparseAffine` and constant matrices (2-D blocks)."""
+    import scipy.sparse as sp
+
+    heights = [np.shape(row[0].const if isinstance(row[0], SparseAffine) else row[0])[0] for row in rows]
+    widths = [np.shape(b.const if isinstance(b, SparseAffine) else b)[1] for b in rows[0]]
+    H, W = sum(heights), sum(widths)
+    const = np.zeros((H, W))
+    parts = []
+    r0 = 0
+    for row, h in zip(rows, heights):
+        c0 = 0
+        for b, w in zip(row, widths):
+            if isinstance(b, SparseAffine):
+                const[r0:r0 + h, c0:c0 + w] = b.const
+                J = b.J.tocoo()
+                i, j = np.divmod(J.row, w)
+                parts.append(((r0 + i) * W + (c0 + j), J.col, J.data))
+            else:
+                const[r0:r0 + h, c0:c0 + w] = b
+            c0 += w
+        r0 += h
+    if parts:
+        rr, cc, vv = (np.concatenate(x) for x in zip(*parts))
+    else:
+        rr = cc = np.zeros(0, dtype=int)
+        vv = np.zeros(0)
+    return SparseAffine(const, sp.csr_matrix((vv, (rr, cc)), shape=(H * W, n_vars)))
+
+
+def psd_data(F: SparseAffine) -> tuple:
+    """Conic data of ``F(x) ⪰ 0`` (F symmetrised): ``(G, h, s)`` with ``vec(F(x)) = h − G x``."""
+    s = F.shape[0]
+    Fs = 0.5 * (F + F.T)
+    return -Fs.J, Fs.const.ravel(), s

@@ -63,7 +63,7 @@ but the same gains halved have spectral radius 0.99993 and ℓ2 gain 0.319 with 
 a factor of 11 in γ with the delay, against 4.6 without.
 
 **The scaled LMI 2 family.**  Where (D4) is infeasible at the requested γ (objectives
-"feasibility" and "compliant") the gains are taken from the LMI 2 design for the same task
+"feasibility" and "compliant"), and first when γ is minimised, the gains are taken from the LMI 2 design for the same task
 without delay, ``K_0 = [diag(k_0) diag(b_0)]`` (its certificate proves the undelayed loop),
 scaled by ``s = 2^(−j/2)``, j = 0, 1, … `FAMILY_STEPS` − 1: each ``s K_0`` is diagonal with
 positive gains (passive by Theorem 1) and within the upper limits, and is kept when (D3) finds
@@ -71,16 +71,29 @@ a storage for it at γ at every pose.  Softer gains move the delayed loop's pole
 the unit circle, and its ℓ2 gain grows about as 1/s, from the LMI 2 design's true gain, which
 LMI 2's own conservatism keeps well below γ.  Objective "feasibility" keeps the largest s
 certified (the gains nearest LMI 2's), "compliant" the smallest in the run of certified s.
+With γ minimised the family comes first (from LMI 2's min-γ design without delay, each scale's
+smallest γ of (D3), the scan stopping once γ grows again), and (D4) is solved only where no scale
+is certified: its own smallest γ is far above the family's where measured (4.28 against 0.636
+on the iiwa), and CVXOPT stops on (D4) with γ as a variable.
 Not an optimum: a sound point of a one-parameter family, each certified exactly as (D4)'s.
 
-**Scaling.**  The pending forces are of the size of K x, many decades above x for stiff gains
-(k ≈ 5000 N/m on the iiwa).  (D3) is solved for fixed K in the coordinates
-``x̃_a = T x_a``, ``T = blkdiag(I, I/σ)`` with ``σ = max(1, max|K|)``: a congruence of (D3) by
-``blkdiag(T⁻¹, T⁻¹, I, I)``, whose smallest singular value is 1, so a margin ε in the scaled
-coordinates is at least ε in the physical ones, where the certificate is stored.
+**Scaling and margins.**  (D3) for fixed K is solved in the coordinates ``x_a = R x̃`` with
+``R Rᵀ = Q_ref``, the inverse of a storage of the first pose's loop (the stabilising solution of
+its discrete H∞ Riccati equation, its eigenvalues held within `REFERENCE_CONDITION` of the
+largest): the pending forces need almost no storage (about 1e-10 against 400 for x on the iiwa),
+and without this change of coordinates CVXOPT and Clarabel stop on the programme.  The margin
+stays physical: ``M_d ⪰ tI ⇔ M̃ ⪰ t blkdiag(R⁻¹R⁻ᵀ, R⁻¹R⁻ᵀ, I, I)`` (``M_d = D M̃ Dᵀ``,
+``D = blkdiag(R, R, I, I)``) and ``Q ⪰ tI ⇔ Q̃ ⪰ t R⁻¹R⁻ᵀ``.  A held loop with a slow mode (a
+pole at 1 − 7e-5 on the iiwa) admits only a small absolute margin: the largest for LMI 2's gains
+at γ = 1 is 1.35e-6 without delay, and 6.9e-7 with the gains halved and one sample of delay,
+below the default ε = 1e-6.  The storage is therefore stated with the largest margin
+``τε``, τ in `MARGIN_STEPS`, that it has (at least `MARGIN_FLOOR`·ε), each a feasibility
+programme: CVXOPT decides those cleanly, and stops on the programmes that maximise the margin.
 
-The delayed programmes are modelled with cvxpy (the blocks of (D3) and (D4) as written above);
-they are solved by the solver the task names.
+(D3) is built as numpy conic data (:class:`impedance_synth.design.hinf.conic.SparseAffine`: the
+storage has n_a(n_a + 1)/2 entries, 231 on a 7-DoF arm with one sample of delay, too many for the
+dense coefficients of LMI 2's programme) and handed to the solver interfaces of
+:mod:`impedance_synth.design.hinf.sdp`; (D4) is modelled with cvxpy, the blocks as written above.
 """
 
 from __future__ import annotations
@@ -90,12 +103,14 @@ import time
 import warnings
 
 import numpy as np
+import scipy.sparse as sp
 
 from impedance_synth.core.errors import InfeasibleError, InputError, SolverFailedError
 from impedance_synth.design.hinf.certificate import HinfDesign, make_design
+from impedance_synth.design.hinf.conic import SparseAffine, psd_data, sparse_block
 from impedance_synth.design.hinf.limits import Bounds, within_limits
 from impedance_synth.design.hinf.lmi import _sampled, certified_robustly, robust_margin
-from impedance_synth.design.hinf.sdp import LIMIT_TIGHTENING, SOLVED, INFEASIBLE
+from impedance_synth.design.hinf.sdp import _SOLVE, INFEASIBLE, LIMIT_TIGHTENING, SOLVED
 from impedance_synth.design.hinf.solve import COMPLIANT_RTOL, geometric_search, gamma_text
 from impedance_synth.design.hinf.working_set import WorkingSet, generate
 
@@ -171,20 +186,27 @@ def _cvxpy_solve(prob, solver: str, options: dict, what: str) -> str:
 #: Smallest margin a storage of the delayed loop may be stated with, relative to the one asked
 #: for (`certificate_for`): below it the storage is taken as not found.
 MARGIN_FLOOR = 1e-4
+#: Margins tried for a storage of the delayed loop, relative to the one asked for (`certificate_for`).
+MARGIN_STEPS = (1.0, 0.3, 0.1, 0.03, 0.01, 1e-3, 1e-4)
+#: γ minimised for fixed gains (`certificate_for`): the levels tried for the margin, twice the
+#: largest ℓ2 gain of the loops times 10^j, j < MIN_GAMMA_LEVELS.
+MIN_GAMMA_LEVELS = 7
+#: Relative accuracy of the γ bisection that replaces a min-γ programme CVXOPT stops on
+#: (`certificate_for`): each step is an SDP in the n_a(n_a + 1)/2 entries of the storage (231 on a
+#: 7-DoF arm with one sample of delay, 2–4 s at 4 poses), so 1 %, not LMI 2's 0.1 %.
+GAMMA_RTOL = 1e-2
 
 
 def certificate_for(plants, K, h: float, delay: int, gamma: float | None, margin: float, solver: str,
                     options: dict) -> tuple[str, np.ndarray | None, np.ndarray | None, float | None, float]:
     """The storage of the delayed loop of gains K at every plant: (D3) solved for Q.
 
-    The margin is maximised up to ``margin``: ``max t ≤ ε`` subject to ``M_d ⪰ tI`` and
-    ``Q ⪰ tI`` in physical coordinates.  A held loop with a slow mode (a pole at 1 − 7e-5 on
-    the iiwa) admits only a small absolute margin: the largest for LMI 2's gains at γ = 1 on the
-    iiwa at 1 kHz is 1.35e-6 without delay, and 6.9e-7 for the same gains halved with one
-    sample of delay, below the default ε = 1e-6.  The certificate is then stated with the margin
-    it has (at least ``MARGIN_FLOOR·ε``; the verification holds it to half of it and checks its
-    strictness against round-off on its own).  With γ minimised, the margin is found first and
-    γ is minimised at half of it.
+    ``M_d ⪰ tI`` and ``Q ⪰ tI`` (physical coordinates) with the largest ``t = τε``, τ in
+    `MARGIN_STEPS`, that has a storage (module notes, "Scaling and margins"); the verification
+    holds the certificate to half of the margin stated and checks its strictness against round-off
+    on its own.  With γ minimised, the margin is found at a level above the loops' largest ℓ2 gain
+    and γ is minimised at half of it (by a γ bisection of feasibility programmes, to
+    `GAMMA_RTOL`, where the solver stops on the min-γ programme).
 
     Parameters
     ----------
@@ -201,14 +223,14 @@ def certificate_for(plants, K, h: float, delay: int, gamma: float | None, margin
     margin : float
         ε, the largest margin asked for (physical coordinates, see the module notes).
     solver : str
-        A cvxpy solver name.
+        One of :data:`impedance_synth.design.hinf.sdp.SOLVERS`.
     options : dict
         Its options.
 
     Returns
     -------
     status : str
-        cvxpy's status ("infeasible" when no storage with a margin of at least
+        The solver's status ("infeasible" when no storage with a margin of at least
         ``MARGIN_FLOOR·ε`` was found).
     Q : ndarray, shape (n_a, n_a), or None
         The inverse storage matrix of ``x_a`` (symmetric).
@@ -219,8 +241,6 @@ def certificate_for(plants, K, h: float, delay: int, gamma: float | None, margin
     margin : float
         The margin t of the answer (0 without one).
     """
-    import cvxpy as cp
-
     K = np.asarray(K, dtype=float)
     nc = K.shape[0]
     na = (2 + delay) * nc
@@ -234,57 +254,127 @@ def certificate_for(plants, K, h: float, delay: int, gamma: float | None, margin
     Ri = np.linalg.inv(R)
     Rt = Ri @ Ri.T  # Q ⪰ tI ⇔ Q̃ ⪰ t R⁻¹R⁻ᵀ
     Rt = 0.5 * (Rt + Rt.T)
-    Qs = cp.Variable((na, na), symmetric=True)
-    scaled = [(Ri @ A @ R, Ri @ B, C @ R) for A, B, C in loops]
-
-    def inequalities(g, t):
-        """``M̃ ⪰ t blkdiag(R⁻¹R⁻ᵀ, R⁻¹R⁻ᵀ, I, I)`` at every loop, i.e. ``M_d ⪰ tI`` (M_d = D M̃ Dᵀ,
-        D = blkdiag(R, R, I, I)), and ``Q̃ ⪰ t R⁻¹R⁻ᵀ``, i.e. ``Q ⪰ tI``."""
-        out = [Qs >> t * Rt]
-        for A, B, C in scaled:
-            m, p = B.shape[1], C.shape[0]
-            AQ = A @ Qs
-            CQ = C @ Qs
-            M = cp.bmat([[Qs, AQ, B, np.zeros((na, p))],
-                         [AQ.T, Qs, np.zeros((na, m)), CQ.T],
-                         [B.T, np.zeros((m, na)), g * np.eye(m), np.zeros((m, p))],
-                         [np.zeros((p, na)), CQ, np.zeros((p, m)), g * np.eye(p)]])
-            E = np.zeros(M.shape)
-            E[:na, :na] = E[na:2 * na, na:2 * na] = Rt
-            E[2 * na:, 2 * na:] = np.eye(m + p)
-            out.append(0.5 * (M + M.T) >> t * E)
-        return out
-
+    # Variables: the upper triangle of Q̃, τ = t / ε (the margin, of order one), γ.
+    iu = np.triu_indices(na)
+    n_q = iu[0].size
+    i_tau, i_g = n_q, n_q + 1
+    n_vars = n_q + 2
+    index = [(k, (a, b)) for k, (a, b) in enumerate(zip(*iu))] + [(k, (b, a)) for k, (a, b) in enumerate(zip(*iu))
+                                                                   if a != b]
+    Qs = SparseAffine.variable(n_vars, index, (na, na))
+    tau = SparseAffine.variable(n_vars, [(i_tau, ())], ())
+    gam = SparseAffine.variable(n_vars, [(i_g, ())], ())
+    eps = float(margin)
+    # M̃ ⪰ t blkdiag(R⁻¹R⁻ᵀ, R⁻¹R⁻ᵀ, I, I) at every loop is M_d ⪰ tI (M_d = D M̃ Dᵀ, D = blkdiag(R, R, I, I));
+    # Q̃ ⪰ t R⁻¹R⁻ᵀ is Q ⪰ tI.
+    blocks = [psd_data(Qs - tau * (eps * Rt))]
+    for A, B, C in loops:
+        A, B, C = Ri @ A @ R, Ri @ B, C @ R
+        m, p = B.shape[1], C.shape[0]
+        AQ, CQ = A @ Qs, C @ Qs
+        E = np.zeros((2 * na + m + p,) * 2)
+        E[:na, :na] = E[na:2 * na, na:2 * na] = Rt
+        E[2 * na:, 2 * na:] = np.eye(m + p)
+        M = sparse_block([[Qs, AQ, B, np.zeros((na, p))],
+                          [AQ.T, Qs, np.zeros((na, m)), CQ.T],
+                          [B.T, np.zeros((m, na)), gam * np.eye(m), np.zeros((m, p))],
+                          [np.zeros((p, na)), CQ, np.zeros((p, m)), gam * np.eye(p)]], n_vars)
+        blocks.append(psd_data(M - tau * (eps * E)))
+    Gs = sp.vstack([b[0] for b in blocks], format="csc")
+    hs = np.concatenate([b[1] for b in blocks])
+    sizes = [b[2] for b in blocks]
     what = f"the storage of the delayed loop ({_late(delay)}, {len(plants)} pose(s), {gamma_text(gamma)})"
+
+    def solve(fixed: dict, objective: int, sign: float, upper: bool):
+        """min sign·x[objective] with the variables of ``fixed`` set; τ ≤ 1 when ``upper``, γ ≥ 0."""
+        keep = np.ones(n_vars, dtype=bool)
+        h_s = hs.copy()
+        for i, v in fixed.items():
+            keep[i] = False
+            h_s = h_s - v * Gs[:, [i]].toarray().ravel()
+        c = np.zeros(n_vars)
+        c[objective] = sign
+        rows = []
+        if upper:
+            rows.append((np.eye(n_vars)[i_tau], 1.0))       # 1 − τ ≥ 0
+        if i_g not in fixed:
+            rows.append((-np.eye(n_vars)[i_g], 0.0))       # γ ≥ 0
+        Gl = np.array([r[0][keep] for r in rows]).reshape(len(rows), int(keep.sum()))
+        hl = np.array([r[1] for r in rows], dtype=float)
+        status, xs, _, _ = _SOLVE[solver](c[keep], Gl, hl, Gs[:, keep].tocsc(), h_s, sizes, options, what)
+        if xs is None:
+            return status, None
+        x = np.zeros(n_vars)
+        x[keep] = xs
+        for i, v in fixed.items():
+            x[i] = v
+        return status, x
+
     if gamma is None:
-        # The margin is found at twice the largest ℓ2 gain over the loops (with γ free the
-        # programme has a direction of recession, on which CVXOPT stops).
+        # The margin is found at a fixed level (with γ free the programme has a direction of
+        # recession, on which CVXOPT stops): twice the largest ℓ2 gain over the loops, raised
+        # tenfold while no storage common to the loops exists there.
         from impedance_synth.design.hinf.exact import _sampled_peak
 
         peak = max(_sampled_peak(A, B, C).norm for A, B, C in loops)
         if not (math.isfinite(peak) and peak > 0):
             return "infeasible", None, None, None, 0.0
-        level = 2.0 * peak
+        levels = [2.0 * peak * 10.0 ** j for j in range(MIN_GAMMA_LEVELS)]
     else:
-        level = float(gamma)
-    # 1: the largest margin up to ε
-    t = cp.Variable()
-    prob = cp.Problem(cp.Maximize(t), inequalities(level, t) + [t <= float(margin)])
-    status = _cvxpy_solve(prob, solver, options, what)
-    if status not in SOLVED or t.value is None or not float(t.value) >= MARGIN_FLOOR * float(margin):
-        return ("infeasible" if status in SOLVED else status), None, None, None, 0.0
-    got = float(t.value)
+        levels = [float(gamma)]
+
+    def feasible_at(level, t):
+        """A storage at γ = level with the margin tε (a feasibility programme, which CVXOPT decides
+        cleanly where it stops on the programmes that optimise the margin): (status, x or None)."""
+        try:
+            return solve({i_g: level, i_tau: t}, i_tau, 0.0, False)
+        except SolverFailedError as e:
+            if len(levels) == 1 and gamma is not None and t == MARGIN_FLOOR:
+                raise
+            return str(e), None
+
+    def at_level(level):
+        """1: a storage at γ = level with the margin τε for the largest τ of `MARGIN_STEPS` that has
+        one (the smallest, `MARGIN_FLOOR`, first: without it no τ has one)."""
+        status, x = feasible_at(level, MARGIN_FLOOR)
+        if x is None:
+            return status, None
+        for t in MARGIN_STEPS:
+            if t <= MARGIN_FLOOR:
+                break
+            st, xt = feasible_at(level, t)
+            if xt is not None:
+                return st, xt
+        return status, x
+
+    for level in levels:
+        status, x = at_level(level)
+        if x is not None:
+            break
+    else:
+        return ("infeasible" if status in SOLVED or status in INFEASIBLE else "solver_error"), None, None, None, 0.0
     if gamma is None:  # 2: the smallest γ at half that margin
-        got *= 0.5
-        g = cp.Variable(nonneg=True)
-        prob = cp.Problem(cp.Minimize(g), inequalities(g, got))
-        status = _cvxpy_solve(prob, solver, options, what)
-        if status not in SOLVED or Qs.value is None:
-            return status, None, None, None, 0.0
-        level = float(g.value)
-    Q = R @ Qs.value @ R.T
+        half = 0.5 * x[i_tau]
+        try:
+            st2, x2 = solve({i_tau: half}, i_g, 1.0, False)
+        except SolverFailedError:
+            st2, x2 = "solver_error", None
+        if x2 is not None:
+            status, x = st2, x2
+        else:
+            # CVXOPT stops on some of these min-γ programmes, never on the fixed-level ones: γ is
+            # bisected between the largest ℓ2 gain (no storage below it) and the level found.
+            lo = peak
+            while x[i_g] / lo - 1.0 > GAMMA_RTOL:
+                mid = math.sqrt(lo * x[i_g])
+                st3, x3 = feasible_at(mid, half)
+                if x3 is not None:
+                    status, x = st3, x3
+                else:
+                    lo = mid
+    Q = R @ Qs.value(x) @ R.T
     Q = 0.5 * (Q + Q.T)
-    return status, Q, K_a @ Q, level, got
+    return status, Q, K_a @ Q, float(x[i_g]), float(x[i_tau]) * eps
 
 
 class DilatedProgram:
@@ -502,7 +592,8 @@ def delayed_design(plants, g_req, obj, bounds: Bounds, limits, margin, solver, o
                    ws: WorkingSet, undelayed) -> HinfDesign:
     """The design of :func:`impedance_synth.design.hinf.synthesize` for a loop with ``delay`` samples.
 
-    ``min_gamma``: (D4) with γ minimised, then the smallest γ of (D3) for its gains.
+    ``min_gamma``: the scaled LMI 2 family, each scale's smallest γ of (D3), the smallest kept;
+    where no scale is certified, (D4) with γ minimised, then the smallest γ of (D3) for its gains.
     ``feasibility``: (D4) at γ, its gains certified by (D3); where (D4) is infeasible, the scaled
     LMI 2 family.  ``compliant``: the bisection on the compliance scale of (D4), each step
     certified by (D3); where no scale is feasible, the scaled family.  ``undelayed`` is a
@@ -518,15 +609,23 @@ def delayed_design(plants, g_req, obj, bounds: Bounds, limits, margin, solver, o
     run = _Run(plants, ws)
     what = f"LMI 2 with {len(plants)} pose(s), {gamma_text(g_req)}, sampled at {1.0 / h:g} Hz with {_late(delay)}"
     best = None  # (Q, L, γ, margin, K, method, scale)
-    if obj in ("min_gamma", "feasibility"):
+    family_error = None
+    if obj == "min_gamma":
+        # The scaled family first: (D4)'s own smallest γ is far above it where measured (4.28
+        # against 0.636 on the iiwa at 1 kHz), and CVXOPT stops on (D4) with γ minimised.
+        try:
+            best = _family(run, undelayed, g_req, obj, bounds, h, delay, margin, solver, options, what)
+        except InfeasibleError as e:
+            family_error = e
+    if best is None and obj in ("min_gamma", "feasibility"):
         program = DilatedProgram(plants, bounds, margin, h, delay)
         try:
             out = _dilated(run, program, g_req, None, h, delay, margin, solver, options)
         except SolverFailedError:
-            out = None  # (γ minimised: CVXOPT stops on the badly scaled programme; the family decides)
+            out = None
         if out is not None:
             best = (*out, "dilated", None)
-    else:  # compliant: bisection on the compliance scale of (D4)
+    elif obj == "compliant":  # bisection on the compliance scale of (D4)
         if bounds.k_max is not None:
             ref, cap = (bounds.k_max, bounds.b_max), 1.0
         else:
@@ -548,15 +647,10 @@ def delayed_design(plants, g_req, obj, bounds: Bounds, limits, margin, solver, o
 
         if geometric_search(feasible, 1.0, COMPLIANT_RTOL, cap=cap):
             best = (*found[0][1], "dilated", None)
-    if best is None or obj == "min_gamma":
-        try:
-            scaled = _family(run, undelayed, g_req, obj, bounds, h, delay, margin, solver, options, what)
-        except InfeasibleError:
-            if best is None:
-                raise
-            scaled = None
-        if best is None or (scaled is not None and scaled[2] < best[2]):
-            best = scaled
+    if best is None and family_error is not None:
+        raise family_error
+    if best is None:
+        best = _family(run, undelayed, g_req, obj, bounds, h, delay, margin, solver, options, what)
     Q, L, g, got, K, method, s = best
     design = make_design(plants, "diagonal", obj, Q, L, g, g_req, run.status or "optimal", solver,
                          run.solve_time, time.perf_counter() - t0 - run.solve_time, got, bounds, limits,
