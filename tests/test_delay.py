@@ -320,3 +320,60 @@ def test_sparse_affine_matches_the_dense_one():
     S = sparse_block(rows(Qs, ts), K)
     D = affine_block(rows(Qd, td), K)
     assert np.allclose(S.value(x), D.value(x), rtol=0, atol=1e-13)
+
+
+# ------------------------------------------------------------------------------------------ simulate
+def _written(result, tmp_path, name: str):
+    p = tmp_path / f"{name}.json"
+    p.write_text(json.dumps(result.to_dict()))
+    return p
+
+
+def test_simulate_applies_the_torque_late_and_todays_design_runs_away(today, tmp_path):
+    src = _written(today, tmp_path, "today")
+    out = tmp_path / "sim"
+    r = CliRunner().invoke(app, ["simulate", str(src), "-o", str(out), "--no-plots", "--delay-samples", "1"])
+    assert r.exit_code == 1, r.output
+    assert "simulation finite" in r.output          # MuJoCo stops on the growing state
+    doc = json.loads((out / "larby_iiwa14_gamma1_1khz.sim.json").read_text())
+    assert doc["settings"]["delay_samples"] == 1
+    assert doc["settings"]["delay_samples_source"] == "--delay-samples"
+    assert doc["diverged"] and not doc["passed"]
+    t = np.load(out / "larby_iiwa14_gamma1_1khz.sim.npz")["t"]
+    assert t[-1] < 1.0  # within the first second of a default disturbance of about two minutes
+    # without the delay the same design stays bounded
+    r = CliRunner().invoke(app, ["simulate", str(src), "-o", str(tmp_path / "sim0"), "--no-plots", "--duration", "2"])
+    assert r.exit_code == 0, r.output
+
+
+def test_simulate_keeps_the_delayed_design_bounded_with_the_specs_delay(delayed, tmp_path):
+    src = _written(delayed, tmp_path, "delayed")
+    out = tmp_path / "sim"
+    r = CliRunner().invoke(app, ["simulate", str(src), "-o", str(out), "--no-plots", "--duration", "2"])
+    assert r.exit_code == 0, r.output
+    doc = json.loads((out / "larby_iiwa14_gamma1_1khz.sim.json").read_text())
+    assert doc["settings"]["delay_samples"] == 1
+    assert doc["settings"]["delay_samples_source"] == "synthesis.delay_samples of the result's spec"
+    assert not doc["diverged"]
+    assert doc["metrics"]["sampled_spectral_radius"] < 1
+
+
+def test_simulate_refuses_a_bad_delay(today, tmp_path):
+    src = _written(today, tmp_path, "today")
+    r = CliRunner().invoke(app, ["simulate", str(src), "-o", str(tmp_path), "--no-plots", "--delay-samples", "-1"])
+    assert r.exit_code == 2, r.output
+    assert "delay_samples" in r.output
+
+
+def test_the_simulated_torque_is_the_one_computed_n_ticks_earlier(iiwa, today):
+    from impedance_synth.sim.controllers import OpSpaceImpedance
+    from impedance_synth.sim.runner import simulate
+
+    robot, q_star = iiwa.robot, iiwa.plants[0].q
+    ctrl = OpSpaceImpedance(robot, iiwa.h_c, np.asarray(today.k), np.diag(today.b), iiwa.h_c.value(q_star))
+    q0 = np.asarray(q_star) + 0.01
+    runs = {N: simulate(robot, ctrl, 0.01, q0=q0, control_rate=1000.0, delay_samples=N) for N in (0, 2)}
+    tau0, tau2 = runs[0].tau, runs[2].tau
+    assert np.array_equal(tau2[0], tau0[0]) and np.array_equal(tau2[1], tau0[0]) and np.array_equal(tau2[2], tau0[0])
+    # from then on the applied torque is the one computed two ticks earlier from the (delayed) run's own state
+    assert not np.allclose(tau2[3:], tau0[3:])

@@ -30,10 +30,10 @@ from impedance_synth.core.report import MISSING, cell, fmt, literal, new_table, 
 __all__ = ["register"]
 
 
-def _overrides(duration, control_rate, physics_dt, integrator, damping, xi, online) -> dict:
+def _overrides(duration, control_rate, physics_dt, integrator, damping, xi, online, delay_samples=None) -> dict:
     """The scenario fields set on the command line (None: not given)."""
     out = {"duration": duration, "control_rate": control_rate, "physics_dt": physics_dt,
-           "integrator": integrator, "damping": damping, "xi": xi}
+           "integrator": integrator, "damping": damping, "xi": xi, "delay_samples": delay_samples}
     if online:
         out["online"] = True
     return {k: v for k, v in out.items() if v is not None}
@@ -73,7 +73,10 @@ def setup_lines(res, scenario: Optional[Path] = None) -> list[str]:
     src = st.get("control_rate_source", "default")
     if src == "scenario" and scenario is not None:
         src = f"scenario {scenario}"
-    lines.append(f"control rate {fmt(st['control_rate_hz'])} Hz ({src})")
+    n = st.get("delay_samples", 0)
+    late = (f", torque applied {n} control period{'s' if n != 1 else ''} after it is computed "
+            f"({st.get('delay_samples_source', 'default')})") if n else ""
+    lines.append(f"control rate {fmt(st['control_rate_hz'])} Hz ({src}){late}")
     return lines
 
 
@@ -164,6 +167,9 @@ def register(app: typer.Typer) -> None:
                                                 help="scenario YAML (overrides the spec's simulation: section)"),
         duration: Optional[float] = typer.Option(None, help="simulated time, s"),
         control_rate: Optional[float] = typer.Option(None, help="control rate, Hz"),
+        delay_samples: Optional[int] = typer.Option(
+            None, help="samples of computational delay: the torque of tick k is applied over period k + N "
+                       "(default: the spec's synthesis.delay_samples, else 0)"),
         physics_dt: Optional[float] = typer.Option(None, help="MuJoCo step, s"),
         integrator: Optional[str] = typer.Option(None, help="RK4, Euler, implicit or implicitfast"),
         damping: Optional[str] = typer.Option(None, help="hinf designs: design, naive or prescribed"),
@@ -179,13 +185,16 @@ def register(app: typer.Typer) -> None:
         (damping) or of the frame position (modal), in turn, each the force (N) or torque (N·m) that
         deflects its coordinate by 1 cm or 0.01 rad under the design's stiffness, held until the slowest
         mode has settled (and the run as long as the steps need, unless --duration is given).  The control
-        rate is --control-rate, else the scenario's, else the spec's synthesis.control_rate, else 1 kHz.
+        rate is --control-rate, else the scenario's, else the spec's synthesis.control_rate, else 1 kHz;
+        the torque is applied --delay-samples control periods after it is computed, else the scenario's,
+        else the spec's synthesis.delay_samples, else at once.  A run that grows without bound exits 1.
         """
 
         from impedance_synth.workflows.scenario import run_file
 
         res = run_file(source, _scenario(scenario),
-                       overrides=_overrides(duration, control_rate, physics_dt, integrator, damping, xi, online))
+                       overrides=_overrides(duration, control_rate, physics_dt, integrator, damping, xi, online,
+                                            delay_samples))
         paths = res.save(out, plots=plots)
         if not quiet:
             for line in setup_lines(res, scenario):

@@ -20,7 +20,7 @@ import numpy as np
 
 from impedance_synth.core.claims import Claim, Value
 from impedance_synth.core.noise import noise_atol
-from impedance_synth.design.sampled import zoh
+from impedance_synth.design.sampled import delayed, zoh
 from impedance_synth.opspace.linearize import linearize
 from impedance_synth.sim.controllers.base import Controller
 from impedance_synth.sim.disturbances import Disturbance
@@ -85,8 +85,9 @@ def linear_response(plant, K: np.ndarray, t: np.ndarray, F: np.ndarray) -> np.nd
     return X @ plant.C.T
 
 
-def sampled_spectral_radius(lin, q_star: np.ndarray, control_rate: float) -> float | None:
-    """Largest |eigenvalue| of the linear loop (7) at q* with the torque held over each control period.
+def sampled_spectral_radius(lin, q_star: np.ndarray, control_rate: float, delay: int = 0) -> float | None:
+    """Largest |eigenvalue| of the linear loop (7) at q* with the torque held over each control period,
+    applied ``delay`` periods after it is computed (the loop (D1) of `impedance_synth.design.sampled`).
 
     ``lin`` is ``(h_c, K)`` of `Controller.linear_feedback`; None where (7) has no linearisation.
     """
@@ -95,8 +96,9 @@ def sampled_spectral_radius(lin, q_star: np.ndarray, control_rate: float) -> flo
         P = linearize(h_lin, h_lin, q_star, np.zeros(h_lin.dim), np.zeros(h_lin.dim))
     except ValueError:
         return None
-    S = zoh(P, 1.0 / control_rate)
-    return float(np.max(np.abs(np.linalg.eigvals(S.Phi - S.G1 @ Kfb))))
+    S = delayed(zoh(P, 1.0 / control_rate), delay)
+    K_a = np.hstack([Kfb, np.zeros((Kfb.shape[0], S.Phi.shape[0] - Kfb.shape[1]))])
+    return float(np.max(np.abs(np.linalg.eigvals(S.Phi - S.G1 @ K_a))))
 
 
 def _linear_plant(lin, perf: Performance):
@@ -288,12 +290,17 @@ def analyse(res: SimResult, controller: Controller, perf: Performance | None, di
         checks.extend(gain_checks)
     if lin is not None and T > 1:
         rate = res.settings["control_rate_hz"]
-        rho = sampled_spectral_radius(lin, q_lin, rate)
+        delay = int(res.settings.get("delay_samples", 0))
+        rho = sampled_spectral_radius(lin, q_lin, rate, delay)
         if rho is not None:
             metrics["sampled_spectral_radius"] = rho
+            late = " with {delay} sample(s) of delay" if delay else ""
+            values = {"rate": Value(float(rate), "Hz"), "rho": float(rho)}
+            if delay:
+                values["delay"] = delay
             checks.append(Claim("sampled-data loop stable at q*", bool(rho < 1.0),
-                                "spectral radius of the zero-order-hold closed loop (7) at {rate:g} Hz = {rho:.6f}",
-                                values={"rate": Value(float(rate), "Hz"), "rho": float(rho)}, required=False))
+                                "spectral radius of the zero-order-hold closed loop (7) at {rate:g} Hz" + late
+                                + " = {rho:.6f}", values=values, required=False))
     metrics.update(coordinate_metrics(res, excited=excited))
     self_motion = self_motion_metrics(res, controller)
     if self_motion is not None:

@@ -1,7 +1,9 @@
 """Run a controller on the MuJoCo arm under a disturbance (`simulate`).
 
 `simulate` steps MuJoCo at the physics step and calls the controller at the
-control rate (its torque held in between); the disturbance is a force constant
+control rate (its torque held in between; with N samples of computational delay
+the torque computed at tick k is applied over period k + N, as a torque loop
+that reads, computes and writes in successive periods does); the disturbance is a force constant
 in world axes between its switching times, which MuJoCo applies at its frame
 through its own kinematics (`impedance_synth.sim.applied`).  The supplied energy
 is f·Δp per interval for a force f at a frame whose position moves by Δp, and
@@ -20,6 +22,7 @@ round-off.
 
 from __future__ import annotations
 
+import collections
 import math
 import time
 
@@ -68,6 +71,7 @@ def simulate(
     performance: Performance | None = None,
     name: str = "sim",
     q_ref=None,
+    delay_samples: int = 0,
 ) -> SimResult:
     """Simulate ``controller`` on the MuJoCo arm for ``duration`` seconds.
 
@@ -98,6 +102,11 @@ def simulate(
     q_ref : array_like, shape (n,), optional
         Joint reference for the metrics when there is no task space (e.g. q* of a
         joint PD); default the controller's ``q_star`` if it has one.
+    delay_samples : int
+        N ≥ 0: the torque computed at tick k (from the state at t_k) is applied over
+        [t_{k+N}, t_{k+N+1}).  Over the first N periods the torque computed at t_0 is
+        applied (the controller as if it had been running at the initial state).  The logged
+        ``tau`` is the torque applied, whose work the energy balance counts.
 
     Returns
     -------
@@ -105,6 +114,9 @@ def simulate(
     """
     if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):
         raise SpecError(f"simulation.duration must be a positive number of seconds, got {duration!r}")
+    if isinstance(delay_samples, bool) or not isinstance(delay_samples, (int, np.integer)) or delay_samples < 0:
+        raise SpecError(f"simulation.delay_samples must be a whole number of samples >= 0, got {delay_samples!r}")
+    delay = int(delay_samples)
     control_dt = 1.0 / float(control_rate)
     if isinstance(robot, SimModel):
         sm = robot
@@ -165,6 +177,7 @@ def simulate(
     t_wall = time.perf_counter()
     k_end = K
     step = 0
+    pending: collections.deque = collections.deque()  # torques computed, not applied yet (oldest first)
     try:
         qpos, qvel, ctrl = d_.qpos, d_.qvel, d_.ctrl
         for k in range(T):
@@ -172,6 +185,11 @@ def simulate(
             q[:] = qpos[qsel]
             qd[:] = qvel[dsel]
             tau = torque(k * control_dt, q, qd)
+            if delay:
+                if k == 0:
+                    pending.extend(np.array(tau, dtype=float) for _ in range(delay))
+                pending.append(np.array(tau, dtype=float))
+                tau = pending.popleft()  # computed N ticks ago
             tau_log[k] = tau
             if k == K:
                 break
@@ -223,6 +241,7 @@ def simulate(
     settings = {
         "robot": robot.name, "robot_source": robot.source, "model_source": sm.source,
         "duration_s": float(duration), "control_rate_hz": float(control_rate), "physics_dt_s": float(physics_dt),
+        "delay_samples": delay,
         "integrator": sm.integrator, "q0": q0.tolist(), "qd0": qd0.tolist(),
         "controller": controller.describe(),
         "disturbance": None if disturbance is None else disturbance.describe(),

@@ -23,7 +23,11 @@ no spring holds, a stiffness that is not positive) the run is refused with a
 **Control rate.**  The first of: the ``overrides`` (``--control-rate``), the
 scenario, the spec's ``simulation.control_rate``, the spec's
 ``synthesis.control_rate`` (the rate the design is for, method hinf), and
-1000 Hz.  Which one applied is stored in ``settings.control_rate_source``.
+1000 Hz.  Which one applied is stored in ``settings.control_rate_source``.  The samples of
+computational delay (the torque computed at tick k applied over period k + N) come the same
+way: ``--delay-samples``, the scenario, the spec's ``simulation.delay_samples``, the spec's
+``synthesis.delay_samples`` (the delay the design is certified for), and 0; stored in
+``settings.delay_samples`` and ``settings.delay_samples_source``.
 """
 
 from __future__ import annotations
@@ -38,7 +42,7 @@ from impedance_synth.workflows.scenario_designs import (Design, damping_parts, h
                                                         modal_parts, scenario_disturbance, vector_field)
 from impedance_synth.workflows.scenario_spec import PulseSpec, check_fields_apply, merge_scenarios, parse_simulation
 
-__all__ = ["run_design", "run_file", "resolve_control_rate", "DEFAULT_CONTROL_RATE"]
+__all__ = ["run_design", "run_file", "resolve_control_rate", "resolve_delay", "DEFAULT_CONTROL_RATE"]
 
 #: Control rate of a run when neither the command line, the scenario nor the spec gives one, Hz.
 DEFAULT_CONTROL_RATE = 1000.0
@@ -70,6 +74,22 @@ def resolve_control_rate(design: Design, own: dict | None, scenario: dict | None
     if rate is not None:
         return rate, where
     return DEFAULT_CONTROL_RATE, "default"
+
+
+def resolve_delay(design: Design, own: dict | None, scenario: dict | None,
+                  overrides: dict | None) -> tuple[int, str]:
+    """The samples of computational delay of a run and where they come from: ``overrides``
+    (``"--delay-samples"``), ``scenario``, the spec's own ``simulation:`` section, the spec's
+    ``synthesis.delay_samples`` (the delay the design is certified for), else 0 (``"default"``)."""
+    for layer, where in ((overrides, "--delay-samples"), (scenario, "scenario"),
+                         (own, "simulation.delay_samples of the spec")):
+        if layer and layer.get("delay_samples") is not None:
+            return int(layer["delay_samples"]), where
+    n = getattr(getattr(design.spec, "synthesis", None), "delay_samples", None)
+    if n is not None:
+        return int(n), ("synthesis.delay_samples of the result's spec" if design.doc is not None
+                        else "synthesis.delay_samples of the spec")
+    return 0, "default"
 
 
 def _default_coordinates(design: Design, robot, ctrl, q_star, h_d):
@@ -154,7 +174,8 @@ def run_design(design: Design, scenario: dict | None = None, *, solver: str | No
     sim = parse_simulation(merged, source="simulation")
     check_fields_apply(sim, design.method)
     rate, rate_source = resolve_control_rate(design, own, scenario, overrides)
-    sim = sim.model_copy(update={"control_rate": float(rate)})
+    delay, delay_source = resolve_delay(design, own, scenario, overrides)
+    sim = sim.model_copy(update={"control_rate": float(rate), "delay_samples": delay})
     perf, h_d = None, None
     if design.method == "hinf":
         robot, ctrl, perf, q_star, h_d = hinf_parts(design, sim, solver)
@@ -184,13 +205,14 @@ def run_design(design: Design, scenario: dict | None = None, *, solver: str | No
     run_name = base if not sim.name else f"{base}.{sim.name}"
     res = simulate(robot, ctrl, duration, q0=q0, qd0=qd0, disturbance=dist, control_rate=sim.control_rate,
                    physics_dt=sim.physics_dt, integrator=sim.integrator, model_source=sim.model_source,
-                   performance=perf, name=run_name, q_ref=q_star)
+                   performance=perf, name=run_name, q_ref=q_star, delay_samples=delay)
     res.settings["design"] = {"method": design.method, "name": design.name, "source": design.source,
                               "damping": sim.damping, "xi": sim.xi, "online": sim.online,
                               "mapping": sim.mapping}
     res.settings["scenario"] = sim.model_dump(mode="json")
     res.settings["disturbance_source"] = source
     res.settings["control_rate_source"] = rate_source
+    res.settings["delay_samples_source"] = delay_source
     return res
 
 

@@ -6,6 +6,7 @@ such as ``problems/scenarios/larby_fig4.yaml``)::
     name: fig4                  # appended to the design's name in output files
     duration: 10.0              # s (default 10 s; with the default disturbance, as long as it needs)
     control_rate: 1000          # Hz; the controller's torque is held in between (default below)
+    delay_samples: 1            # the torque computed at tick k is applied over period k + N (default below)
     physics_dt: 0.001           # s, must divide the control period (default: equal to it)
     integrator: RK4             # RK4 | Euler | implicit | implicitfast
     model_source: auto          # auto | pinocchio | urdf (see impedance_synth.sim.model)
@@ -36,7 +37,7 @@ from typing import Any, Literal, Union
 from pydantic import Field, ValidationError, field_validator, model_validator
 
 from impedance_synth.core.errors import InputError, SpecError
-from impedance_synth.core.ranges import CONTROL_RATE_MAX, Count, check_pose
+from impedance_synth.core.ranges import CONTROL_RATE_MAX, DELAY_SAMPLES_MAX, Count, check_pose
 from impedance_synth.methods.common import number_fields
 from impedance_synth.methods.schema import Num, StrictModel, read_yaml, spec_error_from_validation
 
@@ -124,6 +125,9 @@ class SimulationSpec(StrictModel):
     #: Rate of the controller, Hz (torque held in between); default: the spec's ``synthesis.control_rate``, else
     #: 1000; at most 1 MHz (``CONTROL_RATE_MAX``).
     control_rate: float | None = Field(default=None, gt=0, le=CONTROL_RATE_MAX)
+    #: Samples of computational delay N, 0 … 10: the torque computed at control tick k is applied (held)
+    #: over period k + N; default: the spec's ``synthesis.delay_samples``, else 0.
+    delay_samples: Count(0, DELAY_SAMPLES_MAX) | None = None
     #: MuJoCo step, s; must divide the control period (default: equal to it); at least 1e-7 s.
     physics_dt: float | None = Field(default=None, ge=MIN_PHYSICS_DT)
     #: MuJoCo's integrator.
