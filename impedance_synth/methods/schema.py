@@ -25,7 +25,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import (BaseModel, ConfigDict, Field, ValidationError, field_validator, model_serializer,
+                      model_validator)
 
 from impedance_synth.core.errors import InputError, SpecError
 from impedance_synth.core.expr import ExpressionError, evaluate
@@ -295,6 +296,15 @@ class SynthesisSpec(StrictModel):
     def delay(self) -> int:
         """Samples of delay N, 0 when ``delay_samples`` is not given."""
         return int(self.delay_samples or 0)
+
+    @model_serializer(mode="wrap")
+    def _without_unset_delay(self, handler):
+        # A spec that does not give delay_samples is stored without it, as before the field existed:
+        # the results of such specs keep their documents (and verify) unchanged.
+        out = handler(self)
+        if isinstance(out, dict) and out.get("delay_samples", 0) is None:
+            del out["delay_samples"]
+        return out
 
 
 class HinfSpec(StrictModel):
