@@ -21,11 +21,14 @@ The modules, bottom to top:
   (`lmi_matrix`, stacked over poses by `lmi_stack`) and cvxpy; `lmi_gamma`; the round-off-robust
   certification test;
 * `working_set` — constraint generation over the poses (working set, batched check, binding poses);
-* `conic` — affine matrix functions of the LMI variables, from which the SDP takes its data;
+* `conic` — affine matrix functions of the LMI variables (dense, and sparse for the delayed loop's
+  storage), from which the SDPs take their data;
 * `sdp` — the conic programme (variables, structure, limits, one M̄ per pose, built once per
   pose), its scaling and the solvers' interfaces;
 * `certificate` — `HinfDesign` and the design a certificate (Q, L, γ) states;
 * `solve` — the solve paths: one SDP, min γ, the compliance bisection;
+* `delay` — a controller with computational delay: the certificate of the delayed loop, the
+  dilated LMI 2 and the scaled LMI 2 family;
 * `diagnose` — what binds when a γ is infeasible;
 * `synthesis` — `synthesize`, the entry point.
 """

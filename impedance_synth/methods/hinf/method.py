@@ -497,8 +497,8 @@ def _lmi_report(spec: HinfSpec, problem: Problem, design: HinfDesign, stored: li
     """:func:`impedance_synth.analysis.certificates.verify_design` and the claim on the gain limits
     (`limits_claim`) for the design's gains L Q⁻¹ and the ``stored`` ones."""
     report = verify_design(problem.plants, design)
-    K = gains_of(design.Q, design.L)
     n = problem.h_c.dim
+    K = gains_of(design.Q, design.L)[:, :2 * n]  # with a delay L Q⁻¹ = [K, 0]
     k, b = (None, None) if design.structure != "diagonal" else (np.diag(K[:, :n]).copy(), np.diag(K[:, n:]).copy())
     c = limits_claim([(k, b, K)] + list(stored), _bounds_of(spec, n))
     if c is not None:
