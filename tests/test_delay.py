@@ -279,3 +279,101 @@ def test_a_rate_without_a_delay_is_warned_about(today, delayed):
     with warnings.catch_warnings():
         warnings.simplefilter("error", UserWarning)
         assert solve(zero, PROBLEMS).warnings == []
+
+
+# ------------------------------------------------------------------------------------------ more poses, more samples
+@pytest.mark.parametrize("delay, n_poses", [(2, 3), (3, 9)])
+def test_the_two_link_arm_with_several_samples_of_delay_over_many_poses(delay, n_poses):
+    doc = _spec("larby_two_link_gamma0p1.yaml", control_rate=1000, delay_samples=delay)
+    if n_poses != len(doc["poses"]):
+        doc["poses"] = [[-1.0 + 0.1 * i, np.pi / 2 + 0.8 + 0.05 * i] for i in range(n_poses)]
+        doc.pop("pose_labels", None)
+    r = _solve(doc)
+    assert r.passed and r.delay_samples == delay
+    n = len(r.k)
+    assert np.shape(r.Q) == ((2 + delay) * n,) * 2
+    problem = build_problem(parse_spec(doc), PROBLEMS)
+    for P in problem.plants:
+        assert _hand_rho(P, r.k, r.b, H, delay) < 1
+        A, B, C = _hand_loop(P, r.k, r.b, H, delay)
+        assert system_hinf_norm(A, B, C, sample_time=H) <= r.gamma
+    assert verify(json.loads(json.dumps(r.to_dict()))).passed
+
+
+def test_sparse_affine_matches_the_dense_one():
+    from impedance_synth.design.hinf.conic import Affine, SparseAffine, affine_block, sparse_block
+
+    rng = np.random.default_rng(3)
+    n, m = 4, 2
+    iu = np.triu_indices(n)
+    K = iu[0].size + 1
+    index = [(k, (a, b)) for k, (a, b) in enumerate(zip(*iu))] + [(k, (b, a)) for k, (a, b) in enumerate(zip(*iu))
+                                                                   if a != b]
+    Qs, Qd = SparseAffine.variable(K, index, (n, n)), Affine.variable(K, index, (n, n))
+    ts, td = SparseAffine.variable(K, [(K - 1, ())], ()), Affine.variable(K, [(K - 1, ())], ())
+    A, B, C, E = rng.normal(size=(n, n)), rng.normal(size=(n, m)), rng.normal(size=(m, n)), rng.normal(size=(n, n))
+    x = rng.normal(size=K)
+
+    def rows(Q, t):
+        return [[Q, A @ Q, B], [(A @ Q).T, Q @ A.T - t * E, (C @ Q).T], [B.T, C @ Q, 2.0 * np.eye(m)]]
+
+    S = sparse_block(rows(Qs, ts), K)
+    D = affine_block(rows(Qd, td), K)
+    assert np.allclose(S.value(x), D.value(x), rtol=0, atol=1e-13)
+
+
+# ------------------------------------------------------------------------------------------ simulate
+def _written(result, tmp_path, name: str):
+    p = tmp_path / f"{name}.json"
+    p.write_text(json.dumps(result.to_dict()))
+    return p
+
+
+def test_simulate_applies_the_torque_late_and_todays_design_runs_away(today, tmp_path):
+    src = _written(today, tmp_path, "today")
+    out = tmp_path / "sim"
+    r = CliRunner().invoke(app, ["simulate", str(src), "-o", str(out), "--no-plots", "--delay-samples", "1"])
+    assert r.exit_code == 1, r.output
+    assert "simulation finite" in r.output          # MuJoCo stops on the growing state
+    doc = json.loads((out / "larby_iiwa14_gamma1_1khz.sim.json").read_text())
+    assert doc["settings"]["delay_samples"] == 1
+    assert doc["settings"]["delay_samples_source"] == "--delay-samples"
+    assert doc["diverged"] and not doc["passed"]
+    t = np.load(out / "larby_iiwa14_gamma1_1khz.sim.npz")["t"]
+    assert t[-1] < 1.0  # within the first second of a default disturbance of about two minutes
+    # without the delay the same design stays bounded
+    r = CliRunner().invoke(app, ["simulate", str(src), "-o", str(tmp_path / "sim0"), "--no-plots", "--duration", "2"])
+    assert r.exit_code == 0, r.output
+
+
+def test_simulate_keeps_the_delayed_design_bounded_with_the_specs_delay(delayed, tmp_path):
+    src = _written(delayed, tmp_path, "delayed")
+    out = tmp_path / "sim"
+    r = CliRunner().invoke(app, ["simulate", str(src), "-o", str(out), "--no-plots", "--duration", "2"])
+    assert r.exit_code == 0, r.output
+    doc = json.loads((out / "larby_iiwa14_gamma1_1khz.sim.json").read_text())
+    assert doc["settings"]["delay_samples"] == 1
+    assert doc["settings"]["delay_samples_source"] == "synthesis.delay_samples of the result's spec"
+    assert not doc["diverged"]
+    assert doc["metrics"]["sampled_spectral_radius"] < 1
+
+
+def test_simulate_refuses_a_bad_delay(today, tmp_path):
+    src = _written(today, tmp_path, "today")
+    r = CliRunner().invoke(app, ["simulate", str(src), "-o", str(tmp_path), "--no-plots", "--delay-samples", "-1"])
+    assert r.exit_code == 2, r.output
+    assert "delay_samples" in r.output
+
+
+def test_the_simulated_torque_is_the_one_computed_n_ticks_earlier(iiwa, today):
+    from impedance_synth.sim.controllers import OpSpaceImpedance
+    from impedance_synth.sim.runner import simulate
+
+    robot, q_star = iiwa.robot, iiwa.plants[0].q
+    ctrl = OpSpaceImpedance(robot, iiwa.h_c, np.asarray(today.k), np.diag(today.b), iiwa.h_c.value(q_star))
+    q0 = np.asarray(q_star) + 0.01
+    runs = {N: simulate(robot, ctrl, 0.01, q0=q0, control_rate=1000.0, delay_samples=N) for N in (0, 2)}
+    tau0, tau2 = runs[0].tau, runs[2].tau
+    assert np.array_equal(tau2[0], tau0[0]) and np.array_equal(tau2[1], tau0[0]) and np.array_equal(tau2[2], tau0[0])
+    # from then on the applied torque is the one computed two ticks earlier from the (delayed) run's own state
+    assert not np.allclose(tau2[3:], tau0[3:])
