@@ -47,17 +47,22 @@ def _solve(doc: dict):
         return solve(doc, PROBLEMS)
 
 
+def _discretised(plant, k, b, h):
+    """``cont2discrete`` (ZOH) of (7): (Φ, Γ1, Γ2) and K = [diag(k) diag(b)]."""
+    n = plant.n
+    B = np.hstack([plant.B1, plant.B2])
+    Phi, Gam, *_ = scipy.signal.cont2discrete((plant.A, B, plant.C, np.zeros((plant.C.shape[0], B.shape[1]))), h,
+                                              method="zoh")
+    return Phi, Gam[:, :n], Gam[:, n:], np.hstack([np.diag(k), np.diag(b)])
+
+
 def _hand_loop(plant, k, b, h, delay):
     """The delayed ZOH loop, by hand: ``cont2discrete`` of (7), then the state
     ``[x_k; F_{k−N}; …; F_{k−1}]`` written out from ``F_applied,k = −K x_{k−N}``.
 
     Returns (Φ_cl, Γ, C) of ``x_{k+1} = Φ x_k + Γ1 F_{k−N} + Γ2 F_d,k`` closed by the register."""
     n = plant.n
-    B = np.hstack([plant.B1, plant.B2])
-    Phi, Gam, *_ = scipy.signal.cont2discrete((plant.A, B, plant.C, np.zeros((plant.C.shape[0], B.shape[1]))), h,
-                                              method="zoh")
-    G1, G2 = Gam[:, :n], Gam[:, n:]
-    K = np.hstack([np.diag(k), np.diag(b)])
+    Phi, G1, G2, K = _discretised(plant, k, b, h)
     if delay == 0:
         return Phi - G1 @ K, G2, plant.C
     nx = 2 * n
@@ -81,11 +86,7 @@ def _hand_norm(plant, k, b, h, delay, n_theta: int = 3000) -> float:
     """max over a frequency grid of σ_max(C (e^{jθ} I − Φ + Γ1 K e^{−jNθ})⁻¹ Γ2): the transfer
     function of the delay itself, with no augmented state (a lower bound of the ℓ2 gain)."""
     n = plant.n
-    B = np.hstack([plant.B1, plant.B2])
-    Phi, Gam, *_ = scipy.signal.cont2discrete((plant.A, B, plant.C, np.zeros((plant.C.shape[0], B.shape[1]))), h,
-                                              method="zoh")
-    G1, G2 = Gam[:, :n], Gam[:, n:]
-    K = np.hstack([np.diag(k), np.diag(b)])
+    Phi, G1, G2, K = _discretised(plant, k, b, h)
     theta = np.concatenate([[0.0], np.logspace(-7, np.log10(np.pi), n_theta)])
     out = 0.0
     for t in theta:
