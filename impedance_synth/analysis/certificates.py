@@ -142,12 +142,15 @@ def _offdiag_max(X: np.ndarray) -> float:
     return float(np.max(np.abs(X - np.diag(np.diag(X))))) if X.size else 0.0
 
 
-def _gain_claims(K: np.ndarray, n: int, K_pending, name: str, template: str) -> list[Claim]:
+def _gain_claims(K: np.ndarray, n: int, K_pending, name: str,
+                 template: str) -> tuple[list[Claim], np.ndarray, np.ndarray, float]:
     """The claims on K = L Q⁻¹ = [K1 K2] (shape (n, 2n)): diagonal to `GAIN_DIAG_RTOL` of the
     largest gain (with ``K_pending``, the pending-force block of a delayed loop, counted as
     off-diagonal), and k, b > 0 (Lemma 1).  Relative to the largest gain, an entry of K is
     reproducible to GAINS_RTOL (the tolerance of the gains themselves): below it an off-diagonal
-    entry is round-off."""
+    entry is round-off.
+
+    Returns the claims, the diagonals k and b (shape (n,)) and the relative off-diagonal size."""
     K1, K2 = K[:, :n], K[:, n:]
     k, b = np.diag(K1).copy(), np.diag(K2).copy()
     dscale = float(max(np.max(np.abs(k)), np.max(np.abs(b)))) if np.all(np.isfinite(K)) else math.nan
@@ -157,12 +160,13 @@ def _gain_claims(K: np.ndarray, n: int, K_pending, name: str, template: str) -> 
     offdiag_rel = off / dscale if dscale > 0 else math.inf
     pos = bool(np.all(k > 0) and np.all(b > 0))
     g_atol = GAINS_RTOL * dscale if math.isfinite(dscale) else 0.0
-    return [Claim(name, bool(offdiag_rel <= GAIN_DIAG_RTOL), template,
-                  values={"rel": Value(offdiag_rel, atol=GAINS_RTOL)}, id="gain_structure"),
-            Claim("k > 0 and b > 0 (Lemma 1)", pos, "min k = {k:.6g}, min b = {b:.6g}",
-                  values={"k": Value(float(np.min(k)), K_UNIT, GAINS_RTOL, g_atol),
-                          "b": Value(float(np.min(b)), B_UNIT, GAINS_RTOL, g_atol)},
-                  id="gains_positive")]
+    claims = [Claim(name, bool(offdiag_rel <= GAIN_DIAG_RTOL), template,
+                    values={"rel": Value(offdiag_rel, atol=GAINS_RTOL)}, id="gain_structure"),
+              Claim("k > 0 and b > 0 (Lemma 1)", pos, "min k = {k:.6g}, min b = {b:.6g}",
+                    values={"k": Value(float(np.min(k)), K_UNIT, GAINS_RTOL, g_atol),
+                            "b": Value(float(np.min(b)), B_UNIT, GAINS_RTOL, g_atol)},
+                    id="gains_positive")]
+    return claims, k, b, offdiag_rel
 
 
 def check_lmi_certificate(
@@ -277,8 +281,10 @@ def check_lmi_certificate(
     if delay:
         # The feedback of the delayed loop sees x only: L Q⁻¹ = [K, 0], K = [diag(k) diag(b)].
         K, K_pending = K[:, :2 * n], K[:, 2 * n:]
-        claims += _gain_claims(K, n, K_pending, "L Q⁻¹ = [diag(k) diag(b) 0]",
-                               "off-diagonal of K1, K2 and the pending-force block relative to diagonal = {rel:.3g}")
+        gain_claims, k, b, offdiag_rel = _gain_claims(
+            K, n, K_pending, "L Q⁻¹ = [diag(k) diag(b) 0]",
+            "off-diagonal of K1, K2 and the pending-force block relative to diagonal = {rel:.3g}")
+        claims += gain_claims
     elif structure == "diagonal":
         blocks = {"Q11": Q[:n, :n], "Q12": Q[:n, n:], "Q22": Q[n:, n:], "L1": L[:, :n], "L2": L[:, n:]}
         scale = max(qscale, float(np.max(np.abs(L))) or 1.0)
@@ -296,8 +302,10 @@ def check_lmi_certificate(
         lmin = float(min(np.min(l1), np.min(l2)))
         claims.append(Claim("L1, L2 ≻ 0", lmin > margin, "min diag(L1, L2) = {lmin:.6g}",
                             values={"lmin": Value(lmin, atol=s_atol)}, id="l_positive"))
-        claims += _gain_claims(K, n, None, "K = L Q⁻¹ = [diag(k) diag(b)]",
-                               "off-diagonal of K1, K2 relative to diagonal = {rel:.3g}")
+        gain_claims, k, b, offdiag_rel = _gain_claims(
+            K, n, None, "K = L Q⁻¹ = [diag(k) diag(b)]",
+            "off-diagonal of K1, K2 relative to diagonal = {rel:.3g}")
+        claims += gain_claims
     return LmiCertificateCheck(
         claims=claims,
         max_eig=max_eig,
