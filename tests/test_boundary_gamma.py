@@ -2,12 +2,13 @@
 
 The smallest γ of a design (``gamma: minimize``) and the best γ an infeasible solve names are
 printed rounded up at their digits from γ*·(1 + BOUNDARY_RTOL): ``{:.6g}`` rounds to the nearest
-and prints 0.00817928 for γ* = 0.0081792800046 of the 2-link min-γ problem, where the fixed-γ
+and prints 0.00817928 for γ* = 0.0081792828 of the 2-link min-γ problem, where the fixed-γ
 SDP is infeasible or stops.
 """
 
 from __future__ import annotations
 
+import json
 import re
 
 import pytest
@@ -63,7 +64,11 @@ def test_the_printed_min_gamma_solves(tmp_path, objective):
     printed = re.search(r"min γ ([0-9.e+-]+) \(rounded up", _output(res))
     assert printed, res.output
     gamma = float(printed.group(1))
-    assert gamma == 0.00817929  # γ* = 0.0081792800046, which {:.6g} prints as 0.00817928
+    g_star = json.loads((tmp_path / "out" / "larby_two_link_min_gamma.json").read_text())["gamma"]
+    # printed: γ*·(1 + BOUNDARY_RTOL) rounded up at six digits, so at or above it, and the
+    # nearest rounding of γ* itself ({:.6g}) may be below γ*, where the fixed-γ SDP fails
+    assert gamma == boundary_gamma(g_star) and gamma >= g_star * (1 + BOUNDARY_RTOL)
+    assert len(f"{gamma:.6g}".lstrip("0.").replace(".", "").rstrip("0")) <= 6
     res = _run("solve", _spec_at(tmp_path, gamma, objective=objective), "-o", tmp_path / "out")
     assert res.exit_code == 0, res.output
 

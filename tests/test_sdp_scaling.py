@@ -23,7 +23,8 @@ from impedance_synth.design.hinf import GainLimits, lmi_matrix, synthesize
 from impedance_synth.design.hinf import sdp
 from impedance_synth.design.hinf.conic import Affine, affine_block
 from impedance_synth.design.hinf.limits import Bounds
-from impedance_synth.design.hinf.lmi import lmi_blocks, max_eigs
+from impedance_synth.analysis.hinf_norm import AXIS_ATOL
+from impedance_synth.design.hinf.lmi import DECAY_RATE, decaying, lmi_blocks, max_eigs
 from impedance_synth.design.hinf.sdp import LmiProgram, scaling, tame_reference, violation, warm_start
 from two_link_reference import random_plants, two_link_plants
 
@@ -67,6 +68,8 @@ def test_pose_data_is_lmi_matrix(structure, h):
             x = rng.standard_normal(prog.n_vars)
             Q, L, g = prog.values(x)
             ref = -lmi_matrix(P, abs(g), Q, L, sample_time=h)  # the data are of −M̄ ⪰ 0
+            if h is None:  # with the decay rate: M̄ + diag(2αQ, 0, 0) (lmi.DECAY_RATE)
+                ref[:6, :6] -= 2 * DECAY_RATE * Q
             x[prog.i_gamma] = abs(g)
             got = (hv - G @ x).reshape(s, s)
             assert np.allclose(got, 0.5 * (ref + ref.T), rtol=DATA_RTOL, atol=DATA_RTOL * np.max(np.abs(ref)))
@@ -228,6 +231,7 @@ def test_warm_start_is_interior_and_the_answer():
     plants = random_plants(4, 3, 6, seed=5)
     prog = _min_gamma_program(plants[:3], 4)
     prog.plants = plants  # the same programme on more poses (as a round of constraint generation)
+    prog.design_plants = decaying(plants)
     x = prog.reference
     c, Gl, hl, Gs, hs, sizes, keep = prog.data(range(6))
     d, r, w = scaling(Gl, hl, Gs, hs, sizes, x[keep], prog.groups[keep])
@@ -321,9 +325,64 @@ def test_max_eigs_of_the_answer_match_the_programme():
     assert np.linalg.eigvalsh(0.5 * (M + M.T))[-1] == pytest.approx(lam[0], rel=1e-9)
 
 
-def test_the_fallback_floor_is_above_the_checks_tolerance():
-    """An answer the independent checks would call unstable is always solved again unscaled."""
-    from impedance_synth.analysis.hinf_norm import AXIS_ATOL
-    from impedance_synth.design.hinf.synthesis import STABILITY_FLOOR
+def test_the_decaying_plants_add_two_alpha_q_to_the_upper_left_block():
+    """M̄ of the plants the SDP holds is M̄ + diag(2αQ, 0, 0) in continuous time, M̄ itself sampled:
+    so M̄_α ⪯ −εI implies M̄ ⪯ −εI for any Q ≻ 0 (the certificate is unchanged)."""
+    P = random_plants(3, 2, 1, seed=3)[0]
+    rng = np.random.default_rng(4)
+    R = rng.standard_normal((6, 6))
+    Q, L = R @ R.T + np.eye(6), rng.standard_normal((3, 6))
+    alpha = 0.25
+    (Pa,) = decaying([P], None, alpha)
+    shift = np.zeros((6 + P.n_inputs + P.n_outputs,) * 2)
+    shift[:6, :6] = 2 * alpha * Q
+    np.testing.assert_allclose(lmi_matrix(Pa, 2.0, Q, L), lmi_matrix(P, 2.0, Q, L) + shift, rtol=0, atol=1e-12)
+    assert decaying([P], 1e-3, alpha)[0] is P  # sampled: the loop's own LMI
+    assert DECAY_RATE > 10 * AXIS_ATOL  # a pole the synthesis keeps is clear of the checks' axis
 
-    assert AXIS_ATOL < STABILITY_FLOOR <= 10 * AXIS_ATOL
+
+def _iiwa_plants(count, spread=0.3, seed=2):
+    """The iiwa 14 hybrid problem (larby_iiwa14_gamma10.yaml) at q* and ``count − 1`` draws
+    q* + U(±spread) with cond J_c ≤ 1e3."""
+    import importlib.resources
+
+    import yaml
+
+    from impedance_synth.methods.build import build_problem
+    from impedance_synth.methods.schema import parse_spec
+
+    doc = yaml.safe_load((importlib.resources.files("impedance_synth") / "problems" / "larby_iiwa14_gamma10.yaml")
+                         .read_text())
+    problem = build_problem(parse_spec(doc))
+    q0 = np.asarray(problem.plants[0].q, dtype=float)
+    rng = np.random.default_rng(seed)
+    poses = [q0]
+    while len(poses) < count:
+        q = q0 + rng.uniform(-spread, spread, q0.size)
+        if np.linalg.cond(problem.h_c.jacobian(q)) <= 1e3:
+            poses.append(q)
+    doc.update(poses=[q.tolist() for q in poses], gamma="minimize")
+    doc.pop("pose_labels")
+    doc["synthesis"]["gain_limits"] = {"k_max": 2000.0, "b_max": 20000.0}
+    return build_problem(parse_spec(doc)).plants
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("objective", ["min_gamma", "compliant"])
+def test_a_flat_optimum_keeps_every_pole_clear_of_the_axis(objective):
+    """Min γ (and the most compliant gains) on the iiwa at 500 poses under k ≤ 2000, b ≤ 20000:
+    the optimum is flat along the elbow-height stiffness, which the scaled programme drove to
+    ~0 without a decay rate (a pole at −5e-8 1/s, measured, inside the checks' reach of the
+    axis on a machine whose round-off differs).  With it, every pole of every pose's closed loop,
+    computed by numpy, lies left of −α."""
+    plants = _iiwa_plants(500)
+    limits = GainLimits(k_max=2000.0, b_max=20000.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        if objective == "min_gamma":
+            d = synthesize(plants, "minimize", limits=limits, scaled=True)
+        else:
+            d = synthesize(plants, 2.0, objective="compliant", limits=limits, scaled=True)
+    assert d.certified
+    Acl = np.stack([P.A - P.B1 @ d.K for P in plants])
+    assert np.max(np.linalg.eigvals(Acl).real) < -0.5 * DECAY_RATE

@@ -18,7 +18,7 @@ __all__ = ["BOUNDARY_DIGITS", "BOUNDARY_RTOL", "DIAGNOSIS_POSES", "boundary_gamm
 DIAGNOSIS_POSES = 3
 #: Relative safety of a printed boundary γ* (`boundary_gamma`) above the γ* a min-γ SDP returned.
 #: A fixed-γ SDP at γ* itself is at the edge of its feasible set, where the interior-point
-#: solvers stop without an answer (measured on the 2-link min-γ problem, γ* = 0.0081792800046:
+#: solvers stop without an answer (measured on the 2-link min-γ problem, γ* = 0.0081792828183:
 #: CVXOPT stops at γ*, and at γ*·(1 + 1e-9); it solves from γ*·(1 + 1e-8) on, with either
 #: objective).  1e-6 is the relative accuracy the solvers stop at (CVXOPT's ``reltol``, SDPA's
 #: ``epsilonStar``), a hundred times the gap measured.
@@ -31,8 +31,8 @@ def boundary_gamma(gamma: float, digits: int = BOUNDARY_DIGITS) -> float:
     """The boundary γ* as printed: rounded *up* at ``digits`` significant digits from
     γ*·(1 + `BOUNDARY_RTOL`), so that a task asking for the printed γ solves.
 
-    γ* = 0.0081792800046 prints as 0.00817929 (``{:.6g}`` would print 0.00817928, below γ*:
-    infeasible).  The printed value exceeds γ* by 1e-6 to 1e-6 + 10^(1 − digits) relative.
+    γ* = 0.0081792828183 (the 2-link min-γ problem) prints as 0.0081793 (``{:.6g}`` would print
+    0.00817928, below γ*: infeasible).  The printed value exceeds γ* by 1e-6 to 1e-6 + 10^(1 − digits) relative.
     """
     return round_up(gamma, digits, BOUNDARY_RTOL)
 

@@ -11,6 +11,7 @@ the re-checks) and the SDP takes its conic data from it
 from __future__ import annotations
 
 import collections
+import dataclasses
 import math
 
 import numpy as np
@@ -20,7 +21,7 @@ from impedance_synth.core.validate import as_matrix
 from impedance_synth.design.sampled import delayed, zoh
 from impedance_synth.opspace.plant import LinearPlant
 
-__all__ = ["CERTIFICATE_RTOL", "DEFAULT_MARGIN", "certified_robustly", "check_gamma", "clear_stacks", "jacobi_scaled",
+__all__ = ["CERTIFICATE_RTOL", "DECAY_RATE", "DEFAULT_MARGIN", "certified_robustly", "decaying", "check_gamma", "clear_stacks", "jacobi_scaled",
            "lmi_blocks", "lmi_gamma", "lmi_gammas", "lmi_matrix", "lmi_stack", "max_eigs",
            "robust_margin", "violated_eigs"]
 
@@ -38,6 +39,37 @@ DEFAULT_MARGIN = 1e-6
 #: test fails, the SDP is solved again with the margin 2·CERTIFICATE_RTOL·max‖M̄_i‖ on the M̄
 #: blocks (this costs some γ, so it is the exception).
 CERTIFICATE_RTOL = 1e-10
+
+
+#: Decay rate α (1/s) that a continuous-time synthesis asks of every closed loop: the SDP takes
+#: each pose's M̄ with A replaced by A + αI (`decaying`), i.e. ``(A + αI)Q − B1 L + (·)ᵀ`` in the
+#: upper-left block.  That is M̄ + diag(2αQ, 0, 0), so ``M̄_α ⪯ −εI`` implies the LMI (8) itself
+#: with at least the same margin (Q ≻ 0): the certificate, and everything that re-checks it, is
+#: unchanged.  It also puts every pole of A − B1 K at Re p < −α (the Lyapunov inequality of
+#: A − B1 K + αI with P = Q⁻¹; the half-plane region of Chilali & Gahinet, "H∞ design with pole
+#: placement constraints: an LMI approach", IEEE TAC 41(3), 1996).  Without it only M̄ ⪯ −εI
+#: bounds the poles, by Re p ≤ −ε / (2 λ_max(Q)), which is no bound when Q is large: where the
+#: optimum of min γ or of the most compliant gains is flat along a gain (the iiwa's elbow height,
+#: which is not in the criterion), the solver may drive that gain to ~0 and leave a pole within
+#: round-off of the imaginary axis, certified by the LMI and yet an arm that does not hold that
+#: coordinate, and one that the independent checks
+#: (`impedance_synth.analysis.hinf_norm.AXIS_ATOL`, 1e-8 1/s) call unstable.  The shift also
+#: bounds the H∞ norm of the shifted loop, so it costs γ, by about α / |p| relative for a
+#: criterion mode p: measured on the 2-link min-γ problem, γ* moves by 1.9e-7 relative at
+#: α = 1e-6 (below the solvers' 1e-6) and by 1.9e-4 at α = 1e-3.  Hence 1e-6 1/s: a hundred
+#: times the checks' axis tolerance, and no cost a design can see.  Sampled designs keep their
+#: loop's own stability margin (`lmi_matrix`).
+DECAY_RATE = 1e-6
+
+
+def decaying(plants, sample_time=None, rate: float | None = None) -> list[LinearPlant]:
+    """The plants whose M̄ the synthesis solves: continuous time, A replaced by ``A + rate·I``
+    (default rate `DECAY_RATE`); sampled, the plants themselves."""
+    plants = list(plants)
+    rate = DECAY_RATE if rate is None else float(rate)
+    if sample_time is not None or rate == 0.0:
+        return plants
+    return [dataclasses.replace(P, A=P.A + rate * np.eye(P.A.shape[0])) for P in plants]
 
 
 def _check_QL(plant: LinearPlant, Q, L, delay: int = 0) -> tuple[np.ndarray, np.ndarray]:

@@ -96,7 +96,7 @@ def solve_direct(plants, structure, obj, g_req, bounds, limits, margin, name, op
 
     cert_retries, limit_retries = CERTIFICATE_RETRIES, LIMIT_RETRIES
     while True:
-        Q, L, g = generate(ws, plants, solve_on, lmi_margin, h)
+        Q, L, g = generate(ws, program.design_plants, solve_on, lmi_margin, h)
         if not certified_robustly(plants, g, Q, L, h) and cert_retries:
             # The certificate is within round-off: solve again with a margin relative to ‖M̄‖.
             cert_retries -= 1
@@ -129,8 +129,8 @@ def solve_direct(plants, structure, obj, g_req, bounds, limits, margin, name, op
 
 def min_gamma(plants, structure, bounds, limits, margin, name, options, h, *, start: float = 1.0,
               ws: WorkingSet | None = None, scaled: bool | None = None) -> HinfDesign:
-    """min γ in one SDP (scaled, then, with the default ``scaled=None``, as posed); if the solver
-    stops on both, a geometric bisection on γ instead.
+    """min γ in one SDP (scaled unless ``scaled=False``); if the solver stops on it, a geometric
+    bisection on γ instead.
 
     Sampled at a fixed rate without gain limits, the smallest γ sits where the gains are at the
     edge of the held loop's stability, and the γ-minimising SDP is badly scaled there (measured:
@@ -147,16 +147,6 @@ def min_gamma(plants, structure, bounds, limits, margin, name, options, h, *, st
                             program)
     except SolverFailedError:
         pass
-    if scaled is None:
-        # The scaled programme reaches the optimum more closely; where it is flat along a gain it
-        # can end on an answer that is not certified (the iiwa at 10⁴ poses: a stiffness of 1e-10
-        # and a pole at +2e-10 1/s).  The programme as posed is tried before bisecting on γ.
-        plain = LmiProgram(plants, structure, bounds, margin, sample_time=h, scaled=False)
-        try:
-            return solve_direct(plants, structure, "min_gamma", None, bounds, limits, margin, name, options, h,
-                                ws, plain)
-        except SolverFailedError:
-            pass
     best: HinfDesign | None = None
 
     def feasible(g: float) -> bool:
@@ -251,7 +241,7 @@ def compliant(plants, gamma, bounds: Bounds, limits, margin, solver, options, h=
             status = out.status
             return (out.Q, out.L, out.gamma) if out.status in SOLVED else None
 
-        vals = generate(ws, plants, solve_on, margin, h)
+        vals = generate(ws, program.design_plants, solve_on, margin, h)
         if vals is None:
             return False
         Q, L, _ = vals

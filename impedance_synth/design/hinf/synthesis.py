@@ -65,23 +65,6 @@ def _resolve_problem(gamma, objective, structure, bounds: Bounds, sampled: bool 
     return g, obj
 
 
-#: A continuous-time closed-loop pole with real part above −STABILITY_FLOOR (1/s) counts as at the
-#: imaginary axis for the choice between the scaled and the unscaled answer (`synthesize`): twice
-#: the tolerance of the independent checks (`impedance_synth.analysis.hinf_norm.AXIS_ATOL`, 1e-8),
-#: so that only an answer those checks would reject is solved again (the unscaled solve costs
-#: several times the scaled one; a test keeps the two constants in this order).
-STABILITY_FLOOR = 2e-8
-
-
-def _near_axis(plants, K, h) -> bool:
-    """Whether A − B1 K has a pole within `STABILITY_FLOOR` of the imaginary axis at some pose
-    (continuous time only; a sampled design's stability is its LMI's and its check's)."""
-    if h is not None:
-        return False
-    A = np.stack([P.A for P in plants]) - np.stack([P.B1 for P in plants]) @ K
-    return bool(np.max(np.linalg.eigvals(A).real) > -STABILITY_FLOOR)
-
-
 def synthesize(
     plants: Sequence[LinearPlant] | LinearPlant,
     gamma: float | str,
@@ -245,14 +228,15 @@ def synthesize(
     iterations of CVXOPT on the iiwa problem and makes SDPA's answers usable there; the optimum
     γ* is the same (tests).  A feasibility SDP at fixed γ (objective "feasibility") has no unique
     answer; it is solved as posed unless ``scaled=True``, so its gains do not change with the
-    scaling.  The scaled programme reaches the optimum more closely, and where the optimum is
-    flat along a gain it may drive that gain to ~0 (the iiwa's elbow-height stiffness under
-    k ≤ 2000, b ≤ 20000 at 120 poses), which leaves a closed-loop pole within round-off of the
-    imaginary axis: certified by the LMI with its margin, but an arm that does not hold that
-    coordinate, and one that the independent checks call unstable.  With the default
-    ``scaled=None`` such an answer (a continuous-time pole with real part above
-    ``-STABILITY_FLOOR``) is solved again unscaled and replaced when that answer keeps its poles
-    clear of the axis.
+    scaling.
+
+    **Decay rate.**  In continuous time every pose's M̄ is taken with A + αI
+    (:data:`impedance_synth.design.hinf.lmi.DECAY_RATE`, α = 1e-6 1/s), which implies the LMI
+    (8) itself and puts every closed-loop pole at Re p ≤ −α.  Without it, where the optimum of
+    min γ or of the most compliant gains is flat along a gain (the iiwa's elbow-height stiffness
+    under k ≤ 2000, b ≤ 20000), the solver may drive that gain to ~0 and leave a pole within
+    round-off of the imaginary axis: certified by the LMI with its margin, but an arm that does
+    not hold that coordinate, and one that the independent checks call unstable.
 
     **Constraint generation over poses** (`impedance_synth.design.hinf.working_set`).  At the
     optimum almost every pose's LMI is slack, so the SDP is solved on a working set of poses
@@ -322,22 +306,14 @@ def synthesize(
         finally:
             clear_stacks()
 
-    def run(scaled_now):
-        ws = WorkingSet.start(plants, working_set, progress)
-        if obj == "compliant":
-            return compliant(plants, g_req, bounds, limits, margin, name, options, h, ws, scaled=scaled_now)
-        if obj == "min_gamma":
-            return min_gamma(plants, structure, bounds, limits, margin, name, options, h, ws=ws, scaled=scaled_now)
-        return solve_direct(plants, structure, obj, g_req, bounds, limits, margin, name, options, h, ws,
-                            scaled=scaled_now)
-
+    ws = WorkingSet.start(plants, working_set, progress)
     try:
-        design = run(scaled)
-        if scaled is None and obj in ("compliant", "min_gamma") and _near_axis(plants, design.K, h):
-            plain = run(False)
-            if not _near_axis(plants, plain.K, h):
-                return plain
-        return design
+        if obj == "compliant":
+            return compliant(plants, g_req, bounds, limits, margin, name, options, h, ws, scaled=scaled)
+        if obj == "min_gamma":
+            return min_gamma(plants, structure, bounds, limits, margin, name, options, h, ws=ws, scaled=scaled)
+        return solve_direct(plants, structure, obj, g_req, bounds, limits, margin, name, options, h, ws,
+                            scaled=scaled)
     except InfeasibleError as e:
         if g_req is None or e.diagnosis is not None:
             raise

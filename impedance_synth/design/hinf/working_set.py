@@ -124,8 +124,9 @@ class WorkingSet:
     progress : callable, optional
         Called after every round with a `Round`: how far the search is (for a progress line).
     checked : tuple or None
-        ``(Q, L, γ, λ)``: the last answer whose ``λ_max(M̄_i)`` `generate` computed at every pose
-        (for the progress line), reused by `max_eigs_at` instead of computing it again.
+        ``(plants, Q, L, γ, λ)``: the last answer whose ``λ_max(M̄_i)`` `generate` computed at every
+        pose of ``plants`` (for the progress line), reused by `max_eigs_at` instead of computing it
+        again when asked for those plants.
     """
 
     n_poses: int
@@ -170,8 +171,8 @@ class WorkingSet:
     def max_eigs_at(self, plants, gamma, Q, L, sample_time=None, delay: int = 0) -> np.ndarray:
         """`max_eigs` of the answer (γ, Q, L): the one `generate` computed if it is that answer."""
         c = self.checked
-        if c is not None and c[0] is Q and c[1] is L and c[2] == gamma:
-            return c[3]
+        if c is not None and c[0] is plants and c[1] is Q and c[2] is L and c[3] == gamma:
+            return c[4]
         return max_eigs(plants, gamma, Q, L, sample_time, delay)
 
     def proof_text(self) -> str:
@@ -207,8 +208,8 @@ def generate(ws: WorkingSet, plants, solve_on: Callable, margin: float, sample_t
             ws.report(float(g), float(np.max(lam)))
             continue
         if ws.progress is not None:  # every pose holds: the largest λ_max over all of them
-            ws.checked = (Q, L, g, max_eigs(plants, g, Q, L, sample_time, delay))
-            ws.report(float(g), float(np.max(ws.checked[3])))
+            ws.checked = (plants, Q, L, g, max_eigs(plants, g, Q, L, sample_time, delay))
+            ws.report(float(g), float(np.max(ws.checked[4])))
         return vals
 
 
