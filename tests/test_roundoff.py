@@ -74,11 +74,11 @@ def _failures(problem, seeds=SEEDS, *, refused: list | None = None, **options) -
 
 #: Shipped problems whose nonlinear simulations cost about half a minute a solve and as much a
 #: verify (donaire_7dof: explicit Runge–Kutta on a stiff 28-state arm, three shaped inertias).
-#: Their design is moved under all the seeds with the simulation left out of the spec, and the
-#: whole spec, simulation included, under `FEW_SEEDS`; the trajectory claims are moved under all
-#: the seeds on donaire_1dof, which runs the same code.
+#: Their design is moved under all the seeds with the simulation left out of the spec; the whole
+#: spec, simulation included, is moved in
+#: ``test_tamper_flexible.py::test_round_off_in_the_inputs_of_the_7dof_problem_is_not_a_disagreement``,
+#: and the trajectory claims under all the seeds on donaire_1dof, which runs the same code.
 SIMULATION_HEAVY = ("donaire_7dof",)
-FEW_SEEDS = SEEDS[:1]
 
 
 @pytest.mark.slow
@@ -88,7 +88,6 @@ def test_a_shipped_problem_solved_from_moved_inputs_verifies(path):
     if path.stem not in SIMULATION_HEAVY:
         assert _failures(problem) == []
         return
-    assert _failures(problem, seeds=FEW_SEEDS) == []
     spec = problem.spec.model_dump(mode="json")
     spec["simulation"] = None
     assert _failures(isx.load(spec, base_dir=problem.base_dir)) == []

@@ -160,29 +160,52 @@ def discrete_hinf_norm(plant: LinearPlant, K, h: float, *, tol: float = 1e-10, d
 
 
 def sampled_lmi_matrix(plant: LinearPlant, gamma: float, Q, L, h: float, delay: int = 0) -> np.ndarray:
-    """``−M_d``: the discrete bounded-real inequality of (Q, L, γ), which must be ≺ 0.
+    """``−N`` (``−M_d`` with a delay): the discrete bounded-real inequality of (Q, L, γ), which
+    must be ≺ 0.
 
     ``M_d = [[Q, ΦQ − Γ1L, Γ2, 0], [·ᵀ, Q, 0, QCᵀ], [Γ2ᵀ, 0, γI, 0], [0, CQ, 0, γI]]``.  The
     congruence with ``blkdiag(I, Q⁻¹, I, I)`` and Schur complements make ``M_d ≻ 0`` the
     bounded-real lemma of the sampled loop ``Φ_cl = Φ − Γ1 L Q⁻¹`` with the storage
     ``xᵀ Q⁻¹ x``: stable, with ℓ2 gain below γ from ``F_d,k`` to ``y_k``.
 
+    Without delay the matrix returned is that of the δ-operator form, ``N = Sᵀ M_d S / h`` with
+    ``S = [[I, −I/√h, 0, 0], [0, I/√h, 0, 0], [0, 0, √h I, 0], [0, 0, 0, √h I]]`` (invertible,
+    so ``N ≻ 0 ⇔ M_d ≻ 0``): with ``Δ_A = (Φ − I)/h``, ``Δ_B = Γ/h``, ``Q̃ = Q/h``, ``L̃ = L/h``
+    and ``Ỹ = Δ_A Q̃ − Δ_B1 L̃``,
+    ``N = [[Q̃, √h Ỹ, √h Δ_B2, 0], [√h Ỹᵀ, −(Ỹ + Ỹᵀ), −Δ_B2, Q̃Cᵀ], [√h Δ_B2ᵀ, −Δ_B2ᵀ, γI, 0], [0, CQ̃, 0, γI]]``.
+    M_d is near-singular at high rates (Φ → I); N tends to ``blkdiag(Q̃, −M̄)`` with M̄ the
+    continuous LMI (8), so its eigenvalues keep their scale at every rate.
+
     With ``delay`` = N ≥ 1 the same inequality for the loop whose state holds the pending forces
     (:func:`delayed_open_loop`: Φ, Γ1, Γ2, C replaced by Φ_a, Γ_u, Γ2_a, C_a), Q of size
     2N_c + N N_c and ``L = [K, 0] Q``: ``Φ_a − Γ_u L Q⁻¹`` is the delayed loop when
     ``L Q⁻¹ = [K, 0]``.
     """
-    if _check_delay(delay):
-        Phi, G1, G2, C = delayed_open_loop(plant, h, delay)
-    else:
-        Phi, G1, G2 = open_loop_zoh(plant, h)
-        C = plant.C
     Q = np.asarray(Q, dtype=float)
     L = np.asarray(L, dtype=float)
     n2, m, p = Q.shape[0], plant.n_inputs, plant.n_outputs
+    g = float(gamma)
+    if not _check_delay(delay):
+        # δ-operator form: N = Sᵀ M_d S / h with Q̃ = Q/h, L̃ = L/h (see the docstring).
+        Phi, G1, G2 = open_loop_zoh(plant, h)
+        h = _check_h(h)
+        DA, DB1, DB2 = (Phi - np.eye(n2)) / h, G1 / h, G2 / h
+        Qt, Lt = Q / h, L / h
+        Y = DA @ Qt - DB1 @ Lt
+        CQ = plant.C @ Qt
+        r = math.sqrt(h)
+        N = np.block(
+            [
+                [Qt, r * Y, r * DB2, np.zeros((n2, p))],
+                [r * Y.T, -(Y + Y.T), -DB2, CQ.T],
+                [r * DB2.T, -DB2.T, g * np.eye(m), np.zeros((m, p))],
+                [np.zeros((p, n2)), CQ, np.zeros((p, m)), g * np.eye(p)],
+            ]
+        )
+        return -N
+    Phi, G1, G2, C = delayed_open_loop(plant, h, delay)
     X = Phi @ Q - G1 @ L
     CQ = C @ Q
-    g = float(gamma)
     Md = np.block(
         [
             [Q, X, G2, np.zeros((n2, p))],

@@ -31,6 +31,12 @@ of size ``2N_c + N·N_c`` (N_c the coordinates of the plant).  The feedback K se
 x entry of the augmented state, through the newest slot of the shift register.  N = 0 is the
 undelayed loop itself (Φ, Γ1, Γ2, C).
 
+**δ-operator form** (`delta_form`).  At high rates Φ → I and Γ → 0, and the discrete
+inequalities written with them are near-singular.  With ``Δ_A = (Φ − I)/h = A·φ1(hA)``,
+``Δ_B = Γ/h`` (``φ1(hA) = (1/h)∫₀ʰ e^{As} ds``, taken from the same augmented exponential, so
+that ``Φ − I`` is never formed by a cancellation) the sampled plant reads
+``(x_{k+1} − x_k)/h = Δ_A x_k + Δ_B1 F_c,k + Δ_B2 F_d,k``, and ``(Δ_A, Δ_B) → (A, B)`` as h → 0.
+
 Pure numpy and scipy; the analysis layer re-derives the same matrices with python-control.
 """
 
@@ -45,7 +51,7 @@ import scipy.linalg
 from impedance_synth.core.errors import InputError
 from impedance_synth.opspace.plant import LinearPlant
 
-__all__ = ["SampledPlant", "delayed", "zoh", "sample_time_of"]
+__all__ = ["DeltaPlant", "SampledPlant", "delayed", "delta_form", "zoh", "sample_time_of"]
 
 
 @dataclass(frozen=True)
@@ -70,6 +76,32 @@ class SampledPlant:
     Phi: np.ndarray
     G1: np.ndarray
     G2: np.ndarray
+    C: np.ndarray
+    h: float
+    label: str = ""
+
+
+@dataclass(frozen=True)
+class DeltaPlant:
+    """The ZOH plant at sample time ``h`` in δ-operator form (module notes).
+
+    Attributes
+    ----------
+    DA : ndarray, shape (2N, 2N)
+        ``Δ_A = (Φ − I)/h``.
+    DB1 : ndarray, shape (2N, N)
+        ``Δ_B1 = Γ1/h``.
+    DB2 : ndarray, shape (2N, m)
+        ``Δ_B2 = Γ2/h``.
+    C : ndarray, shape (p, 2N)
+    h : float
+        Sample time, s.
+    label : str
+    """
+
+    DA: np.ndarray
+    DB1: np.ndarray
+    DB2: np.ndarray
     C: np.ndarray
     h: float
     label: str = ""
@@ -136,3 +168,24 @@ def delayed(d: SampledPlant, delay: int) -> SampledPlant:
     C = np.zeros((d.C.shape[0], na))
     C[:, :nx] = d.C
     return SampledPlant(Phi, Gu, G2, C, d.h, d.label)
+
+
+def delta_form(plant: LinearPlant, h: float) -> DeltaPlant:
+    """The ZOH plant at sample time ``h`` (s) in δ-operator form, see the module notes.
+
+    One exponential of ``[[A, B1, B2, I], [0, 0, 0, 0]] h`` (Van Loan) gives ``Γ1, Γ2`` and
+    ``∫₀ʰ e^{As} ds = h φ1(hA)`` together; ``Δ_A = A φ1(hA)``.
+    """
+    h = float(h)
+    if not (math.isfinite(h) and h > 0.0):
+        raise InputError(f"sample time h must be a positive number of seconds, got {h!r}")
+    nx, n, m = plant.A.shape[0], plant.n, plant.n_inputs
+    aug = np.zeros((2 * nx + n + m, 2 * nx + n + m))
+    aug[:nx, :nx] = plant.A
+    aug[:nx, nx:nx + n] = plant.B1
+    aug[:nx, nx + n:nx + n + m] = plant.B2
+    aug[:nx, nx + n + m:] = np.eye(nx)
+    E = scipy.linalg.expm(aug * h)
+    phi1 = E[:nx, nx + n + m:] / h
+    return DeltaPlant(plant.A @ phi1, E[:nx, nx:nx + n] / h, E[:nx, nx + n:nx + n + m] / h, plant.C, h,
+                      plant.label)

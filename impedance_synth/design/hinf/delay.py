@@ -56,11 +56,13 @@ LMI (:func:`impedance_synth.design.hinf.synthesize`); (D4) is used for N ≥ 1 o
 
 **Its cost, measured.**  The KUKA iiwa 14 at q* (``problems/larby_iiwa14_gamma1_1khz.yaml``) at
 1 kHz with one sample of delay: the smallest γ of (D4) with LMI 2's slack is 4.28, with a full
-slack Q_x and a full L (LMI 1's structure) 0.38; without delay LMI 2 reaches 0.514 and LMI 1
-0.11.  The LMI 2 gains for γ = 1 (without delay) diverge with the delay (spectral radius 1.353),
-but the same gains halved have spectral radius 0.99993 and ℓ2 gain 0.319 with it.  So at γ = 1
+slack Q_x and a full L (LMI 1's structure) 0.38 (both measured with the sampled LMI in the form
+of ``M_d``); without delay LMI 2 reaches 0.137 and LMI 1 0.108 (δ-operator form,
+:func:`impedance_synth.design.hinf.lmi.lmi_matrix`), and the family below 0.294.  The LMI 2 gains for γ = 1 (without delay) diverge with the delay (spectral radius 1.232),
+and the same gains halved have ℓ2 gain 1.21 with it, but those of the γ = 0.5 design halved have
+spectral radius 0.99998 and ℓ2 gain 0.647 (`FAMILY_BASES`).  So at γ = 1
 (D4) is infeasible while diagonal gains that meet γ exist: LMI 2's structure on the slack costs
-a factor of 11 in γ with the delay, against 4.6 without.
+a factor of 11 in γ with the delay.
 
 **The scaled LMI 2 family.**  Where (D4) is infeasible at the requested γ (objectives
 "feasibility" and "compliant"), and first when γ is minimised, the gains are taken from the LMI 2 design for the same task
@@ -73,7 +75,7 @@ LMI 2's own conservatism keeps well below γ.  Objective "feasibility" keeps the
 certified (the gains nearest LMI 2's), "compliant" the smallest in the run of certified s.
 With γ minimised the family comes first (from LMI 2's min-γ design without delay, each scale's
 smallest γ of (D3), the scan stopping once γ grows again), and (D4) is solved only where no scale
-is certified: its own smallest γ is far above the family's where measured (4.28 against 0.636
+is certified: its own smallest γ is far above the family's where measured (4.28 against 0.294
 on the iiwa), and CVXOPT stops on (D4) with γ as a variable.
 Not an optimum: a sound point of a one-parameter family, each certified exactly as (D4)'s.
 
@@ -612,7 +614,7 @@ def delayed_design(plants, g_req, obj, bounds: Bounds, limits, margin, solver, o
     family_error = None
     if obj == "min_gamma":
         # The scaled family first: (D4)'s own smallest γ is far above it where measured (4.28
-        # against 0.636 on the iiwa at 1 kHz), and CVXOPT stops on (D4) with γ minimised.
+        # against 0.294 on the iiwa at 1 kHz), and CVXOPT stops on (D4) with γ minimised.
         try:
             best = _family(run, undelayed, g_req, obj, bounds, h, delay, margin, solver, options, what)
         except InfeasibleError as e:
@@ -663,15 +665,36 @@ def delayed_design(plants, g_req, obj, bounds: Bounds, limits, margin, solver, o
     return design
 
 
+#: γ factors of the LMI 2 designs without delay whose scaled families are tried in turn at a fixed γ
+#: (`_family`): the design at γ itself, then at γ/2 and γ/4, whose gains are stiffer and whose true
+#: ℓ2 gain is lower, so that their softened scales meet γ with the delay where the first family's
+#: do not (measured: the iiwa at 1 kHz, γ = 1, one sample: the family of the γ = 1 design has ℓ2
+#: gain 1.21 at its first stable scale, that of the γ = 0.5 design 0.647).
+FAMILY_BASES = (1.0, 0.5, 0.25)
+
+
 def _family(run: _Run, undelayed, gamma, obj, bounds: Bounds, h, delay, margin, solver, options, what):
     """The scaled LMI 2 family (module notes): ``(Q, L, γ, margin, K, "scaled", s)``; `InfeasibleError`
     if no scale is certified.  γ minimised: the scale with the smallest certified γ (the scan
-    stops once γ grows again)."""
-    try:
-        base = undelayed()
-    except (InfeasibleError, SolverFailedError) as e:
-        raise InfeasibleError(f"{what}: the dilated LMI 2 is infeasible, and so is LMI 2 without the delay, whose "
-                              f"gains the scaled family starts from: {e}", solver=solver) from None
+    stops once γ grows again).  At a fixed γ the families of `FAMILY_BASES` are tried in turn."""
+    factors = FAMILY_BASES if obj != "min_gamma" else (1.0,)
+    for i, factor in enumerate(factors):
+        try:
+            base = undelayed(factor)
+        except (InfeasibleError, SolverFailedError) as e:
+            if i:
+                break
+            raise InfeasibleError(f"{what}: the dilated LMI 2 is infeasible, and so is LMI 2 without the delay, "
+                                  f"whose gains the scaled family starts from: {e}", solver=solver) from None
+        try:
+            return _one_family(run, base, gamma, obj, bounds, h, delay, margin, solver, options, what)
+        except InfeasibleError as e:
+            error = e
+    raise error
+
+
+def _one_family(run: _Run, base, gamma, obj, bounds: Bounds, h, delay, margin, solver, options, what):
+    """`_family` from one LMI 2 design without delay, ``base``."""
     K0 = np.hstack([np.diag(base.k), np.diag(base.b)])
     run.ws.solves += base.n_solves
     run.solve_time += base.solve_time
@@ -696,7 +719,8 @@ def _family(run: _Run, undelayed, gamma, obj, bounds: Bounds, h, delay, margin, 
     if kept is None:
         raise InfeasibleError(
             f"{what}: no certified design.  The dilated LMI 2 is infeasible at this γ, and none of the LMI 2 gains "
-            f"without delay scaled by 2^(-j/2), j = 0 … {FAMILY_STEPS - 1}, has a storage for the delayed loop at "
+            f"without delay (at γ × {', '.join(f'{f:g}' for f in FAMILY_BASES)}) scaled by 2^(-j/2), "
+            f"j = 0 … {FAMILY_STEPS - 1}, has a storage for the delayed loop at "
             f"every pose ({solver}); a larger γ, a lower rate's stiffness or fewer samples of delay may be "
             "certified", solver=solver)
     return kept

@@ -73,7 +73,11 @@ def diagnose(plants, structure, gamma, bounds: Bounds, margin, solver, options, 
     poses = ", ".join(f"pose {w['pose']}" + (f" ({w['label']})" if w["label"] else "") + f" λ_max {w['max_eig']:.3g}"
                       for w in out["worst_poses"])
     lim = f"; limits active there: {', '.join(best.active_limits)}" if best.active_limits else ""
+    # A pose is violated only where λ_max(M̄_i) > −ε at the requested γ; at or below −ε it holds.
+    where = ("is violated most at" if lam[order[0]] > -margin else
+             f"holds at every pose with the margin {margin:g} (tightest at")
+    tail = "" if lam[order[0]] > -margin else ")"
     out["text"] = (f"The best γ achievable with these limits{rate_text(h)} is {boundary_gamma(best.gamma):.6g} "
                    f"(rounded up: a solve at this γ succeeds); at that design "
-                   f"the LMI at γ = {gamma:g} is violated most at {poses}{lim}.")
+                   f"the LMI at γ = {gamma:g} {where} {poses}{lim}{tail}.")
     return out

@@ -18,7 +18,7 @@ import numpy as np
 
 from impedance_synth.core.errors import InputError, InputTypeError
 from impedance_synth.core.validate import as_matrix
-from impedance_synth.design.sampled import delayed, zoh
+from impedance_synth.design.sampled import delayed, delta_form, zoh
 from impedance_synth.opspace.plant import LinearPlant
 
 __all__ = ["CERTIFICATE_RTOL", "DECAY_RATE", "DEFAULT_MARGIN", "certified_robustly", "decaying", "check_gamma", "clear_stacks", "jacobi_scaled",
@@ -86,6 +86,28 @@ def _sampled(plant: LinearPlant, sample_time: float, delay: int = 0):
     return delayed(zoh(plant, sample_time), delay)
 
 
+def _tr(X):
+    """Transpose of a matrix, an `Affine` or a stack (P, a, b) of matrices (the last two axes)."""
+    return X.T if not isinstance(X, np.ndarray) or X.ndim == 2 else np.swapaxes(X, -1, -2)
+
+
+def _delta_rows(DA, DB1, DB2, C, h: float, gamma, Q, L, m: int, p: int) -> list[list]:
+    """The blocks of ``−N`` (sampled, no delay, δ-operator form; see `lmi_matrix`), from the
+    δ-form plant data (matrices or stacks (P, ·, ·)) and Q, L (matrices or `Affine`)."""
+    r = math.sqrt(h)
+    Qt, Lt = Q * (1.0 / h), L * (1.0 / h)
+    Y = DA @ Qt - DB1 @ Lt
+    CQ = C @ Qt
+    n2 = Qt.shape[0]
+    Z = np.zeros
+    return [
+        [-Qt, -r * Y, -r * DB2, Z((n2, p))],
+        [-r * _tr(Y), Y + _tr(Y), DB2, -_tr(CQ)],
+        [-r * _tr(DB2), _tr(DB2), -gamma * np.eye(m), Z((m, p))],
+        [Z((p, n2)), -CQ, Z((p, m)), -gamma * np.eye(p)],
+    ]
+
+
 def _no_delay_without_rate(sample_time, delay) -> None:
     if delay and sample_time is None:
         raise InputError(f"delay = {delay} samples needs a sample time: a delay counts periods of a sampled "
@@ -129,8 +151,8 @@ def lmi_matrix(plant: LinearPlant, gamma: float, Q, L, *, sample_time: float | N
     -------
     ndarray, shape (2N + m + p, 2N + m + p), or (4N + m + p, 4N + m + p) with a sample time
         Continuous time: ``[[Q Aᵀ − Lᵀ B1ᵀ + A Q − B1 L, B2, Q Cᵀ], [B2ᵀ, −γI, 0], [C Q, 0, −γI]]``;
-        with a sample time: ``−M_d`` (below).  In both cases ``≺ 0`` certifies the bound;
-        symmetric when Q is.
+        with a sample time: ``−N`` (below; ``−M_d`` with a delay).  In every case ``≺ 0``
+        certifies the bound; symmetric when Q is.
 
     Notes
     -----
@@ -144,6 +166,21 @@ def lmi_matrix(plant: LinearPlant, gamma: float, Q, L, *, sample_time: float | N
     It is affine in (Q, L, γ) like (8), so LMI 2's structure (diagonal Q11, Q12, Q22, L1,
     L2 with Q12 ≺ 0, L ≻ 0) gives ``K = [diag(k) diag(b)]`` with k, b > 0 exactly as in
     Lemma 1, and the gain limits carry over unchanged.
+
+    **δ-operator form.**  As h → 0, Φ → I, Γ → 0 and the storage ``Q⁻¹`` grows like 1/h, so M_d
+    tends to a singular matrix: its certifying eigenvalues are O(h²) beside entries O(h), and a
+    margin ε has no fixed meaning across rates.  Without delay the matrix used is instead
+
+        N = [[Q̃, √h Ỹ, √h Δ_B2, 0], [√h Ỹᵀ, −(Ỹ + Ỹᵀ), −Δ_B2, Q̃Cᵀ], [√h Δ_B2ᵀ, −Δ_B2ᵀ, γI, 0],
+             [0, CQ̃, 0, γI]] ≻ 0,
+
+    with ``Q̃ = Q/h``, ``L̃ = L/h``, ``Ỹ = Δ_A Q̃ − Δ_B1 L̃`` and the δ-form plant of
+    :func:`impedance_synth.design.sampled.delta_form`.  ``N = Sᵀ M_d S / h`` for the invertible
+    ``S = [[I, −I/√h, 0, 0], [0, I/√h, 0, 0], [0, 0, √h I, 0], [0, 0, 0, √h I]]`` (substitute
+    ``ΦQ − Γ1L = h(Q̃ + hỸ)``), so ``N ≻ 0 ⇔ M_d ≻ 0`` at every h: the same certificate, for the
+    same storage ``Q⁻¹``.  As h → 0, N tends to ``blkdiag(Q̃, −M̄)`` with M̄ of (8) at (Q̃, L̃):
+    the sampled design tends to the continuous one, and its margins mean the same at every
+    rate (the synthesis puts them on Q̃ and L̃, :class:`impedance_synth.design.hinf.sdp.LmiProgram`).
 
     With N samples of delay the same inequality is written for the loop (D1): ``(Φ, Γ1, Γ2, C)``
     replaced by ``(Φ_a, Γ_u, Γ2,a, C_a)`` of (D2), Q by the inverse storage matrix of ``x_a``
@@ -196,6 +233,9 @@ def lmi_blocks(plant: LinearPlant, gamma, Q, L, *, sample_time: float | None = N
             [CQ, Z_mp.T, -gamma * np.eye(p)],
         ]
     _no_delay_without_rate(sample_time, delay)
+    if not delay:
+        d = delta_form(plant, sample_time)
+        return _delta_rows(d.DA, d.DB1, d.DB2, d.C, float(sample_time), gamma, Q, L, m, p)
     d = _sampled(plant, sample_time, delay)
     CQ = d.C @ Q
     X = d.Phi @ Q - d.G1 @ L
@@ -214,8 +254,8 @@ def lmi_gamma(plant: LinearPlant, Q, L, *, sample_time: float | None = None, del
     With ``X = Q Aᵀ − Lᵀ B1ᵀ + A Q − B1 L`` and ``G = [B2, Q Cᵀ]``, the Schur complement of the
     ``−γI`` block gives ``M̄ ≺ 0  ⇔  X ≺ 0  and  γ > λ_max(Gᵀ (−X)⁻¹ G)``, so the returned value
     is the infimum (not attained) of the certified γ.  With a sample time the same holds for
-    ``M_d`` of :func:`lmi_matrix` with ``−X`` replaced by ``W = [[Q, ΦQ − Γ1L], [·ᵀ, Q]]`` and
-    ``G = [[Γ2, 0], [0, QCᵀ]]``.
+    ``N = [[W, G], [Gᵀ, γI]]`` of :func:`lmi_matrix` (or ``M_d`` with a delay), ``−X`` replaced
+    by its first two block rows and columns W.
 
     Parameters
     ----------
@@ -235,19 +275,12 @@ def lmi_gamma(plant: LinearPlant, Q, L, *, sample_time: float | None = None, del
     """
     _no_delay_without_rate(sample_time, delay)
     Q, L = _check_QL(plant, Q, L, delay)
-    if sample_time is not None:
-        d = _sampled(plant, sample_time, delay)
-        X = d.Phi @ Q - d.G1 @ L
-        Qs = 0.5 * (Q + Q.T)
-        W = np.block([[Qs, X], [X.T, Qs]])
-        n2, m, p = Q.shape[0], plant.n_inputs, plant.n_outputs
-        G = np.block([[d.G2, np.zeros((n2, p))], [np.zeros((n2, m)), Qs @ d.C.T]])
-        negX = W
-    else:
-        S = plant.A @ Q - plant.B1 @ L
-        X = 0.5 * ((S + S.T) + (S + S.T).T)
-        negX = -X
-        G = np.hstack([plant.B2, Q @ plant.C.T])
+    Qs = 0.5 * (Q + Q.T) if sample_time is not None else Q
+    # The matrix at γ = 1 is [[X, G], [Gᵀ, −I]] (the γ blocks last, nothing else in them).
+    M1 = np.block(lmi_blocks(plant, 1.0, Qs, L, sample_time=sample_time, delay=delay))
+    k = M1.shape[0] - plant.n_inputs - plant.n_outputs
+    negX = -0.5 * (M1[:k, :k] + M1[:k, :k].T)
+    G = M1[:k, k:]
     try:
         U = np.linalg.cholesky(negX)  # -X = U Uᵀ
     except np.linalg.LinAlgError:
@@ -275,8 +308,9 @@ def clear_stacks() -> None:
 
 
 def _stacked(plants, sample_time, delay: int = 0):
-    """The plants' (A or Φ, B1 or Γ1, B2 or Γ2, C) stacked, shapes (P, ·, ·) (plants of one shape);
-    with a delay, those of the delayed loop (D2)."""
+    """The plants' (A, B1, B2, C) stacked, shapes (P, ·, ·) (plants of one shape); sampled,
+    (Δ_A, Δ_B1, Δ_B2, C) of the δ-operator form, or with a delay (Φ, Γ1, Γ2, C) of the delayed
+    loop (D2)."""
     _no_delay_without_rate(sample_time, delay)
     key = (tuple(map(id, plants)), sample_time, int(delay))
     hit = _STACKS.get(key)
@@ -285,6 +319,8 @@ def _stacked(plants, sample_time, delay: int = 0):
         return hit[1]
     if sample_time is None:
         mats = [(P.A, P.B1, P.B2, P.C) for P in plants]
+    elif not delay:  # the δ-operator form (`lmi_matrix`)
+        mats = [(d.DA, d.DB1, d.DB2, d.C) for d in (delta_form(P, sample_time) for P in plants)]
     else:
         mats = [(d.Phi, d.G1, d.G2, d.C) for d in (_sampled(P, sample_time, delay) for P in plants)]
     stacks = tuple(np.stack(x) for x in zip(*mats))
@@ -294,10 +330,19 @@ def _stacked(plants, sample_time, delay: int = 0):
     return stacks
 
 
-def _assemble(stacks, gamma: float, Q: np.ndarray, L: np.ndarray, sample_time) -> np.ndarray:
+def _assemble(stacks, gamma: float, Q: np.ndarray, L: np.ndarray, sample_time, delay: int = 0) -> np.ndarray:
     """The blocks of `lmi_blocks` for stacked plants, written into one (P, s, s) array (numpy only)."""
     A, B1, B2, C = stacks
     P, n2, m, p = A.shape[0], A.shape[1], B2.shape[2], C.shape[1]
+    if sample_time is not None and not delay:
+        rows = _delta_rows(A, B1, B2, C, float(sample_time), gamma, Q, L, m, p)
+        sizes = [n2, n2, m, p]
+        offs = np.concatenate([[0], np.cumsum(sizes)])
+        M = np.zeros((P, offs[-1], offs[-1]))
+        for i, row in enumerate(rows):
+            for j, blk in enumerate(row):
+                M[:, offs[i]:offs[i + 1], offs[j]:offs[j + 1]] = blk
+        return M
     CQ = C @ Q
     if sample_time is None:
         S = A @ Q - B1 @ L
@@ -331,7 +376,7 @@ def lmi_stack(plants, gamma, Q, L, sample_time=None, delay: int = 0) -> np.ndarr
     The blocks of `lmi_blocks`, written into one array for all poses at once (batched products).
     """
     M = _assemble(_stacked(list(plants), sample_time, delay), float(gamma), np.asarray(Q, dtype=float),
-                  np.asarray(L, dtype=float), sample_time)
+                  np.asarray(L, dtype=float), sample_time, delay)
     return 0.5 * (M + np.swapaxes(M, 1, 2))
 
 
@@ -381,7 +426,7 @@ def lmi_gammas(plants, Q, L, *, sample_time: float | None = None, delay: int = 0
     for c in _chunks(plants):
         Q_, L_ = _check_QL(c[0], Q, L, delay)
         M1 = _assemble(_stacked(c, sample_time, delay), 1.0, 0.5 * (Q_ + Q_.T) if sample_time is not None else Q_, L_,
-                       sample_time)
+                       sample_time, delay)
         k = M1.shape[1] - c[0].n_inputs - c[0].n_outputs
         X = M1[:, :k, :k]
         negX = -0.5 * (X + np.swapaxes(X, 1, 2))

@@ -195,6 +195,10 @@ class LmiProgram:
         #: The plants whose M̄ the programme holds (A + αI in continuous time, `DECAY_RATE`);
         #: constraint generation checks the poses against these.
         self.design_plants = decaying(self.plants, sample_time)
+        #: Q = var_scale·Q(x), L = var_scale·L(x): sampled, the variables are Q̃ = Q/h and L̃ = L/h
+        #: of the δ-operator form (:func:`impedance_synth.design.hinf.lmi.lmi_matrix`), so the
+        #: margins ε on Q ≻ 0, Q12 ≺ 0, L ≻ 0 mean the same at every rate (M̄'s blocks are N's).
+        self.var_scale = 1.0 if sample_time is None else float(sample_time)
         self.structure = structure
         self.bounds = bounds
         self.margin = float(margin)
@@ -297,7 +301,8 @@ class LmiProgram:
     def pose_data(self, i: int) -> tuple[sp.csr_matrix, np.ndarray, int]:
         """Conic data of ``−M̄(P_i, γ, Q, L) ⪰ 0``: (G_i, h_i, s) with ``vec(−M̄_i) = h_i − G_i x``."""
         if i not in self._pose:
-            M = affine_block(lmi_blocks(self.design_plants[i], self.gamma, self.Q, self.L, sample_time=self.sample_time),
+            M = affine_block(lmi_blocks(self.design_plants[i], self.gamma, self.Q * self.var_scale,
+                                        self.L * self.var_scale, sample_time=self.sample_time),
                              self.n_vars)
             s = M.shape[0]
             C = -0.5 * (M.C + np.swapaxes(M.C, 1, 2))  # −M̄, symmetric
@@ -308,8 +313,13 @@ class LmiProgram:
 
     def values(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
         """(Q, L, γ) at x (γ as stored in x)."""
-        Q = self.Q.value(x)
-        return 0.5 * (Q + Q.T), self.L.value(x), float(x[self.i_gamma])
+        Q = self.Q.value(x) * self.var_scale
+        return 0.5 * (Q + Q.T), self.L.value(x) * self.var_scale, float(x[self.i_gamma])
+
+    def set_compliant_ref(self, compliant_ref) -> None:
+        """Use another ``(k_ref, b_ref)`` in the compliance condition (the poses' data are kept)."""
+        self.compliant_ref = compliant_ref
+        self._fixed = self._fixed_blocks()
 
     def tighten(self) -> None:
         """Tighten the gain limits of the programme by `TIGHTEN_FACTOR` (from at least `LIMIT_TIGHTENING`)."""

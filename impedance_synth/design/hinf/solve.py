@@ -258,7 +258,26 @@ def compliant(plants, gamma, bounds: Bounds, limits, margin, solver, options, h=
         return True
 
     # Bracket [s_lo infeasible, s_hi feasible] by factors of 10 from 1 (up to the cap), then bisect.
-    if not geometric_search(feasible, 1.0, COMPLIANT_RTOL, cap=s_cap):
+    found = geometric_search(feasible, 1.0, COMPLIANT_RTOL, cap=s_cap)
+    if not found and h is not None and bounds.k_max is None:
+        # Sampled without limits.  The compliance condition s [k_ref, b_ref] Q_j − l_j ≥ 0 is LMI 2's
+        # linear gain bound: sufficient, not necessary (with Q12 ≺ 0 it needs q11 + q12 ≥ 0 for the
+        # uniform reference (1, 1) at large s), and near the smallest γ of a rate the storages the
+        # held loop needs violate it at every s (measured: the 2-link at 1 kHz, γ = 1.01 γ*).  The
+        # gains of the min-γ design at this rate meet it at s = 1 with their own storage whenever
+        # γ ≥ γ* (l_j = [k*_j, b*_j] Q*_j), so they become the reference: the most compliant
+        # design of that shape.  Below γ* nothing exists and the search stays infeasible.
+        try:
+            witness = min_gamma(plants, "diagonal", bounds, limits, margin, solver, options, h,
+                                ws=WorkingSet.start(plants, ws.n_poses > len(ws.active)), scaled=scaled)
+        except (InfeasibleError, SolverFailedError):
+            witness = None
+        if witness is not None and witness.gamma <= gamma:
+            k_ref, b_ref = witness.k, witness.b
+            program.set_compliant_ref((k_ref, b_ref))
+            tightened[0] = 0
+            found = geometric_search(feasible, 1.0, COMPLIANT_RTOL, cap=10.0)
+    if not found:
         hint = "within the gain limits" if bounds.k_max is not None else "with gains below 1e12"
         raise InfeasibleError(
             f"{what}: no certified design {hint} ({solver}){ws.proof_text()}; γ = {gamma:g} is too small.",

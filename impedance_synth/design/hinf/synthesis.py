@@ -295,8 +295,10 @@ def synthesize(
     if scaled is not None and not isinstance(scaled, bool):
         raise InputTypeError(f"scaled must be True, False or None, got {scaled!r}")
     if delay:
-        def undelayed() -> HinfDesign:
-            return synthesize(plants, gamma, structure=structure, objective=objective, limits=limits, margin=margin,
+        def undelayed(factor: float = 1.0) -> HinfDesign:
+            # the LMI 2 design without delay, at γ·factor when γ is given (stiffer gains for factor < 1)
+            g_now = gamma if g_req is None else g_req * factor
+            return synthesize(plants, g_now, structure=structure, objective=objective, limits=limits, margin=margin,
                               solver=name, solver_options=solver_options, sample_time=h, working_set=working_set,
                               scaled=scaled)
 
