@@ -183,7 +183,8 @@ class WorkingSet:
                 "whole problem's, so no design exists for all poses")
 
 
-def generate(ws: WorkingSet, plants, solve_on: Callable, margin: float, sample_time=None, delay: int = 0):
+def generate(ws: WorkingSet, plants, solve_on: Callable, margin: float, sample_time=None, delay: int = 0,
+             certificate_plants=None):
     """Constraint generation: ``solve_on(subset)`` until every pose holds with ``margin``.
 
     ``solve_on`` takes the working set's pose indices (sorted) and returns ``(Q, L, γ)``, or None when that
@@ -192,7 +193,11 @@ def generate(ws: WorkingSet, plants, solve_on: Callable, margin: float, sample_t
     ``M̄_i ⪯ −εI`` fails) and the violated poses join the set (`WorkingSet.grow`); the answer on
     which no pose outside the set is violated is returned.  With ``delay`` samples of delay the
     check is that of the delayed loop's certificate (:mod:`impedance_synth.design.hinf.delay`).
+    ``certificate_plants`` (default ``plants``) are those whose M̄ the design's certificate is of,
+    when the SDP holds others (the decay rate of :func:`impedance_synth.design.hinf.lmi.decaying`):
+    the progress line reports the largest λ_max of theirs.
     """
+    cert = plants if certificate_plants is None else certificate_plants
     while True:
         vals = solve_on(list(ws.active))
         ws.rounds += 1
@@ -208,7 +213,7 @@ def generate(ws: WorkingSet, plants, solve_on: Callable, margin: float, sample_t
             ws.report(float(g), float(np.max(lam)))
             continue
         if ws.progress is not None:  # every pose holds: the largest λ_max over all of them
-            ws.checked = (plants, Q, L, g, max_eigs(plants, g, Q, L, sample_time, delay))
+            ws.checked = (cert, Q, L, g, max_eigs(cert, g, Q, L, sample_time, delay))
             ws.report(float(g), float(np.max(ws.checked[4])))
         return vals
 
