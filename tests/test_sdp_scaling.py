@@ -24,7 +24,7 @@ from impedance_synth.design.hinf import sdp
 from impedance_synth.design.hinf.conic import Affine, affine_block
 from impedance_synth.design.hinf.limits import Bounds
 from impedance_synth.analysis.hinf_norm import AXIS_ATOL
-from impedance_synth.design.hinf.lmi import DECAY_RATE, decaying, lmi_blocks, max_eigs
+from impedance_synth.design.hinf.lmi import DECAY_RATE, lmi_blocks, lmi_stack, max_eigs
 from impedance_synth.design.hinf.sdp import LmiProgram, scaling, tame_reference, violation, warm_start
 from two_link_reference import random_plants, two_link_plants
 
@@ -231,7 +231,6 @@ def test_warm_start_is_interior_and_the_answer():
     plants = random_plants(4, 3, 6, seed=5)
     prog = _min_gamma_program(plants[:3], 4)
     prog.plants = plants  # the same programme on more poses (as a round of constraint generation)
-    prog.design_plants = decaying(plants)
     x = prog.reference
     c, Gl, hl, Gs, hs, sizes, keep = prog.data(range(6))
     d, r, w = scaling(Gl, hl, Gs, hs, sizes, x[keep], prog.groups[keep])
@@ -325,19 +324,23 @@ def test_max_eigs_of_the_answer_match_the_programme():
     assert np.linalg.eigvalsh(0.5 * (M + M.T))[-1] == pytest.approx(lam[0], rel=1e-9)
 
 
-def test_the_decaying_plants_add_two_alpha_q_to_the_upper_left_block():
-    """M̄ of the plants the SDP holds is M̄ + diag(2αQ, 0, 0) in continuous time, M̄ itself sampled:
-    so M̄_α ⪯ −εI implies M̄ ⪯ −εI for any Q ≻ 0 (the certificate is unchanged)."""
+def test_the_decay_rate_adds_two_alpha_q_to_the_upper_left_block():
+    """M̄ with the decay rate is M̄ + diag(2αQ, 0, 0) in continuous time, M̄ itself sampled: so
+    M̄_α ⪯ −εI implies M̄ ⪯ −εI for any Q ≻ 0 (the certificate is unchanged)."""
     P = random_plants(3, 2, 1, seed=3)[0]
     rng = np.random.default_rng(4)
     R = rng.standard_normal((6, 6))
     Q, L = R @ R.T + np.eye(6), rng.standard_normal((3, 6))
     alpha = 0.25
-    (Pa,) = decaying([P], None, alpha)
     shift = np.zeros((6 + P.n_inputs + P.n_outputs,) * 2)
     shift[:6, :6] = 2 * alpha * Q
-    np.testing.assert_allclose(lmi_matrix(Pa, 2.0, Q, L), lmi_matrix(P, 2.0, Q, L) + shift, rtol=0, atol=1e-12)
-    assert decaying([P], 1e-3, alpha)[0] is P  # sampled: the loop's own LMI
+    np.testing.assert_allclose(np.block(lmi_blocks(P, 2.0, Q, L, decay=alpha)), lmi_matrix(P, 2.0, Q, L) + shift,
+                               rtol=0, atol=1e-12)
+    np.testing.assert_allclose(lmi_stack([P, P], 2.0, Q, L, decay=alpha)[1], lmi_matrix(P, 2.0, Q, L) + shift,
+                               rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(np.block(lmi_blocks(P, 2.0, Q, L, sample_time=1e-3, decay=alpha)),
+                                  lmi_matrix(P, 2.0, Q, L, sample_time=1e-3))  # sampled: the loop's own LMI
+    assert LmiProgram([P], "diagonal", Bounds.resolve(None, 3), 1e-6).decay == DECAY_RATE
     assert DECAY_RATE > 10 * AXIS_ATOL  # a pole the synthesis keeps is clear of the checks' axis
 
 

@@ -11,7 +11,6 @@ the re-checks) and the SDP takes its conic data from it
 from __future__ import annotations
 
 import collections
-import dataclasses
 import math
 
 import numpy as np
@@ -21,7 +20,7 @@ from impedance_synth.core.validate import as_matrix
 from impedance_synth.design.sampled import delayed, delta_form, zoh
 from impedance_synth.opspace.plant import LinearPlant
 
-__all__ = ["CERTIFICATE_RTOL", "DECAY_RATE", "DEFAULT_MARGIN", "certified_robustly", "decaying", "check_gamma", "clear_stacks", "jacobi_scaled",
+__all__ = ["CERTIFICATE_RTOL", "DECAY_RATE", "DEFAULT_MARGIN", "certified_robustly", "check_gamma", "clear_stacks", "jacobi_scaled",
            "lmi_blocks", "lmi_gamma", "lmi_gammas", "lmi_matrix", "lmi_stack", "max_eigs",
            "robust_margin", "violated_eigs"]
 
@@ -42,8 +41,8 @@ CERTIFICATE_RTOL = 1e-10
 
 
 #: Decay rate α (1/s) that a continuous-time synthesis asks of every closed loop: the SDP takes
-#: each pose's M̄ with A replaced by A + αI (`decaying`), i.e. ``(A + αI)Q − B1 L + (·)ᵀ`` in the
-#: upper-left block.  That is M̄ + diag(2αQ, 0, 0), so ``M̄_α ⪯ −εI`` implies the LMI (8) itself
+#: each pose's M̄ with A replaced by A + αI (``decay`` of `lmi_blocks`), i.e. ``(A + αI)Q − B1 L + (·)ᵀ``
+#: in the upper-left block.  That is M̄ + diag(2αQ, 0, 0), so ``M̄_α ⪯ −εI`` implies the LMI (8) itself
 #: with at least the same margin (Q ≻ 0): the certificate, and everything that re-checks it, is
 #: unchanged.  It also puts every pole of A − B1 K at Re p < −α (the Lyapunov inequality of
 #: A − B1 K + αI with P = Q⁻¹; the half-plane region of Chilali & Gahinet, "H∞ design with pole
@@ -60,16 +59,6 @@ CERTIFICATE_RTOL = 1e-10
 #: times the checks' axis tolerance, and no cost a design can see.  Sampled designs keep their
 #: loop's own stability margin (`lmi_matrix`).
 DECAY_RATE = 1e-6
-
-
-def decaying(plants, sample_time=None, rate: float | None = None) -> list[LinearPlant]:
-    """The plants whose M̄ the synthesis solves: continuous time, A replaced by ``A + rate·I``
-    (default rate `DECAY_RATE`); sampled, the plants themselves."""
-    plants = list(plants)
-    rate = DECAY_RATE if rate is None else float(rate)
-    if sample_time is not None or rate == 0.0:
-        return plants
-    return [dataclasses.replace(P, A=P.A + rate * np.eye(P.A.shape[0])) for P in plants]
 
 
 def _check_QL(plant: LinearPlant, Q, L, delay: int = 0) -> tuple[np.ndarray, np.ndarray]:
@@ -91,19 +80,44 @@ def _tr(X):
     return X.T if not isinstance(X, np.ndarray) or X.ndim == 2 else np.swapaxes(X, -1, -2)
 
 
-def _delta_rows(DA, DB1, DB2, C, h: float, gamma, Q, L, m: int, p: int) -> list[list]:
-    """The blocks of ``−N`` (sampled, no delay, δ-operator form; see `lmi_matrix`), from the
-    δ-form plant data (matrices or stacks (P, ·, ·)) and Q, L (matrices or `Affine`)."""
-    r = math.sqrt(h)
-    Qt, Lt = Q * (1.0 / h), L * (1.0 / h)
-    Y = DA @ Qt - DB1 @ Lt
-    CQ = C @ Qt
-    n2 = Qt.shape[0]
+def _rows(A, B1, B2, C, gamma, Q, L, m: int, p: int, *, sample_time=None, delay: int = 0,
+          decay: float = 0.0) -> list[list]:
+    """The blocks of the matrix that must be negative definite (`lmi_blocks`), written once for
+    one plant or for stacks (P, ·, ·) of them, and for numpy or `Affine` Q, L, γ.
+
+    The plant data are (A, B1, B2, C) in continuous time, (Δ_A, Δ_B1, Δ_B2, C) of the δ-operator
+    form sampled without delay, and (Φ_a, Γ_u, Γ2_a, C_a) of the delayed loop (D2) with a delay.
+    """
     Z = np.zeros
+    if sample_time is None:  # (8), with A + decay·I
+        S = A @ Q - B1 @ L
+        if decay:
+            S = S + Q * decay
+        CQ = C @ Q
+        return [
+            [S + _tr(S), B2, _tr(CQ)],
+            [_tr(B2), -gamma * np.eye(m), Z((m, p))],
+            [CQ, Z((p, m)), -gamma * np.eye(p)],
+        ]
+    n2 = Q.shape[0]
+    if not delay:  # −N, the δ-operator form (`lmi_matrix`)
+        h = float(sample_time)
+        r = math.sqrt(h)
+        Qt, Lt = Q * (1.0 / h), L * (1.0 / h)
+        Y = A @ Qt - B1 @ Lt
+        CQ = C @ Qt
+        return [
+            [-Qt, -r * Y, -r * B2, Z((n2, p))],
+            [-r * _tr(Y), Y + _tr(Y), B2, -_tr(CQ)],
+            [-r * _tr(B2), _tr(B2), -gamma * np.eye(m), Z((m, p))],
+            [Z((p, n2)), -CQ, Z((p, m)), -gamma * np.eye(p)],
+        ]
+    CQ = C @ Q  # −M_d of the delayed loop
+    X = A @ Q - B1 @ L
     return [
-        [-Qt, -r * Y, -r * DB2, Z((n2, p))],
-        [-r * _tr(Y), Y + _tr(Y), DB2, -_tr(CQ)],
-        [-r * _tr(DB2), _tr(DB2), -gamma * np.eye(m), Z((m, p))],
+        [-Q, -X, -B2, Z((n2, p))],
+        [-_tr(X), -Q, Z((n2, m)), -_tr(CQ)],
+        [-_tr(B2), Z((m, n2)), -gamma * np.eye(m), Z((m, p))],
         [Z((p, n2)), -CQ, Z((p, m)), -gamma * np.eye(p)],
     ]
 
@@ -194,8 +208,8 @@ def lmi_matrix(plant: LinearPlant, gamma: float, Q, L, *, sample_time: float | N
     return np.block(lmi_blocks(plant, g, Q, L, sample_time=sample_time, delay=delay))
 
 
-def lmi_blocks(plant: LinearPlant, gamma, Q, L, *, sample_time: float | None = None, AQ=None,
-               delay: int = 0) -> list[list]:
+def lmi_blocks(plant: LinearPlant, gamma, Q, L, *, sample_time: float | None = None, delay: int = 0,
+               decay: float = 0.0) -> list[list]:
     """The blocks of the matrix that must be negative definite, for numpy or `Affine` operands.
 
     Parameters
@@ -207,45 +221,31 @@ def lmi_blocks(plant: LinearPlant, gamma, Q, L, *, sample_time: float | None = N
     Q : ndarray or Affine, shape (2N, 2N)
     L : ndarray or Affine, shape (N, 2N)
     sample_time : float, optional
-        Sample time h (s) of a zero-order-hold controller: the blocks of ``−M_d`` (see
-        :func:`lmi_matrix`) instead of those of ``M̄`` (8).
-    AQ : ndarray or Affine, optional
-        ``plant.A @ Q`` when the caller already has it (continuous time; poses of eq. (7)
-        share one A, so the SDP forms it once).
+        Sample time h (s) of a zero-order-hold controller: the blocks of ``−N`` (``−M_d`` with a
+        delay, see :func:`lmi_matrix`) instead of those of ``M̄`` (8).
     delay : int
         Samples of computational delay (with a sample time): the blocks of the delayed loop
         (D1), Q and L of its augmented size (see :func:`lmi_matrix`).
+    decay : float
+        Continuous time: A taken as A + decay·I, i.e. M̄ + diag(2·decay·Q, 0, 0) (`DECAY_RATE`);
+        ignored with a sample time.
 
     Returns
     -------
     list of list
         Rows of blocks, for ``np.block`` or :func:`impedance_synth.design.hinf.conic.affine_block`.
     """
-    m, p = plant.n_inputs, plant.n_outputs
-    Z_mp = np.zeros((m, p))
-    if sample_time is None:
-        _no_delay_without_rate(sample_time, delay)
-        CQ = plant.C @ Q
-        S = (plant.A @ Q if AQ is None else AQ) - plant.B1 @ L
-        return [
-            [S + S.T, plant.B2, CQ.T],
-            [plant.B2.T, -gamma * np.eye(m), Z_mp],
-            [CQ, Z_mp.T, -gamma * np.eye(p)],
-        ]
     _no_delay_without_rate(sample_time, delay)
-    if not delay:
+    m, p = plant.n_inputs, plant.n_outputs
+    if sample_time is None:
+        data = (plant.A, plant.B1, plant.B2, plant.C)
+    elif not delay:
         d = delta_form(plant, sample_time)
-        return _delta_rows(d.DA, d.DB1, d.DB2, d.C, float(sample_time), gamma, Q, L, m, p)
-    d = _sampled(plant, sample_time, delay)
-    CQ = d.C @ Q
-    X = d.Phi @ Q - d.G1 @ L
-    n2 = d.Phi.shape[0]
-    return [
-        [-Q, -X, -d.G2, np.zeros((n2, p))],
-        [-X.T, -Q, np.zeros((n2, m)), -CQ.T],
-        [-d.G2.T, np.zeros((m, n2)), -gamma * np.eye(m), Z_mp],
-        [np.zeros((p, n2)), -CQ, Z_mp.T, -gamma * np.eye(p)],
-    ]
+        data = (d.DA, d.DB1, d.DB2, d.C)
+    else:
+        d = _sampled(plant, sample_time, delay)
+        data = (d.Phi, d.G1, d.G2, d.C)
+    return _rows(*data, gamma, Q, L, m, p, sample_time=sample_time, delay=delay, decay=decay)
 
 
 def lmi_gamma(plant: LinearPlant, Q, L, *, sample_time: float | None = None, delay: int = 0) -> float:
@@ -330,53 +330,28 @@ def _stacked(plants, sample_time, delay: int = 0):
     return stacks
 
 
-def _assemble(stacks, gamma: float, Q: np.ndarray, L: np.ndarray, sample_time, delay: int = 0) -> np.ndarray:
+def _assemble(stacks, gamma: float, Q: np.ndarray, L: np.ndarray, sample_time, delay: int = 0,
+              decay: float = 0.0) -> np.ndarray:
     """The blocks of `lmi_blocks` for stacked plants, written into one (P, s, s) array (numpy only)."""
     A, B1, B2, C = stacks
-    P, n2, m, p = A.shape[0], A.shape[1], B2.shape[2], C.shape[1]
-    if sample_time is not None and not delay:
-        rows = _delta_rows(A, B1, B2, C, float(sample_time), gamma, Q, L, m, p)
-        sizes = [n2, n2, m, p]
-        offs = np.concatenate([[0], np.cumsum(sizes)])
-        M = np.zeros((P, offs[-1], offs[-1]))
-        for i, row in enumerate(rows):
-            for j, blk in enumerate(row):
-                M[:, offs[i]:offs[i + 1], offs[j]:offs[j + 1]] = blk
-        return M
-    CQ = C @ Q
-    if sample_time is None:
-        S = A @ Q - B1 @ L
-        M = np.zeros((P, n2 + m + p, n2 + m + p))
-        M[:, :n2, :n2] = S + np.swapaxes(S, 1, 2)
-        M[:, :n2, n2:n2 + m] = B2
-        M[:, :n2, n2 + m:] = np.swapaxes(CQ, 1, 2)
-        M[:, n2:n2 + m, :n2] = np.swapaxes(B2, 1, 2)
-        M[:, n2 + m:, :n2] = CQ
-        o = n2
-    else:
-        X = A @ Q - B1 @ L
-        M = np.zeros((P, 2 * n2 + m + p, 2 * n2 + m + p))
-        M[:, :n2, :n2] = -Q
-        M[:, :n2, n2:2 * n2] = -X
-        M[:, :n2, 2 * n2:2 * n2 + m] = -B2
-        M[:, n2:2 * n2, :n2] = -np.swapaxes(X, 1, 2)
-        M[:, n2:2 * n2, n2:2 * n2] = -Q
-        M[:, n2:2 * n2, 2 * n2 + m:] = -np.swapaxes(CQ, 1, 2)
-        M[:, 2 * n2:2 * n2 + m, :n2] = -np.swapaxes(B2, 1, 2)
-        M[:, 2 * n2 + m:, n2:2 * n2] = -CQ
-        o = 2 * n2
-    i = np.arange(o, o + m + p)
-    M[:, i, i] = -gamma
+    m, p = B2.shape[2], C.shape[1]
+    rows = _rows(A, B1, B2, C, gamma, Q, L, m, p, sample_time=sample_time, delay=delay, decay=decay)
+    offs = np.cumsum([0] + [blk.shape[-1] for blk in rows[0]])
+    M = np.zeros((A.shape[0], offs[-1], offs[-1]))
+    for i, row in enumerate(rows):
+        for j, blk in enumerate(row):
+            M[:, offs[i]:offs[i + 1], offs[j]:offs[j + 1]] = blk
     return M
 
 
-def lmi_stack(plants, gamma, Q, L, sample_time=None, delay: int = 0) -> np.ndarray:
+def lmi_stack(plants, gamma, Q, L, sample_time=None, delay: int = 0, decay: float = 0.0) -> np.ndarray:
     """``M̄(P_i, γ, Q, L)`` of every pose (of one shape) stacked, symmetrised: shape (P, s, s).
 
-    The blocks of `lmi_blocks`, written into one array for all poses at once (batched products).
+    The blocks of `lmi_blocks` (``decay`` as there), written into one array for all poses at once
+    (batched products).
     """
     M = _assemble(_stacked(list(plants), sample_time, delay), float(gamma), np.asarray(Q, dtype=float),
-                  np.asarray(L, dtype=float), sample_time, delay)
+                  np.asarray(L, dtype=float), sample_time, delay, decay)
     return 0.5 * (M + np.swapaxes(M, 1, 2))
 
 
@@ -391,7 +366,8 @@ def max_eigs(plants, gamma, Q, L, sample_time=None, delay: int = 0) -> np.ndarra
                            for c in _chunks(plants)])
 
 
-def violated_eigs(plants, gamma, Q, L, margin: float, sample_time=None, delay: int = 0) -> np.ndarray:
+def violated_eigs(plants, gamma, Q, L, margin: float, sample_time=None, delay: int = 0,
+                  decay: float = 0.0) -> np.ndarray:
     """``λ_max(M̄_i)`` at the poses where ``M̄_i ⪯ −margin·I`` fails, ``−inf`` where it holds; shape (P,).
 
     M̄ ends in the block ``−γI`` (size m + p, nothing else in it), so with ``M̄ = [[X, G], [Gᵀ, −γI]]``
@@ -405,7 +381,7 @@ def violated_eigs(plants, gamma, Q, L, margin: float, sample_time=None, delay: i
     eps = float(margin)
     out = []
     for c in _chunks(plants):
-        M = lmi_stack(c, gamma, Q, L, sample_time, delay)
+        M = lmi_stack(c, gamma, Q, L, sample_time, delay, decay)
         lam = np.full(M.shape[0], -np.inf)
         if float(gamma) <= eps:
             bad = np.ones(M.shape[0], dtype=bool)

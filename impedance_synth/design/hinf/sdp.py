@@ -57,7 +57,7 @@ import scipy.sparse as sp
 from impedance_synth.core.errors import InputError, InputTypeError, SolverFailedError
 from impedance_synth.design.hinf.conic import Affine, affine_block
 from impedance_synth.design.hinf.limits import Bounds
-from impedance_synth.design.hinf.lmi import decaying, lmi_blocks
+from impedance_synth.design.hinf.lmi import DECAY_RATE, lmi_blocks
 
 __all__ = ["DEFAULT_SOLVER", "INFEASIBLE", "SOLVED", "SOLVERS", "LmiProgram", "Outcome", "resolve_solver"]
 
@@ -192,9 +192,9 @@ class LmiProgram:
     def __init__(self, plants, structure: str, bounds: Bounds, margin: float, *, compliant_ref=None,
                  sample_time: float | None = None, scaled: bool = True):
         self.plants = list(plants)
-        #: The plants whose M̄ the programme holds (A + αI in continuous time, `DECAY_RATE`);
-        #: constraint generation checks the poses against these.
-        self.design_plants = decaying(self.plants, sample_time)
+        #: The decay rate of the poses' M̄ (continuous time, `DECAY_RATE`); constraint generation
+        #: checks the poses with it too.
+        self.decay = DECAY_RATE if sample_time is None else 0.0
         #: Q = var_scale·Q(x), L = var_scale·L(x): sampled, the variables are Q̃ = Q/h and L̃ = L/h
         #: of the δ-operator form (:func:`impedance_synth.design.hinf.lmi.lmi_matrix`), so the
         #: margins ε on Q ≻ 0, Q12 ≺ 0, L ≻ 0 mean the same at every rate (M̄'s blocks are N's).
@@ -301,8 +301,8 @@ class LmiProgram:
     def pose_data(self, i: int) -> tuple[sp.csr_matrix, np.ndarray, int]:
         """Conic data of ``−M̄(P_i, γ, Q, L) ⪰ 0``: (G_i, h_i, s) with ``vec(−M̄_i) = h_i − G_i x``."""
         if i not in self._pose:
-            M = affine_block(lmi_blocks(self.design_plants[i], self.gamma, self.Q * self.var_scale,
-                                        self.L * self.var_scale, sample_time=self.sample_time),
+            M = affine_block(lmi_blocks(self.plants[i], self.gamma, self.Q * self.var_scale,
+                                        self.L * self.var_scale, sample_time=self.sample_time, decay=self.decay),
                              self.n_vars)
             s = M.shape[0]
             C = -0.5 * (M.C + np.swapaxes(M.C, 1, 2))  # −M̄, symmetric

@@ -96,7 +96,7 @@ def solve_direct(plants, structure, obj, g_req, bounds, limits, margin, name, op
 
     cert_retries, limit_retries = CERTIFICATE_RETRIES, LIMIT_RETRIES
     while True:
-        Q, L, g = generate(ws, program.design_plants, solve_on, lmi_margin, h, certificate_plants=plants)
+        Q, L, g = generate(ws, plants, solve_on, lmi_margin, h, decay=program.decay)
         if not certified_robustly(plants, g, Q, L, h) and cert_retries:
             # The certificate is within round-off: solve again with a margin relative to ‖M̄‖.
             cert_retries -= 1
@@ -241,7 +241,7 @@ def compliant(plants, gamma, bounds: Bounds, limits, margin, solver, options, h=
             status = out.status
             return (out.Q, out.L, out.gamma) if out.status in SOLVED else None
 
-        vals = generate(ws, program.design_plants, solve_on, margin, h, certificate_plants=plants)
+        vals = generate(ws, plants, solve_on, margin, h, decay=program.decay)
         if vals is None:
             return False
         Q, L, _ = vals

@@ -124,9 +124,8 @@ class WorkingSet:
     progress : callable, optional
         Called after every round with a `Round`: how far the search is (for a progress line).
     checked : tuple or None
-        ``(plants, Q, L, γ, λ)``: the last answer whose ``λ_max(M̄_i)`` `generate` computed at every
-        pose of ``plants`` (for the progress line), reused by `max_eigs_at` instead of computing it
-        again when asked for those plants.
+        ``(Q, L, γ, λ)``: the last answer whose ``λ_max(M̄_i)`` `generate` computed at every pose
+        (for the progress line), reused by `max_eigs_at` instead of computing it again.
     """
 
     n_poses: int
@@ -171,8 +170,8 @@ class WorkingSet:
     def max_eigs_at(self, plants, gamma, Q, L, sample_time=None, delay: int = 0) -> np.ndarray:
         """`max_eigs` of the answer (γ, Q, L): the one `generate` computed if it is that answer."""
         c = self.checked
-        if c is not None and c[0] is plants and c[1] is Q and c[2] is L and c[3] == gamma:
-            return c[4]
+        if c is not None and c[0] is Q and c[1] is L and c[2] == gamma:
+            return c[3]
         return max_eigs(plants, gamma, Q, L, sample_time, delay)
 
     def proof_text(self) -> str:
@@ -184,7 +183,7 @@ class WorkingSet:
 
 
 def generate(ws: WorkingSet, plants, solve_on: Callable, margin: float, sample_time=None, delay: int = 0,
-             certificate_plants=None):
+             decay: float = 0.0):
     """Constraint generation: ``solve_on(subset)`` until every pose holds with ``margin``.
 
     ``solve_on`` takes the working set's pose indices (sorted) and returns ``(Q, L, γ)``, or None when that
@@ -193,11 +192,10 @@ def generate(ws: WorkingSet, plants, solve_on: Callable, margin: float, sample_t
     ``M̄_i ⪯ −εI`` fails) and the violated poses join the set (`WorkingSet.grow`); the answer on
     which no pose outside the set is violated is returned.  With ``delay`` samples of delay the
     check is that of the delayed loop's certificate (:mod:`impedance_synth.design.hinf.delay`).
-    ``certificate_plants`` (default ``plants``) are those whose M̄ the design's certificate is of,
-    when the SDP holds others (the decay rate of :func:`impedance_synth.design.hinf.lmi.decaying`):
-    the progress line reports the largest λ_max of theirs.
+    The poses are checked against the M̄ the SDP holds, with its ``decay``
+    (:data:`impedance_synth.design.hinf.lmi.DECAY_RATE`); the progress line reports the largest
+    λ_max of the certificate's own M̄ (8).
     """
-    cert = plants if certificate_plants is None else certificate_plants
     while True:
         vals = solve_on(list(ws.active))
         ws.rounds += 1
@@ -208,13 +206,13 @@ def generate(ws: WorkingSet, plants, solve_on: Callable, margin: float, sample_t
         if ws.complete:
             ws.report(float(g), None)
             return vals
-        lam = violated_eigs(plants, g, Q, L, margin, sample_time, delay)
+        lam = violated_eigs(plants, g, Q, L, margin, sample_time, delay, decay)
         if ws.grow(lam, margin):
             ws.report(float(g), float(np.max(lam)))
             continue
         if ws.progress is not None:  # every pose holds: the largest λ_max over all of them
-            ws.checked = (cert, Q, L, g, max_eigs(cert, g, Q, L, sample_time, delay))
-            ws.report(float(g), float(np.max(ws.checked[4])))
+            ws.checked = (Q, L, g, max_eigs(plants, g, Q, L, sample_time, delay))
+            ws.report(float(g), float(np.max(ws.checked[3])))
         return vals
 
 
