@@ -31,7 +31,7 @@ from impedance_synth.analysis.positive_real import (frequency_grid, frequency_ve
 from impedance_synth.analysis.realization import (SplitRealization, finish_split, frequency_response_grid,
                                                   frequency_response_many, modal_forms, screened_peaks, split_parts)
 from impedance_synth.analysis.reports import DesignReport, GainReport, LmiCertificateCheck, PassivityCheck
-from impedance_synth.analysis.sampled import discrete_hinf_norm, spectral_radius
+from impedance_synth.analysis.sampled import radius_and_gain
 from impedance_synth.core.claims import VALUE_RTOL, Claim, Value
 from impedance_synth.core.errors import DimensionError, InputError, InputTypeError
 from impedance_synth.core.forked import WORKERS as FORK_WORKERS
@@ -647,8 +647,7 @@ def _check_norms(plants, K, gamma, *, passivity: bool, passivity_required: bool,
     if sampled:
         rate = 1.0 / sample_time
         if finite:
-            radii = np.array([spectral_radius(P, K, sample_time, delay) for P in plants])
-            dnorms = np.array([discrete_hinf_norm(P, K, sample_time, delay=delay) for P in plants])
+            radii, dnorms = np.array([radius_and_gain(P, K, sample_time, delay=delay) for P in plants]).T
         else:
             radii = dnorms = np.full(len(plants), math.nan)
         ir = first_worst(radii, VALUE_RTOL, 0.0)

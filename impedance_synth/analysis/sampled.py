@@ -34,7 +34,7 @@ if TYPE_CHECKING:  # annotations only; python-control is imported where it is us
     import control
 
 __all__ = ["delayed_closed_loop", "delayed_open_loop", "discretize", "spectral_radius", "discrete_hinf_norm",
-           "sampled_lmi_matrix", "open_loop_zoh"]
+           "sampled_lmi_matrix", "open_loop_zoh", "radius_and_gain"]
 
 
 def _check_h(h: float) -> float:
@@ -152,6 +152,13 @@ def spectral_radius(plant: LinearPlant, K, h: float, delay: int = 0) -> float:
     return float(np.max(np.abs(np.linalg.eigvals(delayed_closed_loop(plant, K, h, delay)[0]))))
 
 
+def radius_and_gain(plant: LinearPlant, K, h: float, *, tol: float = 1e-10, delay: int = 0) -> tuple[float, float]:
+    """`spectral_radius` and `discrete_hinf_norm` of one sampled loop, built and factored once."""
+    A, B, C = delayed_closed_loop(plant, K, h, delay)
+    poles = np.linalg.eigvals(A)
+    return float(np.max(np.abs(poles))), system_hinf_norm(A, B, C, sample_time=h, tol=tol, poles=poles)
+
+
 def discrete_hinf_norm(plant: LinearPlant, K, h: float, *, tol: float = 1e-10, delay: int = 0) -> float:
     """ℓ2 gain from the held ``F_d`` to the sampled ``y`` (``inf`` if not stable at that rate),
     with ``delay`` samples of computational delay."""
@@ -187,8 +194,8 @@ def sampled_lmi_matrix(plant: LinearPlant, gamma: float, Q, L, h: float, delay: 
     g = float(gamma)
     if not _check_delay(delay):
         # δ-operator form: N = Sᵀ M_d S / h with Q̃ = Q/h, L̃ = L/h (see the docstring).
-        Phi, G1, G2 = open_loop_zoh(plant, h)
-        h = _check_h(h)
+        Phi, G1, G2 = open_loop_zoh(plant, h)  # checks h
+        h = float(h)
         DA, DB1, DB2 = (Phi - np.eye(n2)) / h, G1 / h, G2 / h
         Qt, Lt = Q / h, L / h
         Y = DA @ Qt - DB1 @ Lt

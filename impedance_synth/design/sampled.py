@@ -51,7 +51,7 @@ import scipy.linalg
 from impedance_synth.core.errors import InputError
 from impedance_synth.opspace.plant import LinearPlant
 
-__all__ = ["DeltaPlant", "SampledPlant", "delayed", "delta_form", "zoh", "sample_time_of"]
+__all__ = ["DeltaPlant", "SampledPlant", "delayed", "delta_form", "loop_radius", "zoh", "sample_time_of"]
 
 
 @dataclass(frozen=True)
@@ -189,3 +189,11 @@ def delta_form(plant: LinearPlant, h: float) -> DeltaPlant:
     phi1 = E[:nx, nx + n + m:] / h
     return DeltaPlant(plant.A @ phi1, E[:nx, nx:nx + n] / h, E[:nx, nx + n:nx + n + m] / h, plant.C, h,
                       plant.label)
+
+
+def loop_radius(plant: LinearPlant, K: np.ndarray, h: float, delay: int = 0) -> float:
+    """Spectral radius of the held loop ``Φ_a − Γ_u [K, 0]`` (D2) with ``delay`` samples of delay
+    at one pose (``Φ − Γ1 K`` without delay): < 1 is stable at that rate."""
+    d = delayed(zoh(plant, h), delay)
+    K_a = np.hstack([K, np.zeros((K.shape[0], d.Phi.shape[0] - K.shape[1]))])
+    return float(np.max(np.abs(np.linalg.eigvals(d.Phi - d.G1 @ K_a))))

@@ -20,7 +20,7 @@ import numpy as np
 
 from impedance_synth.core.claims import Claim, Value
 from impedance_synth.core.noise import noise_atol
-from impedance_synth.design.sampled import delayed, zoh
+from impedance_synth.design.sampled import loop_radius, zoh
 from impedance_synth.opspace.linearize import linearize
 from impedance_synth.sim.controllers.base import Controller
 from impedance_synth.sim.disturbances import Disturbance
@@ -96,9 +96,7 @@ def sampled_spectral_radius(lin, q_star: np.ndarray, control_rate: float, delay:
         P = linearize(h_lin, h_lin, q_star, np.zeros(h_lin.dim), np.zeros(h_lin.dim))
     except ValueError:
         return None
-    S = delayed(zoh(P, 1.0 / control_rate), delay)
-    K_a = np.hstack([Kfb, np.zeros((Kfb.shape[0], S.Phi.shape[0] - Kfb.shape[1]))])
-    return float(np.max(np.abs(np.linalg.eigvals(S.Phi - S.G1 @ K_a))))
+    return loop_radius(P, Kfb, 1.0 / control_rate, delay)
 
 
 def _linear_plant(lin, perf: Performance):

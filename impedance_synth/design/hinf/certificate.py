@@ -14,9 +14,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from impedance_synth.core.errors import DimensionError, InputError, InputTypeError
-from impedance_synth.core.validate import as_matrix
 from impedance_synth.design.hinf.limits import ACTIVE_RTOL, Bounds, GainLimits, active_limits
-from impedance_synth.design.hinf.lmi import lmi_gammas
+from impedance_synth.design.hinf.lmi import _check_QL, lmi_gammas
 from impedance_synth.design.hinf.working_set import WorkingSet, binding_poses
 from impedance_synth.opspace.plant import LinearPlant
 
@@ -207,9 +206,7 @@ def certificate_design(plants, *, structure: str, objective: str, Q, L, gamma: f
     (Q, L) is the certificate of the delayed loop, of its augmented size.
     """
     plants = check_plants(plants)
-    na = (2 + int(delay)) * plants[0].n
-    Q = as_matrix("Q", Q, (na, na))
-    L = as_matrix("L", L, (plants[0].n, na))
+    Q, L = _check_QL(plants[0], Q, L, delay)
     bounds = Bounds.resolve(limits, plants[0].n)
     ws = WorkingSet(len(plants), list(range(len(plants))) if working_set is None else sorted(working_set),
                     rounds=rounds, solves=n_solves)

@@ -110,11 +110,12 @@ import scipy.sparse as sp
 from impedance_synth.core.errors import InfeasibleError, InputError, SolverFailedError
 from impedance_synth.design.hinf.certificate import HinfDesign, make_design
 from impedance_synth.design.hinf.conic import SparseAffine, psd_data, sparse_block
-from impedance_synth.design.hinf.limits import Bounds, within_limits
+from impedance_synth.design.hinf.limits import Bounds
 from impedance_synth.design.hinf.lmi import _sampled, certified_robustly, robust_margin
-from impedance_synth.design.hinf.sdp import _SOLVE, INFEASIBLE, LIMIT_TIGHTENING, SOLVED
-from impedance_synth.design.hinf.solve import COMPLIANT_RTOL, geometric_search, gamma_text
+from impedance_synth.design.hinf.sdp import _SOLVE, INFEASIBLE, LIMIT_TIGHTENING, SOLVED, TIGHTEN_FACTOR
+from impedance_synth.design.hinf.solve import COMPLIANT_RTOL, LIMIT_RETRIES, gains_within, geometric_search, gamma_text
 from impedance_synth.design.hinf.working_set import WorkingSet, generate
+from impedance_synth.design.sampled import loop_radius
 
 __all__ = ["FAMILY_RATIO", "FAMILY_STEPS", "DilatedProgram", "certificate_for", "delayed_design",
            "delayed_loop_radius"]
@@ -136,9 +137,7 @@ def _late(delay: int) -> str:
 def delayed_loop_radius(plant, K: np.ndarray, h: float, delay: int) -> float:
     """Spectral radius of the delayed loop ``Φ_a − Γ_u [K, 0]`` (D2) at one pose (design side:
     a quick screen of a candidate; the independent check is :mod:`impedance_synth.analysis.sampled`)."""
-    d = _sampled(plant, h, delay)
-    K_a = np.hstack([K, np.zeros((K.shape[0], d.Phi.shape[0] - K.shape[1]))])
-    return float(np.max(np.abs(np.linalg.eigvals(d.Phi - d.G1 @ K_a))))
+    return loop_radius(plant, K, h, delay)
 
 
 #: Condition number the reference storage of the scaling is held to (`_reference_factor`).
@@ -476,20 +475,15 @@ class DilatedProgram:
         K = np.linalg.solve(Qxv, Lv.T).T
         return status, K, float(gamma) if gamma is not None else float(g.value)
 
-    def tighten(self, factor: float = 10.0) -> None:
-        """Tighten the gain limits by ``factor`` (an answer met them only to the solver's tolerance)."""
-        self.tightening = factor * max(self.tightening, LIMIT_TIGHTENING)
+    def tighten(self) -> None:
+        """Tighten the gain limits by `TIGHTEN_FACTOR` (an answer met them only to the solver's tolerance)."""
+        self.tightening = TIGHTEN_FACTOR * max(self.tightening, LIMIT_TIGHTENING)
 
 
 def _diagonal(K: np.ndarray) -> np.ndarray:
     """``[diag(k) diag(b)]`` of K's diagonal blocks (the round-off of ``L Q_x⁻¹`` off them removed)."""
     n = K.shape[0]
     return np.hstack([np.diag(np.diag(K[:, :n])), np.diag(np.diag(K[:, n:]))])
-
-
-def _gains_within(K: np.ndarray, bounds: Bounds) -> bool:
-    n = K.shape[0]
-    return within_limits(np.diag(K[:, :n]), np.diag(K[:, n:]), K, bounds)
 
 
 class _Run:
@@ -526,14 +520,19 @@ def _certify(run: _Run, K, h, delay, gamma, margin, solver, options):
 
     margin_now = margin
 
+    def robust(vals) -> bool:
+        return vals is not None and certified_robustly(plants, vals[2], vals[0], vals[1], h, delay)
+
     vals = generate(ws, plants, solve_on, margin, h, delay)
+    ok = robust(vals)
     retries = CERTIFICATE_RETRIES
-    while vals is not None and not certified_robustly(plants, vals[2], vals[0], vals[1], h, delay) and retries:
+    while vals is not None and not ok and retries:
         # The storage certifies only to round-off: solve again with a margin relative to ‖M_d‖.
         retries -= 1
         margin_now = max(margin, 2.0 * robust_margin(plants, vals[2], vals[0], vals[1], h, delay))
         vals = generate(ws, plants, solve_on, margin_now, h, delay)
-    if vals is None or not certified_robustly(plants, vals[2], vals[0], vals[1], h, delay):
+        ok = robust(vals)
+    if not ok:
         return None
     return (*vals, run.margin)
 
@@ -546,7 +545,7 @@ def _dilated(run: _Run, program: DilatedProgram, gamma, scale, h, delay, margin,
     found = {}
 
     def solve_on(active):
-        for _ in range(4):  # tighten the limits when a solver met them only to its tolerance
+        for _ in range(LIMIT_RETRIES + 1):  # tighten the limits when a solver met them only to its tolerance
             ws.solves += 1
             t0 = time.perf_counter()
             try:
@@ -559,7 +558,7 @@ def _dilated(run: _Run, program: DilatedProgram, gamma, scale, h, delay, margin,
                     return None
                 raise SolverFailedError(f"{solver} returned status {status!r} on the dilated LMI 2 with {_late(delay)}")
             K = _diagonal(K)
-            if _gains_within(K, program.bounds):
+            if gains_within(K, program.bounds, "diagonal"):
                 break
             program.tighten()
         else:

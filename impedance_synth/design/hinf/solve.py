@@ -22,7 +22,7 @@ from impedance_synth.design.hinf.lmi import certified_robustly, robust_margin
 from impedance_synth.design.hinf.sdp import INFEASIBLE, OPTIMAL_INACCURATE, SOLVED, LmiProgram
 from impedance_synth.design.hinf.working_set import WorkingSet, generate
 
-__all__ = ["COMPLIANT_RTOL", "GAMMA_BISECTION_RTOL", "compliant", "geometric_search", "min_gamma", "rate_text",
+__all__ = ["COMPLIANT_RTOL", "GAMMA_BISECTION_RTOL", "LIMIT_RETRIES", "compliant", "gains_within", "geometric_search", "min_gamma", "rate_text",
            "solve_direct"]
 
 
@@ -35,13 +35,17 @@ CERTIFICATE_RETRIES = 2
 LIMIT_RETRIES = 3
 
 
-def _gains_within(Q, L, bounds: Bounds, structure: str) -> bool:
-    """Whether the gains K = L Q⁻¹ of an answer meet the limits exactly."""
-    K = gains_of(Q, L)
+def gains_within(K: np.ndarray, bounds: Bounds, structure: str) -> bool:
+    """Whether gains K (shape (N, 2N); structure "diagonal": ``[diag(k) diag(b)]``) meet the limits exactly."""
     n = K.shape[0]
     if structure == "diagonal":
         return within_limits(np.diag(K[:, :n]), np.diag(K[:, n:]), K, bounds)
     return within_limits(None, None, K, bounds)
+
+
+def _gains_within(Q, L, bounds: Bounds, structure: str) -> bool:
+    """Whether the gains K = L Q⁻¹ of an answer meet the limits exactly."""
+    return gains_within(gains_of(Q, L), bounds, structure)
 
 
 #: Relative tolerance of the bisection on the compliance scale s (objective "compliant").
