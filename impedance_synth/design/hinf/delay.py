@@ -111,7 +111,7 @@ from impedance_synth.core.errors import InfeasibleError, InputError, SolverFaile
 from impedance_synth.design.hinf.certificate import HinfDesign, make_design
 from impedance_synth.design.hinf.conic import SparseAffine, psd_data, sparse_block
 from impedance_synth.design.hinf.limits import Bounds
-from impedance_synth.design.hinf.lmi import _sampled, certified_robustly, robust_margin
+from impedance_synth.design.hinf.lmi import _rows, _sampled, _stacked, certified_robustly, robust_margin
 from impedance_synth.design.hinf.sdp import _SOLVE, INFEASIBLE, LIMIT_TIGHTENING, SOLVED, TIGHTEN_FACTOR
 from impedance_synth.design.hinf.solve import COMPLIANT_RTOL, LIMIT_RETRIES, gains_within, geometric_search, gamma_text
 from impedance_synth.design.hinf.working_set import WorkingSet, generate
@@ -138,6 +138,15 @@ def delayed_loop_radius(plant, K: np.ndarray, h: float, delay: int) -> float:
     """Spectral radius of the delayed loop ``Φ_a − Γ_u [K, 0]`` (D2) at one pose (design side:
     a quick screen of a candidate; the independent check is :mod:`impedance_synth.analysis.sampled`)."""
     return loop_radius(plant, K, h, delay)
+
+
+def _largest_radius(plants, K: np.ndarray, h: float, delay: int) -> float:
+    """`delayed_loop_radius` over every pose in one batched eigenvalue computation, from the
+    discretised plants kept by :func:`impedance_synth.design.hinf.lmi._stacked` (the family
+    screens up to `FAMILY_STEPS` scales of each base on every pose)."""
+    Phi, G1, _, _ = _stacked(list(plants), h, delay)
+    K_a = np.hstack([K, np.zeros((K.shape[0], Phi.shape[1] - K.shape[1]))])
+    return float(np.max(np.abs(np.linalg.eigvals(Phi - G1 @ K_a))))
 
 
 #: Condition number the reference storage of the scaling is held to (`_reference_factor`).
@@ -272,14 +281,12 @@ def certificate_for(plants, K, h: float, delay: int, gamma: float | None, margin
     for A, B, C in loops:
         A, B, C = Ri @ A @ R, Ri @ B, C @ R
         m, p = B.shape[1], C.shape[0]
-        AQ, CQ = A @ Qs, C @ Qs
         E = np.zeros((2 * na + m + p,) * 2)
         E[:na, :na] = E[na:2 * na, na:2 * na] = Rt
         E[2 * na:, 2 * na:] = np.eye(m + p)
-        M = sparse_block([[Qs, AQ, B, np.zeros((na, p))],
-                          [AQ.T, Qs, np.zeros((na, m)), CQ.T],
-                          [B.T, np.zeros((m, na)), gam * np.eye(m), np.zeros((m, p))],
-                          [np.zeros((p, na)), CQ, np.zeros((p, m)), gam * np.eye(p)]], n_vars)
+        # M_d of the closed loop (A = Φ_a − Γ_u K_a, so no input term): the blocks of `lmi_blocks`.
+        M = -sparse_block(_rows(A, np.zeros((na, 1)), B, C, gam, Qs, np.zeros((1, na)), m, p, sample_time=h,
+                                delay=delay), n_vars)
         blocks.append(psd_data(M - tau * (eps * E)))
     Gs = sp.vstack([b[0] for b in blocks], format="csc")
     hs = np.concatenate([b[1] for b in blocks])
@@ -703,7 +710,7 @@ def _one_family(run: _Run, base, gamma, obj, bounds: Bounds, h, delay, margin, s
         K = s * K0
         if np.any(s * base.k < bounds.k_min) or np.any(s * base.b < bounds.b_min):
             break  # below the lower limits: every smaller scale is too
-        if max(delayed_loop_radius(P, K, h, delay) for P in run.plants) >= 1.0:
+        if _largest_radius(run.plants, K, h, delay) >= 1.0:
             ok = None  # unstable with the delay at some pose: no storage exists
         else:
             ok = _certify(run, K, h, delay, gamma, margin, solver, options)
