@@ -12,6 +12,7 @@ layer in between (see :mod:`impedance_synth.design.hinf.sdp`).
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse as sp
 
 __all__ = ["Affine", "affine_block"]
 
@@ -146,16 +147,12 @@ class SparseAffine:
     __array_ufunc__ = None  # numpy defers to the reflected operators below
 
     def __init__(self, const, J):
-        import scipy.sparse as sp
-
         self.const = np.asarray(const, dtype=float)
         self.J = sp.csr_matrix(J)
 
     @classmethod
     def variable(cls, n_vars: int, index, shape: tuple[int, ...]) -> SparseAffine:
         """Entry ``pos`` of the result is ``x_k`` for each ``(k, pos)`` of ``index`` (`Affine.variable`)."""
-        import scipy.sparse as sp
-
         size = int(np.prod(shape)) if shape else 1
         rows = [int(np.ravel_multi_index(pos, shape)) if shape else 0 for _, pos in index]
         cols = [int(k) for k, _ in index]
@@ -164,8 +161,6 @@ class SparseAffine:
 
     @classmethod
     def constant(cls, value, n_vars: int) -> SparseAffine:
-        import scipy.sparse as sp
-
         value = np.asarray(value, dtype=float)
         return cls(value, sp.csr_matrix((max(value.size, 1), n_vars)))
 
@@ -211,8 +206,6 @@ class SparseAffine:
 
     def __mul__(self, other) -> SparseAffine:
         """A constant times F; a scalar F (shape ()) times a constant matrix."""
-        import scipy.sparse as sp
-
         if isinstance(other, SparseAffine):
             raise TypeError("the product of two affine functions is not affine")
         a = np.asarray(other, dtype=float)
@@ -226,16 +219,12 @@ class SparseAffine:
 
     def __matmul__(self, other) -> SparseAffine:
         """``F V``: ``vec(F V) = (I ⊗ Vᵀ) vec(F)``."""
-        import scipy.sparse as sp
-
         V = np.asarray(other, dtype=float)
         r = self.shape[0]
         return SparseAffine(self.const @ V, sp.kron(sp.identity(r), sp.csr_matrix(V.T), format="csr") @ self.J)
 
     def __rmatmul__(self, other) -> SparseAffine:
         """``U F``: ``vec(U F) = (U ⊗ I) vec(F)``."""
-        import scipy.sparse as sp
-
         U = np.asarray(other, dtype=float)
         c = self.shape[1]
         return SparseAffine(U @ self.const, sp.kron(sp.csr_matrix(U), sp.identity(c), format="csr") @ self.J)
@@ -243,8 +232,6 @@ class SparseAffine:
 
 def sparse_block(rows, n_vars: int) -> SparseAffine:
     """``np.block`` for rows of `SparseAffine` and constant matrices (2-D blocks)."""
-    import scipy.sparse as sp
-
     heights = [np.shape(row[0].const if isinstance(row[0], SparseAffine) else row[0])[0] for row in rows]
     widths = [np.shape(b.const if isinstance(b, SparseAffine) else b)[1] for b in rows[0]]
     H, W = sum(heights), sum(widths)
