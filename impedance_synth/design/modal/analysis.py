@@ -798,15 +798,26 @@ def reduced_system(M, K, C, rank_rtol: float = DEFAULT_RANK_RTOL):
         coordinates (Nᵀ M q̈ = 0 along N); their 2(n - d) roots are the nonzero roots of the
         full state matrix.
     """
+    N = _zp_directions(K, C, rank_rtol)
+    V, reduced = _complement_system(M, K, C, N)
+    return N, V, reduced
+
+
+def _zp_directions(K, C, rank_rtol: float = DEFAULT_RANK_RTOL) -> np.ndarray:
+    """N of `reduced_system`: orthonormal basis of the common null space of [K; C; Kᵀ; Cᵀ]."""
+    return _null_space(np.vstack([K, C, K.T, C.T]), rank_rtol)
+
+
+def _complement_system(M, K, C, N: np.ndarray):
+    """V and (Mr, Kr, Cr) of `reduced_system` for the ZP directions N (`_zp_directions`)."""
     n = M.shape[0]
-    N = _null_space(np.vstack([K, C, K.T, C.T]), rank_rtol)
     if N.shape[1]:
         # V: basis of the complement of N that is M-orthogonal to it (Nᵀ M V = 0)
         V = _null_space((M @ N).T, 1e-12) if N.shape[1] < n else np.zeros((n, 0))
     else:
         V = np.eye(n)
     Mr, Kr, Cr = V.T @ M @ V, V.T @ K @ V, V.T @ C @ V
-    return N, V, (0.5 * (Mr + Mr.T), Kr, Cr)
+    return V, (0.5 * (Mr + Mr.T), Kr, Cr)
 
 
 def modal_analysis(M, K, C, *, zero_tol: float | None = None, rank_rtol: float = DEFAULT_RANK_RTOL) -> ModalAnalysis:

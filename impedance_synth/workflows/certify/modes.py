@@ -92,9 +92,8 @@ from pathlib import Path
 import numpy as np
 
 from impedance_synth.core.errors import SpecError
-from impedance_synth.design.modal.analysis import (NOT_FOLLOWED, UNRESOLVED, follow_modes, pairs_from_labels,
-                                                   reduced_system)
-from impedance_synth.design.modal.analysis import _is_real
+from impedance_synth.design.modal.analysis import NOT_FOLLOWED, UNRESOLVED, follow_modes, pairs_from_labels
+from impedance_synth.design.modal.analysis import _complement_system, _is_real, _zp_directions
 from impedance_synth.opspace.plant import state_matrix
 from impedance_synth.workflows.certify.region import Region
 from impedance_synth.workflows.certify.report import RecordsMixin, pose_columns
@@ -385,25 +384,33 @@ class Pairing:
     pairing: str
 
 
-def _nonzero_roots(lam: np.ndarray, M, K, C) -> tuple[np.ndarray, np.ndarray, tuple | None]:
-    """(indices of the roots to pair, indices of the exact zero roots, reduced (Mr, Kr, Cr) or None).
+def _nonzero_roots(lam: np.ndarray, K, C) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """(indices of the roots to pair, indices of the exact zero roots, ZP directions N or None).
 
     The common null space N of K, C, Kᵀ and Cᵀ (d directions: the self-motion of a redundant
     task) gives 2d zero roots that decouple exactly (`impedance_synth.design.modal.reduced_system`);
     they are set apart when the 2d smallest roots are zero roots (|λ| ≤ `ZERO_RTOL` · max |λ|),
-    and the other roots are followed on the reduced system, whose roots they are.  Otherwise
-    (no such N, or its roots not among the zero roots) every root is followed on the full system.
+    and the other roots are followed on the reduced system, whose roots they are (built from N
+    only where they are followed: `_reduced_state_matrix`).  Otherwise (no such N, or its roots
+    not among the zero roots) every root is followed on the full system.
     """
     order = np.argsort(np.abs(lam), kind="stable")
     scale = float(np.max(np.abs(lam))) if lam.size else 0.0
     if not lam.size or np.abs(lam[order[0]]) > ZERO_RTOL * scale:  # no zero root: nothing to split off
         return np.arange(lam.size), np.zeros(0, dtype=int), None
-    N, _, reduced = reduced_system(np.asarray(M, dtype=float), np.asarray(K, dtype=float),
-                                   np.asarray(C, dtype=float))
+    N = _zp_directions(np.asarray(K, dtype=float), np.asarray(C, dtype=float))
     d = N.shape[1]
     if d and np.all(np.abs(lam[order[:2 * d]]) <= ZERO_RTOL * scale):
-        return np.sort(order[2 * d:]), np.sort(order[:2 * d]), reduced
+        return np.sort(order[2 * d:]), np.sort(order[:2 * d]), N
     return np.arange(lam.size), np.zeros(0, dtype=int), None
+
+
+def _reduced_state_matrix(M, K, C, N: np.ndarray) -> np.ndarray:
+    """A of the reduced (Mr, Kr, Cr) of `impedance_synth.design.modal.reduced_system` for the ZP
+    directions N (`_nonzero_roots`)."""
+    _, reduced = _complement_system(np.asarray(M, dtype=float), np.asarray(K, dtype=float),
+                                    np.asarray(C, dtype=float), N)
+    return state_matrix(*reduced)
 
 
 def pose_pairings(systems: list[tuple[np.ndarray, np.ndarray, np.ndarray]], lam: np.ndarray,
@@ -433,15 +440,15 @@ def pose_pairings(systems: list[tuple[np.ndarray, np.ndarray, np.ndarray]], lam:
     out: list[Pairing | None] = [None] * len(systems)
     todo: dict[int, list] = {}  # size of the followed system → [(pose, roots, zeros, A)]
     for p, (M, K, C) in enumerate(systems):
-        keep, zero_idx, reduced = _nonzero_roots(lam[p], M, K, C)
+        keep, zero_idx, N = _nonzero_roots(lam[p], K, C)
         zeros = [(int(zero_idx[k]), int(zero_idx[k + 1])) for k in range(0, zero_idx.size - 1, 2)]
         roots = lam[p][keep]
         if np.count_nonzero(_is_real(roots)) <= 2:
             pairs, _ = pairs_from_labels(roots, None)
             out[p] = Pairing([(int(keep[i]), int(keep[j])) for i, j in pairs], zeros, "conjugate")
             continue
-        if reduced is not None:
-            Ap = state_matrix(*reduced)
+        if N is not None:
+            Ap = _reduced_state_matrix(M, K, C, N)
         else:
             Ap = A[p] if A is not None else state_matrix(M, K, C)
         todo.setdefault(Ap.shape[0], []).append((p, keep, zeros, Ap))
