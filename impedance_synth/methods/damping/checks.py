@@ -93,6 +93,7 @@ def independent_checks(doc: dict) -> Report:
     ok_d, t_d, v_d = spd_part("D", D, units["D"])
     claims.append(Claim("D symmetric positive definite", ok_d, t_d, values=v_d))
     exact = approach != "naive"
+    lam = None  # the eigenvalues of A, where M is symmetric positive definite
     if ok_m:
         lam = np.linalg.eigvals(state_matrix(M, K, D))
         if np.all(np.isfinite(zeta)) and np.all(omega > 0):
@@ -116,14 +117,18 @@ def independent_checks(doc: dict) -> Report:
         claims.append(Claim("stable", max_re < 0.0, "largest real part of the eigenvalues of A {max_re:.6g} 1/s",
                             values={"max_re": root_value(max_re)}))
     if space == "task":
-        claims += _verify_task(doc, M, K, D)
+        claims += _verify_task(doc, M, K, D, lam)
     if spec is not None:
         claims += _verify_against_spec(doc, spec, M, K, xi)
     return Report(claims)
 
 
-def _verify_task(doc: dict, M: np.ndarray, K: np.ndarray, D: np.ndarray) -> list[Claim]:
-    """Task space: Λ from the stored J and M_q, the joint matrices, the joint loop's eigenvalues."""
+def _verify_task(doc: dict, M: np.ndarray, K: np.ndarray, D: np.ndarray, lam_x: np.ndarray | None) -> list[Claim]:
+    """Task space: Λ from the stored J and M_q, the joint matrices, the joint loop's eigenvalues.
+
+    ``lam_x`` are the eigenvalues of the task-space A of (M, K, D), None where M is not symmetric
+    positive definite (`independent_checks` has them).
+    """
     task = doc.get("task")
     if not isinstance(task, dict):
         raise SpecError("result: space task needs the field 'task' (J, M_q, K_q, D_q)")
@@ -159,7 +164,6 @@ def _verify_task(doc: dict, M: np.ndarray, K: np.ndarray, D: np.ndarray) -> list
                         err <= REBUILD_RTOL,
                         f"stored K_q, D_q vs Jᵀ K J{plus[0]}, Jᵀ D J{plus[1]}: relative difference {{err:.2e}}",
                         values={"err": residual_value(err)}))
-    lam_x = np.linalg.eigvals(state_matrix(M, K, D)) if spd_part("M", M)[0] else None
     if lam_x is not None:
         A_q = state_matrix(M_q, K_q, D_q)
         lam_q = np.linalg.eigvals(A_q)
