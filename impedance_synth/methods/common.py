@@ -7,9 +7,9 @@
   `stored_method` and `doc_array`/`doc_square` (reading a document back).
 * Verification helpers: `verify_document` runs the two opinions of a ``verify``: the stored
   document is recomputed from its ``spec`` (`recomputed_document`) and compared field by field
-  with the tolerances of its matrices and modes (`matrix_tolerances`, `compare_modes`,
-  `settle_kind`); a document without a spec may hold only the fields its independent claims
-  check (`reject_unchecked`).
+  with the tolerances of its matrices and modes (`matrix_tolerances`, `compare_modes` against
+  `first_order_matrix`, `settle_kind`); a document without a spec may hold only the fields its
+  independent claims check (`reject_unchecked`).
 * Claim values: the numbers of the claims of ``method: damping`` and ``method: modal`` as
   `impedance_synth.core.claims.Value` with their tolerances (`residual_value`, `root_value`,
   `eigenvalue_value`, `spd_part`), and details made of parts (`joined_parts`).
@@ -39,12 +39,13 @@ from impedance_synth.core.noise import noise_atol
 from impedance_synth.core.ranges import Count
 from impedance_synth.core.validate import as_square
 from impedance_synth.methods.schema import Num, StrictModel
+from impedance_synth.opspace.plant import state_matrix
 
 __all__ = ["matrix_of", "number_fields", "MatrixIn", "RangeSpec", "result_document",
            "stored_method", "doc_array", "doc_square", "rel_diff", "verify_document",
            "spd_part", "residual_value", "root_value", "eigenvalue_value", "escaped", "joined_parts",
            "recomputed_document", "matrix_tolerances", "settle_kind", "mode_tolerances",
-           "compare_modes", "in_document_order", "disagreement_error", "design_checks_claim",
+           "first_order_matrix", "compare_modes", "in_document_order", "disagreement_error", "design_checks_claim",
            "only_checked_fields", "reject_unchecked", "PROVENANCE", "REBUILD_RTOL", "MATRIX_ATOL_REL",
            "KIND_TOL", "RECOMPUTED_CACHE_SIZE", "MODE_FIELDS"]
 
@@ -417,6 +418,28 @@ def _consistency(mode: dict, with_eigenvalues: bool) -> list[str]:
             if mode["stable"] is not (not unstable):
                 wrong.append("stable")
     return wrong
+
+
+def first_order_matrix(doc: dict, *keys: str) -> np.ndarray | None:
+    """The first-order matrix of a document's modes (the ``A`` of `compare_modes`), or None where its
+    fields are missing or malformed.
+
+    ``keys`` are dotted paths into ``doc``: three name M, K and C, whose
+    A = [[0, I], [-M⁻¹K, -M⁻¹C]] is returned; one names a stored A (used if square and finite).
+    """
+    def get(path):
+        node = doc
+        for k in path.split("."):
+            node = node.get(k) if isinstance(node, dict) else None
+        return np.asarray(node, dtype=float)
+
+    try:
+        if len(keys) == 1:
+            A = get(keys[0])
+            return A if A.ndim == 2 and A.shape[0] == A.shape[1] and np.all(np.isfinite(A)) else None
+        return state_matrix(*(get(k) for k in keys))
+    except (TypeError, ValueError, InputError, DimensionError, np.linalg.LinAlgError):
+        return None
 
 
 def compare_modes(stored: Any, recomputed: list, path: str, *, A=None, A_stored=None) -> list[Mismatch]:

@@ -18,7 +18,6 @@ from scipy.optimize import linear_sum_assignment
 
 from impedance_synth.core.claims import Claim, Report, Value
 from impedance_synth.core.documents import RTOL, Mismatch, compare_documents
-from impedance_synth.core.errors import DimensionError, InputError
 from impedance_synth.design.damping import DampingDesign, design_damping, naive_design
 from impedance_synth.design.mapping import cartesian_to_joint
 from impedance_synth.design.modal import ModalAnalysis, modal_analysis
@@ -28,6 +27,7 @@ from impedance_synth.methods.common import (
     compare_modes,
     eigenvalue_value,
     escaped,
+    first_order_matrix,
     in_document_order,
     matrix_tolerances,
     root_value,
@@ -374,24 +374,6 @@ def verify(doc: dict, **options) -> Report:
                            specless=lambda _doc: SPECLESS_FIELDS)
 
 
-def _first_order(doc: dict, *keys: str) -> np.ndarray | None:
-    """A = [[0, I], [-M⁻¹K, -M⁻¹D]] of the matrices at ``keys`` (dotted paths) of ``doc``, or the
-    stored ``linearisation.A`` for no keys; None where they are missing or malformed."""
-    def get(path):
-        node = doc
-        for k in path.split("."):
-            node = node.get(k) if isinstance(node, dict) else None
-        return np.asarray(node, dtype=float)
-
-    try:
-        if not keys:
-            A = get("linearisation.A")
-            return A if A.ndim == 2 and A.shape[0] == A.shape[1] and np.all(np.isfinite(A)) else None
-        return state_matrix(*(get(k) for k in keys))
-    except (TypeError, ValueError, InputError, DimensionError, np.linalg.LinAlgError):
-        return None
-
-
 def _max_zeta_error(modes) -> float | None:
     """max |ζ_i - ξ_i| over a list of modes (``zeta``, ``xi``); None if one is malformed."""
     try:
@@ -419,13 +401,13 @@ def damping_mismatches(doc: dict, rec: dict) -> list[Mismatch]:
     tol["comparison.max_zeta_error"] = (RTOL, ZETA_ATOL)
     stored, order = copy.deepcopy(doc), rec
     rec = copy.deepcopy(rec)
-    A, A_doc = _first_order(rec), _first_order(doc)
+    A, A_doc = first_order_matrix(rec, "linearisation.A"), first_order_matrix(doc, "linearisation.A")
     out = compare_modes(stored.pop("modes", None), rec.pop("modes"), "modes", A=A, A_stored=A_doc)
     cs, cr = stored.get("comparison"), rec.get("comparison") or {}
     if isinstance(cs, dict) and "modes" in cs and "modes" in cr:
         keys = ("M", "K", "comparison.D")
         out += compare_modes(cs.pop("modes"), cr.pop("modes"), "comparison.modes",
-                             A=_first_order(rec, *keys), A_stored=_first_order(doc, *keys))
+                             A=first_order_matrix(rec, *keys), A_stored=first_order_matrix(doc, *keys))
         passed = not any(m.path.startswith("comparison.modes") for m in out)
         mine = _max_zeta_error(doc["comparison"]["modes"]) if passed else None
         if mine is not None and "max_zeta_error" in cr:

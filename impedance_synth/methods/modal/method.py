@@ -16,13 +16,14 @@ from scipy.optimize import linear_sum_assignment
 
 from impedance_synth.core.claims import Claim, Report, Value
 from impedance_synth.core.documents import compare_documents
-from impedance_synth.core.errors import DimensionError, InputError, SpecError
+from impedance_synth.core.errors import InputError, SpecError
 from impedance_synth.design.mapping import cartesian_to_joint, joint_to_cartesian, nullspace_basis, with_nullspace
 from impedance_synth.design.modal import ModalAnalysis, cartesian_element_study, modal_analysis
 from impedance_synth.methods.base import check_options
 from impedance_synth.methods.common import (
     PROVENANCE,
     compare_modes,
+    first_order_matrix,
     in_document_order,
     matrix_of,
     matrix_tolerances,
@@ -248,14 +249,6 @@ def _specless_fields(doc: dict) -> dict:
     return allowed
 
 
-def _first_order(doc: dict) -> np.ndarray | None:
-    """A (23) of the document's M, K_q and C_q, or None where they are missing or malformed."""
-    try:
-        return state_matrix(*(np.asarray(doc.get(k), dtype=float) for k in ("M", "K_q", "C_q")))
-    except (TypeError, ValueError, InputError, DimensionError, np.linalg.LinAlgError):
-        return None
-
-
 def modal_mismatches(doc: dict, rec: dict) -> list:
     """Fields of ``doc`` that differ from the recomputed ``rec`` (tolerances: see `verify`).
 
@@ -269,5 +262,7 @@ def modal_mismatches(doc: dict, rec: dict) -> list:
         for a, b, z in zip(st["kind"], rt.get("kind") or [], rt.get("zeta") or []):
             settle_kind(a, b, zeta=z)
     out = compare_documents(stored, rec, skip=set(PROVENANCE) | {"modes"}, tolerances=tol)
-    modes = compare_modes(doc.get("modes"), rec["modes"], "modes", A=_first_order(rec), A_stored=_first_order(doc))
+    keys = ("M", "K_q", "C_q")  # A (23)
+    modes = compare_modes(doc.get("modes"), rec["modes"], "modes", A=first_order_matrix(rec, *keys),
+                          A_stored=first_order_matrix(doc, *keys))
     return in_document_order(modes + out, rec)
