@@ -170,15 +170,12 @@ class Spectrum:
     ----------
     A : ndarray, shape (N, N)
         The balanced matrix Ã (`balance`) the recomputed modes are the eigenvalues of.
-    scale : ndarray, shape (N,)
-        diag(D) of the balancing, to apply the same D to another A.
     eta : float
         The bound on ‖E‖₂ the checks use (see the module notes).
     eigenvalues : ndarray, shape (N,), complex
     """
 
     A: np.ndarray
-    scale: np.ndarray
     eta: float
     eigenvalues: np.ndarray
 
@@ -202,7 +199,7 @@ class Spectrum:
         if diff is None:
             diff = RTOL * float(np.linalg.norm(Ar, "fro"))
         eta = PERTURBATION_SAFETY * (diff + COMPUTE_RTOL * norm)
-        return cls(Ar, d, eta, np.linalg.eigvals(Ar))
+        return cls(Ar, eta, np.linalg.eigvals(Ar))
 
 
 def pseudospectral_distance(A: np.ndarray, z: complex) -> float:

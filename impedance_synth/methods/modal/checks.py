@@ -192,7 +192,6 @@ def _verify_modes(M: np.ndarray, K_q: np.ndarray, C_q: np.ndarray, modes: list[d
                                                                    "z": Value(z, atol=MODE_TOL)}))
     for g in grouped:
         roots = np.concatenate([mine[2 * i:2 * i + 2] for i in g])
-        stored = np.concatenate([modes[i]["eigenvalues"] for i in g])
         if any(modes[i]["zeta"] is None for i in g) or np.any(roots == 0):
             which, idx = joined_parts([("{i}", {"i": i + 1}) for i in g], "m")
             wrong.append((f"modes {which}: a cluster with a mode without ζ", idx))
