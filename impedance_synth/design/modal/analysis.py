@@ -697,13 +697,13 @@ def _advance(st: _Paths, idx: np.ndarray, As: np.ndarray, damping: np.ndarray, l
     st.h[pa] = np.minimum(np.where(was_halved[ka], 1.0, 2.0) * h[ka], max_step)  # no growth right after a halving
 
 
-def _continuation_owners(Mr, Kr, Cr, lam_end: np.ndarray, max_steps: int = MAX_STEPS) -> np.ndarray | None:
-    """Mode label of each eigenvalue ``lam_end`` of the state matrix of (Mr, Kr, Cr) (`follow_modes`).
+def _continuation_owners(Ar: np.ndarray, lam_end: np.ndarray, max_steps: int = MAX_STEPS) -> np.ndarray | None:
+    """Mode label of each eigenvalue ``lam_end`` of the state matrix ``Ar`` of (Mr, Kr, Cr) (`follow_modes`).
 
     Returns None if the path could not be followed in ``max_steps`` steps (the caller then
     falls back to a sorted pairing and says so).
     """
-    labels, status = follow_modes(state_matrix(Mr, Kr, Cr)[None], np.asarray(lam_end, dtype=complex)[None],
+    labels, status = follow_modes(Ar[None], np.asarray(lam_end, dtype=complex)[None],
                                   max_steps=max_steps)
     return None if status[0] == NOT_FOLLOWED else labels[0]
 
@@ -766,13 +766,13 @@ def pairs_from_labels(lam: np.ndarray, labels: np.ndarray | None,
     return pairs, method
 
 
-def _pair_roots(Mr, Kr, Cr, lam: np.ndarray, zero_tol: float) -> tuple[list[tuple[int, int]], str]:
-    """Indices of the eigenvalues ``lam`` of the reduced A, paired into modes (`pairs_from_labels`).
+def _pair_roots(Ar: np.ndarray, lam: np.ndarray, zero_tol: float) -> tuple[list[tuple[int, int]], str]:
+    """Indices of the eigenvalues ``lam`` of the reduced A ``Ar``, paired into modes (`pairs_from_labels`).
 
     The continuation (`follow_modes`) is run only where more than two roots are real: two real
     roots are one mode, and complex roots pair with their conjugates.
     """
-    labels = _continuation_owners(Mr, Kr, Cr, lam) if np.count_nonzero(_is_real(lam)) > 2 else None
+    labels = _continuation_owners(Ar, lam) if np.count_nonzero(_is_real(lam)) > 2 else None
     return pairs_from_labels(lam, labels, zero_tol)
 
 
@@ -856,7 +856,7 @@ def modal_analysis(M, K, C, *, zero_tol: float | None = None, rank_rtol: float =
         Ar = state_matrix(Mr, Kr, Cr)
         lam, X = np.linalg.eig(Ar)
         tol = zero_tol if zero_tol is not None else 1e-6 * max(1.0, float(np.max(np.abs(lam))))
-        pairs, pairing = _pair_roots(Mr, Kr, Cr, lam, tol)
+        pairs, pairing = _pair_roots(Ar, lam, tol)
         for i, j in pairs:
             a, b = lam[i], lam[j]
             if a.imag < 0 or (a.imag == 0 and abs(b) < abs(a)):  # Im ≥ 0 first, or the slower root first
