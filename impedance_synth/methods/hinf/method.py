@@ -837,11 +837,13 @@ def _certificate_fields(certificates) -> list[dict]:
 
 def _exact_result(spec: HinfSpec, base_dir: Path | None, problem: Problem, k, b, objective: str, seed: dict,
                   status: str, *, margin: float, gamma: float, certificates, solver: str, n_solves: int,
-                  timing: dict, t_start: float | None = None):
+                  timing: dict, t_start: float | None = None, designed: float | None = None):
     """The result of exact gains k, b with their certificates at ``gamma``, and its verification
     report: every number derived from them, the LMI 2 ``seed`` fields, the optimiser's ``status``;
     ``solver``, ``n_solves`` and ``timing`` are provenance (with ``t_start``, the ``perf_counter``
-    of the solve's start, ``total_s`` and ``verify_s`` are filled in).
+    of the solve's start, ``total_s`` and ``verify_s`` are filled in).  ``designed`` is the level
+    the gains were designed for where the optimiser has just given it; None: recomputed from the
+    gains (`_designed_gamma`, the same number bit for bit).
 
     Returns
     -------
@@ -851,7 +853,8 @@ def _exact_result(spec: HinfSpec, base_dir: Path | None, problem: Problem, k, b,
     n = problem.h_c.dim
     h = sample_time_of(spec.synthesis.control_rate)
     bounds = _bounds_of(spec, n)
-    designed = _designed_gamma(spec, problem, k, b, objective, margin, h)
+    if designed is None:
+        designed = _designed_gamma(spec, problem, k, b, objective, margin, h)
     t0 = time.perf_counter()
     report, _ = exact_report(problem, k, b, gamma, sample_time=h, certificates=certificates, designed=designed,
                              requested=None if spec.gamma == "minimize" else float(spec.gamma), seed=seed,
@@ -899,7 +902,7 @@ def _solve_exact(spec: HinfSpec, base_dir: Path | None, problem: Problem, seed: 
               "n_solves": seed.n_solves, "iterations": ex.iterations, "evaluations": ex.evaluations}
     return _exact_result(spec, base_dir, problem, ex.k, ex.b, objective, _seed_fields(problem, seed, h), ex.status,
                          margin=ex.margin, gamma=solved.gamma, certificates=solved.certificates, solver=seed.solver,
-                         n_solves=seed.n_solves, timing=timing, t_start=t0)[0]
+                         n_solves=seed.n_solves, timing=timing, t_start=t0, designed=solved.designed)[0]
 
 
 def _check_exact_provenance(doc: dict) -> None:
