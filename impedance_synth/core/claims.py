@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Claim", "Report", "Value", "render", "escaped", "renamed_fields", "VALUE_RTOL"]
+__all__ = ["Claim", "Report", "Value", "render", "escaped", "renamed_fields", "renamed_part", "VALUE_RTOL"]
 
 #: Default relative tolerance of a claim's value against its recomputation (the documents'
 #: ``RTOL``): recomputation repeats the same operations; 1e-6 leaves room for another BLAS.
@@ -106,6 +106,12 @@ def renamed_fields(template: str, prefix: str) -> str:
         if name is not None:
             out.append("{" + prefix + name + (f"!{conversion}" if conversion else "") + (f":{spec}" if spec else "") + "}")
     return "".join(out)
+
+
+def renamed_part(template: str, values: dict, prefix: str) -> tuple[str, dict]:
+    """A (template, values) part of a detail with every field and value name ``x`` renamed
+    ``prefix + x`` (`renamed_fields`): parts that use the same names can then be joined."""
+    return renamed_fields(template, prefix), {prefix + k: v for k, v in values.items()}
 
 
 def _as_value(v: Any) -> Value:

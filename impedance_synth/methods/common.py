@@ -29,7 +29,7 @@ import numpy as np
 from pydantic import field_validator
 from scipy.optimize import linear_sum_assignment
 
-from impedance_synth.core.claims import Claim, Report, Value, escaped, renamed_fields
+from impedance_synth.core.claims import Claim, Report, Value, escaped, renamed_part
 from impedance_synth.core.clusters import CLUSTER_GAP_RTOL, Spectrum, check_cluster, clusters, mode_roots
 from impedance_synth.core.documents import RTOL, Mismatch, compare_documents, mismatch_text
 from impedance_synth.core.errors import DimensionError, InputError, SpecError
@@ -241,9 +241,9 @@ def joined_parts(parts: list[tuple[str, dict]], prefix: str, sep: str = ", ") ->
     """
     out, values = [], {}
     for k, (template, vals) in enumerate(parts, start=1):
-        pre = f"{prefix}{k}_"
-        out.append(renamed_fields(template, pre))
-        values.update({pre + key: v for key, v in vals.items()})
+        t, v = renamed_part(template, vals, f"{prefix}{k}_")
+        out.append(t)
+        values.update(v)
     return sep.join(out), values
 
 

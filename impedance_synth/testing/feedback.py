@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from impedance_synth.core.claims import Claim, Report, Value, escaped, renamed_fields
+from impedance_synth.core.claims import Claim, Report, Value, escaped, renamed_fields, renamed_part
 from impedance_synth.core.errors import DimensionError, InputError
 from impedance_synth.core.noise import noise_atol
 from impedance_synth.testing.specs import Pose
@@ -147,7 +147,7 @@ def _part(said, prefix: str) -> tuple[str, dict]:
     if isinstance(said, str):
         return escaped(said), {}
     template, values = said
-    return renamed_fields(template, prefix), {prefix + k: v for k, v in values.items()}
+    return renamed_part(template, values, prefix)
 
 
 def pose_part(pose: Pose) -> tuple[str, dict]:

@@ -14,10 +14,10 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from impedance_synth.core.claims import Report
+from impedance_synth.core.claims import Report, renamed_part
 from impedance_synth.core.errors import InputError
 from impedance_synth.testing.failures import raise_unless_passed
-from impedance_synth.testing.feedback import joined, per_pose_claim, pose_part, renamed_fields
+from impedance_synth.testing.feedback import joined, per_pose_claim, pose_part
 from impedance_synth.testing.specs import Pose, as_problem, pose_list, respecified, spec_poses, with_extra
 
 __all__ = ["AdmittanceCheck", "assert_positive_real"]
@@ -112,8 +112,7 @@ def assert_positive_real(system, *, design: Mapping | None = None, poses=None, a
         for k, c in enumerate(failing):
             parts.append(("; " if k else "") + f"{c.name} (")
             # a failing sub-test's own numbers, as values when it has them (named c1_…, c2_…)
-            parts.append((renamed_fields(c.template, f"c{k + 1}_"), {f"c{k + 1}_{n}": v for n, v in c.values.items()})
-                         if c.values else c.detail)
+            parts.append(renamed_part(c.template, c.values, f"c{k + 1}_") if c.values else c.detail)
             parts.append(")")
         if not failing:
             parts.append("not passive")
