@@ -779,8 +779,7 @@ def exact_report(problem: Problem, k, b, gamma: float, *, sample_time: float | N
 
     Returns
     -------
-    report : GainReport
-    checks : list of KypCheck
+    GainReport
     """
     plants = problem.plants
     report = verify_gains(plants, k, b, gamma, sample_time=sample_time)
@@ -811,7 +810,7 @@ def exact_report(problem: Problem, k, b, gamma: float, *, sample_time: float | N
             "true worst norm no larger than the LMI 2 design's", bool(w <= w0 * (1 + VS_LMI_RTOL)),
             "{w:.6g} vs LMI 2 {w0:.6g}", values={"w": Value(w), "w0": Value(w0, rtol=SEED_RTOL)},
             id="exact_vs_lmi"))
-    return report, checks
+    return report
 
 
 def _refs(bounds: Bounds | None, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -856,9 +855,9 @@ def _exact_result(spec: HinfSpec, base_dir: Path | None, problem: Problem, k, b,
     if designed is None:
         designed = _designed_gamma(spec, problem, k, b, objective, margin, h)
     t0 = time.perf_counter()
-    report, _ = exact_report(problem, k, b, gamma, sample_time=h, certificates=certificates, designed=designed,
-                             requested=None if spec.gamma == "minimize" else float(spec.gamma), seed=seed,
-                             objective=objective, bounds=bounds)
+    report = exact_report(problem, k, b, gamma, sample_time=h, certificates=certificates, designed=designed,
+                          requested=None if spec.gamma == "minimize" else float(spec.gamma), seed=seed,
+                          objective=objective, bounds=bounds)
     if t_start is not None:
         timing = {**timing, "verify_s": time.perf_counter() - t0, "total_s": time.perf_counter() - t_start}
     dnorms = report.discrete_norms
@@ -1019,6 +1018,6 @@ def _verify_exact(doc: dict, spec: HinfSpec, problem: Problem, base: Path | None
         raise SpecError("result disagrees with its recomputation from the spec: " + mismatch_text(mismatches))
     if gamma is None:
         return report
-    report, _ = exact_report(problem, k, b, gamma, sample_time=h, certificates=certs,
-                             seed=expected.exact["seed"], objective=objective, bounds=bounds)
+    report = exact_report(problem, k, b, gamma, sample_time=h, certificates=certs,
+                          seed=expected.exact["seed"], objective=objective, bounds=bounds)
     return report
