@@ -42,7 +42,7 @@ def check_hinf_gains(spec, k, b, *, gamma=None, passivity=False, poses=None, at=
     K = feedback_matrix(k, b, built.h_c.dim)
     syn = problem.spec.synthesis
     rate = syn.control_rate if control_rate is None else control_rate
-    delay = (syn.delay if rate is not None else 0) if delay_samples is None else delay_samples
+    delay = syn.delay if delay_samples is None else delay_samples  # 0 without the spec's control_rate (schema)
     report = check_feedback(built.plants, chosen, K, gamma=gamma, passivity=passivity, kyp=kyp,
                             control_rate=rate, delay_samples=delay, tol=tol)
     return report, problem.source
