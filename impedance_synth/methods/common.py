@@ -503,7 +503,7 @@ def _compare_cluster(stored: list, recomputed: list, group: list[int], path: str
     for key, parts in sets.items():
         if parts and any(p is None for p in parts):
             bad = [i for i, p in zip(group, parts) if p is None]
-            out += [Mismatch(f"{path}[{i + 1}].{'eigenvalues' if key == 'eigenvalues' else 'zeta'}",
+            out += [Mismatch(f"{path}[{i + 1}].{key}",
                              stored[i].get(key), recomputed[i].get(key)) for i in bad]
         elif parts:
             stored_sets.append(np.concatenate(parts))
