@@ -779,8 +779,7 @@ def exact_report(problem: Problem, k, b, gamma: float, *, sample_time: float | N
 
     Returns
     -------
-    report : GainReport
-    checks : list of KypCheck
+    GainReport
     """
     plants = problem.plants
     report = verify_gains(plants, k, b, gamma, sample_time=sample_time)
@@ -811,7 +810,7 @@ def exact_report(problem: Problem, k, b, gamma: float, *, sample_time: float | N
             "true worst norm no larger than the LMI 2 design's", bool(w <= w0 * (1 + VS_LMI_RTOL)),
             "{w:.6g} vs LMI 2 {w0:.6g}", values={"w": Value(w), "w0": Value(w0, rtol=SEED_RTOL)},
             id="exact_vs_lmi"))
-    return report, checks
+    return report
 
 
 def _refs(bounds: Bounds | None, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -837,11 +836,13 @@ def _certificate_fields(certificates) -> list[dict]:
 
 def _exact_result(spec: HinfSpec, base_dir: Path | None, problem: Problem, k, b, objective: str, seed: dict,
                   status: str, *, margin: float, gamma: float, certificates, solver: str, n_solves: int,
-                  timing: dict, t_start: float | None = None):
+                  timing: dict, t_start: float | None = None, designed: float | None = None):
     """The result of exact gains k, b with their certificates at ``gamma``, and its verification
     report: every number derived from them, the LMI 2 ``seed`` fields, the optimiser's ``status``;
     ``solver``, ``n_solves`` and ``timing`` are provenance (with ``t_start``, the ``perf_counter``
-    of the solve's start, ``total_s`` and ``verify_s`` are filled in).
+    of the solve's start, ``total_s`` and ``verify_s`` are filled in).  ``designed`` is the level
+    the gains were designed for where the optimiser has just given it; None: recomputed from the
+    gains (`_designed_gamma`, the same number bit for bit).
 
     Returns
     -------
@@ -851,11 +852,12 @@ def _exact_result(spec: HinfSpec, base_dir: Path | None, problem: Problem, k, b,
     n = problem.h_c.dim
     h = sample_time_of(spec.synthesis.control_rate)
     bounds = _bounds_of(spec, n)
-    designed = _designed_gamma(spec, problem, k, b, objective, margin, h)
+    if designed is None:
+        designed = _designed_gamma(spec, problem, k, b, objective, margin, h)
     t0 = time.perf_counter()
-    report, _ = exact_report(problem, k, b, gamma, sample_time=h, certificates=certificates, designed=designed,
-                             requested=None if spec.gamma == "minimize" else float(spec.gamma), seed=seed,
-                             objective=objective, bounds=bounds)
+    report = exact_report(problem, k, b, gamma, sample_time=h, certificates=certificates, designed=designed,
+                          requested=None if spec.gamma == "minimize" else float(spec.gamma), seed=seed,
+                          objective=objective, bounds=bounds)
     if t_start is not None:
         timing = {**timing, "verify_s": time.perf_counter() - t0, "total_s": time.perf_counter() - t_start}
     dnorms = report.discrete_norms
@@ -899,7 +901,7 @@ def _solve_exact(spec: HinfSpec, base_dir: Path | None, problem: Problem, seed: 
               "n_solves": seed.n_solves, "iterations": ex.iterations, "evaluations": ex.evaluations}
     return _exact_result(spec, base_dir, problem, ex.k, ex.b, objective, _seed_fields(problem, seed, h), ex.status,
                          margin=ex.margin, gamma=solved.gamma, certificates=solved.certificates, solver=seed.solver,
-                         n_solves=seed.n_solves, timing=timing, t_start=t0)[0]
+                         n_solves=seed.n_solves, timing=timing, t_start=t0, designed=solved.designed)[0]
 
 
 def _check_exact_provenance(doc: dict) -> None:
@@ -1016,6 +1018,6 @@ def _verify_exact(doc: dict, spec: HinfSpec, problem: Problem, base: Path | None
         raise SpecError("result disagrees with its recomputation from the spec: " + mismatch_text(mismatches))
     if gamma is None:
         return report
-    report, _ = exact_report(problem, k, b, gamma, sample_time=h, certificates=certs,
-                             seed=expected.exact["seed"], objective=objective, bounds=bounds)
+    report = exact_report(problem, k, b, gamma, sample_time=h, certificates=certs,
+                          seed=expected.exact["seed"], objective=objective, bounds=bounds)
     return report
