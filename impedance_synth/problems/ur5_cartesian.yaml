@@ -11,8 +11,9 @@
 # axis is small (0.017 kg·m² at q*, against 0.28-0.31 kg·m² about the other two), so an
 # orientation damping near its limit makes a zero-order-hold loop at 1 kHz unstable unless
 # the rate is part of the design.  The lower limits keep every coordinate held by a spring a
-# user would load (without them the minimiser leaves the rotation about the tool's axis at
-# 3 N·m/rad, and its γ bound, 0.147, is lower but its true H∞ norm, 0.033, higher).
+# user would load.  Without them the sampled programme in δ-operator form keeps 78 N·m/rad
+# about the tool's axis anyway (γ* 0.00134 against 0.00136 with them); the earlier form of the
+# programme, whose margins did not scale with the rate, left that rotation at 3 N·m/rad.
 name: ur5_cartesian
 method: hinf
 description: UR5, tool position + orientation (6-D pose impedance), gamma minimised under per-coordinate gain limits at 1 kHz
